@@ -1,0 +1,14 @@
+# rheovaned: sweep engine, interlocks, storage, JSON-RPC server, config.
+file(GLOB RHEOVANE_DAEMON_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+list(FILTER RHEOVANE_DAEMON_SOURCES EXCLUDE REGEX ".*/main\\.cpp$")
+rheovane_add_layer(daemon SOURCES ${RHEOVANE_DAEMON_SOURCES}
+  DEPS rheovane::hal rheovane::protocols rheovane::analysis rheovane::sim rheovane::drivers
+       Boost::system spdlog::spdlog tomlplusplus::tomlplusplus rheovane::hdf5)
+target_compile_definitions(rheovane_daemon PUBLIC RHEOVANE_VERSION="${PROJECT_VERSION}")
+if(TARGET rheovane_virtual_instruments)
+  target_link_libraries(rheovane_daemon PUBLIC rheovane::virtual_instruments)
+  target_compile_definitions(rheovane_daemon PUBLIC RHEOVANE_HAVE_WIRE_EMULATION=1)
+endif()
+
+add_executable(rheovaned src/main.cpp)
+target_link_libraries(rheovaned PRIVATE rheovane::daemon CLI11::CLI11)

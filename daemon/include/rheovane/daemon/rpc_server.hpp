@@ -1,0 +1,44 @@
+#pragma once
+// The JSON-RPC transport: HTTP (POST /rpc) and WebSocket (/ws) on Boost.Beast, one strand
+// per connection, bounded write queues, timeouts. All method logic lives in the Dispatcher.
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "rheovane/protocols/jsonrpc.hpp"
+
+namespace rheovane::daemon {
+
+struct ServerOptions {
+  std::string address = "127.0.0.1";
+  std::uint16_t port = 7410;          // 0: pick a free port (tests); see RpcServer::port()
+  std::size_t body_limit = 1 << 20;   // bytes per HTTP request / WebSocket message
+  std::size_t queue_limit = 64;       // pending WebSocket writes per session before dropping
+  int timeout_s = 30;                 // idle HTTP connection timeout
+  int threads = 1;
+};
+
+class RpcServer {
+ public:
+  RpcServer(const jsonrpc::Dispatcher& dispatcher, ServerOptions options);
+  ~RpcServer();
+  RpcServer(const RpcServer&) = delete;
+  RpcServer& operator=(const RpcServer&) = delete;
+
+  // Binds and starts the I/O threads; throws std::runtime_error naming address:port on failure.
+  void start();
+  // Closes the listener and all sessions, joins the threads. Idempotent.
+  void stop();
+  // Bound port (useful with port 0).
+  [[nodiscard]] std::uint16_t port() const;
+  // Thread-safe: queues a JSON-RPC notification to every WebSocket session. A session whose
+  // queue is full drops the message and counts it (never blocks the caller).
+  void broadcast(const jsonrpc::json& notification);
+  [[nodiscard]] std::size_t sessions() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace rheovane::daemon

@@ -1,0 +1,95 @@
+#pragma once
+// JSON-RPC 2.0 core: request text in, response text out. No sockets: HTTP and WebSocket
+// sessions hand their bodies to Dispatcher::handle() and send back what it returns.
+#include <functional>
+#include <map>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+
+#include <nlohmann/json.hpp>
+
+namespace rheovane::jsonrpc {
+
+using json = nlohmann::json;
+
+namespace code {
+constexpr int parse_error = -32700;
+constexpr int invalid_request = -32600;
+constexpr int method_not_found = -32601;
+constexpr int invalid_params = -32602;
+constexpr int internal_error = -32603;
+// Application errors, -32000..-32099.
+constexpr int busy = -32000;          // e.g. a sweep is already running
+constexpr int not_found = -32001;     // e.g. unknown run id
+constexpr int hardware = -32002;      // an instrument failed; the rig was made safe
+constexpr int not_running = -32003;   // e.g. abort with no sweep running
+}  // namespace code
+
+// Thrown by handlers; the dispatcher turns it into an error response.
+class RpcError : public std::runtime_error {
+ public:
+  RpcError(int code, std::string message, json data = nullptr)
+      : std::runtime_error(message), code_(code), data_(std::move(data)) {}
+  [[nodiscard]] int code() const { return code_; }
+  [[nodiscard]] const json& data() const { return data_; }
+
+ private:
+  int code_;
+  json data_;
+};
+
+// Who is calling: recorded in run metadata ("who asked over which connection").
+struct CallContext {
+  std::string transport = "in-process";  // "http", "websocket", "in-process"
+  std::string peer;                      // "127.0.0.1:53012"
+};
+
+// An OpenRPC description of one method, for rpc.discover.
+struct MethodDoc {
+  std::string summary;
+  json params = json::array();  // OpenRPC ContentDescriptor objects
+  json result = json::object();
+};
+
+using Handler = std::function<json(const json& params, const CallContext& ctx)>;
+
+class Dispatcher {
+ public:
+  Dispatcher(std::string service_title, std::string service_version);
+
+  void add(const std::string& method, Handler handler, MethodDoc doc = {});
+
+  // One request, notification or batch. Returns the response text, or nullopt when the spec
+  // says no reply is sent (a notification, or a batch of notifications only).
+  std::optional<std::string> handle(std::string_view request_text, const CallContext& ctx = {}) const;
+  std::optional<json> handle_json(const json& request, const CallContext& ctx = {}) const;
+
+  // The OpenRPC document served by rpc.discover (registered by the constructor).
+  [[nodiscard]] json openrpc_document() const;
+
+ private:
+  struct Entry {
+    Handler handler;
+    MethodDoc doc;
+  };
+  std::optional<json> handle_one(const json& request, const CallContext& ctx) const;
+
+  std::string title_;
+  std::string version_;
+  std::map<std::string, Entry> methods_;
+};
+
+// Builders for messages the server pushes and clients send.
+json make_notification(const std::string& method, json params);
+json make_request(const std::string& method, json params, json id);
+
+// Parameter helpers: throw RpcError(invalid_params) with a message that names the parameter,
+// what was wrong and the allowed range.
+double require_number(const json& params, const std::string& name, double min, double max);
+double optional_number(const json& params, const std::string& name, double fallback, double min, double max);
+std::string require_string(const json& params, const std::string& name);
+std::string optional_string(const json& params, const std::string& name, std::string fallback);
+
+}  // namespace rheovane::jsonrpc

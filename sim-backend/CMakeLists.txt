@@ -1,0 +1,17 @@
+# The emulated rig: scenes, the surrogate model, the DEM engine, and the virtual instruments.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/dem/CMakeLists.txt)
+  add_subdirectory(dem)
+endif()
+file(GLOB RHEOVANE_SIM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+rheovane_add_layer(sim SOURCES ${RHEOVANE_SIM_SOURCES}
+  DEPS rheovane::hal rheovane::analysis tomlplusplus::tomlplusplus)
+if(TARGET rheovane_dem)
+  target_link_libraries(rheovane_sim PUBLIC rheovane::dem)
+  target_compile_definitions(rheovane_sim PRIVATE RHEOVANE_HAVE_DEM=1)
+endif()
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/instruments/CMakeLists.txt)
+  add_subdirectory(instruments)
+endif()
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tools/CMakeLists.txt)
+  add_subdirectory(tools)
+endif()

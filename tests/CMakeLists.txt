@@ -1,0 +1,21 @@
+# One folder per area; each adds its own tests with a label: unit, e2e, physics, slow.
+include(GoogleTest)
+function(rheovane_add_test name)
+  cmake_parse_arguments(ARG "" "LABEL;TIMEOUT" "SOURCES;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE rheovane::settings GTest::gtest_main GTest::gmock ${ARG_DEPS})
+  target_compile_definitions(${name} PRIVATE
+    RHEOVANE_SOURCE_DIR="${PROJECT_SOURCE_DIR}" RHEOVANE_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 300)
+  endif()
+  gtest_discover_tests(${name} PROPERTIES LABELS "${ARG_LABEL}" TIMEOUT ${ARG_TIMEOUT}
+                       DISCOVERY_TIMEOUT 60)
+endfunction()
+
+file(GLOB RHEOVANE_TEST_AREAS LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/*)
+foreach(area ${RHEOVANE_TEST_AREAS})
+  if(IS_DIRECTORY ${area} AND EXISTS ${area}/CMakeLists.txt)
+    add_subdirectory(${area})
+  endif()
+endforeach()
