@@ -20,6 +20,11 @@ endif()
 # Helper: declare a layer library with public headers under include/.
 function(rheovane_add_layer name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;PRIVATE_DEPS" ${ARGN})
+  if(NOT ARG_SOURCES)
+    # A layer whose sources are still to come keeps the build configurable.
+    set(ARG_SOURCES ${CMAKE_CURRENT_BINARY_DIR}/rheovane_${name}_empty.cpp)
+    file(WRITE ${ARG_SOURCES} "// layer ${name} has no sources yet\n")
+  endif()
   add_library(rheovane_${name} ${ARG_SOURCES})
   add_library(rheovane::${name} ALIAS rheovane_${name})
   target_include_directories(rheovane_${name} PUBLIC

@@ -1,0 +1,2 @@
+#include <cstdio>
+int main() { std::puts("rheovaned: under construction"); return 1; }
