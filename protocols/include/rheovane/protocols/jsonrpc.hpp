@@ -92,4 +92,18 @@ double optional_number(const json& params, const std::string& name, double fallb
 std::string require_string(const json& params, const std::string& name);
 std::string optional_string(const json& params, const std::string& name, std::string fallback);
 
+// Whole numbers (counts, repeats): a JSON number with no fractional part, within [min, max].
+long long require_integer(const json& params, const std::string& name, long long min, long long max);
+long long optional_integer(const json& params, const std::string& name, long long fallback, long long min,
+                           long long max);
+bool optional_bool(const json& params, const std::string& name, bool fallback);
+
+// The unit the parameter helpers print after a range, taken from the name's suffix
+// ("amplitude_mm" -> "mm", "frequency_hz" -> "Hz"); empty when the suffix names no unit.
+std::string unit_from_parameter_name(std::string_view name);
+
+// A complete error response, for transports that must answer without a dispatcher
+// (e.g. an oversize WebSocket message). id null when the request's id is unknown.
+json make_error_response(int code, const std::string& message, json id = nullptr, json data = nullptr);
+
 }  // namespace rheovane::jsonrpc
