@@ -1,6 +1,8 @@
 #pragma once
 // Spectral peaks at multiples of the drive frequency f and at the f/2 subharmonics that mark
 // period doubling in the fluidized regime (seed, Fig. 3).
+#include <cstddef>
+#include <span>
 #include <vector>
 
 #include "rheovane/analysis/welch.hpp"
@@ -20,6 +22,22 @@ struct PeakReport {
   double period_doubling_index = 0.0;   // sum subharmonic power / sum harmonic power
 };
 
+// Lines at k f (k = 1..max_harmonic) and at (k - 1/2) f, i.e. f/2, 3f/2, ... (the "(k + 1/2) f"
+// of the seed with k from 0), each kept only when at or below the spectrum's last frequency.
+// power = sum of the density over the 2h+1 bins around the line times the bin width (units^2
+// for a density spectrum); noise_floor = median density of the bins h+1 .. halo away from the
+// line and from the other lines, times the same 2h+1 bins' width, so significance ~ 1 for noise
+// (a little above, as the median of a chi-square sits below its mean).
 PeakReport find_drive_peaks(const Spectrum& s, double drive_hz, int max_harmonic = 4);
+
+struct PeakOptions {
+  std::size_t half_width_bins = 2;   // h: Hann's main lobe is +-2 bins
+  std::size_t noise_halo_bins = 25;  // neighbourhood for the noise median
+};
+PeakReport find_drive_peaks(const Spectrum& s, double drive_hz, int max_harmonic, const PeakOptions& options);
+
+// One line's power and significance; exclude_hz: other lines kept out of the noise median.
+PeakPower measure_line(const Spectrum& s, double line_hz, const PeakOptions& options = {},
+                       std::span<const double> exclude_hz = {});
 
 }  // namespace rheovane::analysis

@@ -1,6 +1,7 @@
 #pragma once
 // The sweep's transitions from omega(f): fluidization onset f1, the maximum, and the
 // viscosity-recovery frequency f2 where omega falls to a fraction of omega_max.
+#include <cstddef>
 #include <optional>
 #include <span>
 #include <string>
@@ -28,9 +29,24 @@ struct Transitions {
   std::optional<double> f_max_hz;
   std::optional<double> f2_hz, f2_err_hz;
   std::string note;  // why something is missing
+  // Added detail:
+  std::optional<double> f_max_err_hz;  // half the spacing to the neighbouring frequencies
+  double onset_omega = 0.0;            // onset_fraction * omega_max (the f1 threshold)
+  double recovery_omega = 0.0;         // recovery_fraction * omega_max (the f2 threshold)
+  std::size_t frequencies = 0;         // distinct frequencies after merging repeats
+  std::size_t bootstrap_resamples = 0; // 0: no repeats and no errors, bracket error only
 };
 
-// Points need not be sorted; they are sorted by frequency (repeats at one f are averaged).
+// Points need not be sorted; they are sorted by frequency (repeats at one f are averaged; the
+// error of a merged point is max(standard error of the repeats, combined stated errors)).
+// omega_max must be > 0 and > min_significance x its error, otherwise moving = false.
+// f1: the upward crossing of onset_fraction * omega_max that leads to the maximum (between the
+// last point below the threshold before f_max and the next one), linearly interpolated; on a
+// clean curve this is the first upward crossing, while an isolated noisy point at low f cannot
+// fake an early onset. Absent when omega is above the threshold from the first frequency on.
+// f2: first downward crossing of recovery_fraction * omega_max after f_max, interpolated;
+// absent when the curve never drops. Errors: half the bracket spacing, combined in quadrature
+// with the spread of a bootstrap over repeats (or, without repeats, over the stated errors).
 Transitions detect_transitions(std::span<const SweepPoint> points, const TransitionOptions& options = {});
 
 // 2 pi f1 = sqrt(g / A) (Capozza et al.; seed Eq. 2).
@@ -40,6 +56,8 @@ double capozza_f2_hz(double amplitude_m, double g = 9.81);
 
 enum class Regime { frictional, fluidized, recovered };
 std::string to_string(Regime r);
+// frictional: no motion in the sweep, below f1 (or f1 unknown), or stalled (omega below the
+// onset threshold) before f2; recovered: at or above f2; fluidized otherwise.
 Regime classify_point(double frequency_hz, double omega, const Transitions& t);
 
 }  // namespace rheovane::analysis

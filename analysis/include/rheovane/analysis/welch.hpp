@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include "rheovane/analysis/series.hpp"
+
 namespace rheovane::analysis {
 
 enum class Window { hann, hamming, blackman, boxcar };
@@ -31,6 +33,17 @@ struct Spectrum {
 // Throws std::invalid_argument (naming the bad option) for fs <= 0, nperseg == 0,
 // noverlap >= nperseg. Input shorter than nperseg uses nperseg = size, as scipy does.
 Spectrum welch(std::span<const double> x, const WelchOptions& options);
+
+// Welch over a Series: samples are taken as uniformly spaced at options.fs; a segment that holds
+// a flagged or non-finite sample is skipped (not interpolated), so gaps never leak into the
+// estimate. With all samples valid this equals welch(series.v, options).
+Spectrum welch(const Series& x, const WelchOptions& options);
+
+// The window scipy.signal.get_window(name, n) gives (periodic, "fftbins=True").
+std::vector<double> make_window(Window w, std::size_t n);
+std::string to_string(Window w);
+std::string to_string(Detrend d);
+std::string to_string(Scaling s);
 
 Window parse_window(const std::string& name);      // "hann", "hamming", "blackman", "boxcar"
 Detrend parse_detrend(const std::string& name);    // "none"/"false", "constant", "linear"

@@ -1,0 +1,227 @@
+#include "rheovane/analysis/transitions.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <random>
+#include <sstream>
+#include <stdexcept>
+
+namespace rheovane::analysis {
+
+namespace {
+
+struct Group {
+  double f = 0.0;
+  std::vector<double> w;    // repeats
+  std::vector<double> err;  // their stated errors
+};
+
+struct Curve {
+  std::vector<double> f, w, err;
+};
+
+double mean(const std::vector<double>& v) {
+  double s = 0.0;
+  for (double x : v) s += x;
+  return s / static_cast<double>(v.size());
+}
+
+Curve merge(const std::vector<Group>& groups) {
+  Curve c;
+  for (const auto& g : groups) {
+    const double m = mean(g.w);
+    double e2 = 0.0;
+    for (double e : g.err) e2 += e * e;
+    double err = std::sqrt(e2) / static_cast<double>(g.w.size());
+    if (g.w.size() >= 2) {
+      double ss = 0.0;
+      for (double x : g.w) ss += (x - m) * (x - m);
+      const double sem = std::sqrt(ss / static_cast<double>(g.w.size() - 1) / static_cast<double>(g.w.size()));
+      err = std::max(err, sem);
+    }
+    c.f.push_back(g.f);
+    c.w.push_back(m);
+    c.err.push_back(err);
+  }
+  return c;
+}
+
+double interp(double fa, double wa, double fb, double wb, double level) {
+  if (wb == wa) return 0.5 * (fa + fb);
+  return fa + (level - wa) / (wb - wa) * (fb - fa);
+}
+
+struct Core {
+  bool moving = false;
+  std::size_t imax = 0;
+  double wmax = 0.0, wmax_err = 0.0;
+  std::optional<double> f1, f1_half, f2, f2_half;
+  std::string note;
+};
+
+Core detect_core(const Curve& c, const TransitionOptions& o, bool check_significance) {
+  Core r;
+  const std::size_t n = c.f.size();
+  if (n == 0) {
+    r.note = "no points";
+    return r;
+  }
+  r.imax = static_cast<std::size_t>(std::max_element(c.w.begin(), c.w.end()) - c.w.begin());
+  r.wmax = c.w[r.imax];
+  r.wmax_err = c.err[r.imax];
+  if (check_significance) {
+    std::ostringstream os;
+    if (!(r.wmax > 0.0)) {
+      os << "omega_max = " << r.wmax << " is not positive: no motion in the sweep";
+      r.note = os.str();
+      return r;
+    }
+    if (r.wmax_err > 0.0 && !(r.wmax > o.min_significance * r.wmax_err)) {
+      os << "omega_max = " << r.wmax << " +- " << r.wmax_err << " is below " << o.min_significance
+         << " errors: no significant motion, no transition reported";
+      r.note = os.str();
+      return r;
+    }
+  }
+  r.moving = true;
+  const double thr1 = o.onset_fraction * r.wmax;
+  // Last point before the maximum that is below the onset threshold.
+  std::optional<std::size_t> below;
+  for (std::size_t i = 0; i < r.imax; ++i)
+    if (c.w[i] < thr1) below = i;
+  if (below) {
+    const std::size_t j = *below;
+    r.f1 = interp(c.f[j], c.w[j], c.f[j + 1], c.w[j + 1], thr1);
+    r.f1_half = 0.5 * (c.f[j + 1] - c.f[j]);
+  } else {
+    r.note = "omega is above the onset threshold from the lowest frequency on: f1 is below the sweep";
+  }
+  const double thr2 = o.recovery_fraction * r.wmax;
+  for (std::size_t i = r.imax + 1; i < n; ++i) {
+    if (c.w[i] < thr2) {
+      r.f2 = interp(c.f[i - 1], c.w[i - 1], c.f[i], c.w[i], thr2);
+      r.f2_half = 0.5 * (c.f[i] - c.f[i - 1]);
+      break;
+    }
+  }
+  if (!r.f2) {
+    std::ostringstream os;
+    if (!r.note.empty()) os << r.note << "; ";
+    os << "omega never falls below " << o.recovery_fraction << " omega_max after f_max: no f2 in the sweep";
+    r.note = os.str();
+  }
+  return r;
+}
+
+double stddev(const std::vector<double>& v) {
+  if (v.size() < 2) return 0.0;
+  const double m = mean(v);
+  double ss = 0.0;
+  for (double x : v) ss += (x - m) * (x - m);
+  return std::sqrt(ss / static_cast<double>(v.size() - 1));
+}
+
+}  // namespace
+
+Transitions detect_transitions(std::span<const SweepPoint> points, const TransitionOptions& options) {
+  std::vector<SweepPoint> pts;
+  for (const auto& p : points)
+    if (std::isfinite(p.frequency_hz) && std::isfinite(p.omega)) pts.push_back(p);
+  std::stable_sort(pts.begin(), pts.end(),
+                   [](const SweepPoint& a, const SweepPoint& b) { return a.frequency_hz < b.frequency_hz; });
+  std::vector<Group> groups;
+  for (const auto& p : pts) {
+    const double tol = 1e-9 * std::max(1.0, std::fabs(p.frequency_hz));
+    if (groups.empty() || std::fabs(p.frequency_hz - groups.back().f) > tol) groups.push_back(Group{p.frequency_hz, {}, {}});
+    groups.back().w.push_back(p.omega);
+    groups.back().err.push_back(std::isfinite(p.omega_err) ? std::fabs(p.omega_err) : 0.0);
+  }
+  const Curve curve = merge(groups);
+  const Core core = detect_core(curve, options, true);
+
+  Transitions t;
+  t.frequencies = curve.f.size();
+  t.omega_max = core.wmax;
+  t.omega_max_err = core.wmax_err;
+  t.note = core.note;
+  t.moving = core.moving;
+  if (!core.moving) return t;
+  t.onset_omega = options.onset_fraction * core.wmax;
+  t.recovery_omega = options.recovery_fraction * core.wmax;
+  t.f_max_hz = curve.f[core.imax];
+  {
+    const std::size_t i = core.imax, n = curve.f.size();
+    double lo = i > 0 ? curve.f[i] - curve.f[i - 1] : 0.0;
+    double hi = i + 1 < n ? curve.f[i + 1] - curve.f[i] : 0.0;
+    t.f_max_err_hz = 0.5 * std::max(lo, hi);
+  }
+
+  // Bootstrap: over repeats where there are any, otherwise over the stated errors.
+  bool repeats = false, errors = false;
+  for (const auto& g : groups) repeats = repeats || g.w.size() >= 2;
+  for (double e : curve.err) errors = errors || e > 0.0;
+  std::vector<double> f1s, f2s;
+  if (repeats || errors) {
+    constexpr std::size_t kResamples = 400;
+    std::mt19937_64 rng(0x5eedf1f2ULL);
+    std::normal_distribution<double> gauss(0.0, 1.0);
+    t.bootstrap_resamples = kResamples;
+    Curve b = curve;
+    for (std::size_t r = 0; r < kResamples; ++r) {
+      for (std::size_t gi = 0; gi < groups.size(); ++gi) {
+        const auto& g = groups[gi];
+        if (repeats) {
+          if (g.w.size() < 2) continue;
+          std::uniform_int_distribution<std::size_t> pick(0, g.w.size() - 1);
+          double s = 0.0;
+          for (std::size_t k = 0; k < g.w.size(); ++k) s += g.w[pick(rng)];
+          b.w[gi] = s / static_cast<double>(g.w.size());
+        } else {
+          b.w[gi] = curve.w[gi] + curve.err[gi] * gauss(rng);
+        }
+      }
+      const Core bc = detect_core(b, options, false);
+      if (bc.f1) f1s.push_back(*bc.f1);
+      if (bc.f2) f2s.push_back(*bc.f2);
+    }
+  }
+  if (core.f1) {
+    t.f1_hz = core.f1;
+    t.f1_err_hz = std::hypot(*core.f1_half, stddev(f1s));
+  }
+  if (core.f2) {
+    t.f2_hz = core.f2;
+    t.f2_err_hz = std::hypot(*core.f2_half, stddev(f2s));
+  }
+  return t;
+}
+
+double theory_f1_hz(double amplitude_m, double g) {
+  if (!(amplitude_m > 0.0) || !(g > 0.0)) throw std::invalid_argument("theory_f1_hz: amplitude and g must be > 0");
+  return std::sqrt(g / amplitude_m) / (2.0 * std::numbers::pi);
+}
+
+double capozza_f2_hz(double amplitude_m, double g) {
+  return std::sqrt(2.0 * std::numbers::pi) * theory_f1_hz(amplitude_m, g);
+}
+
+std::string to_string(Regime r) {
+  switch (r) {
+    case Regime::frictional: return "frictional";
+    case Regime::fluidized: return "fluidized";
+    case Regime::recovered: return "recovered";
+  }
+  return "?";
+}
+
+Regime classify_point(double frequency_hz, double omega, const Transitions& t) {
+  if (!t.moving || !t.f1_hz) return Regime::frictional;
+  if (frequency_hz < *t.f1_hz) return Regime::frictional;
+  if (t.f2_hz && frequency_hz >= *t.f2_hz) return Regime::recovered;
+  const double stall = t.onset_omega > 0.0 ? t.onset_omega : 0.0;
+  if (!(std::fabs(omega) > stall)) return Regime::frictional;  // stalled
+  return Regime::fluidized;
+}
+
+}  // namespace rheovane::analysis

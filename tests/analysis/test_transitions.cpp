@@ -1,0 +1,149 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include "rheovane/analysis/transitions.hpp"
+
+using namespace rheovane::analysis;
+
+namespace {
+
+// The e2e surrogate: omega rises from 0 at f1 like wmax (1 - exp(-(f/f1 - 1)/0.15)).
+double surrogate(double f, double f1, double wmax) {
+  return f <= f1 ? 0.0 : wmax * (1.0 - std::exp(-(f / f1 - 1.0) / 0.15));
+}
+
+// Seed-like curve: rise at f1, fall to low omega past f2 (here 2.5 f1).
+double rise_fall(double f, double f1, double wmax) {
+  const double fall = 1.0 / (1.0 + std::exp((f / f1 - 2.5) / 0.12));
+  return surrogate(f, f1, wmax) * fall;
+}
+
+}  // namespace
+
+TEST(Transitions, TheoryLines) {
+  const double A = 1e-3;
+  EXPECT_NEAR(theory_f1_hz(A), std::sqrt(9.81 / A) / (2 * std::numbers::pi), 1e-12);
+  EXPECT_NEAR(2 * std::numbers::pi * theory_f1_hz(A, 9.8), std::sqrt(9.8 / A), 1e-9);
+  EXPECT_NEAR(capozza_f2_hz(A) / theory_f1_hz(A), std::sqrt(2 * std::numbers::pi), 1e-12);
+  EXPECT_THROW(theory_f1_hz(0.0), std::invalid_argument);
+}
+
+TEST(Transitions, SurrogateOnsetWithinFivePercent) {
+  const double A = 0.5e-3, f1 = theory_f1_hz(A);
+  std::vector<SweepPoint> pts;
+  for (int i = 0; i <= 40; ++i) {
+    const double f = 0.5 * f1 + i * (1.5 * f1 / 40);
+    pts.push_back({f, surrogate(f, f1, 2.0), 0.02});
+  }
+  const auto t = detect_transitions(pts);
+  ASSERT_TRUE(t.moving) << t.note;
+  ASSERT_TRUE(t.f1_hz);
+  EXPECT_NEAR(*t.f1_hz / f1, 1.0, 0.05);
+  ASSERT_TRUE(t.f1_err_hz);
+  EXPECT_GT(*t.f1_err_hz, 0.0);
+  EXPECT_FALSE(t.f2_hz);  // monotone: f1 but no f2
+  EXPECT_FALSE(t.note.empty());
+  EXPECT_NEAR(t.omega_max, surrogate(2.0 * f1, f1, 2.0), 1e-12);
+}
+
+TEST(Transitions, RiseAndFallGivesF2) {
+  const double f1 = 20.0;
+  std::vector<SweepPoint> pts;
+  for (int i = 0; i < 80; ++i) {
+    const double f = 10.0 + i * 0.75;
+    pts.push_back({f, rise_fall(f, f1, 5.0), 0.05});
+  }
+  TransitionOptions o;
+  const auto t = detect_transitions(pts, o);
+  ASSERT_TRUE(t.f1_hz && t.f2_hz && t.f_max_hz) << t.note;
+  EXPECT_NEAR(*t.f1_hz, f1, 1.0);
+  EXPECT_GT(*t.f2_hz, *t.f_max_hz);
+  // f2 is where the curve falls to half its maximum: check on a fine grid.
+  const double half = 0.5 * t.omega_max;
+  EXPECT_NEAR(rise_fall(*t.f2_hz, f1, 5.0), half, 0.1 * half);
+  o.recovery_fraction = 0.25;
+  const auto t25 = detect_transitions(pts, o);
+  ASSERT_TRUE(t25.f2_hz);
+  EXPECT_GT(*t25.f2_hz, *t.f2_hz);
+  EXPECT_EQ(classify_point(0.5 * f1, 0.0, t), Regime::frictional);
+  EXPECT_EQ(classify_point(0.5 * (*t.f1_hz + *t.f2_hz), 4.0, t), Regime::fluidized);
+  EXPECT_EQ(classify_point(0.5 * (*t.f1_hz + *t.f2_hz), 0.0, t), Regime::frictional);  // stalled
+  EXPECT_EQ(classify_point(*t.f2_hz + 1.0, 0.5, t), Regime::recovered);
+  EXPECT_EQ(to_string(Regime::fluidized), "fluidized");
+  EXPECT_EQ(to_string(Regime::frictional), "frictional");
+  EXPECT_EQ(to_string(Regime::recovered), "recovered");
+}
+
+TEST(Transitions, FlatCurveIsNoTransition) {
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> g(0.0, 0.01);
+  std::vector<SweepPoint> pts;
+  for (int i = 0; i < 30; ++i) pts.push_back({10.0 + i, g(rng), 0.01});
+  const auto t = detect_transitions(pts);
+  EXPECT_FALSE(t.moving);
+  EXPECT_FALSE(t.f1_hz);
+  EXPECT_FALSE(t.f2_hz);
+  EXPECT_FALSE(t.note.empty());
+  EXPECT_EQ(classify_point(20.0, 0.0, t), Regime::frictional);
+  // Exactly zero everywhere, no errors.
+  std::vector<SweepPoint> zero;
+  for (int i = 0; i < 10; ++i) zero.push_back({1.0 + i, 0.0, 0.0});
+  EXPECT_FALSE(detect_transitions(zero).moving);
+  EXPECT_FALSE(detect_transitions(std::vector<SweepPoint>{}).moving);
+}
+
+TEST(Transitions, FlatButMovingHasNoMadeUpF1) {
+  std::vector<SweepPoint> pts;
+  for (int i = 0; i < 20; ++i) pts.push_back({10.0 + i, 3.0 + 0.01 * (i % 2), 0.01});
+  const auto t = detect_transitions(pts);
+  EXPECT_TRUE(t.moving);
+  EXPECT_FALSE(t.f1_hz);
+  EXPECT_FALSE(t.f2_hz);
+  EXPECT_NE(t.note.find("f1"), std::string::npos);
+}
+
+TEST(Transitions, IsolatedLowFrequencySpikeDoesNotFakeOnset) {
+  const double f1 = 30.0;
+  std::vector<SweepPoint> pts;
+  for (int i = 0; i < 50; ++i) {
+    const double f = 10.0 + i;
+    pts.push_back({f, surrogate(f, f1, 1.0), 0.01});
+  }
+  pts[3].omega = 0.2;  // a single glitch at 13 Hz
+  const auto t = detect_transitions(pts);
+  ASSERT_TRUE(t.f1_hz);
+  EXPECT_NEAR(*t.f1_hz, f1, 1.5);
+}
+
+TEST(Transitions, RepeatsAreMergedAndBootstrapped) {
+  const double f1 = 25.0;
+  std::mt19937_64 rng(9);
+  std::normal_distribution<double> g(0.0, 0.05);
+  std::vector<SweepPoint> pts;
+  for (int rep = 0; rep < 4; ++rep)
+    for (int i = 0; i < 30; ++i) {
+      const double f = 15.0 + i * 1.0;
+      pts.push_back({f, surrogate(f, f1, 1.0) + g(rng), 0.0});
+    }
+  std::shuffle(pts.begin(), pts.end(), rng);  // unsorted input
+  const auto t = detect_transitions(pts);
+  ASSERT_TRUE(t.moving) << t.note;
+  EXPECT_EQ(t.frequencies, 30u);
+  EXPECT_GT(t.bootstrap_resamples, 0u);
+  ASSERT_TRUE(t.f1_hz && t.f1_err_hz);
+  EXPECT_NEAR(*t.f1_hz, f1, 2.0);
+  EXPECT_GE(*t.f1_err_hz, 0.5);  // at least half the 1 Hz bracket
+  EXPECT_LT(*t.f1_err_hz, 3.0);
+  EXPECT_GT(t.omega_max_err, 0.0);
+}
+
+TEST(Transitions, InsignificantMaximumIsNotMotion) {
+  std::vector<SweepPoint> pts;
+  for (int i = 0; i < 10; ++i) pts.push_back({1.0 + i, i == 5 ? 0.02 : 0.0, 0.01});
+  const auto t = detect_transitions(pts);
+  EXPECT_FALSE(t.moving);
+  EXPECT_NE(t.note.find("significant"), std::string::npos);
+}
