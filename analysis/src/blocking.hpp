@@ -5,7 +5,13 @@
 #include <cstddef>
 #include <vector>
 
+#include "rheovane/analysis/omega.hpp"
+
 namespace rheovane::analysis::detail {
+
+// The batch estimator on valid samples already in time order and unwrapped.
+OmegaEstimate estimate_from_clean(const std::vector<double>& t, const std::vector<double>& y,
+                                  const OmegaOptions& options);
 
 struct BlockLevel {
   std::size_t block_size = 1;  // samples per block, 2^k

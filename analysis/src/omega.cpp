@@ -69,8 +69,17 @@ Clean clean_series(const Series& s, const OmegaOptions& o) {
 }  // namespace
 
 OmegaEstimate estimate_omega(const Series& theta, const OmegaOptions& options) {
-  OmegaEstimate e;
   const Clean c = clean_series(theta, options);
+  return detail::estimate_from_clean(c.t, c.y, options);
+}
+
+OmegaEstimate detail::estimate_from_clean(const std::vector<double>& t, const std::vector<double>& y,
+                                          const OmegaOptions& options) {
+  OmegaEstimate e;
+  struct {
+    const std::vector<double>& t;
+    const std::vector<double>& y;
+  } c{t, y};
   const std::size_t n = c.t.size();
   e.samples_used = n;
   if (n == 0) return e;
