@@ -1,0 +1,68 @@
+#pragma once
+// The vane motor's dc supply as a hal::MotorSupply. The command set is table-driven: a
+// dialect is a row of command templates ({ch} = channel, {v} = value), so Keysight E36xx or
+// Aim-TTi supplies are added by data, not code. OVP/OCP are armed at init.
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "rheovane/drivers/scpi_session.hpp"
+#include "rheovane/hal/instruments.hpp"
+
+namespace rheovane::drivers {
+
+struct SupplyDialect {
+  std::string name;        // "rigol-dp832"
+  std::string idn_model;   // substring of the *IDN? model field; empty: any
+  std::string set_voltage, set_current;
+  std::string set_ovp, enable_ovp, set_ocp, enable_ocp;  // empty: not supported by the model
+  std::string output_on, output_off, output_query;
+  std::string measure_voltage, measure_current;
+  std::string voltage_unit, current_unit;  // suffix on measurement replies ("V", "A") or empty
+  bool has_error_queue = true;
+  bool clear_status = true;  // *CLS at init
+};
+const std::vector<SupplyDialect>& supply_dialects();
+const SupplyDialect& supply_dialect(const std::string& name);  // throws, listing known names
+// Fills {ch} and {v}.
+std::string expand_template(const std::string& tmpl, int channel, const std::string& value = {});
+
+struct DcSupplyConfig {
+  std::string name = "motor supply (Rigol DP832)";
+  std::string dialect = "rigol-dp832";
+  int channel = 1;
+  double max_voltage_v = 6.0;  // software limit; setpoints above are refused
+  double ovp_v = 3.5;
+  double ocp_a = 1.0;
+  ScpiTiming timing;
+};
+
+class DcSupply final : public hal::MotorSupply {
+ public:
+  DcSupply(DcSupplyConfig config, std::unique_ptr<ScpiLink> link);
+
+  [[nodiscard]] std::string name() const override { return config_.name; }
+  [[nodiscard]] std::string endpoint() const override { return session_.endpoint(); }
+  hal::Outcome init() override;
+  hal::Outcome safe_off() override;
+  hal::Status set_voltage(double volts) override;
+  hal::Status set_current_limit(double amps) override;
+  hal::Status set_output(bool on) override;
+  hal::Status measure(hal::MotorReadback& out) override;
+
+  [[nodiscard]] const std::string& last_error() const { return last_error_; }
+  ScpiSession& session() { return session_; }
+
+ private:
+  hal::Status run(const std::string& tmpl, const std::string& value = {});
+  hal::Status remember(hal::Status s);
+  hal::Status refuse(hal::Status s, const std::string& what);
+  hal::Status query_state(bool& on);
+
+  DcSupplyConfig config_;
+  const SupplyDialect& dialect_;
+  ScpiSession session_;
+  std::string last_error_;
+};
+
+}  // namespace rheovane::drivers

@@ -1,0 +1,66 @@
+#pragma once
+// The shaker chain's signal generator (Keysight 33500B / 33220A dialect) as a hal::ShakerDrive.
+// Displacement amplitude A [m] is turned into generator Vpp through the per-frequency
+// calibration table; every setting is followed by an error-queue drain and the APPL? readback
+// is checked against the setpoint. OUTP:LOAD INF: the amplifier input is high impedance.
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "rheovane/drivers/calibration_table.hpp"
+#include "rheovane/drivers/scpi_session.hpp"
+#include "rheovane/hal/instruments.hpp"
+
+namespace rheovane::drivers {
+
+// How one model family spells the commands the driver uses (table-driven: a model is data).
+struct FunctionGeneratorDialect {
+  std::string name;           // "keysight-33500b"
+  std::string idn_model;      // substring of *IDN? model field, "33522B"/"33220A"...; empty: any
+  std::string source;         // ":SOUR1" or "" (single-channel models)
+  std::string output;         // ":OUTP1" or ":OUTP"
+  double max_vpp_hiz = 20.0;  // instrument limit into a high-impedance load
+};
+const std::vector<FunctionGeneratorDialect>& function_generator_dialects();
+// Throws std::invalid_argument listing the known dialects.
+const FunctionGeneratorDialect& function_generator_dialect(const std::string& name);
+
+struct FunctionGeneratorConfig {
+  std::string name = "shaker generator (Keysight 33500B)";
+  std::string dialect = "keysight-33500b";
+  CalibrationTable calibration;
+  double max_vpp = 10.0;                 // software limit, below the amplifier's input rating
+  double readback_rel_tolerance = 1e-6;  // APPL? must equal the setpoint to this fraction
+  ScpiTiming timing;
+};
+
+class FunctionGenerator final : public hal::ShakerDrive {
+ public:
+  FunctionGenerator(FunctionGeneratorConfig config, std::unique_ptr<ScpiLink> link);
+
+  [[nodiscard]] std::string name() const override { return config_.name; }
+  [[nodiscard]] std::string endpoint() const override { return session_.endpoint(); }
+  hal::Outcome init() override;
+  hal::Outcome safe_off() override;
+  hal::Status set_sine(double frequency_hz, double amplitude_m) override;
+  hal::Status off() override;
+  hal::Status readback(hal::ShakerReadback& out) override;
+
+  [[nodiscard]] const std::string& last_error() const { return last_error_; }
+  [[nodiscard]] const protocols::scpi::Identity& identity() const { return identity_; }
+  ScpiSession& session() { return session_; }
+
+ private:
+  hal::Status configure_output();
+  hal::Status remember(hal::Status s);
+  hal::Status refuse(hal::Status s, const std::string& what);
+
+  FunctionGeneratorConfig config_;
+  const FunctionGeneratorDialect& dialect_;
+  ScpiSession session_;
+  protocols::scpi::Identity identity_;
+  std::string last_error_;
+  bool output_on_ = false;
+};
+
+}  // namespace rheovane::drivers

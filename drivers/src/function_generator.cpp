@@ -1,0 +1,163 @@
+#include "rheovane/drivers/function_generator.hpp"
+
+#include <cmath>
+#include <stdexcept>
+
+#include "rheovane/drivers/driver_error.hpp"
+
+namespace rheovane::drivers {
+
+namespace scpi = protocols::scpi;
+
+const std::vector<FunctionGeneratorDialect>& function_generator_dialects() {
+  static const std::vector<FunctionGeneratorDialect> table = {
+      {"keysight-33500b", "335", ":SOUR1", ":OUTP1", 20.0},
+      {"keysight-33220a", "33220A", "", ":OUTP", 20.0},
+  };
+  return table;
+}
+
+const FunctionGeneratorDialect& function_generator_dialect(const std::string& name) {
+  std::string known;
+  for (const auto& d : function_generator_dialects()) {
+    if (d.name == name) return d;
+    known += (known.empty() ? "" : ", ") + d.name;
+  }
+  throw std::invalid_argument("unknown function generator dialect '" + name + "' (known: " + known + ")");
+}
+
+FunctionGenerator::FunctionGenerator(FunctionGeneratorConfig config, std::unique_ptr<ScpiLink> link)
+    : config_(std::move(config)),
+      dialect_(function_generator_dialect(config_.dialect)),
+      session_(config_.name, std::move(link), config_.timing, true) {
+  if (config_.calibration.empty())
+    throw std::invalid_argument(config_.name + ": no shaker calibration table; add [[shaker.calibration]] rows");
+}
+
+hal::Status FunctionGenerator::remember(hal::Status s) {
+  if (s != hal::Status::ok) last_error_ = session_.last_error();
+  return s;
+}
+
+hal::Status FunctionGenerator::refuse(hal::Status s, const std::string& what) {
+  last_error_ = describe_failure(config_.name, session_.endpoint(), "", what);
+  return s;
+}
+
+hal::Status FunctionGenerator::configure_output() {
+  const std::string& src = dialect_.source;
+  for (const std::string& cmd : {dialect_.output + ":LOAD INF", src + ":FUNC SIN", src + ":VOLT:UNIT VPP",
+                                 src + ":VOLT:OFFS 0", dialect_.output + " OFF"}) {
+    if (hal::Status s = session_.command(cmd); s != hal::Status::ok) return remember(s);
+  }
+  output_on_ = false;
+  return hal::Status::ok;
+}
+
+hal::Outcome FunctionGenerator::init() {
+  std::string idn;
+  if (hal::Status s = remember(session_.query("*IDN?", idn)); s != hal::Status::ok)
+    return hal::Outcome::failure(s, last_error_);
+  auto id = scpi::parse_idn(idn);
+  if (!id) {
+    refuse(hal::Status::error, "*IDN? reply '" + idn + "' is not 'maker,model,serial,firmware'");
+    return hal::Outcome::failure(hal::Status::error, last_error_);
+  }
+  if (!dialect_.idn_model.empty() && id->model.find(dialect_.idn_model) == std::string::npos) {
+    refuse(hal::Status::error, "instrument is '" + id->manufacturer + " " + id->model + "', expected a model containing '" +
+                                   dialect_.idn_model + "' for dialect " + dialect_.name + "; fix the config");
+    return hal::Outcome::failure(hal::Status::error, last_error_);
+  }
+  identity_ = *id;
+  if (hal::Status s = session_.command("*CLS"); s != hal::Status::ok)
+    return hal::Outcome::failure(remember(s), last_error_);
+  if (hal::Status s = configure_output(); s != hal::Status::ok) return hal::Outcome::failure(s, last_error_);
+  return hal::Outcome::success();
+}
+
+hal::Status FunctionGenerator::set_sine(double frequency_hz, double amplitude_m) {
+  if (!std::isfinite(frequency_hz) || !std::isfinite(amplitude_m) || amplitude_m < 0.0)
+    return refuse(hal::Status::out_of_range, "setpoint f=" + std::to_string(frequency_hz) +
+                                                 " Hz, A=" + std::to_string(amplitude_m) + " m is not valid");
+  if (amplitude_m == 0.0) return off();
+  auto vpp = config_.calibration.vpp_for(frequency_hz, amplitude_m * 1e3);
+  if (!vpp)
+    return refuse(hal::Status::out_of_range,
+                  "no calibration at " + scpi::format_number(frequency_hz) + " Hz (table covers " +
+                      scpi::format_number(config_.calibration.min_hz()) + ".." +
+                      scpi::format_number(config_.calibration.max_hz()) + " Hz)");
+  double limit = std::min(config_.max_vpp, dialect_.max_vpp_hiz);
+  if (*vpp > limit)
+    return refuse(hal::Status::out_of_range, "A=" + scpi::format_number(amplitude_m * 1e3) + " mm at " +
+                                                 scpi::format_number(frequency_hz) + " Hz needs " +
+                                                 scpi::format_number(*vpp) + " Vpp, above the limit " +
+                                                 scpi::format_number(limit) + " Vpp");
+  const std::string& src = dialect_.source;
+  if (hal::Status s = session_.command(src + ":FREQ " + scpi::format_number(frequency_hz)); s != hal::Status::ok)
+    return remember(s);
+  if (hal::Status s = session_.command(src + ":VOLT " + scpi::format_number(*vpp)); s != hal::Status::ok)
+    return remember(s);
+  if (!output_on_) {
+    if (hal::Status s = session_.command(dialect_.output + " ON"); s != hal::Status::ok) return remember(s);
+    output_on_ = true;
+  }
+  std::string reply;
+  if (hal::Status s = session_.query(src + ":APPL?", reply); s != hal::Status::ok) return remember(s);
+  auto a = scpi::parse_apply(reply);
+  if (!a) return refuse(hal::Status::error, "APPL? reply '" + reply + "' is not 'FUNC f,ampl,offs'");
+  double tol = config_.readback_rel_tolerance;
+  auto close = [tol](double got, double want) { return std::fabs(got - want) <= tol * std::max(std::fabs(want), 1e-12); };
+  if (a->function != "SIN" || !close(a->frequency_hz, frequency_hz) || !close(a->amplitude, *vpp))
+    return refuse(hal::Status::error, "readback " + reply + " differs from the setpoint SIN " +
+                                          scpi::format_number(frequency_hz) + " Hz, " + scpi::format_number(*vpp) +
+                                          " Vpp; output left as is, call off()");
+  return hal::Status::ok;
+}
+
+hal::Status FunctionGenerator::off() {
+  hal::Status s = session_.command(dialect_.output + " OFF");
+  if (s == hal::Status::ok) output_on_ = false;
+  return remember(s);
+}
+
+hal::Status FunctionGenerator::readback(hal::ShakerReadback& out) {
+  std::string reply;
+  if (hal::Status s = session_.query(dialect_.source + ":APPL?", reply); s != hal::Status::ok) return remember(s);
+  auto a = scpi::parse_apply(reply);
+  if (!a) return refuse(hal::Status::error, "APPL? reply '" + reply + "' is not 'FUNC f,ampl,offs'");
+  std::string state;
+  if (hal::Status s = session_.query(dialect_.output + "?", state); s != hal::Status::ok) return remember(s);
+  auto on = scpi::parse_bool(state);
+  if (!on) return refuse(hal::Status::error, "OUTP? reply '" + state + "' is not 0/1");
+  out.frequency_hz = a->frequency_hz;
+  auto mm = config_.calibration.amplitude_mm(a->frequency_hz, a->amplitude);
+  out.amplitude_m = mm ? *mm * 1e-3 : std::nan("");
+  out.output_on = *on;
+  output_on_ = *on;
+  return hal::Status::ok;
+}
+
+hal::Outcome FunctionGenerator::safe_off() {
+  // Two tries: the first may spend itself on a dead link, the second runs on a fresh one.
+  std::string report;
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    hal::Status s = session_.command(dialect_.output + " OFF");
+    if (s == hal::Status::ok) {
+      std::string state;
+      if (session_.query(dialect_.output + "?", state) == hal::Status::ok && scpi::parse_bool(state) == false) {
+        output_on_ = false;
+        return hal::Outcome::success();
+      }
+      report = describe_failure(config_.name, session_.endpoint(), dialect_.output + "?", "output still reads on");
+    } else {
+      report = session_.last_error();
+    }
+    session_.disconnect();
+    session_.reset_backoff();
+  }
+  last_error_ = "safe_off could not confirm the shaker output is off: " + report +
+                "; switch the amplifier off by hand";
+  return hal::Outcome::failure(hal::Status::error, last_error_);
+}
+
+}  // namespace rheovane::drivers

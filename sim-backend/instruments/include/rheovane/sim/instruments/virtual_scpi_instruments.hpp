@@ -1,0 +1,82 @@
+#pragma once
+// Device models of the two SCPI instruments: a Keysight 33500B-class function generator
+// driving the emulated amplifier + shaker, and a Rigol DP832 supplying the vane motor. Their
+// setpoints are applied to the virtual rig through the RigHost.
+#include <mutex>
+#include <vector>
+
+#include "rheovane/sim/instruments/rig_host.hpp"
+#include "rheovane/sim/instruments/scpi_device.hpp"
+
+namespace rheovane::sim::instruments {
+
+// The emulated amplifier + shaker gain: plate amplitude per generator Vpp at a high-impedance
+// input, by frequency (linear interpolation, held constant beyond the ends).
+struct ShakerGainPoint {
+  double frequency_hz;
+  double mm_per_vpp;
+};
+double interpolate_gain(const std::vector<ShakerGainPoint>& table, double frequency_hz);
+
+class VirtualFunctionGenerator final : public ScpiDevice {
+ public:
+  VirtualFunctionGenerator(RigHost* rig, std::vector<ShakerGainPoint> gain,
+                           protocols::scpi::Identity id = {"Agilent Technologies", "33522B", "MY00000000",
+                                                           "4.00-1.19-2.00-58-00"});
+
+  struct State {
+    std::string function = "SIN";
+    double frequency_hz = 1000.0;
+    double amplitude = 0.1;  // in `unit`, as displayed for the load setting
+    std::string unit = "VPP";
+    double offset_v = 0.0;
+    double load_ohm = 50.0;  // 33500B power-on default; 9.9e37 means INF (high Z)
+    bool output = false;
+  };
+  State state() const;
+  // Voltage actually present at a high-impedance input (what the amplifier sees).
+  double open_circuit_vpp() const;
+
+ protected:
+  bool execute(const protocols::scpi::Command& c, std::string& reply) override;
+  void reset() override;
+
+ private:
+  void apply_to_rig();
+
+  RigHost* rig_;
+  std::vector<ShakerGainPoint> gain_;
+  mutable std::mutex mutex_;
+  State s_;
+};
+
+class VirtualDcSupply final : public ScpiDevice {
+ public:
+  explicit VirtualDcSupply(RigHost* rig, int motor_channel = 1,
+                           protocols::scpi::Identity id = {"RIGOL TECHNOLOGIES", "DP832", "DP8C000000000",
+                                                           "00.01.14"});
+  struct Channel {
+    double voltage_v = 0.0, current_a = 0.0;
+    double ovp_v = 33.0, ocp_a = 3.3;
+    bool ovp_on = false, ocp_on = false, output = false, tripped = false;
+    double max_v = 30.0, max_a = 3.0;
+  };
+  Channel channel(int n) const;
+
+ protected:
+  bool execute(const protocols::scpi::Command& c, std::string& reply) override;
+  void reset() override;
+
+ private:
+  int resolve_channel(int suffix, const protocols::scpi::Command& c, std::size_t param_index) const;
+  void apply_to_rig(int ch);
+  Channel& at(int ch);
+
+  RigHost* rig_;
+  int motor_channel_;
+  mutable std::mutex mutex_;
+  Channel ch_[3];
+  int selected_ = 1;
+};
+
+}  // namespace rheovane::sim::instruments

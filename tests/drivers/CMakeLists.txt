@@ -1,0 +1,9 @@
+# Drivers, codecs, transports and virtual instruments. Conformance suites run against the
+# virtual instruments, or against real ones when RHEOVANE_*_ADDRESS is set (docs/DRIVERS.md).
+set(RHEOVANE_DRIVER_TEST_DEPS rheovane::drivers rheovane::virtual_instruments rheovane::protocols)
+
+rheovane_add_test(protocols_scpi_test LABEL unit TIMEOUT 30 SOURCES scpi_codec_test.cpp DEPS rheovane::protocols)
+rheovane_add_test(drivers_scpi_conformance_test LABEL unit TIMEOUT 60
+  SOURCES scpi_conformance_test.cpp DEPS ${RHEOVANE_DRIVER_TEST_DEPS})
+rheovane_add_test(drivers_scpi_fault_test LABEL unit TIMEOUT 60
+  SOURCES scpi_fault_test.cpp DEPS ${RHEOVANE_DRIVER_TEST_DEPS})
