@@ -1,0 +1,59 @@
+#pragma once
+// Verlet neighbour list with a skin, built from a cell list, holding the tangential contact history
+// next to each pair slot (the LAMMPS fix neigh/history layout, without its per-atom pages): history
+// moves to the new list at a rebuild through a per-atom bucket of active contacts, so the force loop
+// never searches or hashes. Half list (each pair once), periodic in x and/or y by stored image shifts.
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "rheovane/dem/vec3.hpp"
+
+namespace rheovane::dem {
+
+struct BoxSpec {
+  bool periodic_x = false;
+  bool periodic_y = false;
+  double lx = 0.0;  // period in x (box spans [0, lx) for binning)
+  double ly = 0.0;
+};
+
+class NeighborList {
+ public:
+  // Pair slots of atom i are [row_start[i], row_start[i+1]).
+  std::vector<std::uint32_t> row_start;
+  std::vector<std::uint32_t> partner;
+  std::vector<double> shift_x;  // added to (x_i - x_j) to get the minimum image
+  std::vector<double> shift_y;
+  std::vector<Vec3> shear;      // tangential displacement, oriented i -> j (friction only)
+
+  // Builds the list for pairs closer than r_i + r_j + skin. Pairs of atoms with the same body id >= 0
+  // (glued grains) are left out. With keep_history, shear values of pairs still present are carried
+  // over; `renumber` (old index -> new index, may be empty) says how atoms were permuted since the
+  // last build. Throws DemRefusal if a periodic length holds fewer than 3 cells (pairs would repeat).
+  void build(std::span<const Vec3> pos, std::span<const double> radius, std::span<const std::int32_t> body,
+             const BoxSpec& box, double skin, bool keep_history, std::span<const std::uint32_t> renumber);
+
+  // Cell of each atom at the last build, and the cell count: spatial sorting reuses them.
+  std::span<const std::uint32_t> cell_of() const { return cell_of_; }
+  std::size_t cell_count() const { return cell_count_; }
+  std::size_t slots() const { return partner.size(); }
+  std::size_t bytes() const;
+
+ private:
+  void bin(std::span<const Vec3> pos, const BoxSpec& box, double cutoff);
+  void stash_history(std::size_t n, std::span<const std::uint32_t> renumber);
+  Vec3 lookup_history(std::uint32_t i, std::uint32_t j) const;
+
+  // Cell grid.
+  std::size_t nx_ = 1, ny_ = 1, nz_ = 1, cell_count_ = 0;
+  double cx_ = 1.0, cy_ = 1.0, cz_ = 1.0, x0_ = 0.0, y0_ = 0.0, z0_ = 0.0;
+  std::vector<std::uint32_t> cell_of_, cell_start_, cell_atoms_, pos_in_cell_;
+  // Active contacts of the previous list, bucketed by the lower atom index: (higher index, shear).
+  std::vector<std::uint32_t> hist_start_, hist_partner_;
+  std::vector<Vec3> hist_shear_;
+  std::vector<std::uint32_t> scratch_;
+};
+
+}  // namespace rheovane::dem

@@ -1,0 +1,191 @@
+#pragma once
+// A DEM system: free grains, rigid bodies of glued grains, analytic walls, a vertical drive, and the
+// fixed step sequence that advances them (velocity Verlet as in LAMMPS: half kick, drift, forces at
+// the half-step velocity, half kick). The physics inside the force loop is chosen once per run from
+// the effects (friction with history, rotations, energy ledger) as one template instantiation, so an
+// effect that is off costs nothing per contact. Watchdogs refuse unsafe runs with a DemRefusal.
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "rheovane/dem/contact_law.hpp"
+#include "rheovane/dem/geometry.hpp"
+#include "rheovane/dem/neighbor_list.hpp"
+#include "rheovane/dem/refusal.hpp"
+#include "rheovane/dem/vec3.hpp"
+
+namespace rheovane::dem {
+
+struct Effects {
+  bool friction = true;   // tangential spring with history and the Coulomb cap
+  bool rotations = true;  // grain spins and contact torques
+  bool ledger = true;     // per-contact dissipation bookkeeping (energy ledger)
+};
+
+struct Watchdogs {
+  double reference_diameter = 1.0;  // overlaps are judged as fractions of this
+  double overlap_warn = 0.02;
+  double overlap_stop = 0.10;
+  double nan_check_every = 1;       // steps (checks ride on the displacement test, so it is every step)
+};
+
+struct SystemConfig {
+  double dt = 5e-4;
+  // Refuse when t_c/dt is below this. 8 admits the seed's own dt = 5e-4 at kn = 2e5 (t_c/dt = 9.9).
+  double min_steps_per_contact = 8.0;
+  Vec3 gravity{0.0, 0.0, -10.0};
+  double skin = 0.25;                   // neighbour skin (length units)
+  int sort_every = 20;                  // spatial sort every this many rebuilds (0: never)
+  int threads = 1;
+  BoxSpec box{};
+  ContactTable contacts{};
+  Effects effects{};
+  Watchdogs watchdogs{};
+};
+
+// Stable-timestep verdict for each contact type present.
+struct TimestepCheck {
+  std::string contact;  // "grain-grain", "grain-bottom", "grain-wall", "grain-body"
+  double kn = 0, meff = 0, t_contact = 0, omega0_dt = 0, steps_per_contact = 0, dt_needed = 0;
+  bool ok = true;
+};
+
+struct EnergyLedger {
+  double injected = 0.0;           // work of the driven plate/container and of external forces/torques
+  double dissipated_boundary = 0;  // at the bottom plate and container walls
+  double dissipated_bulk = 0;      // grain-grain and grain-body contacts
+  double energy = 0.0;             // current kinetic + potential + elastic energy
+  double energy_start = 0.0;
+  // (energy - energy_start) - (injected - dissipated): zero for an exact integrator.
+  double residual() const { return (energy - energy_start) - (injected - dissipated_boundary - dissipated_bulk); }
+};
+
+struct Snapshot {
+  double t = 0.0;
+  std::uint64_t step = 0;
+  double e_tra_per_grain = 0.0;
+  double e_rot_per_grain = 0.0;
+  double coordination = 0.0;  // mean number of touching neighbours (grains, bodies, plate, walls) per free grain
+  double max_overlap = 0.0;   // largest overlap in the last step, units of the reference diameter
+  double drive_z = 0.0;
+  EnergyLedger ledger{};
+};
+
+class System {
+ public:
+  explicit System(SystemConfig cfg);
+  ~System();
+  System(const System&) = delete;
+  System& operator=(const System&) = delete;
+
+  // Set-up (before finalize()).
+  std::size_t add_grain(Vec3 pos, Vec3 vel, double radius, double mass);
+  int add_body(Body body);  // members placed from offsets; returns the body index
+  void add_wall(Wall wall);
+  void set_drive(double amplitude, double frequency);  // also valid while running
+
+  // Checks the timestep against every contact type present (throws DemRefusal naming the contact and
+  // the dt it needs), builds the neighbour list and the first forces.
+  void finalize();
+  std::vector<TimestepCheck> check_timestep() const;
+
+  // Advances `steps` steps. Throws DemRefusal when a watchdog stops the run (state is left as it was at
+  // the failing step, so the message can name the grain).
+  void run(std::uint64_t steps);
+
+  // Observables.
+  double time() const { return t_; }
+  std::uint64_t step_count() const { return step_; }
+  Snapshot snapshot() const;
+  EnergyLedger ledger() const;
+  std::size_t grain_count() const { return n_free_; }
+  std::size_t atom_count() const { return pos_.size(); }
+  const Body& body(int b) const { return bodies_[b]; }
+  Body& body(int b) { return bodies_[b]; }
+  std::size_t body_count() const { return bodies_.size(); }
+  const Wall& wall(std::size_t w) const { return walls_[w]; }
+  std::size_t wall_count() const { return walls_.size(); }
+  const Drive& drive() const { return drive_; }
+  const SystemConfig& config() const { return cfg_; }
+  std::span<const Vec3> positions() const { return pos_; }
+  std::span<const Vec3> velocities() const { return vel_; }
+  std::span<const Vec3> spins() const { return omega_; }
+  std::span<const double> radii() const { return radius_; }
+  std::span<const std::uint32_t> tags() const { return tag_; }
+  const std::vector<std::string>& warnings() const { return warnings_; }
+  std::uint64_t rebuilds() const { return rebuilds_; }
+  std::size_t memory_bytes() const;
+  // Wall height right now (driven and body-attached walls move).
+  double wall_z(std::size_t w) const;
+
+  // Step pieces; public only for the template instantiations in step.cpp.
+  template <bool Friction, bool Rotation, bool Ledger>
+  void run_impl(std::uint64_t steps);
+
+ private:
+  void place_body_members(double t);
+  void rebuild_neighbors(bool allow_sort);
+  void spatial_sort();
+  template <bool Friction, bool Rotation, bool Ledger>
+  void compute_forces(int thread, int nthreads);
+  template <bool Friction, bool Rotation, bool Ledger>
+  void wall_forces(int thread, int nthreads);
+  void collect_body_forces();
+  void bodies_first_half();
+  void bodies_second_half();
+  double current_energy() const;
+  double elastic_energy() const;
+  void watchdog_after_forces();
+  void refuse_overlap();
+  void warn(std::string message);
+
+  SystemConfig cfg_;
+  bool finalized_ = false;
+  double t_ = 0.0;
+  std::uint64_t step_ = 0;
+  std::uint64_t rebuilds_ = 0;
+  std::uint64_t rebuilds_since_sort_ = 0;
+  Drive drive_{};
+
+  // Per-atom arrays; free grains occupy [0, n_free_), body members follow in body order.
+  std::size_t n_free_ = 0;
+  std::vector<Vec3> pos_, vel_, force_, omega_, torque_, pos_at_build_;
+  std::vector<double> radius_, mass_, inv_mass_, inv_inertia_, meff_mass_;
+  std::vector<std::uint8_t> cls_;
+  std::vector<std::int32_t> body_of_;
+  std::vector<std::uint32_t> tag_;
+
+  std::vector<Body> bodies_;
+  std::vector<Wall> walls_;
+  std::vector<Vec3> wall_shear_;  // [wall * atoms + atom]
+
+  NeighborList nl_;
+  std::vector<std::uint32_t> renumber_, perm_;
+
+  // Per-thread scratch: force/torque buffers for threads > 0, and reductions (padded).
+  struct alignas(64) ThreadAcc {
+    double max_overlap = 0.0;
+    double max_disp2 = 0.0;
+    double max_v2 = 0.0;
+    double diss_boundary = 0.0;
+    double diss_bulk = 0.0;
+    double drive_power = 0.0;  // force on grains from driven walls, dotted with the wall velocity
+    std::vector<Vec3> wall_reaction;  // per wall
+  };
+  std::vector<ThreadAcc> acc_;
+  std::vector<std::vector<Vec3>> thread_force_, thread_torque_;
+
+  EnergyLedger ledger_{};
+  double power_in_prev_ = 0.0;
+  double max_overlap_last_ = 0.0;
+  std::uint64_t overlap_warnings_ = 0;
+  std::vector<std::string> warnings_;
+  std::string stop_reason_;
+
+  using RunFn = void (System::*)(std::uint64_t);
+  RunFn run_fn_ = nullptr;
+};
+
+}  // namespace rheovane::dem

@@ -1,0 +1,104 @@
+#pragma once
+// The contact force of the seed's model for one touching pair (or grain and wall), written once and
+// instantiated per effect set: linear spring-dashpot normal force at the half-step velocity, and with
+// Friction the tangential spring with history, projected onto the tangent plane and capped at
+// mu |F_n| (exactly the LAMMPS gran/hooke/history arithmetic with gamma_t = 0). Internal header.
+#include <algorithm>
+#include <cmath>
+
+#include "rheovane/dem/contact_law.hpp"
+#include "rheovane/dem/geometry.hpp"
+#include "rheovane/dem/vec3.hpp"
+
+namespace rheovane::dem::detail {
+
+struct ContactOut {
+  Vec3 force{};      // on i
+  Vec3 tor{};        // torque on i is -radius_i * tor, on j -radius_j * tor
+  double dissipated = 0.0;  // energy lost this step (dashpot power * dt + Coulomb slip)
+};
+
+// d = x_i - x_j (minimum image), vr = v_i - v_j, ws = r_i w_i + r_j w_j.
+template <bool Friction, bool Rotation, bool Ledger>
+inline ContactOut contact_force(const Vec3& d, double rsq, double radsum, const Vec3& vr, const Vec3& ws,
+                                double meff, const ContactParams& p, double dt, Vec3* shear) {
+  ContactOut out;
+  const double r = std::sqrt(rsq);
+  const double rinv = 1.0 / r;
+  const double rsqinv = rinv * rinv;
+  const double vnnr = vr.x * d.x + vr.y * d.y + vr.z * d.z;
+  const double damp = meff * p.gamma_n * vnnr * rsqinv;
+  const double ccel = p.kn * (radsum - r) * rinv - damp;
+  out.force = {d.x * ccel, d.y * ccel, d.z * ccel};
+  if constexpr (Ledger) out.dissipated = damp * vnnr * dt;
+  if constexpr (Friction) {
+    const double vn_scale = vnnr * rsqinv;
+    Vec3 vtr{vr.x - d.x * vn_scale, vr.y - d.y * vn_scale, vr.z - d.z * vn_scale};
+    if constexpr (Rotation) {
+      const Vec3 wr{ws.x * rinv, ws.y * rinv, ws.z * rinv};
+      vtr.x -= d.z * wr.y - d.y * wr.z;
+      vtr.y -= d.x * wr.z - d.z * wr.x;
+      vtr.z -= d.y * wr.x - d.x * wr.y;
+    }
+    Vec3& sh = *shear;
+    sh.x += vtr.x * dt;
+    sh.y += vtr.y * dt;
+    sh.z += vtr.z * dt;
+    const double rsht = (sh.x * d.x + sh.y * d.y + sh.z * d.z) * rsqinv;
+    sh.x -= rsht * d.x;
+    sh.y -= rsht * d.y;
+    sh.z -= rsht * d.z;
+    Vec3 fs{-p.kt * sh.x, -p.kt * sh.y, -p.kt * sh.z};
+    const double fs2 = fs.x * fs.x + fs.y * fs.y + fs.z * fs.z;
+    const double fn = p.mu * std::fabs(ccel * r);
+    if (fs2 > fn * fn) {
+      const double scale = fn / std::sqrt(fs2);
+      if constexpr (Ledger) out.dissipated += 0.5 * p.kt * (sh.x * sh.x + sh.y * sh.y + sh.z * sh.z) * (1.0 - scale * scale);
+      sh.x *= scale; sh.y *= scale; sh.z *= scale;
+      fs.x *= scale; fs.y *= scale; fs.z *= scale;
+    }
+    out.force.x += fs.x;
+    out.force.y += fs.y;
+    out.force.z += fs.z;
+    if constexpr (Rotation) {
+      out.tor = {rinv * (d.y * fs.z - d.z * fs.y), rinv * (d.z * fs.x - d.x * fs.z), rinv * (d.x * fs.y - d.y * fs.x)};
+    }
+  }
+  return out;
+}
+
+// Nearest point of a wall: d = centre - wall point (along the wall normal n pointing into the grain's
+// side), h the signed distance; true when touching. A centre on or behind the surface keeps a usable
+// direction (|d| floored at 1e-9 radius); the overlap watchdog stops such a run.
+inline bool wall_contact_vector(const Wall& w, double zw, const Vec3& p, double radius, Vec3& d, double& h) {
+  Vec3 n{0.0, 0.0, 1.0};
+  switch (w.shape) {
+    case WallShape::floor:
+      h = p.z - zw;
+      break;
+    case WallShape::ceiling:
+      h = zw - p.z;
+      n = {0.0, 0.0, -1.0};
+      break;
+    case WallShape::cylinder: {
+      const double rho = std::sqrt(p.x * p.x + p.y * p.y);
+      h = w.radius - rho;
+      n = rho > 0.0 ? Vec3{-p.x / rho, -p.y / rho, 0.0} : Vec3{-1.0, 0.0, 0.0};
+      break;
+    }
+    case WallShape::funnel: {
+      const double rho = std::sqrt(p.x * p.x + p.y * p.y);
+      const double c = 1.0 / std::sqrt(1.0 + w.slope * w.slope);
+      h = (p.z - zw - w.slope * rho) * c;
+      const double ux = rho > 0.0 ? p.x / rho : 1.0, uy = rho > 0.0 ? p.y / rho : 0.0;
+      n = {-w.slope * c * ux, -w.slope * c * uy, c};
+      break;
+    }
+  }
+  if (h >= radius) return false;
+  const double len = std::max(h, 1e-9 * radius);
+  d = {n.x * len, n.y * len, n.z * len};
+  return true;
+}
+
+}  // namespace rheovane::dem::detail

@@ -1,0 +1,185 @@
+#include "rheovane/dem/neighbor_list.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "rheovane/dem/refusal.hpp"
+
+namespace rheovane::dem {
+namespace {
+
+// Forward half of the 27-cell stencil: each unordered pair of distinct cells is visited once.
+constexpr int kForward[13][3] = {{1, 0, 0},  {-1, 1, 0}, {0, 1, 0},  {1, 1, 0},  {-1, -1, 1}, {0, -1, 1}, {1, -1, 1},
+                                 {-1, 0, 1}, {0, 0, 1},  {1, 0, 1},  {-1, 1, 1}, {0, 1, 1},   {1, 1, 1}};
+
+}  // namespace
+
+std::size_t NeighborList::bytes() const {
+  return row_start.capacity() * 4 + partner.capacity() * 4 + shift_x.capacity() * 8 + shift_y.capacity() * 8 +
+         shear.capacity() * sizeof(Vec3) + cell_of_.capacity() * 4 + cell_start_.capacity() * 4 +
+         cell_atoms_.capacity() * 4 + pos_in_cell_.capacity() * 4 + hist_start_.capacity() * 4 +
+         hist_partner_.capacity() * 4 + hist_shear_.capacity() * sizeof(Vec3) + scratch_.capacity() * 4;
+}
+
+void NeighborList::bin(std::span<const Vec3> pos, const BoxSpec& box, double cutoff) {
+  const std::size_t n = pos.size();
+  double lo[3] = {std::numeric_limits<double>::max(), std::numeric_limits<double>::max(),
+                  std::numeric_limits<double>::max()};
+  double hi[3] = {-lo[0], -lo[1], -lo[2]};
+  for (const Vec3& p : pos) {
+    lo[0] = std::min(lo[0], p.x); hi[0] = std::max(hi[0], p.x);
+    lo[1] = std::min(lo[1], p.y); hi[1] = std::max(hi[1], p.y);
+    lo[2] = std::min(lo[2], p.z); hi[2] = std::max(hi[2], p.z);
+  }
+  if (n == 0) lo[0] = lo[1] = lo[2] = hi[0] = hi[1] = hi[2] = 0.0;
+  // Cap the grid so that one runaway atom cannot allocate an enormous, empty grid.
+  const double max_cells_per_dim = 4096.0;
+  auto cells_along = [&](bool periodic, double period, double extent, const char* axis) -> std::size_t {
+    if (periodic) {
+      const auto c = static_cast<std::size_t>(std::floor(period / cutoff));
+      if (c < 3) {
+        throw DemRefusal(std::string("periodic length in ") + axis + " (" + std::to_string(period) +
+                         ") holds fewer than 3 neighbour cells of " + std::to_string(cutoff) +
+                         " (diameter + skin): enlarge the box or reduce the skin");
+      }
+      return std::min<std::size_t>(c, static_cast<std::size_t>(max_cells_per_dim));
+    }
+    return std::max<std::size_t>(1, static_cast<std::size_t>(std::min(std::floor(extent / cutoff), max_cells_per_dim)));
+  };
+  nx_ = cells_along(box.periodic_x, box.lx, hi[0] - lo[0], "x");
+  ny_ = cells_along(box.periodic_y, box.ly, hi[1] - lo[1], "y");
+  nz_ = cells_along(false, 0.0, hi[2] - lo[2], "z");
+  while (nx_ * ny_ * nz_ > 8 * n + 64 && nz_ > 1) nz_ = (nz_ + 1) / 2;  // sparse: fewer, larger z cells
+  x0_ = box.periodic_x ? 0.0 : lo[0];
+  y0_ = box.periodic_y ? 0.0 : lo[1];
+  z0_ = lo[2];
+  cx_ = box.periodic_x ? box.lx / static_cast<double>(nx_) : std::max(cutoff, (hi[0] - lo[0]) / static_cast<double>(nx_));
+  cy_ = box.periodic_y ? box.ly / static_cast<double>(ny_) : std::max(cutoff, (hi[1] - lo[1]) / static_cast<double>(ny_));
+  cz_ = std::max(cutoff, (hi[2] - lo[2]) / static_cast<double>(nz_));
+  cell_count_ = nx_ * ny_ * nz_;
+
+  cell_of_.resize(n);
+  auto index_along = [](double coord, double origin, double size, std::size_t count, bool periodic, double period) {
+    double c = coord - origin;
+    if (periodic) c -= period * std::floor(c / period);
+    auto k = static_cast<long long>(c / size);
+    if (k < 0) k = 0;
+    if (k >= static_cast<long long>(count)) k = static_cast<long long>(count) - 1;
+    return static_cast<std::size_t>(k);
+  };
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::size_t ix = index_along(pos[i].x, x0_, cx_, nx_, box.periodic_x, box.lx);
+    const std::size_t iy = index_along(pos[i].y, y0_, cy_, ny_, box.periodic_y, box.ly);
+    const std::size_t iz = index_along(pos[i].z, z0_, cz_, nz_, false, 0.0);
+    cell_of_[i] = static_cast<std::uint32_t>((iz * ny_ + iy) * nx_ + ix);
+  }
+  // Counting sort of atoms into cells (stable, so atoms keep index order inside a cell).
+  cell_start_.assign(cell_count_ + 1, 0);
+  for (std::size_t i = 0; i < n; ++i) ++cell_start_[cell_of_[i] + 1];
+  for (std::size_t c = 0; c < cell_count_; ++c) cell_start_[c + 1] += cell_start_[c];
+  cell_atoms_.resize(n);
+  pos_in_cell_.resize(n);
+  scratch_.assign(cell_start_.begin(), cell_start_.end() - 1);
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint32_t slot = scratch_[cell_of_[i]]++;
+    cell_atoms_[slot] = static_cast<std::uint32_t>(i);
+    pos_in_cell_[i] = slot;
+  }
+}
+
+void NeighborList::stash_history(std::size_t n, std::span<const std::uint32_t> renumber) {
+  hist_start_.assign(n + 1, 0);
+  const std::size_t old_rows = row_start.empty() ? 0 : row_start.size() - 1;
+  auto mapped = [&](std::uint32_t a) { return renumber.empty() ? a : renumber[a]; };
+  for (std::size_t i = 0; i < old_rows; ++i) {
+    for (std::uint32_t s = row_start[i]; s < row_start[i + 1]; ++s) {
+      const Vec3& h = shear[s];
+      if (h.x == 0.0 && h.y == 0.0 && h.z == 0.0) continue;
+      const std::uint32_t a = mapped(static_cast<std::uint32_t>(i)), b = mapped(partner[s]);
+      ++hist_start_[std::min(a, b) + 1];
+    }
+  }
+  for (std::size_t i = 0; i < n; ++i) hist_start_[i + 1] += hist_start_[i];
+  hist_partner_.resize(hist_start_[n]);
+  hist_shear_.resize(hist_start_[n]);
+  scratch_.assign(hist_start_.begin(), hist_start_.end() - 1);
+  for (std::size_t i = 0; i < old_rows; ++i) {
+    for (std::uint32_t s = row_start[i]; s < row_start[i + 1]; ++s) {
+      const Vec3& h = shear[s];
+      if (h.x == 0.0 && h.y == 0.0 && h.z == 0.0) continue;
+      const std::uint32_t a = mapped(static_cast<std::uint32_t>(i)), b = mapped(partner[s]);
+      // Stored oriented lower -> higher index: the shear of the pair (b, a) is minus that of (a, b).
+      const std::uint32_t k = scratch_[std::min(a, b)]++;
+      hist_partner_[k] = std::max(a, b);
+      hist_shear_[k] = a < b ? h : Vec3{-h.x, -h.y, -h.z};
+    }
+  }
+}
+
+Vec3 NeighborList::lookup_history(std::uint32_t i, std::uint32_t j) const {
+  const std::uint32_t a = std::min(i, j), b = std::max(i, j);
+  for (std::uint32_t k = hist_start_[a]; k < hist_start_[a + 1]; ++k) {
+    if (hist_partner_[k] == b) {
+      const Vec3& h = hist_shear_[k];
+      return i < j ? h : Vec3{-h.x, -h.y, -h.z};
+    }
+  }
+  return {};
+}
+
+void NeighborList::build(std::span<const Vec3> pos, std::span<const double> radius,
+                         std::span<const std::int32_t> body, const BoxSpec& box, double skin, bool keep_history,
+                         std::span<const std::uint32_t> renumber) {
+  const std::size_t n = pos.size();
+  double rmax = 0.0;
+  for (double r : radius) rmax = std::max(rmax, r);
+  const double cutoff = 2.0 * rmax + skin;
+  if (keep_history) stash_history(n, renumber);
+  bin(pos, box, cutoff);
+
+  row_start.assign(n + 1, 0);
+  partner.clear();
+  shift_x.clear();
+  shift_y.clear();
+  const auto nx = static_cast<long long>(nx_), ny = static_cast<long long>(ny_), nz = static_cast<long long>(nz_);
+  auto consider = [&](std::uint32_t i, std::uint32_t j) {
+    if (body[i] >= 0 && body[i] == body[j]) return;  // glued grains of one body never interact
+    double dx = pos[i].x - pos[j].x, dy = pos[i].y - pos[j].y;
+    const double dz = pos[i].z - pos[j].z;
+    double sx = 0.0, sy = 0.0;
+    if (box.periodic_x) { sx = -box.lx * std::nearbyint(dx / box.lx); dx += sx; }
+    if (box.periodic_y) { sy = -box.ly * std::nearbyint(dy / box.ly); dy += sy; }
+    const double reach = radius[i] + radius[j] + skin;
+    if (dx * dx + dy * dy + dz * dz < reach * reach) {
+      partner.push_back(j);
+      shift_x.push_back(sx);
+      shift_y.push_back(sy);
+    }
+  };
+  for (std::uint32_t i = 0; i < n; ++i) {
+    const std::uint32_t c = cell_of_[i];
+    // Same cell: the atoms after i in the cell's list.
+    for (std::uint32_t k = pos_in_cell_[i] + 1; k < cell_start_[c + 1]; ++k) consider(i, cell_atoms_[k]);
+    const auto ix = static_cast<long long>(c % nx_), iy = static_cast<long long>((c / nx_) % ny_),
+               iz = static_cast<long long>(c / (nx_ * ny_));
+    for (const auto& o : kForward) {
+      long long jx = ix + o[0], jy = iy + o[1], jz = iz + o[2];
+      if (box.periodic_x) jx = (jx + nx) % nx; else if (jx < 0 || jx >= nx) continue;
+      if (box.periodic_y) jy = (jy + ny) % ny; else if (jy < 0 || jy >= ny) continue;
+      if (jz < 0 || jz >= nz) continue;
+      const auto cj = static_cast<std::uint32_t>((jz * ny + jy) * nx + jx);
+      for (std::uint32_t k = cell_start_[cj]; k < cell_start_[cj + 1]; ++k) consider(i, cell_atoms_[k]);
+    }
+    row_start[i + 1] = static_cast<std::uint32_t>(partner.size());
+  }
+  shear.assign(partner.size(), Vec3{});
+  if (keep_history && !hist_partner_.empty()) {
+    for (std::uint32_t i = 0; i < n; ++i) {
+      for (std::uint32_t s = row_start[i]; s < row_start[i + 1]; ++s) shear[s] = lookup_history(i, partner[s]);
+    }
+  }
+}
+
+}  // namespace rheovane::dem

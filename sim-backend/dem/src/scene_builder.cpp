@@ -1,0 +1,362 @@
+// Scene tables -> DEM systems. The seed's box is built in reduced units directly; the rig is described
+// in SI and converted once through Units (d = grain diameter, m = grain mass, g = 10 d/t0^2).
+#include "rheovane/dem/scene_builder.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <random>
+#include <sstream>
+#include <stdexcept>
+
+#include "rheovane/dem/scene_values.hpp"
+
+namespace rheovane::dem {
+namespace {
+
+// Portable uniform [0,1) from a fixed engine, so a seed gives the same packing on every libstdc++.
+struct Rng {
+  std::mt19937_64 gen;
+  explicit Rng(std::uint64_t seed) : gen(seed) {}
+  double uniform() { return static_cast<double>(gen() >> 11) * (1.0 / 9007199254740992.0); }
+  double symmetric(double a) { return a * (2.0 * uniform() - 1.0); }
+};
+
+std::string fmt(double v) {
+  std::ostringstream os;
+  os.precision(5);
+  os << v;
+  return os.str();
+}
+
+struct ContactChoice {
+  double kn_g, kn_b, kn_w, gamma_n, mu, kt_over_kn;
+};
+
+// kn from e with the seed's formula (grain mass m = 1 in reduced units), unless kn is given directly.
+ContactChoice read_contacts(const toml::table& t, std::vector<std::string>& notes) {
+  ContactChoice c{};
+  c.gamma_n = scene_value(t, "contact.gamma_n", 50.0, 0.0, 1e6);
+  c.mu = scene_value(t, "contact.mu", 0.5, 0.0, 10.0);
+  c.kt_over_kn = scene_value(t, "contact.kt_over_kn", 2.0 / 7.0, 0.0, 10.0);
+  auto pick = [&](const char* e_key, const char* kn_key, double e_default, const char* what) {
+    const bool has_e = scene_has(t, e_key), has_kn = scene_has(t, kn_key);
+    if (has_e && has_kn) {
+      throw std::invalid_argument(std::string("give either ") + e_key + " or " + kn_key + ", not both");
+    }
+    double kn = 0.0;
+    if (has_kn) {
+      kn = scene_value(t, kn_key, 0.0, 1e-12, 1e15);
+    } else {
+      const double e = scene_value(t, e_key, e_default, 1e-6, 1.0);
+      if (e >= 1.0 || c.gamma_n <= 0.0) {
+        throw std::invalid_argument(std::string(e_key) + " = " + fmt(e) + " with gamma_n = " + fmt(c.gamma_n) +
+                                    " gives no finite stiffness: for an elastic run set " + kn_key +
+                                    " and gamma_n = 0");
+      }
+      kn = kn_from_restitution(e, c.gamma_n, 1.0);
+    }
+    notes.push_back(std::string(what) + ": kn = " + fmt(kn) + " (e = " + fmt(restitution_of(kn, c.gamma_n, 0.5)) +
+                    " for two grains)");
+    return kn;
+  };
+  c.kn_g = pick("contact.e_g", "contact.kn_g", 0.8831, "grain-grain");
+  c.kn_b = pick("contact.e_b", "contact.kn_b", restitution_of(c.kn_g, c.gamma_n, 0.5), "grain-bottom");
+  c.kn_w = scene_has(t, "contact.kn_w") ? scene_value(t, "contact.kn_w", 0.0, 1e-12, 1e15) : c.kn_b;
+  return c;
+}
+
+SystemConfig read_config(const toml::table& t, const ContactChoice& c, bool has_walls, bool has_bottom, int threads,
+                         std::vector<std::string>& notes) {
+  SystemConfig cfg;
+  cfg.contacts = make_contact_table(c.kn_g, c.kn_b, c.kn_w, c.kt_over_kn, c.gamma_n, c.mu);
+  cfg.min_steps_per_contact = scene_value(t, "dem.min_steps_per_contact", 8.0, 1.0, 1e4);
+  cfg.skin = scene_value(t, "dem.skin", 0.25, 1e-3, 2.0);
+  cfg.sort_every = static_cast<int>(scene_value(t, "dem.sort_every", 20, 0, 1e6));
+  cfg.threads = threads > 0 ? threads : static_cast<int>(scene_value(t, "dem.threads", 1, 1, 256));
+  cfg.effects.friction = scene_bool(t, "effects.friction", true);
+  cfg.effects.rotations = scene_bool(t, "effects.rotations", true);
+  cfg.effects.ledger = scene_bool(t, "effects.ledger", true);
+  const bool gravity = scene_bool(t, "effects.gravity", true);
+  cfg.gravity = {0.0, 0.0, gravity ? -scene_value(t, "dem.g", 10.0, 0.0, 1e6) : 0.0};
+  cfg.watchdogs.overlap_warn = scene_value(t, "dem.overlap_warn", 0.02, 0.0, 1.0);
+  cfg.watchdogs.overlap_stop = scene_value(t, "dem.overlap_stop", 0.10, 0.0, 1.0);
+  // dt: a number, or "auto" = the largest dt meeting both stability rules for the stiffest contact.
+  auto dt_view = t.at_path("dem.dt");
+  if (dt_view && dt_view.is_string()) {
+    if (*dt_view.value<std::string>() != "auto") throw std::invalid_argument("dem.dt must be a number or \"auto\"");
+    double dt = 1e300;
+    auto consider = [&](double kn, double meff) {
+      const double tc = contact_time(kn, c.gamma_n, meff);
+      dt = std::min(dt, 1.9 / natural_frequency(kn, meff));
+      if (std::isfinite(tc)) dt = std::min(dt, tc / cfg.min_steps_per_contact);
+    };
+    consider(c.kn_g, 0.5);
+    if (has_bottom) consider(c.kn_b, 0.5);
+    if (has_walls) consider(c.kn_w, 1.0);
+    cfg.dt = dt;
+    notes.push_back("dt = auto -> " + fmt(dt) + " (min " + fmt(cfg.min_steps_per_contact) + " steps per contact)");
+  } else {
+    cfg.dt = scene_value(t, "dem.dt", 5e-4, 1e-9, 1.0);
+  }
+  return cfg;
+}
+
+void read_run(const toml::table& t, DemScene& s, double dt, double time_scale) {
+  s.run_time = scene_value(t, "run.time", 10.0 * time_scale, 0.0, 1e12) / time_scale;
+  if (scene_has(t, "run.steps")) s.run_time = scene_value(t, "run.steps", 0, 0, 1e15) * dt;
+  s.settle_time = scene_value(t, "run.settle_time", 0.0, 0.0, 1e12) / time_scale;
+  s.sample_every = scene_value(t, "observables.every", 0.05 * time_scale, 1e-12, 1e12) / time_scale;
+  s.observables.clear();
+  if (auto arr = t.at_path("observables.record").as_array()) {
+    for (const auto& el : *arr) {
+      auto name = el.value<std::string>();
+      const auto& known = known_observables();
+      if (!name || std::find(known.begin(), known.end(), *name) == known.end()) {
+        std::string list;
+        for (const auto& k : known) list += k + " ";
+        throw std::invalid_argument("observables.record: unknown entry; known: " + list);
+      }
+      s.observables.push_back(*name);
+    }
+  } else {
+    s.observables = known_observables();
+  }
+}
+
+// Square lattice of glued grains in the periodic cell: the seed's "closed packed" plates.
+Body lattice_plate(const std::string& name, double lx, double ly, double z, Rng& rng, double jitter) {
+  Body b;
+  b.name = name;
+  const int nx = static_cast<int>(std::floor(lx + 1e-9)), ny = static_cast<int>(std::floor(ly + 1e-9));
+  for (int iy = 0; iy < ny; ++iy) {
+    for (int ix = 0; ix < nx; ++ix) {
+      b.offsets.push_back({(ix + 0.5) * lx / nx, (iy + 0.5) * ly / ny, rng.symmetric(jitter)});
+    }
+  }
+  b.ref = {0.0, 0.0, z};
+  return b;
+}
+
+DemScene build_seed_box(const toml::table& t, std::uint64_t seed, int threads) {
+  DemScene s;
+  s.geometry = "seed_box";
+  Rng rng(seed);
+  const double lx = scene_value(t, "box.lx", 20.0, 3.0, 1e4);
+  const double ly = scene_value(t, "box.ly", 5.0, 3.0, 1e4);
+  const auto n = static_cast<std::size_t>(scene_value(t, "box.grains", 1000, 0, 1e8));
+  const bool probe_on = scene_bool(t, "effects.probe", true);
+  const bool top_on = scene_bool(t, "effects.top_plate", true);
+  const double spacing = scene_value(t, "box.fill_spacing", 1.05, 1.0, 10.0);
+  const ContactChoice c = read_contacts(t, s.notes);
+  SystemConfig cfg = read_config(t, c, false, true, threads, s.notes);
+  cfg.box = {true, true, lx, ly};
+  s.system = std::make_unique<System>(cfg);
+  System& sys = *s.system;
+
+  // Probe: a cross of 5 glued grains in the y-z plane, moving in x only under F.
+  const double probe_z = scene_value(t, "box.probe_height", 5.0, 1.0, 1e6);
+  const Vec3 probe_ref{lx / 2.0, ly / 2.0, probe_z};
+  const std::vector<Vec3> cross = {{0, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+  // Grains on a loose lattice above the plate, skipping the probe's place; small random offsets.
+  const int nx = std::max(1, static_cast<int>(std::floor(lx / spacing))),
+            ny = std::max(1, static_cast<int>(std::floor(ly / spacing)));
+  std::size_t placed = 0;
+  double z_top = 0.5;
+  for (int layer = 0; placed < n; ++layer) {
+    const double z = 1.0 + spacing * layer;
+    for (int iy = 0; iy < ny && placed < n; ++iy) {
+      for (int ix = 0; ix < nx && placed < n; ++ix) {
+        Vec3 p{(ix + 0.5) * lx / nx, (iy + 0.5) * ly / ny, z};
+        bool clash = false;
+        if (probe_on) {
+          for (const Vec3& o : cross) {
+            Vec3 d = p - (probe_ref + o);
+            d.x -= lx * std::nearbyint(d.x / lx);
+            d.y -= ly * std::nearbyint(d.y / ly);
+            if (norm2(d) < spacing * spacing) clash = true;
+          }
+        }
+        if (clash) continue;
+        p.x += rng.symmetric(0.02);
+        p.y += rng.symmetric(0.02);
+        sys.add_grain(p, {rng.symmetric(0.1), rng.symmetric(0.1), rng.symmetric(0.1)}, 0.5, 1.0);
+        ++placed;
+        z_top = std::max(z_top, z);
+      }
+    }
+    if (layer > 100000) throw std::invalid_argument("box too small for the requested grains");
+  }
+  Body plate = lattice_plate("bottom plate", lx, ly, 0.0, rng, scene_value(t, "box.plate_jitter", 0.0, 0.0, 0.5));
+  plate.member_class = AtomClass::bottom;
+  plate.driven = true;
+  plate.mass = static_cast<double>(plate.offsets.size());
+  s.plate = sys.add_body(plate);
+  if (probe_on) {
+    Body probe;
+    probe.name = "probe";
+    probe.offsets = cross;
+    probe.ref = probe_ref;
+    probe.mass = 5.0;
+    probe.free_translation = {true, false, false};
+    probe.gravity = false;  // y and z are held (the seed): gravity would only load the constraint
+    probe.external_force = {scene_value(t, "box.probe_force", 500.0, -1e12, 1e12), 0.0, 0.0};
+    s.probe = sys.add_body(probe);
+  }
+  if (top_on) {
+    Body top = lattice_plate("top plate", lx, ly, z_top + scene_value(t, "box.top_gap", 1.5, 1.0, 1e6), rng, 0.0);
+    top.mass = scene_value(t, "box.top_mass", static_cast<double>(top.offsets.size()), 1e-6, 1e12);
+    top.free_translation = {false, false, true};
+    s.top = sys.add_body(top);
+  }
+  s.drive_amplitude = scene_value(t, "drive.amplitude", 0.1, 0.0, 1e3);
+  s.drive_frequency = scene_value(t, "drive.frequency", 1.0, 0.0, 1e6);
+  read_run(t, s, cfg.dt, 1.0);
+  s.notes.push_back("seed box " + fmt(lx) + " x " + fmt(ly) + " d, " + std::to_string(n) + " grains, dt = " + fmt(cfg.dt));
+  return s;
+}
+
+// Grain masses of the seed's materials (4 mm spheres), kg. Kept in step with rheovane::sim's table.
+double material_mass(const std::string& name) {
+  if (name == "steel") return 0.267e-3;
+  if (name == "glass") return 0.0854e-3;
+  if (name == "delrin") return 0.0462e-3;
+  throw std::invalid_argument("unknown material '" + name + "': use one of steel, glass, delrin");
+}
+
+DemScene build_rig(const toml::table& t, std::uint64_t seed, int threads) {
+  DemScene s;
+  s.geometry = "rig";
+  Rng rng(seed);
+  const std::string material = scene_string(t, "material.name", "steel");
+  const double d_si = scene_value(t, "material.grain_diameter_m", 4e-3, 1e-5, 1.0);
+  const double m_si = scene_value(t, "material.grain_mass_kg", material_mass(material), 1e-9, 1.0);
+  s.units = Units::from_grain(d_si, m_si);
+  const Units& u = s.units;
+  const double radius_cyl = u.length_from_si(scene_value(t, "rig.cylinder_diameter_m", 0.090, 0.01, 10.0) / 2.0);
+  const double h_min = scene_value(t, "rig.floor_min_height_m", 0.0285, 0.0, 10.0);
+  const double h_max = scene_value(t, "rig.floor_max_height_m", 0.0475, 0.0, 10.0);
+  // Conical floor, lowest on the axis: the container is h_max deep at the centre, h_min at the wall.
+  const double slope = u.length_from_si(h_max - h_min) / radius_cyl;
+  const auto n = static_cast<std::size_t>(scene_value(t, "rig.grains", 2600, 0, 1e8));
+  const bool vane_on = scene_bool(t, "effects.vane", true);
+  const bool top_on = scene_bool(t, "effects.top_plate", true);
+
+  const ContactChoice c = read_contacts(t, s.notes);
+  SystemConfig cfg = read_config(t, c, true, false, threads, s.notes);
+  // Seed units: dt etc. are in t0; allow SI for dt via dem.dt_s.
+  if (scene_has(t, "dem.dt_s")) cfg.dt = u.time_from_si(scene_value(t, "dem.dt_s", 0.0, 1e-12, 1.0));
+  s.system = std::make_unique<System>(cfg);
+  System& sys = *s.system;
+
+  // Vane: a box of glued grains (length x height x thickness), rotating about the axis.
+  const double vl = u.length_from_si(scene_value(t, "rig.vane_length_m", 0.035, 0.0, 1.0));
+  const double vh = u.length_from_si(scene_value(t, "rig.vane_height_m", 0.015, 0.0, 1.0));
+  const double vt = u.length_from_si(scene_value(t, "rig.vane_thickness_m", 0.006, 0.0, 1.0));
+  const double vz = u.length_from_si(scene_value(t, "rig.vane_center_height_m", 0.020, 0.0, 10.0));
+  std::vector<Vec3> vane_offsets;
+  auto count_along = [](double len) { return std::max(1, static_cast<int>(std::ceil(len - 1.0 - 1e-9)) + 1); };
+  const int nl = count_along(vl), nh = count_along(vh), nt = count_along(vt);
+  auto coord = [](int k, int cnt, double len) { return cnt == 1 ? 0.0 : -0.5 * (len - 1.0) + k * (len - 1.0) / (cnt - 1); };
+  for (int a = 0; a < nl; ++a)
+    for (int b = 0; b < nh; ++b)
+      for (int k = 0; k < nt; ++k) vane_offsets.push_back({coord(a, nl, vl), coord(k, nt, vt), coord(b, nh, vh)});
+
+  // Grains on a lattice inside the container, above the floor, outside the vane.
+  const double spacing = scene_value(t, "rig.fill_spacing", 1.05, 1.0, 10.0);
+  std::size_t placed = 0;
+  double z_top = 0.0;
+  const int nr = static_cast<int>(std::floor(radius_cyl / spacing)) + 1;
+  for (int layer = 0; placed < n; ++layer) {
+    const double z = 0.6 + spacing * layer;
+    for (int iy = -nr; iy <= nr && placed < n; ++iy) {
+      for (int ix = -nr; ix <= nr && placed < n; ++ix) {
+        Vec3 p{ix * spacing + rng.symmetric(0.02), iy * spacing + rng.symmetric(0.02), z};
+        const double rho = std::sqrt(p.x * p.x + p.y * p.y);
+        if (rho > radius_cyl - 0.55) continue;
+        if ((p.z - slope * rho) / std::sqrt(1.0 + slope * slope) < 0.55) continue;
+        bool clash = false;
+        if (vane_on) {
+          for (const Vec3& o : vane_offsets) {
+            if (norm2(p - Vec3{o.x, o.y, o.z + vz}) < spacing * spacing) { clash = true; break; }
+          }
+        }
+        if (clash) continue;
+        sys.add_grain(p, {rng.symmetric(0.1), rng.symmetric(0.1), 0.0}, 0.5, 1.0);
+        ++placed;
+        z_top = std::max(z_top, z);
+      }
+    }
+    if (layer > 100000) throw std::invalid_argument("container too small for the requested grains");
+  }
+  sys.add_wall({WallShape::funnel, 0.0, 0.0, slope, true, -1, "conical floor"});
+  sys.add_wall({WallShape::cylinder, 0.0, radius_cyl, 0.0, true, -1, "cylinder"});
+  if (vane_on) {
+    Body vane;
+    vane.name = "vane";
+    vane.offsets = vane_offsets;
+    vane.ref = {0.0, 0.0, vz};
+    // Plexiglas box (1180 kg/m^3) unless given; the motor's rotor inertia can be added here.
+    const double vol = scene_value(t, "rig.vane_length_m", 0.035, 0, 1) * scene_value(t, "rig.vane_height_m", 0.015, 0, 1) *
+                       scene_value(t, "rig.vane_thickness_m", 0.006, 0, 1);
+    const double mv = 1180.0 * vol;
+    const double l_si = scene_value(t, "rig.vane_length_m", 0.035, 0, 1), w_si = scene_value(t, "rig.vane_thickness_m", 0.006, 0, 1);
+    const double inertia_si = scene_value(t, "rig.vane_inertia_kg_m2", mv * (l_si * l_si + w_si * w_si) / 12.0, 1e-15, 1.0);
+    vane.mass = u.mass_from_si(mv);
+    vane.inertia_z = u.inertia_from_si(inertia_si);
+    vane.free_rotation_z = true;
+    vane.gravity = false;
+    s.vane = sys.add_body(vane);
+    const double tau3 = scene_value(t, "rig.torque_at_3v_nm", 6e-3, 0.0, 10.0);
+    s.torque_per_volt = u.torque_from_si(tau3 / 3.0);
+    sys.body(s.vane).external_torque = s.torque_per_volt * scene_value(t, "rig.motor_voltage_v", 0.0, -50.0, 50.0);
+  }
+  if (top_on) {
+    Body top;
+    top.name = "top plate";
+    top.ref = {0.0, 0.0, z_top + 1.5};
+    top.mass = u.mass_from_si(scene_value(t, "rig.top_plate_mass_kg", 0.218, 1e-6, 100.0));
+    top.free_translation = {false, false, true};
+    s.top = sys.add_body(top);
+    sys.add_wall({WallShape::ceiling, 0.0, 0.0, 0.0, false, s.top, "top plate"});
+  }
+  s.drive_amplitude = u.length_from_si(scene_value(t, "drive.amplitude_m", 2.6e-5, 0.0, 0.1));
+  s.drive_frequency = u.frequency_from_si(scene_value(t, "drive.frequency_hz", 100.0, 0.0, 1e5));
+  // [run] and [observables] times are in seconds for the rig.
+  read_run(t, s, cfg.dt, u.t0_s);
+  s.notes.push_back("rig: " + std::to_string(n) + " grains of " + material + ", d = " + fmt(d_si) + " m, m = " +
+                    fmt(m_si) + " kg, t0 = " + fmt(u.t0_s) + " s, dt = " + fmt(cfg.dt) + " t0 = " +
+                    fmt(u.time_to_si(cfg.dt)) + " s, vane of " + std::to_string(vane_offsets.size()) + " grains");
+  return s;
+}
+
+}  // namespace
+
+const std::vector<std::string>& known_observables() {
+  static const std::vector<std::string> k = {"probe", "top_plate", "vane", "coordination", "energies", "dissipation",
+                                             "ledger", "overlap"};
+  return k;
+}
+
+DemScene build_dem_scene(const toml::table& t, std::uint64_t seed, int threads) {
+  const std::string geometry = scene_string(t, "dem.geometry", "seed_box");
+  DemScene s;
+  if (geometry == "seed_box") s = build_seed_box(t, seed, threads);
+  else if (geometry == "rig") s = build_rig(t, seed, threads);
+  else throw std::invalid_argument("dem.geometry = '" + geometry + "': use \"seed_box\" or \"rig\"");
+  s.name = scene_string(t, "scene.name", "dem");
+  s.system->finalize();
+  return s;
+}
+
+void settle_and_start_drive(DemScene& s) {
+  System& sys = *s.system;
+  if (s.settle_time > 0.0 && sys.time() < s.settle_time) {
+    sys.set_drive(0.0, 0.0);
+    const auto steps = static_cast<std::uint64_t>(std::ceil((s.settle_time - sys.time()) / sys.config().dt));
+    sys.run(steps);
+  }
+  sys.set_drive(s.drive_amplitude, s.drive_frequency);
+}
+
+}  // namespace rheovane::dem

@@ -1,0 +1,443 @@
+// The fixed step sequence (no physics in it) and the force loops it calls, instantiated once per
+// combination of effects. Threads split rows of the half neighbour list statically; threads other
+// than 0 write into their own force buffers, summed in a fixed order, so a run is reproducible for a
+// given thread count and bitwise identical run to run on one thread.
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "contact_kernel.hpp"
+#include "rheovane/dem/system.hpp"
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+namespace rheovane::dem {
+namespace {
+
+inline void split(std::size_t n, int t, int nt, std::size_t& begin, std::size_t& end) {
+  begin = n * static_cast<std::size_t>(t) / static_cast<std::size_t>(nt);
+  end = n * static_cast<std::size_t>(t + 1) / static_cast<std::size_t>(nt);
+}
+
+inline void barrier() {
+#pragma omp barrier
+}
+
+}  // namespace
+
+template <bool Friction, bool Rotation, bool Ledger>
+void System::compute_forces(int thread, int nthreads) {
+  Vec3* const f = thread == 0 ? force_.data() : thread_force_[thread].data();
+  Vec3* const tq = thread == 0 ? torque_.data() : thread_torque_[thread].data();
+  ThreadAcc& acc = acc_[thread];
+  const double dt = cfg_.dt;
+  const ContactTable& table = cfg_.contacts;
+  const Vec3* const x = pos_.data();
+  const Vec3* const v = vel_.data();
+  const Vec3* const w = omega_.data();
+  const double* const rad = radius_.data();
+  const double* const mm = meff_mass_.data();
+  const std::uint8_t* const cls = cls_.data();
+  const std::uint32_t* const rows = nl_.row_start.data();
+  const std::uint32_t* const jl = nl_.partner.data();
+  const double* const sxl = nl_.shift_x.data();
+  const double* const syl = nl_.shift_y.data();
+  Vec3* const shear = nl_.shear.data();
+  double max_ov = 0.0, diss_b = 0.0, diss_g = 0.0;
+  std::size_t begin = 0, end = 0;
+  split(pos_.size(), thread, nthreads, begin, end);
+  for (std::size_t i = begin; i < end; ++i) {
+    const Vec3 xi = x[i];
+    const Vec3 vi = v[i];
+    const double radi = rad[i];
+    const double mi = mm[i];
+    const int ci = cls[i];
+    Vec3 wi{};
+    if constexpr (Rotation) wi = {radi * w[i].x, radi * w[i].y, radi * w[i].z};
+    Vec3 fi{}, ti{};
+    for (std::uint32_t s = rows[i]; s < rows[i + 1]; ++s) {
+      const std::uint32_t j = jl[s];
+      const Vec3 d{xi.x - x[j].x + sxl[s], xi.y - x[j].y + syl[s], xi.z - x[j].z};
+      const double rsq = d.x * d.x + d.y * d.y + d.z * d.z;
+      const double radj = rad[j];
+      const double radsum = radi + radj;
+      if (rsq >= radsum * radsum) {
+        if constexpr (Friction) {
+          // Contact broken: LAMMPS zeroes the history; its stored spring energy is lost.
+          if constexpr (Ledger) {
+            const Vec3& h = shear[s];
+            const double e = 0.5 * table.of(ci, cls[j]).kt * (h.x * h.x + h.y * h.y + h.z * h.z);
+            if (table.of(ci, cls[j]).boundary) diss_b += e; else diss_g += e;
+          }
+          shear[s] = Vec3{};
+        }
+        continue;
+      }
+      const ContactParams& p = table.of(ci, cls[j]);
+      const double mj = mm[j];
+      const double meff = mi * mj / (mi + mj);
+      const Vec3 vr{vi.x - v[j].x, vi.y - v[j].y, vi.z - v[j].z};
+      Vec3 ws{};
+      if constexpr (Rotation) ws = {wi.x + radj * w[j].x, wi.y + radj * w[j].y, wi.z + radj * w[j].z};
+      const detail::ContactOut c =
+          detail::contact_force<Friction, Rotation, Ledger>(d, rsq, radsum, vr, ws, meff, p, dt, shear + s);
+      max_ov = std::max(max_ov, radsum - std::sqrt(rsq));
+      fi += c.force;
+      f[j] -= c.force;
+      if constexpr (Rotation) {
+        ti.x -= radi * c.tor.x; ti.y -= radi * c.tor.y; ti.z -= radi * c.tor.z;
+        tq[j].x -= radj * c.tor.x; tq[j].y -= radj * c.tor.y; tq[j].z -= radj * c.tor.z;
+      }
+      if constexpr (Ledger) {
+        if (p.boundary) diss_b += c.dissipated; else diss_g += c.dissipated;
+      }
+    }
+    f[i] += fi;
+    if constexpr (Rotation) tq[i] += ti;
+  }
+  acc.max_overlap = max_ov;
+  acc.diss_boundary += diss_b;
+  acc.diss_bulk += diss_g;
+}
+
+template <bool Friction, bool Rotation, bool Ledger>
+void System::wall_forces(int thread, int nthreads) {
+  ThreadAcc& acc = acc_[thread];
+  for (Vec3& r : acc.wall_reaction) r = {};
+  acc.drive_power = 0.0;
+  if (walls_.empty()) return;
+  const ContactParams& p = cfg_.contacts.wall;
+  const double dt = cfg_.dt;
+  // Walls act on free grains and on body members (a glued block on an incline), not on the driven plate.
+  const std::size_t n = pos_.size();
+  std::size_t begin = 0, end = 0;
+  split(n, thread, nthreads, begin, end);
+  double max_ov = acc.max_overlap, diss = 0.0;
+  for (std::size_t wi = 0; wi < walls_.size(); ++wi) {
+    const Wall& wall = walls_[wi];
+    const double zw = wall_z(wi);
+    Vec3 vw{};
+    if (wall.driven) vw.z = drive_.v(t_);
+    if (wall.body >= 0) vw = {0.0, 0.0, bodies_[wall.body].vel.z};
+    Vec3 reaction{};
+    Vec3* const hist = wall_shear_.data() + wi * n;
+    for (std::size_t i = begin; i < end; ++i) {
+      if (cls_[i] == static_cast<std::uint8_t>(AtomClass::bottom)) continue;
+      Vec3 d;
+      double h = 0.0;
+      const double radi = radius_[i];
+      if (!detail::wall_contact_vector(wall, zw, pos_[i], radi, d, h)) {
+        if constexpr (Friction) {
+          if constexpr (Ledger) diss += 0.5 * p.kt * norm2(hist[i]);
+          hist[i] = Vec3{};
+        }
+        continue;
+      }
+      const double rsq = norm2(d);
+      const Vec3 vr = vel_[i] - vw;
+      Vec3 ws{};
+      if constexpr (Rotation) ws = radi * omega_[i];
+      // A wall is a particle of radius 0 and infinite mass (LAMMPS fix wall/gran: meff = m).
+      const detail::ContactOut c =
+          detail::contact_force<Friction, Rotation, Ledger>(d, rsq, radi, vr, ws, meff_mass_[i], p, dt, hist + i);
+      max_ov = std::max(max_ov, radi - h);
+      force_[i] += c.force;
+      if constexpr (Rotation) torque_[i] -= radi * c.tor;
+      reaction -= c.force;
+      if (wall.driven) acc.drive_power += dot(c.force, vw);
+      if constexpr (Ledger) diss += c.dissipated;
+    }
+    acc.wall_reaction[wi] = reaction;
+  }
+  acc.max_overlap = max_ov;
+  acc.diss_boundary += diss;
+}
+
+template <bool Friction, bool Rotation, bool Ledger>
+void System::run_impl(std::uint64_t steps) {
+  const int T = cfg_.threads;
+  const double dt = cfg_.dt;
+  const double half_skin2 = 0.25 * cfg_.skin * cfg_.skin;
+  const bool first_forces = steps == 0;
+  bool stop = false;
+#pragma omp parallel num_threads(T) if (T > 1)
+  {
+    int thread = 0;
+#ifdef _OPENMP
+    thread = omp_get_thread_num();
+#endif
+    ThreadAcc& acc = acc_[thread];
+    const std::uint64_t todo = first_forces ? 1 : steps;
+    for (std::uint64_t step = 0; step < todo; ++step) {
+      std::size_t b = 0, e = 0;
+      split(n_free_, thread, T, b, e);
+      if (!first_forces) {
+        // 1. Half kick and drift of free grains; displacement since the last build.
+        double max_d2 = 0.0, max_v2 = 0.0;
+        for (std::size_t i = b; i < e; ++i) {
+          const double s = 0.5 * dt * inv_mass_[i];
+          vel_[i] += s * force_[i];
+          pos_[i] += dt * vel_[i];
+          if constexpr (Rotation) omega_[i] += (0.5 * dt * inv_inertia_[i]) * torque_[i];
+          const double d2 = norm2(pos_[i] - pos_at_build_[i]);
+          const double v2 = norm2(vel_[i]);
+          if (d2 > max_d2 || std::isnan(d2)) max_d2 = d2;
+          if (v2 > max_v2 || std::isnan(v2)) max_v2 = v2;
+        }
+        acc.max_disp2 = max_d2;
+        acc.max_v2 = max_v2;
+        barrier();
+        // 2. Bodies, time, and the neighbour list (one thread).
+        if (thread == 0) {
+          bodies_first_half();
+          t_ += dt;
+          ++step_;
+          place_body_members(t_);
+          double d2 = 0.0, v2 = 0.0;
+          for (const ThreadAcc& a : acc_) {
+            if (a.max_disp2 > d2 || std::isnan(a.max_disp2)) d2 = a.max_disp2;
+            if (a.max_v2 > v2 || std::isnan(a.max_v2)) v2 = a.max_v2;
+          }
+          for (std::size_t k = n_free_; k < pos_.size(); ++k) {
+            const double dk = norm2(pos_[k] - pos_at_build_[k]);
+            if (dk > d2 || std::isnan(dk)) d2 = dk;
+            const double vk = norm2(vel_[k]);
+            if (vk > v2 || std::isnan(vk)) v2 = vk;
+          }
+          try {
+            if (!(v2 * dt * dt < half_skin2)) {
+              std::size_t worst = 0;
+              double wv = -1.0;
+              for (std::size_t k = 0; k < pos_.size(); ++k) {
+                const double vk = norm2(vel_[k]);
+                if (vk > wv || std::isnan(vk)) { wv = vk; worst = k; }
+              }
+              std::ostringstream os;
+              os << "atom " << tag_[worst] << (worst < n_free_ ? " (grain)" : " (body member)") << " moves |v|*dt = "
+                 << std::sqrt(wv) * dt << " per step at step " << step_ << " (t = " << t_
+                 << "), more than half the neighbour skin (" << 0.5 * cfg_.skin
+                 << "): contacts could be missed. Lower dt, the driving (F, A*f) or enlarge [dem] skin.";
+              stop_reason_ = os.str();
+            } else if (!(d2 < half_skin2)) {
+              rebuild_neighbors(true);
+            }
+          } catch (const DemRefusal& ex) {
+            stop_reason_ = ex.what();
+          }
+          stop = !stop_reason_.empty();
+        }
+        barrier();
+        if (stop) break;
+      }
+      // 3. Forces: gravity on free grains, then contacts.
+      {
+        const std::size_t n = pos_.size();
+        std::size_t ab = 0, ae = 0;
+        split(n, thread, T, ab, ae);
+        const Vec3 g = cfg_.gravity;
+        for (std::size_t i = ab; i < ae; ++i) {
+          force_[i] = i < n_free_ ? mass_[i] * g : Vec3{};
+          torque_[i] = {};
+        }
+        if (thread > 0) {
+          std::fill(thread_force_[thread].begin(), thread_force_[thread].end(), Vec3{});
+          if constexpr (Rotation) std::fill(thread_torque_[thread].begin(), thread_torque_[thread].end(), Vec3{});
+        }
+        barrier();
+        compute_forces<Friction, Rotation, Ledger>(thread, T);
+        barrier();
+        if (T > 1) {
+          for (std::size_t i = ab; i < ae; ++i) {
+            for (int t = 1; t < T; ++t) {
+              force_[i] += thread_force_[t][i];
+              if constexpr (Rotation) torque_[i] += thread_torque_[t][i];
+            }
+          }
+          barrier();
+        }
+        wall_forces<Friction, Rotation, Ledger>(thread, T);
+        barrier();
+      }
+      // 4. Bodies' forces and second half kick, watchdogs, ledger (one thread).
+      if (thread == 0) {
+        collect_body_forces();
+        if (!first_forces) bodies_second_half();
+        watchdog_after_forces();
+        stop = !stop_reason_.empty();
+      }
+      barrier();
+      if (stop) break;
+      // 5. Second half kick of free grains.
+      if (!first_forces) {
+        for (std::size_t i = b; i < e; ++i) {
+          vel_[i] += (0.5 * dt * inv_mass_[i]) * force_[i];
+          if constexpr (Rotation) omega_[i] += (0.5 * dt * inv_inertia_[i]) * torque_[i];
+        }
+      }
+      barrier();
+      if (thread == 0 && Ledger) {
+        // Power put in by the driven plate/container and by external forces, trapezoid in time.
+        double p_in = 0.0;
+        for (const ThreadAcc& a : acc_) p_in += a.drive_power;
+        for (const Body& body : bodies_) {
+          if (body.driven) {
+            for (std::size_t k = 0; k < body.size(); ++k) p_in -= dot(force_[body.first + k], vel_[body.first + k]);
+          } else if (body.moves_freely()) {
+            p_in += dot(body.external_force, body.vel) + body.external_torque * body.omega;
+          }
+        }
+        if (!first_forces) ledger_.injected += 0.5 * dt * (power_in_prev_ + p_in);
+        power_in_prev_ = p_in;
+        for (ThreadAcc& a : acc_) {
+          if (!first_forces) {
+            ledger_.dissipated_boundary += a.diss_boundary;
+            ledger_.dissipated_bulk += a.diss_bulk;
+          }
+          a.diss_boundary = a.diss_bulk = 0.0;
+        }
+      }
+    }
+  }
+}
+
+void System::watchdog_after_forces() {
+  double ov = 0.0;
+  for (const ThreadAcc& a : acc_) ov = std::max(ov, a.max_overlap);
+  max_overlap_last_ = ov;
+  const double dref = cfg_.watchdogs.reference_diameter;
+  if (!(ov <= cfg_.watchdogs.overlap_stop * dref)) {
+    refuse_overlap();
+    return;
+  }
+  if (ov > cfg_.watchdogs.overlap_warn * dref) {
+    if (overlap_warnings_++ < 5) {
+      std::ostringstream os;
+      os << "step " << step_ << " (t = " << t_ << "): maximum overlap " << ov / dref << " d exceeds "
+         << cfg_.watchdogs.overlap_warn << " d (contacts too soft for the load, or too fast)";
+      warn(os.str());
+    }
+  }
+}
+
+void System::refuse_overlap() {
+  // Find the worst contact to name it (rare path).
+  double worst = -1.0;
+  std::string who;
+  for (std::size_t i = 0; i < pos_.size(); ++i) {
+    for (std::uint32_t s = nl_.row_start[i]; s < nl_.row_start[i + 1]; ++s) {
+      const std::uint32_t j = nl_.partner[s];
+      const Vec3 d{pos_[i].x - pos_[j].x + nl_.shift_x[s], pos_[i].y - pos_[j].y + nl_.shift_y[s], pos_[i].z - pos_[j].z};
+      const double ov = radius_[i] + radius_[j] - std::sqrt(norm2(d));
+      if (ov > worst || std::isnan(ov)) {
+        worst = ov;
+        who = "atoms " + std::to_string(tag_[i]) + " and " + std::to_string(tag_[j]);
+      }
+    }
+  }
+  for (std::size_t w = 0; w < walls_.size(); ++w) {
+    for (std::size_t i = 0; i < pos_.size(); ++i) {
+      if (cls_[i] == static_cast<std::uint8_t>(AtomClass::bottom)) continue;
+      Vec3 d;
+      double h = 0.0;
+      if (!detail::wall_contact_vector(walls_[w], wall_z(w), pos_[i], radius_[i], d, h)) continue;
+      if (radius_[i] - h > worst) {
+        worst = radius_[i] - h;
+        who = "grain " + std::to_string(tag_[i]) + " and wall '" + walls_[w].name + "'";
+      }
+    }
+  }
+  std::ostringstream os;
+  os << "overlap of " << who << " is " << worst / cfg_.watchdogs.reference_diameter << " d at step " << step_
+     << " (t = " << t_ << "), above the stop threshold " << cfg_.watchdogs.overlap_stop
+     << " d: the contacts are too soft for this load or the grains started inside each other. Stiffen the contact "
+        "(higher e), reduce the load, or fix the initial positions.";
+  stop_reason_ = os.str();
+}
+
+double System::current_energy() const {
+  double e = 0.0;
+  const Vec3 g = cfg_.gravity;
+  for (std::size_t i = 0; i < n_free_; ++i) {
+    e += 0.5 * mass_[i] * norm2(vel_[i]) - mass_[i] * dot(g, pos_[i]);
+    if (cfg_.effects.rotations) e += 0.5 / inv_inertia_[i] * norm2(omega_[i]);
+  }
+  for (const Body& b : bodies_) {
+    if (b.driven || !b.moves_freely()) continue;
+    e += 0.5 * b.mass * norm2(b.vel) + 0.5 * b.inertia_z * b.omega * b.omega;
+    if (b.gravity) e -= b.mass * dot(g, b.ref);
+  }
+  // Elastic energy of pair and wall springs.
+  const ContactTable& ct = cfg_.contacts;
+  for (std::size_t i = 0; i < pos_.size(); ++i) {
+    for (std::uint32_t s = nl_.row_start[i]; s < nl_.row_start[i + 1]; ++s) {
+      const std::uint32_t j = nl_.partner[s];
+      const Vec3 d{pos_[i].x - pos_[j].x + nl_.shift_x[s], pos_[i].y - pos_[j].y + nl_.shift_y[s], pos_[i].z - pos_[j].z};
+      const double ov = radius_[i] + radius_[j] - std::sqrt(norm2(d));
+      if (ov <= 0.0) continue;
+      const ContactParams& p = ct.of(cls_[i], cls_[j]);
+      e += 0.5 * p.kn * ov * ov;
+      if (cfg_.effects.friction) e += 0.5 * p.kt * norm2(nl_.shear[s]);
+    }
+  }
+  for (std::size_t w = 0; w < walls_.size(); ++w) {
+    for (std::size_t i = 0; i < pos_.size(); ++i) {
+      if (cls_[i] == static_cast<std::uint8_t>(AtomClass::bottom)) continue;
+      Vec3 d;
+      double h = 0.0;
+      if (!detail::wall_contact_vector(walls_[w], wall_z(w), pos_[i], radius_[i], d, h)) continue;
+      e += 0.5 * ct.wall.kn * (radius_[i] - h) * (radius_[i] - h);
+      if (cfg_.effects.friction) e += 0.5 * ct.wall.kt * norm2(wall_shear_[w * pos_.size() + i]);
+    }
+  }
+  return e;
+}
+
+EnergyLedger System::ledger() const {
+  EnergyLedger l = ledger_;
+  l.energy = current_energy();
+  return l;
+}
+
+Snapshot System::snapshot() const {
+  Snapshot s;
+  s.t = t_;
+  s.step = step_;
+  s.drive_z = drive_.z(t_);
+  s.max_overlap = max_overlap_last_ / cfg_.watchdogs.reference_diameter;
+  double etra = 0.0, erot = 0.0;
+  for (std::size_t i = 0; i < n_free_; ++i) {
+    etra += 0.5 * mass_[i] * norm2(vel_[i]);
+    erot += 0.5 / inv_inertia_[i] * norm2(omega_[i]);
+  }
+  std::size_t contacts = 0;
+  for (std::size_t i = 0; i < pos_.size(); ++i) {
+    for (std::uint32_t k = nl_.row_start[i]; k < nl_.row_start[i + 1]; ++k) {
+      const std::uint32_t j = nl_.partner[k];
+      const Vec3 d{pos_[i].x - pos_[j].x + nl_.shift_x[k], pos_[i].y - pos_[j].y + nl_.shift_y[k], pos_[i].z - pos_[j].z};
+      const double rs = radius_[i] + radius_[j];
+      if (norm2(d) >= rs * rs) continue;
+      contacts += (i < n_free_ ? 1u : 0u) + (j < n_free_ ? 1u : 0u);
+    }
+  }
+  if (n_free_ > 0) {
+    const auto n = static_cast<double>(n_free_);
+    s.e_tra_per_grain = etra / n;
+    s.e_rot_per_grain = erot / n;
+    s.coordination = static_cast<double>(contacts) / n;
+  }
+  s.ledger = ledger();
+  return s;
+}
+
+template void System::run_impl<false, false, false>(std::uint64_t);
+template void System::run_impl<false, false, true>(std::uint64_t);
+template void System::run_impl<false, true, false>(std::uint64_t);
+template void System::run_impl<false, true, true>(std::uint64_t);
+template void System::run_impl<true, false, false>(std::uint64_t);
+template void System::run_impl<true, false, true>(std::uint64_t);
+template void System::run_impl<true, true, false>(std::uint64_t);
+template void System::run_impl<true, true, true>(std::uint64_t);
+
+}  // namespace rheovane::dem

@@ -1,0 +1,353 @@
+// Set-up, neighbour maintenance, bodies, energy and observables of a DEM system. The per-step
+// sequence and the force kernels are in step.cpp.
+#include "rheovane/dem/system.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <sstream>
+
+namespace rheovane::dem {
+namespace {
+
+template <class T>
+void permute(std::vector<T>& v, const std::vector<std::uint32_t>& new_to_old, std::size_t n) {
+  std::vector<T> tmp(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(n));
+  for (std::size_t k = 0; k < n; ++k) v[k] = tmp[new_to_old[k]];
+}
+
+std::string fmt(double v) {
+  std::ostringstream os;
+  os.precision(4);
+  os << v;
+  return os.str();
+}
+
+}  // namespace
+
+System::System(SystemConfig cfg) : cfg_(std::move(cfg)) {
+  if (!(cfg_.dt > 0.0) || !std::isfinite(cfg_.dt)) throw DemRefusal("dt must be a positive number, got " + fmt(cfg_.dt));
+  if (!(cfg_.skin > 0.0)) throw DemRefusal("the neighbour skin must be > 0, got " + fmt(cfg_.skin));
+  cfg_.threads = std::max(1, cfg_.threads);
+}
+
+System::~System() = default;
+
+std::size_t System::add_grain(Vec3 pos, Vec3 vel, double radius, double mass) {
+  if (finalized_) throw DemRefusal("add_grain after finalize()");
+  if (!(radius > 0.0) || !(mass > 0.0) || !finite(pos) || !finite(vel)) {
+    throw DemRefusal("grain " + std::to_string(n_free_) + " needs a finite position and velocity and radius, mass > 0");
+  }
+  pos_.push_back(pos);
+  vel_.push_back(vel);
+  radius_.push_back(radius);
+  mass_.push_back(mass);
+  return n_free_++;
+}
+
+int System::add_body(Body body) {
+  if (finalized_) throw DemRefusal("add_body after finalize()");
+  if (!(body.mass > 0.0)) throw DemRefusal("body '" + body.name + "' needs a mass > 0");
+  if (body.free_rotation_z && !(body.inertia_z > 0.0)) throw DemRefusal("body '" + body.name + "' needs inertia_z > 0");
+  body.z_rest = body.ref.z;
+  bodies_.push_back(std::move(body));
+  return static_cast<int>(bodies_.size() - 1);
+}
+
+void System::add_wall(Wall wall) {
+  if (finalized_) throw DemRefusal("add_wall after finalize()");
+  if (wall.body >= static_cast<int>(bodies_.size())) throw DemRefusal("wall '" + wall.name + "' names an unknown body");
+  walls_.push_back(std::move(wall));
+}
+
+void System::set_drive(double amplitude, double frequency) {
+  if (!std::isfinite(amplitude) || !std::isfinite(frequency) || amplitude < 0.0 || frequency < 0.0) {
+    throw DemRefusal("drive amplitude and frequency must be finite and >= 0 (got A = " + fmt(amplitude) +
+                     ", f = " + fmt(frequency) + ")");
+  }
+  drive_.set(amplitude, frequency, t_);
+}
+
+double System::wall_z(std::size_t w) const {
+  const Wall& wl = walls_[w];
+  if (wl.body >= 0) return bodies_[wl.body].ref.z + wl.z0;
+  return wl.z0 + (wl.driven ? drive_.z(t_) : 0.0);
+}
+
+void System::place_body_members(double t) {
+  for (Body& b : bodies_) {
+    if (b.driven) {
+      b.ref.z = b.z_rest + drive_.z(t);
+      b.vel = {0.0, 0.0, drive_.v(t)};
+    }
+    const double c = std::cos(b.angle), s = std::sin(b.angle);
+    for (std::size_t k = 0; k < b.size(); ++k) {
+      const Vec3& o = b.offsets[k];
+      const Vec3 r{c * o.x - s * o.y, s * o.x + c * o.y, o.z};
+      const std::size_t a = b.first + k;
+      pos_[a] = b.ref + r;
+      vel_[a] = b.vel + Vec3{-b.omega * r.y, b.omega * r.x, 0.0};
+      omega_[a] = {0.0, 0.0, b.omega};
+    }
+  }
+}
+
+std::vector<TimestepCheck> System::check_timestep() const {
+  std::vector<TimestepCheck> out;
+  const ContactTable& ct = cfg_.contacts;
+  double m_grain = 0.0;
+  for (std::size_t i = 0; i < n_free_; ++i) m_grain = m_grain == 0.0 ? mass_[i] : std::min(m_grain, mass_[i]);
+  if (n_free_ == 0) return out;
+  auto add = [&](const std::string& name, const ContactParams& p, double meff) {
+    TimestepCheck c;
+    c.contact = name;
+    c.kn = p.kn;
+    c.meff = meff;
+    c.t_contact = contact_time(p.kn, p.gamma_n, meff);
+    c.omega0_dt = natural_frequency(p.kn, meff) * cfg_.dt;
+    c.steps_per_contact = c.t_contact / cfg_.dt;
+    // Largest dt meeting both rules.
+    const double dt_stability = 2.0 / natural_frequency(p.kn, meff);
+    const double dt_resolution = std::isfinite(c.t_contact) ? c.t_contact / cfg_.min_steps_per_contact
+                                                            : dt_stability;
+    c.dt_needed = std::min(dt_stability, dt_resolution);
+    c.ok = c.omega0_dt < 2.0 && c.steps_per_contact >= cfg_.min_steps_per_contact * (1.0 - 1e-9);
+    out.push_back(c);
+  };
+  add("grain-grain", ct.of(0, 0), m_grain / 2.0);
+  bool has_bottom = false, has_body = false;
+  for (const Body& b : bodies_) {
+    if (b.member_class == AtomClass::bottom) has_bottom = true;
+    if (b.member_class == AtomClass::body && !b.offsets.empty()) has_body = true;
+  }
+  // Plate grains keep their own mass in meff (as LAMMPS fix move does); body grains use the body mass.
+  if (has_bottom) {
+    double mp = 0.0;
+    for (const Body& b : bodies_) if (b.member_class == AtomClass::bottom) mp = b.member_mass;
+    add("grain-bottom", ct.of(0, 1), m_grain * mp / (m_grain + mp));
+  }
+  if (has_body) {
+    double mb = 1e300;
+    for (const Body& b : bodies_) if (b.member_class == AtomClass::body && !b.offsets.empty()) mb = std::min(mb, b.mass);
+    add("grain-body", ct.of(0, 2), m_grain * mb / (m_grain + mb));
+  }
+  if (!walls_.empty()) add("grain-wall", ct.wall, m_grain);
+  return out;
+}
+
+void System::finalize() {
+  if (finalized_) return;
+  // Members of bodies follow the free grains.
+  for (std::size_t b = 0; b < bodies_.size(); ++b) {
+    Body& body = bodies_[b];
+    body.first = pos_.size();
+    for (std::size_t k = 0; k < body.size(); ++k) {
+      pos_.push_back({});
+      vel_.push_back({});
+      radius_.push_back(body.member_radius);
+      mass_.push_back(body.member_mass);
+    }
+  }
+  const std::size_t n = pos_.size();
+  force_.assign(n, {});
+  torque_.assign(n, {});
+  omega_.assign(n, {});
+  inv_mass_.resize(n);
+  inv_inertia_.resize(n);
+  meff_mass_.resize(n);
+  cls_.assign(n, static_cast<std::uint8_t>(AtomClass::grain));
+  body_of_.assign(n, -1);
+  tag_.resize(n);
+  std::iota(tag_.begin(), tag_.end(), 0u);
+  for (std::size_t i = 0; i < n; ++i) {
+    inv_mass_[i] = 1.0 / mass_[i];
+    inv_inertia_[i] = 1.0 / (0.4 * mass_[i] * radius_[i] * radius_[i]);
+    meff_mass_[i] = mass_[i];
+  }
+  for (std::size_t b = 0; b < bodies_.size(); ++b) {
+    const Body& body = bodies_[b];
+    for (std::size_t k = 0; k < body.size(); ++k) {
+      const std::size_t a = body.first + k;
+      cls_[a] = static_cast<std::uint8_t>(body.member_class);
+      body_of_[a] = static_cast<std::int32_t>(b);
+      // LAMMPS: fix rigid members count with the body's mass, fix move grains with their own.
+      meff_mass_[a] = body.member_class == AtomClass::bottom ? body.member_mass : body.mass;
+    }
+  }
+  wall_shear_.assign(walls_.size() * n, {});
+
+  std::ostringstream refused;
+  for (const TimestepCheck& c : check_timestep()) {
+    if (c.ok) continue;
+    refused << c.contact << " contact (kn = " << fmt(c.kn) << ", meff = " << fmt(c.meff)
+            << ", t_c = " << fmt(c.t_contact) << "): omega0*dt = " << fmt(c.omega0_dt) << " (must be < 2), t_c/dt = "
+            << fmt(c.steps_per_contact) << " (minimum " << fmt(cfg_.min_steps_per_contact)
+            << "); it needs dt <= " << fmt(c.dt_needed) << ". ";
+  }
+  if (!refused.str().empty()) {
+    throw DemRefusal("timestep dt = " + fmt(cfg_.dt) + " refused: " + refused.str() +
+                     "Lower dt (or set dt = \"auto\"), or lower the restitution coefficient.");
+  }
+
+  const int T = cfg_.threads;
+  acc_.assign(static_cast<std::size_t>(T), ThreadAcc{});
+  for (ThreadAcc& a : acc_) a.wall_reaction.assign(walls_.size(), {});
+  thread_force_.assign(static_cast<std::size_t>(T), {});
+  thread_torque_.assign(static_cast<std::size_t>(T), {});
+  for (int t = 1; t < T; ++t) {
+    thread_force_[t].assign(n, {});
+    thread_torque_[t].assign(n, {});
+  }
+  place_body_members(t_);
+  rebuild_neighbors(false);
+  finalized_ = true;
+
+  const Effects& e = cfg_.effects;
+  // One instantiation per combination of effects, chosen here once for the whole run.
+  const int key = (e.friction ? 4 : 0) | (e.rotations ? 2 : 0) | (e.ledger ? 1 : 0);
+  static constexpr RunFn table[8] = {
+      &System::run_impl<false, false, false>, &System::run_impl<false, false, true>,
+      &System::run_impl<false, true, false>,  &System::run_impl<false, true, true>,
+      &System::run_impl<true, false, false>,  &System::run_impl<true, false, true>,
+      &System::run_impl<true, true, false>,   &System::run_impl<true, true, true>};
+  run_fn_ = table[key];
+  run(0);  // first forces, and the ledger's starting energy
+  ledger_.energy_start = current_energy();
+  ledger_.energy = ledger_.energy_start;
+}
+
+void System::run(std::uint64_t steps) {
+  if (!finalized_) throw DemRefusal("run() before finalize()");
+  stop_reason_.clear();
+  (this->*run_fn_)(steps);
+  if (!stop_reason_.empty()) throw DemRefusal(stop_reason_);
+}
+
+void System::rebuild_neighbors(bool allow_sort) {
+  for (std::size_t i = 0; i < pos_.size(); ++i) {
+    if (!finite(pos_[i]) || !finite(vel_[i])) {
+      std::ostringstream os;
+      os << "non-finite position or velocity of atom " << tag_[i] << " at step " << step_ << " (t = " << t_
+         << "): the run diverged; lower dt or the driving";
+      throw DemRefusal(os.str());
+    }
+  }
+  bool sorted = false;
+  if (allow_sort && cfg_.sort_every > 0 && ++rebuilds_since_sort_ >= static_cast<std::uint64_t>(cfg_.sort_every)) {
+    spatial_sort();
+    rebuilds_since_sort_ = 0;
+    sorted = true;
+  }
+  nl_.build(pos_, radius_, body_of_, cfg_.box, cfg_.skin, cfg_.effects.friction,
+            sorted ? std::span<const std::uint32_t>(renumber_) : std::span<const std::uint32_t>());
+  pos_at_build_ = pos_;
+  ++rebuilds_;
+}
+
+void System::spatial_sort() {
+  // Free grains in cell order (from the last build's binning): neighbours then sit close in memory.
+  const auto cells = nl_.cell_of();
+  if (cells.size() != pos_.size() || n_free_ < 2) return;
+  const std::size_t n = pos_.size();
+  std::vector<std::uint32_t> count(nl_.cell_count() + 1, 0);
+  for (std::size_t i = 0; i < n_free_; ++i) ++count[cells[i] + 1];
+  for (std::size_t c = 0; c + 1 < count.size(); ++c) count[c + 1] += count[c];
+  perm_.resize(n);
+  for (std::size_t i = 0; i < n_free_; ++i) perm_[count[cells[i]]++] = static_cast<std::uint32_t>(i);
+  for (std::size_t i = n_free_; i < n; ++i) perm_[i] = static_cast<std::uint32_t>(i);
+  renumber_.resize(n);
+  for (std::size_t k = 0; k < n; ++k) renumber_[perm_[k]] = static_cast<std::uint32_t>(k);
+  permute(pos_, perm_, n_free_);
+  permute(vel_, perm_, n_free_);
+  permute(force_, perm_, n_free_);
+  permute(omega_, perm_, n_free_);
+  permute(torque_, perm_, n_free_);
+  permute(radius_, perm_, n_free_);
+  permute(mass_, perm_, n_free_);
+  permute(inv_mass_, perm_, n_free_);
+  permute(inv_inertia_, perm_, n_free_);
+  permute(meff_mass_, perm_, n_free_);
+  permute(tag_, perm_, n_free_);
+  for (std::size_t w = 0; w < walls_.size(); ++w) {
+    std::vector<Vec3> tmp(wall_shear_.begin() + static_cast<std::ptrdiff_t>(w * n),
+                          wall_shear_.begin() + static_cast<std::ptrdiff_t>(w * n + n_free_));
+    for (std::size_t k = 0; k < n_free_; ++k) wall_shear_[w * n + k] = tmp[perm_[k]];
+  }
+}
+
+void System::collect_body_forces() {
+  for (std::size_t b = 0; b < bodies_.size(); ++b) {
+    Body& body = bodies_[b];
+    Vec3 f = body.external_force;
+    if (body.gravity) f += body.mass * cfg_.gravity;
+    double tz = body.external_torque;
+    for (std::size_t k = 0; k < body.size(); ++k) {
+      const std::size_t a = body.first + k;
+      f += force_[a];
+      const Vec3 r = pos_[a] - body.ref;
+      tz += r.x * force_[a].y - r.y * force_[a].x + torque_[a].z;
+    }
+    for (std::size_t w = 0; w < walls_.size(); ++w) {
+      if (walls_[w].body != static_cast<int>(b)) continue;
+      for (const ThreadAcc& a : acc_) f += a.wall_reaction[w];
+    }
+    body.force = f;
+    body.torque = tz;
+  }
+}
+
+void System::bodies_first_half() {
+  const double dt = cfg_.dt;
+  for (Body& b : bodies_) {
+    if (b.driven) continue;  // placed from the drive
+    for (int d = 0; d < 3; ++d) {
+      if (!b.free_translation[d]) continue;
+      double& v = d == 0 ? b.vel.x : d == 1 ? b.vel.y : b.vel.z;
+      double& x = d == 0 ? b.ref.x : d == 1 ? b.ref.y : b.ref.z;
+      const double f = d == 0 ? b.force.x : d == 1 ? b.force.y : b.force.z;
+      v += 0.5 * dt * f / b.mass;
+      x += dt * v;
+    }
+    if (b.free_rotation_z) {
+      b.omega += 0.5 * dt * b.torque / b.inertia_z;
+      b.angle += dt * b.omega;
+    }
+  }
+}
+
+void System::bodies_second_half() {
+  const double dt = cfg_.dt;
+  for (Body& b : bodies_) {
+    if (b.driven) continue;
+    if (b.free_translation[0]) b.vel.x += 0.5 * dt * b.force.x / b.mass;
+    if (b.free_translation[1]) b.vel.y += 0.5 * dt * b.force.y / b.mass;
+    if (b.free_translation[2]) b.vel.z += 0.5 * dt * b.force.z / b.mass;
+    if (b.free_rotation_z) b.omega += 0.5 * dt * b.torque / b.inertia_z;
+    if (!b.moves_freely()) continue;
+    const double c = std::cos(b.angle), s = std::sin(b.angle);
+    for (std::size_t k = 0; k < b.size(); ++k) {
+      const Vec3& o = b.offsets[k];
+      const Vec3 r{c * o.x - s * o.y, s * o.x + c * o.y, o.z};
+      const std::size_t a = b.first + k;
+      vel_[a] = b.vel + Vec3{-b.omega * r.y, b.omega * r.x, 0.0};
+      omega_[a] = {0.0, 0.0, b.omega};
+    }
+  }
+}
+
+void System::warn(std::string message) {
+  if (warnings_.size() < 20) warnings_.push_back(std::move(message));
+}
+
+std::size_t System::memory_bytes() const {
+  std::size_t b = 0;
+  const std::size_t n = pos_.size();
+  b += n * (7 * sizeof(Vec3) + 5 * sizeof(double) + 1 + 4 + 4);
+  b += wall_shear_.capacity() * sizeof(Vec3);
+  for (const auto& v : thread_force_) b += v.capacity() * sizeof(Vec3);
+  for (const auto& v : thread_torque_) b += v.capacity() * sizeof(Vec3);
+  b += nl_.bytes();
+  return b;
+}
+
+}  // namespace rheovane::dem

@@ -1,0 +1,3 @@
+# Physics tests of the DEM engine (label physics; CI runs ctest -LE slow). Each file is one oracle.
+rheovane_add_test(dem_contact_law_test LABEL physics SOURCES contact_law_test.cpp DEPS rheovane::dem)
+rheovane_add_test(dem_collision_test LABEL physics SOURCES collision_test.cpp DEPS rheovane::dem)
