@@ -7,3 +7,9 @@ rheovane_add_test(rheovane_analysis_tests LABEL unit
 rheovane_add_test(rheovane_analysis_huge_tests LABEL slow TIMEOUT 900
   SOURCES test_streaming_huge.cpp
   DEPS rheovane::analysis)
+# `rheovane analyze` on CSV and HDF5 files (needs the cli library, which holds the command).
+if(TARGET rheovane_cli)
+  rheovane_add_test(rheovane_analyze_cli_tests LABEL unit
+    SOURCES test_analyze_cli.cpp
+    DEPS rheovane::cli rheovane::analysis rheovane::hdf5)
+endif()

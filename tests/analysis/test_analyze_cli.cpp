@@ -1,0 +1,248 @@
+#include <gtest/gtest.h>
+#include <hdf5.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <sstream>
+
+#include "analyze_command.hpp"
+#include "rheovane/analysis/transitions.hpp"
+#include "rheovane/analysis/welch.hpp"
+
+namespace fs = std::filesystem;
+using rheovane::cli::run_analyze;
+
+namespace {
+
+struct Run {
+  int rc;
+  std::string out, err;
+};
+
+Run analyze(const std::vector<std::string>& args) {
+  std::ostringstream o, e;
+  const int rc = run_analyze(args, o, e);
+  return {rc, o.str(), e.str()};
+}
+
+fs::path tmpdir() {
+  const fs::path d = fs::path(RHEOVANE_BINARY_DIR) / "tests" / "analysis" / "cli_tmp";
+  fs::create_directories(d);
+  return d;
+}
+
+std::vector<std::vector<std::string>> rows(const std::string& csv) {
+  std::vector<std::vector<std::string>> r;
+  std::istringstream in(csv);
+  std::string line;
+  while (std::getline(in, line)) {
+    std::vector<std::string> f;
+    std::string cur;
+    for (char c : line) {
+      if (c == ',') {
+        f.push_back(cur);
+        cur.clear();
+      } else {
+        cur += c;
+      }
+    }
+    f.push_back(cur);
+    r.push_back(f);
+  }
+  return r;
+}
+
+void write_h5_doubles(hid_t g, const char* name, const std::vector<double>& v) {
+  const hsize_t n = v.size();
+  const hid_t sp = H5Screate_simple(1, &n, nullptr);
+  const hid_t ds = H5Dcreate2(g, name, H5T_IEEE_F64LE, sp, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  H5Dwrite(ds, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data());
+  H5Dclose(ds);
+  H5Sclose(sp);
+}
+
+// A run file in the daemon's layout: two points and the omega(f) table.
+fs::path make_run_file() {
+  const fs::path p = tmpdir() / "run.h5";
+  const hid_t f = H5Fcreate(p.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  const hid_t entry = H5Gcreate2(f, "entry", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  const hid_t points = H5Gcreate2(entry, "points", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  for (int k = 0; k < 2; ++k) {
+    char name[32];
+    std::snprintf(name, sizeof name, "point_%03d", k);
+    const hid_t pg = H5Gcreate2(points, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    const double fhz = 30.0 + 10.0 * k;
+    const hid_t as = H5Screate(H5S_SCALAR);
+    const hid_t at = H5Acreate2(pg, "frequency_hz", H5T_IEEE_F64LE, as, H5P_DEFAULT, H5P_DEFAULT);
+    H5Awrite(at, H5T_NATIVE_DOUBLE, &fhz);
+    H5Aclose(at);
+    H5Sclose(as);
+    std::vector<double> t, th, z;
+    for (int i = 0; i < 4000; ++i) {
+      const double ti = i / 1000.0;
+      t.push_back(ti);
+      th.push_back((1.0 + k) * ti);                                   // omega 1, 2 rad/s
+      z.push_back(1e-4 * std::sin(2 * std::numbers::pi * fhz * ti));  // 0.1 mm
+    }
+    for (const char* log : {"theta", "dz"}) {
+      const hid_t lg = H5Gcreate2(pg, log, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+      write_h5_doubles(lg, "time", t);
+      write_h5_doubles(lg, "value", std::string(log) == "theta" ? th : z);
+      H5Gclose(lg);
+    }
+    H5Gclose(pg);
+  }
+  H5Gclose(points);
+  const hid_t data = H5Gcreate2(entry, "data", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  std::vector<double> fr, w, e;
+  for (int i = 0; i < 40; ++i) {
+    const double fhz = 10.0 + i;
+    fr.push_back(fhz);
+    w.push_back(fhz <= 25 ? 0.0 : 2.0 * (1 - std::exp(-(fhz / 25 - 1) / 0.15)));
+    e.push_back(0.02);
+  }
+  write_h5_doubles(data, "frequency", fr);
+  write_h5_doubles(data, "omega", w);
+  write_h5_doubles(data, "omega_error", e);
+  H5Gclose(data);
+  H5Gclose(entry);
+  H5Fclose(f);
+  return p;
+}
+
+}  // namespace
+
+TEST(AnalyzeCli, OmegaFromCsv) {
+  const fs::path p = tmpdir() / "theta.csv";
+  {
+    std::ofstream o(p);
+    o.precision(17);
+    o << "# vane angle\ntime_s,theta_rad\n";
+    for (int i = 0; i < 1000; ++i) o << i * 0.01 << "," << std::fmod(5.0 * i * 0.01, 2 * std::numbers::pi) << "\n";
+  }
+  const auto r = analyze({"omega", p.string(), "--wrap", "2pi"});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const auto t = rows(r.out);
+  ASSERT_GE(t.size(), 2u);
+  EXPECT_EQ(t[0][0], "omega_rad_s");
+  EXPECT_NEAR(std::stod(t[1][0]), 5.0, 1e-9);
+  const auto inst = analyze({"omega", p.string(), "--wrap", "2pi", "--instantaneous", "0.2"});
+  ASSERT_EQ(inst.rc, 0) << inst.err;
+  const auto ti = rows(inst.out);
+  EXPECT_EQ(ti[0][1], "omega_rad_s");
+  EXPECT_NEAR(std::stod(ti[500][1]), 5.0, 1e-9);
+}
+
+TEST(AnalyzeCli, PsdFromCsvEqualsLibrary) {
+  const fs::path p = tmpdir() / "dz.csv";
+  std::vector<double> x;
+  {
+    std::ofstream o(p);
+    o.precision(17);
+    o << "t,dz_mm\n";
+    for (int i = 0; i < 3000; ++i) {
+      x.push_back(0.3 * std::sin(0.7 * i) + 0.01 * std::cos(0.011 * i * i));
+      o << i / 200.0 << "," << x.back() << "\n";
+    }
+  }
+  const auto r = analyze({"psd", p.string(), "--nperseg", "300", "--noverlap", "100", "--window", "hamming",
+                          "--detrend", "linear", "--scaling", "spectrum"});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  rheovane::analysis::WelchOptions o;
+  o.fs = 200.0;
+  o.nperseg = 300;
+  o.noverlap = 100;
+  o.window = rheovane::analysis::Window::hamming;
+  o.detrend = rheovane::analysis::Detrend::linear;
+  o.scaling = rheovane::analysis::Scaling::spectrum;
+  const auto s = rheovane::analysis::welch(x, o);
+  const auto t = rows(r.out);
+  ASSERT_EQ(t.size(), s.power.size() + 1);
+  for (std::size_t k = 0; k < s.power.size(); ++k) {
+    EXPECT_NEAR(std::stod(t[k + 1][0]), s.frequency_hz[k], 1e-9);
+    EXPECT_NEAR(std::stod(t[k + 1][1]), s.power[k], 1e-12 * s.power[k] + 1e-300);
+  }
+  const auto peaks = analyze({"psd", p.string(), "--fs", "200", "--nperseg", "400", "--peaks", "22.28169"});
+  ASSERT_EQ(peaks.rc, 0) << peaks.err;
+  EXPECT_NE(peaks.out.find("period_doubling_index"), std::string::npos);
+}
+
+TEST(AnalyzeCli, TransitionsFromCsvWithRepeats) {
+  const fs::path p = tmpdir() / "sweep.csv";
+  {
+    std::ofstream o(p);
+    o << "f,omega,err\n";
+    for (int rep = 0; rep < 3; ++rep)
+      for (int i = 0; i < 40; ++i) {
+        const double f = 10.0 + i;
+        const double w = f <= 25 ? 0.0 : 2.0 * (1 - std::exp(-(f / 25 - 1) / 0.15));
+        o << f << "," << w + 0.01 * ((i * 7 + rep * 3) % 5 - 2) << ",0.02\n";
+      }
+  }
+  const auto r = analyze({"transitions", p.string(), "--amplitude", "0.4e-3", "--classify"});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const auto t = rows(r.out);
+  ASSERT_GT(t.size(), 8u);
+  EXPECT_EQ(t[1][0], "moving");
+  EXPECT_EQ(t[1][1], "1");
+  EXPECT_EQ(t[3][0], "f1_hz");
+  EXPECT_NEAR(std::stod(t[3][1]), 25.0, 1.0);
+  EXPECT_EQ(t[5][0], "f2_hz");
+  EXPECT_EQ(t[5][1], "");  // monotone: no f2
+  EXPECT_NE(r.out.find("theory_f1_hz"), std::string::npos);
+  EXPECT_NE(r.out.find("fluidized"), std::string::npos);
+}
+
+TEST(AnalyzeCli, RunFileOmegaPsdTransitions) {
+  const fs::path p = make_run_file();
+  const auto all = analyze({"omega", p.string()});
+  ASSERT_EQ(all.rc, 0) << all.err;
+  const auto t = rows(all.out);
+  ASSERT_EQ(t.size(), 3u);
+  EXPECT_EQ(t[0][0], "point");
+  EXPECT_NEAR(std::stod(t[2][2]), 2.0, 1e-9);
+  EXPECT_NEAR(std::stod(t[2][1]), 40.0, 1e-12);
+  const auto one = analyze({"omega", p.string(), "--point", "0"});
+  ASSERT_EQ(one.rc, 0) << one.err;
+  EXPECT_NEAR(std::stod(rows(one.out)[1][0]), 1.0, 1e-9);
+  // PSD of dz in mm^2/Hz: a 0.1 mm sine carries 0.005 mm^2.
+  const auto psd = analyze({"psd", p.string(), "--point", "1", "--nperseg", "1000"});
+  ASSERT_EQ(psd.rc, 0) << psd.err;
+  double total = 0;
+  const auto pr = rows(psd.out);
+  for (std::size_t k = 1; k < pr.size(); ++k) total += std::stod(pr[k][1]) * 1.0;  // 1 Hz bins
+  EXPECT_NEAR(total, 0.005, 1e-4);
+  const auto need_point = analyze({"psd", p.string()});
+  EXPECT_EQ(need_point.rc, 2);
+  EXPECT_NE(need_point.err.find("--point"), std::string::npos);
+  const auto missing = analyze({"omega", p.string(), "--point", "7"});
+  EXPECT_EQ(missing.rc, 2);
+  const auto tr = analyze({"transitions", p.string()});
+  ASSERT_EQ(tr.rc, 0) << tr.err;
+  EXPECT_NEAR(std::stod(rows(tr.out)[3][1]), 25.0, 1.0);
+}
+
+TEST(AnalyzeCli, BadInputsExitWithUsage) {
+  EXPECT_EQ(analyze({"omega", "/nonexistent/file.csv"}).rc, 2);
+  const fs::path p = tmpdir() / "bad.csv";
+  {
+    std::ofstream o(p);
+    o << "t,v\n0,1\n1,abc\n";
+  }
+  const auto r = analyze({"omega", p.string()});
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.err.find("not a number"), std::string::npos);
+  const fs::path q = tmpdir() / "ok.csv";
+  {
+    std::ofstream o(q);
+    for (int i = 0; i < 100; ++i) o << i << "," << i << "\n";
+  }
+  const auto w = analyze({"psd", q.string(), "--window", "kaiser"});
+  EXPECT_EQ(w.rc, 2);
+  EXPECT_NE(w.err.find("window"), std::string::npos);
+  EXPECT_EQ(analyze({"psd", q.string(), "--nperseg", "16", "--noverlap", "16"}).rc, 2);
+  EXPECT_EQ(analyze({}).rc, 2);
+}
