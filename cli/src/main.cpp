@@ -1,2 +1,30 @@
-#include <cstdio>
-int main() { std::puts("rheovane: under construction"); return 1; }
+// rheovane: the technician's command-line client of rheovaned.
+#include <CLI/CLI.hpp>
+
+#include "commands.hpp"
+#include "exit_codes.hpp"
+#if __has_include("analyze_command.hpp")
+#include "analyze_command.hpp"
+#define RHEOVANE_HAVE_ANALYZE 1
+#endif
+
+int main(int argc, char** argv) {
+  CLI::App app{"rheovane: run sweeps on the vane rheometer and look at their results"};
+  app.require_subcommand(1);
+  rheovane::cli::GlobalOptions global;
+  int exit_code = rheovane::cli::exit_code::ok;
+  app.add_option("--url", global.url, "rheovaned address")->envname("RHEOVANE_URL");
+  app.add_option("--timeout-ms", global.timeout_ms, "deadline for each request, ms")->check(CLI::Range(1, 600000));
+  app.add_flag("--json", global.json_output, "print results as JSON instead of tables");
+  rheovane::cli::add_daemon_commands(app, global, exit_code);
+#ifdef RHEOVANE_HAVE_ANALYZE
+  rheovane::cli::add_analyze_command(app, exit_code);
+#endif
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? 0 : rheovane::cli::exit_code::usage;
+  }
+  return exit_code;
+}

@@ -1,2 +1,111 @@
+// rheovaned: the experiment-control and data-acquisition daemon of the vane rheometer.
+#include <CLI/CLI.hpp>
+#include <spdlog/sinks/basic_file_sink.h>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include <csignal>
 #include <cstdio>
-int main() { std::puts("rheovaned: under construction"); return 1; }
+#include <iostream>
+#include <pthread.h>
+
+#include "rheovane/daemon/api.hpp"
+#include "rheovane/daemon/config.hpp"
+#include "rheovane/daemon/rig_builder.hpp"
+#include "rheovane/daemon/rpc_server.hpp"
+#include "rheovane/daemon/storage.hpp"
+#include "rheovane/daemon/sweep_engine.hpp"
+#include "rheovane/sim/scene.hpp"
+
+namespace {
+
+using namespace rheovane;
+
+// Every thread inherits a mask with SIGINT/SIGTERM blocked; main waits for them synchronously,
+// so shutdown runs in ordinary code, not in a signal handler.
+sigset_t block_termination_signals() {
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, SIGINT);
+  sigaddset(&set, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &set, nullptr);
+  return set;
+}
+
+void setup_logging(const daemon::DaemonConfig& config) {
+  std::vector<spdlog::sink_ptr> sinks{std::make_shared<spdlog::sinks::stderr_color_sink_mt>()};
+  if (!config.log_file.empty()) {
+    sinks.push_back(std::make_shared<spdlog::sinks::basic_file_sink_mt>(config.log_file.string()));
+  }
+  auto logger = std::make_shared<spdlog::logger>("rheovaned", sinks.begin(), sinks.end());
+  logger->set_level(spdlog::level::from_str(config.log_level));
+  spdlog::set_default_logger(logger);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"rheovaned: experiment control and data acquisition for the vibrated-granular vane rheometer"};
+  std::string config_path, scene_path, transport = "in-process", address, log_level, runs_dir;
+  int port = -1;
+  app.add_option("--config", config_path, "TOML configuration file (see config/rheovaned.toml)")->check(CLI::ExistingFile);
+  app.add_option("--emulate", scene_path, "run on the emulated rig described by this scene file (scenes/*.toml)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--transport", transport, "emulation transport: in-process, or wire (real drivers over OS transports)")
+      ->check(CLI::IsMember({"in-process", "wire"}));
+  app.add_option("--address", address, "listen address (default 127.0.0.1)");
+  app.add_option("--port", port, "listen port (default 7410; 0 picks a free one)")->check(CLI::Range(0, 65535));
+  app.add_option("--runs-dir", runs_dir, "directory for the run files (default runs/)");
+  app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
+  CLI11_PARSE(app, argc, argv);
+
+  const sigset_t signals = block_termination_signals();
+  try {
+    daemon::DaemonConfig config = config_path.empty() ? daemon::DaemonConfig{} : daemon::load_config(config_path);
+    if (!address.empty()) config.server.address = address;
+    if (port >= 0) config.server.port = static_cast<std::uint16_t>(port);
+    if (!runs_dir.empty()) config.runs_dir = runs_dir;
+    if (!log_level.empty()) config.log_level = log_level;
+    setup_logging(config);
+
+    if (scene_path.empty()) {
+      std::cerr << "rheovaned: no rig to drive. Hardware rigs are configured in the drivers' [rig] section "
+                   "(see docs/DRIVERS.md); to run on the emulated rig, pass --emulate scenes/surrogate-steel.toml\n";
+      return 2;
+    }
+    const sim::Scene scene = sim::load_scene(scene_path);
+    std::unique_ptr<hal::Rig> rig = daemon::build_emulated_rig(scene, daemon::parse_transport(transport));
+    spdlog::info("rig: {}", rig->description());
+
+    daemon::RunStore store(config.runs_dir);
+    jsonrpc::Dispatcher dispatcher("rheovane", RHEOVANE_VERSION);
+    std::unique_ptr<daemon::RpcServer> server;
+    daemon::SweepEngine engine(*rig, store, scene_path, [&server](const std::string& method, const jsonrpc::json& params) {
+      if (server) server->broadcast(jsonrpc::make_notification(method, params));
+    });
+    daemon::register_api(dispatcher, {engine, store, config});
+
+    server = std::make_unique<daemon::RpcServer>(dispatcher, config.server);
+    server->start();
+    // One line on stdout that scripts can wait for (the bound port matters with --port 0).
+    std::printf("rheovaned listening on http://%s:%u (POST /rpc, WebSocket /ws)\n", config.server.address.c_str(),
+                static_cast<unsigned>(server->port()));
+    std::fflush(stdout);
+
+    int received = 0;
+    sigwait(&signals, &received);
+    spdlog::info("signal {}: shutting down", received == SIGINT ? "SIGINT" : "SIGTERM");
+    engine.abort();
+    engine.join();
+    server->stop();
+    const hal::Outcome off = rig->safe_off_all();
+    if (!off.ok()) spdlog::error("safe-off incomplete: {}", off.message);
+    spdlog::info("stopped; rig safe");
+    return 0;
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    std::cerr << "rheovaned: " << e.what() << "\n";
+    return 1;
+  }
+}

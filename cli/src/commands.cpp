@@ -1,0 +1,247 @@
+#include "commands.hpp"
+
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <iostream>
+#include <sstream>
+#include <thread>
+
+#include "exit_codes.hpp"
+#include "format.hpp"
+#include "rpc_client.hpp"
+
+namespace rheovane::cli {
+namespace {
+
+using nlohmann::json;
+
+std::atomic<bool> interrupted{false};
+extern "C" void on_interrupt(int) { interrupted = true; }
+
+// Runs one daemon interaction, mapping failures to exit codes and messages on stderr.
+template <class F>
+int guarded(F&& body) {
+  try {
+    return body();
+  } catch (const RpcCallError& e) {
+    std::cerr << "rheovane: the daemon refused: " << e.what() << " (code " << e.code() << ")\n";
+    return e.code() == -32602 || e.code() == -32600 ? exit_code::usage : exit_code::daemon_error;
+  } catch (const ConnectionError& e) {
+    std::cerr << "rheovane: " << e.what() << "\n";
+    return exit_code::unreachable;
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "rheovane: " << e.what() << "\n";
+    return exit_code::usage;
+  }
+}
+
+void print_progress(const json& status, bool tty) {
+  const json progress = status.value("progress", json::object());
+  const std::size_t done = progress.value("done", 0u), total = progress.value("total", 0u);
+  std::string last;
+  const json run = status.value("run", json::object());
+  if (run.contains("points") && !run["points"].empty()) {
+    const json& p = run["points"].back();
+    std::ostringstream os;
+    os << "  f = " << p.value("frequency_hz", 0.0) << " Hz, omega = ";
+    if (p.value("omega_rad_s", json()).is_number()) os << p["omega_rad_s"].get<double>() << " rad/s";
+    last = os.str();
+  }
+  if (tty) {
+    std::cerr << "\r" << progress_bar(done, total) << last << "          " << std::flush;
+  } else {
+    std::cerr << progress_bar(done, total) << last << "\n";
+  }
+}
+
+int run_sweep(GlobalOptions& g, json params, bool wait) {
+  RpcClient client(g.url, std::chrono::milliseconds(g.timeout_ms));
+  const json started = client.call("sweep.start", params);
+  const std::string id = started.at("run_id");
+  std::cerr << "sweep started: run " << id << ", " << started.value("points", 0) << " points\n";
+  if (!wait) {
+    std::cout << id << "\n";
+    return exit_code::ok;
+  }
+  std::signal(SIGINT, on_interrupt);
+  const bool tty = isatty(STDERR_FILENO) != 0;
+  std::size_t shown = static_cast<std::size_t>(-1);
+  bool abort_sent = false;
+  json status;
+  for (;;) {
+    status = client.call("sweep.status");
+    const json run = status.value("run", json::object());
+    const std::size_t done = status.value("progress", json::object()).value("done", 0u);
+    if (done != shown) {
+      print_progress(status, tty);
+      shown = done;
+    }
+    if (run.value("id", "") == id && run.value("state", "running") != "running") break;
+    if (interrupted && !abort_sent) {
+      std::cerr << "\ninterrupted: aborting the sweep (the rig is switched off)...\n";
+      try {
+        client.call("sweep.abort");
+      } catch (const RpcCallError&) {
+        // Already finished between the status and the abort: fine.
+      }
+      abort_sent = true;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(150));
+  }
+  if (tty) std::cerr << "\n";
+  const json run = client.call("run.get", {{"id", id}});
+  if (g.json_output) {
+    std::cout << run.dump(2) << "\n";
+  } else {
+    print_run_header(std::cout, run);
+    print_point_table(std::cout, run.value("points", json::array()));
+    print_transitions(std::cout, run.value("transitions", json()));
+  }
+  return run.value("state", "") == "complete" ? exit_code::ok : exit_code::sweep_failed;
+}
+
+}  // namespace
+
+std::vector<double> parse_frequency_spec(const std::string& spec) {
+  const std::string form = "expected start:stop:step in Hz (e.g. 30:700:20) or a list (e.g. 30,50,70)";
+  std::vector<double> parts;
+  const char sep = spec.find(':') != std::string::npos ? ':' : ',';
+  std::stringstream ss(spec);
+  std::string item;
+  while (std::getline(ss, item, sep)) {
+    try {
+      std::size_t used = 0;
+      parts.push_back(std::stod(item, &used));
+      if (used != item.size()) throw std::invalid_argument(item);
+    } catch (const std::exception&) {
+      throw std::invalid_argument("--freq '" + spec + "': '" + item + "' is not a number; " + form);
+    }
+  }
+  if (parts.empty()) throw std::invalid_argument("--freq is empty; " + form);
+  if (sep == ',') return parts;
+  if (parts.size() != 3) throw std::invalid_argument("--freq '" + spec + "': " + form);
+  return parts;  // start, stop, step: the daemon expands and validates them
+}
+
+void add_daemon_commands(CLI::App& app, GlobalOptions& g, int& exit_code) {
+  auto* sweep = app.add_subcommand("sweep", "run a frequency sweep at fixed amplitude and show its results");
+  auto material = std::make_shared<std::string>("steel");
+  auto amplitude = std::make_shared<double>(0.0);
+  auto freq = std::make_shared<std::string>();
+  auto dwell = std::make_shared<double>(2.0);
+  auto settle = std::make_shared<double>(-1.0);
+  auto repeats = std::make_shared<int>(1);
+  auto motor_v = std::make_shared<double>(3.0);
+  auto no_wait = std::make_shared<bool>(false);
+  sweep->add_option("--material", *material, "steel, glass or delrin")->check(CLI::IsMember({"steel", "glass", "delrin"}));
+  sweep->add_option("--amplitude-mm", *amplitude, "shaker amplitude A, mm")->required();
+  sweep->add_option("--freq", *freq, "start:stop:step in Hz, or a comma-separated list")->required();
+  sweep->add_option("--dwell", *dwell, "acquisition time per point, s");
+  sweep->add_option("--settle", *settle, "wait before each acquisition, s (default: the daemon's)");
+  sweep->add_option("--repeats", *repeats, "passes over the frequencies");
+  sweep->add_option("--motor-voltage", *motor_v, "vane motor voltage, V");
+  sweep->add_flag("--no-wait", *no_wait, "print the run id and return once the sweep has started");
+  sweep->callback([=, &g, &exit_code] {
+    exit_code = guarded([&] {
+      json params = {{"material", *material}, {"amplitude_mm", *amplitude}, {"dwell_s", *dwell},
+                     {"repeats", *repeats}, {"motor_voltage_v", *motor_v}};
+      if (*settle >= 0.0) params["settle_s"] = *settle;
+      const auto f = parse_frequency_spec(*freq);
+      if (freq->find(':') != std::string::npos) {
+        params["start_hz"] = f[0];
+        params["stop_hz"] = f[1];
+        params["step_hz"] = f[2];
+      } else {
+        params["frequencies_hz"] = f;
+      }
+      return run_sweep(g, params, !*no_wait);
+    });
+  });
+
+  auto* status = app.add_subcommand("status", "show the daemon's rig and sweep state");
+  status->callback([&g, &exit_code] {
+    exit_code = guarded([&] {
+      RpcClient client(g.url, std::chrono::milliseconds(g.timeout_ms));
+      const json rig = client.call("rig.status");
+      const json sweep_state = client.call("sweep.status");
+      if (g.json_output) {
+        std::cout << json{{"rig", rig}, {"sweep", sweep_state}}.dump(2) << "\n";
+        return exit_code::ok;
+      }
+      std::cout << "rheovaned at " << g.url << ": " << rig.value("description", "") << "\n";
+      const json sh = rig.value("shaker", json::object()), mo = rig.value("motor", json::object());
+      std::cout << "  shaker  " << (sh.value("output_on", false) ? "ON " : "off") << "  f = " << sh.value("frequency_hz", 0.0)
+                << " Hz, A = " << sh.value("amplitude_mm", 0.0) << " mm   (" << sh.value("endpoint", "") << ")\n";
+      std::cout << "  motor   " << (mo.value("output_on", false) ? "ON " : "off") << "  " << mo.value("voltage_v", 0.0)
+                << " V, " << mo.value("current_a", 0.0) << " A   (" << mo.value("endpoint", "") << ")\n";
+      std::cout << "  sweep   " << sweep_state.value("state", "") << "\n";
+      if (sweep_state.contains("run")) {
+        const json& r = sweep_state["run"];
+        const json p = sweep_state.value("progress", json::object());
+        std::cout << "  last run " << r.value("id", "") << " [" << r.value("state", "") << "] "
+                  << p.value("done", 0) << "/" << p.value("total", 0) << " points\n";
+      }
+      return exit_code::ok;
+    });
+  });
+
+  auto* runs = app.add_subcommand("runs", "list the stored runs");
+  runs->callback([&g, &exit_code] {
+    exit_code = guarded([&] {
+      RpcClient client(g.url, std::chrono::milliseconds(g.timeout_ms));
+      const json list = client.call("run.list");
+      if (g.json_output) {
+        std::cout << list.dump(2) << "\n";
+        return exit_code::ok;
+      }
+      char line[200];
+      std::snprintf(line, sizeof line, "%-28s %-9s %-7s %8s %7s %9s %9s  %s\n", "id", "state", "material", "A [mm]",
+                    "points", "f1 [Hz]", "f2 [Hz]", "started");
+      std::cout << line;
+      for (const auto& r : list.value("runs", json::array())) {
+        const json t = r.value("transitions", json::object());
+        auto num = [](const json& v) { return v.is_number() ? std::to_string(std::lround(v.get<double>())) : std::string("-"); };
+        std::snprintf(line, sizeof line, "%-28s %-9s %-7s %8.4f %7d %9s %9s  %s\n", r.value("id", "").c_str(),
+                      r.value("state", "").c_str(), r.value("material", "").c_str(), r.value("amplitude_mm", 0.0),
+                      r.value("points_done", 0), num(t.value("f1_hz", json())).c_str(), num(t.value("f2_hz", json())).c_str(),
+                      r.value("start_time", "").c_str());
+        std::cout << line;
+      }
+      return exit_code::ok;
+    });
+  });
+
+  auto* show = app.add_subcommand("show", "show one run: metadata, points, transitions");
+  auto run_id = std::make_shared<std::string>();
+  show->add_option("RUN", *run_id, "run id (from 'rheovane runs')")->required();
+  show->callback([run_id, &g, &exit_code] {
+    exit_code = guarded([&] {
+      RpcClient client(g.url, std::chrono::milliseconds(g.timeout_ms));
+      const json run = client.call("run.get", {{"id", *run_id}});
+      if (g.json_output) {
+        std::cout << run.dump(2) << "\n";
+        return exit_code::ok;
+      }
+      print_run_header(std::cout, run);
+      print_point_table(std::cout, run.value("points", json::array()));
+      print_transitions(std::cout, run.value("transitions", json()));
+      return exit_code::ok;
+    });
+  });
+
+  auto* abort = app.add_subcommand("abort", "abort the running sweep (shaker and motor off)");
+  abort->callback([&g, &exit_code] {
+    exit_code = guarded([&] {
+      RpcClient client(g.url, std::chrono::milliseconds(g.timeout_ms));
+      client.call("sweep.abort");
+      std::cout << "abort requested\n";
+      return exit_code::ok;
+    });
+  });
+}
+
+}  // namespace rheovane::cli

@@ -1,0 +1,23 @@
+#pragma once
+// The daemon's JSON-RPC methods: rig.status, sweep.start, sweep.status, sweep.abort, run.list,
+// run.get (rpc.discover comes with the dispatcher). Each handler validates its parameters
+// against the interlocks before anything reaches the rig.
+#include "rheovane/daemon/config.hpp"
+#include "rheovane/daemon/storage.hpp"
+#include "rheovane/daemon/sweep_engine.hpp"
+#include "rheovane/protocols/jsonrpc.hpp"
+
+namespace rheovane::daemon {
+
+struct ApiContext {
+  SweepEngine& engine;
+  RunStore& store;
+  const DaemonConfig& config;
+};
+
+void register_api(jsonrpc::Dispatcher& dispatcher, ApiContext ctx);
+
+// sweep.start's params -> a plan; throws RpcError(invalid_params) naming the parameter and range.
+SweepPlan parse_sweep_params(const jsonrpc::json& params, const DaemonConfig& config);
+
+}  // namespace rheovane::daemon

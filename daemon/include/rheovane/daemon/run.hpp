@@ -1,0 +1,79 @@
+#pragma once
+// What a sweep is asked to do (SweepPlan), what each point yields (PointResult), and the
+// whole run (RunRecord) as the sweep engine, the store and the API see it.
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "rheovane/analysis/series.hpp"
+#include "rheovane/analysis/transitions.hpp"
+#include "rheovane/analysis/welch.hpp"
+
+namespace rheovane::daemon {
+
+using json = nlohmann::json;
+
+struct SweepPlan {
+  std::string material = "steel";
+  double amplitude_m = 0.026e-3;
+  std::vector<double> frequencies_hz;
+  double dwell_s = 2.0;
+  double settle_s = 1.0;
+  int repeats = 1;
+  double motor_voltage_v = 3.0;
+  double motor_current_limit_a = 0.5;
+  double recovery_fraction = 0.5;  // f2 at this fraction of omega_max (0.5 experiment, 0.25 sims)
+  std::size_t psd_nperseg = 1024;
+};
+
+// The scalars of one point: what status, tables and the run's NXdata need.
+struct PointSummary {
+  int index = 0;
+  int repeat = 0;
+  double frequency_hz = 0.0;
+  std::string status = "ok";  // ok | failed | aborted
+  std::string message;
+  double omega = 0.0;
+  double omega_err = 0.0;
+  bool omega_ok = false;
+  bool stalled = true;
+  std::string regime;  // frictional | fluidized | recovered (set once the sweep's transitions are known)
+  double period_doubling_index = 0.0;
+  double acq_start_s = 0.0;  // on the rig clock
+  std::size_t theta_count = 0, dz_count = 0;
+  std::size_t invalid_theta = 0, invalid_dz = 0;
+};
+
+// A point with its records: held only until it is written to the run file.
+struct PointResult {
+  PointSummary summary;
+  analysis::Series theta;       // rad
+  analysis::Series dz;          // m
+  analysis::Spectrum spectrum;  // mm^2/Hz
+};
+
+struct RunRecord {
+  std::string id;
+  std::string state = "running";  // running | complete | aborted | failed
+  std::string message;
+  SweepPlan plan;
+  std::string scene;
+  std::string rig;
+  std::string requested_by;   // peer address
+  std::string requested_via;  // http | websocket | in-process
+  std::string start_time, end_time;  // ISO 8601, UTC
+  std::vector<PointSummary> points;
+  analysis::Transitions transitions;
+  double f1_theory_hz = 0.0;
+  std::string file;  // final HDF5 path
+};
+
+json plan_to_json(const SweepPlan& p);
+json point_summary_json(const PointSummary& p);
+json transitions_json(const RunRecord& r);
+json run_summary_json(const RunRecord& r, bool with_points);
+
+std::string utc_now_iso8601();
+
+}  // namespace rheovane::daemon

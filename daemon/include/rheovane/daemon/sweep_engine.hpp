@@ -1,0 +1,69 @@
+#pragma once
+// Runs one sweep at a time on its own thread: per point it sets the shaker and the motor,
+// waits for the vane to settle, acquires theta and Delta Z for the dwell, computes omega and
+// the Delta Z spectrum, and stores the point; after the last point it finds f1, f_max, f2.
+// Whatever happens (abort, instrument error, exception), the rig is left safe: shaker off,
+// motor off, and the run file is closed with its status.
+#include <atomic>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+
+#include "rheovane/daemon/run.hpp"
+#include "rheovane/daemon/storage.hpp"
+#include "rheovane/hal/rig.hpp"
+
+namespace rheovane::daemon {
+
+struct Requester {
+  std::string peer;
+  std::string transport;
+};
+
+class SweepEngine {
+ public:
+  using Notify = std::function<void(const std::string& method, const json& params)>;
+
+  SweepEngine(hal::Rig& rig, RunStore& store, std::string scene, Notify notify);
+  ~SweepEngine();  // aborts a running sweep and joins
+
+  // Starts a sweep; returns the run id, or nullopt when one is already running.
+  std::optional<std::string> start(const SweepPlan& plan, const Requester& who);
+  // Requests an abort; false when no sweep is running. The sweep stops within one chunk.
+  bool abort();
+  // Waits for the running sweep (if any) to end.
+  void join();
+
+  [[nodiscard]] bool running() const { return running_.load(); }
+  [[nodiscard]] json status() const;
+  // The current or last run, with points, while it is in memory.
+  [[nodiscard]] std::optional<json> current_run(const std::string& id) const;
+  // Instrument readbacks, taken under the rig lock (short).
+  [[nodiscard]] json rig_status();
+
+ private:
+  void run_sweep(RunRecord run);
+  PointResult acquire_point(const RunRecord& run, int index, int repeat, double f_hz);
+  void finish_run(RunRecord& run, RunWriter* writer);
+  void publish(const RunRecord& run);
+  bool check(hal::Status s, const std::string& instrument, const std::string& what, std::string& error);
+
+  hal::Rig& rig_;
+  RunStore& store_;
+  std::string scene_;
+  Notify notify_;
+
+  std::mutex rig_mutex_;  // serialises instrument access between the sweep and rig.status
+  mutable std::mutex state_mutex_;
+  RunRecord snapshot_;     // points without their sample arrays
+  bool has_snapshot_ = false;
+  std::size_t total_points_ = 0;
+  std::atomic<bool> running_{false};
+  std::atomic<bool> abort_{false};
+  std::thread worker_;
+};
+
+}  // namespace rheovane::daemon

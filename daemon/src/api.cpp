@@ -1,0 +1,160 @@
+#include "rheovane/daemon/api.hpp"
+
+#include <cmath>
+#include <sstream>
+
+namespace rheovane::daemon {
+namespace {
+
+using jsonrpc::json;
+using jsonrpc::RpcError;
+namespace code = jsonrpc::code;
+
+std::vector<double> expand_range(double start, double stop, double step) {
+  std::vector<double> f;
+  const double n = std::floor((stop - start) / step + 1e-9);
+  for (int i = 0; i <= static_cast<int>(n); ++i) f.push_back(start + step * i);
+  return f;
+}
+
+std::vector<double> parse_frequencies(const json& params, const RigLimits& l) {
+  if (params.contains("frequencies_hz")) {
+    const json& list = params.at("frequencies_hz");
+    if (!list.is_array() || list.empty()) {
+      throw RpcError(code::invalid_params, "invalid parameter 'frequencies_hz': expected a non-empty array of numbers in Hz");
+    }
+    std::vector<double> f;
+    for (const auto& x : list) {
+      if (!x.is_number()) throw RpcError(code::invalid_params, "invalid parameter 'frequencies_hz': every entry must be a number (Hz)");
+      f.push_back(x.get<double>());
+    }
+    return f;
+  }
+  const double lo = -1e9, hi = 1e9;
+  const double start = jsonrpc::require_number(params, "start_hz", lo, hi);
+  const double stop = jsonrpc::require_number(params, "stop_hz", lo, hi);
+  const double step = jsonrpc::optional_number(params, "step_hz", 10.0, 1e-6, hi);
+  if (!(start > 0.0)) {
+    std::ostringstream os;
+    os << "invalid parameter 'start_hz': frequency must be > 0 Hz (allowed [" << l.min_frequency_hz << ", "
+       << l.max_frequency_hz << "] Hz)";
+    throw RpcError(code::invalid_params, os.str());
+  }
+  if (stop < start) throw RpcError(code::invalid_params, "invalid parameter 'stop_hz': must be >= start_hz");
+  if ((stop - start) / step > static_cast<double>(l.max_points)) {
+    throw RpcError(code::invalid_params, "invalid parameter 'step_hz': the range would give more than " +
+                                             std::to_string(l.max_points) + " points");
+  }
+  return expand_range(start, stop, step);
+}
+
+json violations_json(const std::vector<LimitViolation>& v) {
+  json a = json::array();
+  for (const auto& x : v) a.push_back({{"parameter", x.parameter}, {"message", x.message}});
+  return a;
+}
+
+json param(const char* name, const char* type, const char* description, bool required = false) {
+  return {{"name", name}, {"required", required}, {"description", description}, {"schema", {{"type", type}}}};
+}
+
+}  // namespace
+
+SweepPlan parse_sweep_params(const json& params, const DaemonConfig& config) {
+  if (!params.is_object()) {
+    throw RpcError(code::invalid_params, "sweep.start takes named parameters (an object), e.g. "
+                                         "{\"material\":\"steel\",\"amplitude_mm\":0.026,\"start_hz\":30,\"stop_hz\":700,\"step_hz\":20}");
+  }
+  const RigLimits& l = config.limits;
+  SweepPlan p;
+  p.material = jsonrpc::optional_string(params, "material", "steel");
+  if (p.material != "steel" && p.material != "glass" && p.material != "delrin") {
+    throw RpcError(code::invalid_params, "invalid parameter 'material': '" + p.material + "' is not one of steel, glass, delrin");
+  }
+  p.amplitude_m = jsonrpc::require_number(params, "amplitude_mm", l.min_amplitude_m * 1e3, l.max_amplitude_m * 1e3) * 1e-3;
+  p.frequencies_hz = parse_frequencies(params, l);
+  p.dwell_s = jsonrpc::optional_number(params, "dwell_s", config.sweep.dwell_s, -1e12, 1e12);
+  p.settle_s = jsonrpc::optional_number(params, "settle_s", config.sweep.settle_s, -1e12, 1e12);
+  p.repeats = static_cast<int>(jsonrpc::optional_number(params, "repeats", 1, -1e9, 1e9));
+  p.motor_voltage_v = jsonrpc::optional_number(params, "motor_voltage_v", config.sweep.motor_voltage_v, -1e9, 1e9);
+  p.motor_current_limit_a =
+      jsonrpc::optional_number(params, "motor_current_limit_a", config.sweep.motor_current_limit_a, -1e9, 1e9);
+  p.recovery_fraction = jsonrpc::optional_number(params, "recovery_fraction", 0.5, -1e9, 1e9);
+  p.psd_nperseg = static_cast<std::size_t>(
+      jsonrpc::optional_number(params, "psd_nperseg", static_cast<double>(config.sweep.psd_nperseg), 0, 1e9));
+  const auto violations = check_plan(p, l);
+  if (!violations.empty()) {
+    throw RpcError(code::invalid_params, "invalid parameter '" + violations.front().parameter + "': " + violations.front().message,
+                   {{"violations", violations_json(violations)}});
+  }
+  return p;
+}
+
+void register_api(jsonrpc::Dispatcher& d, ApiContext ctx) {
+  d.add(
+      "rig.status", [ctx](const json&, const jsonrpc::CallContext&) { return ctx.engine.rig_status(); },
+      {"Instrument readbacks (shaker, motor supply) and the sensors' rates and resolutions", json::array(),
+       {{"name", "status"}, {"schema", {{"type", "object"}}}}});
+
+  d.add(
+      "sweep.start",
+      [ctx](const json& params, const jsonrpc::CallContext& call) {
+        const SweepPlan plan = parse_sweep_params(params, ctx.config);
+        const auto id = ctx.engine.start(plan, {call.peer, call.transport});
+        if (!id) throw RpcError(code::busy, "a sweep is already running: wait for it or call sweep.abort");
+        return json{{"run_id", *id}, {"points", plan.frequencies_hz.size() * static_cast<std::size_t>(plan.repeats)}};
+      },
+      {"Start a frequency sweep at fixed amplitude; progress comes as sweep.progress notifications on /ws",
+       json::array({param("amplitude_mm", "number", "shaker displacement amplitude A, mm", true),
+                    param("material", "string", "steel | glass | delrin (default steel)"),
+                    param("start_hz", "number", "first frequency, Hz (or give frequencies_hz)"),
+                    param("stop_hz", "number", "last frequency, Hz"),
+                    param("step_hz", "number", "frequency step, Hz (default 10)"),
+                    param("frequencies_hz", "array", "explicit list of frequencies, Hz"),
+                    param("dwell_s", "number", "acquisition time per point, s"),
+                    param("settle_s", "number", "wait before acquiring, s"),
+                    param("repeats", "integer", "passes over the frequency list"),
+                    param("motor_voltage_v", "number", "vane motor voltage, V (default 3)"),
+                    param("motor_current_limit_a", "number", "motor supply current limit, A"),
+                    param("recovery_fraction", "number", "f2 at this fraction of omega_max (default 0.5)"),
+                    param("psd_nperseg", "integer", "Welch segment length for the Delta Z spectra")}),
+       {{"name", "started"}, {"schema", {{"type", "object"}}}}});
+
+  d.add(
+      "sweep.status", [ctx](const json&, const jsonrpc::CallContext&) { return ctx.engine.status(); },
+      {"State of the running (or last) sweep with its points so far", json::array(),
+       {{"name", "status"}, {"schema", {{"type", "object"}}}}});
+
+  d.add(
+      "sweep.abort",
+      [ctx](const json&, const jsonrpc::CallContext&) {
+        if (!ctx.engine.abort()) throw RpcError(code::not_running, "no sweep is running");
+        return json{{"aborting", true}};
+      },
+      {"Abort the running sweep: the shaker and the motor are switched off, the run file is closed as aborted",
+       json::array(), {{"name", "result"}, {"schema", {{"type", "object"}}}}});
+
+  d.add(
+      "run.list",
+      [ctx](const json&, const jsonrpc::CallContext&) {
+        json runs = json::array();
+        for (auto& r : ctx.store.list()) runs.push_back(std::move(r));
+        return json{{"runs", runs}, {"directory", ctx.store.directory().string()}};
+      },
+      {"Finished runs in the runs directory, newest first", json::array(),
+       {{"name", "runs"}, {"schema", {{"type", "object"}}}}});
+
+  d.add(
+      "run.get",
+      [ctx](const json& params, const jsonrpc::CallContext&) {
+        const std::string id = jsonrpc::require_string(params, "id");
+        if (auto live = ctx.engine.current_run(id); live && (*live)["state"] == "running") return *live;
+        if (auto stored = ctx.store.load(id)) return *stored;
+        throw RpcError(code::not_found, "no run with id '" + id + "': call run.list for the known ids");
+      },
+      {"One run: metadata, points (f, omega, error, regime) and transitions",
+       json::array({param("id", "string", "run id from sweep.start or run.list", true)}),
+       {{"name", "run"}, {"schema", {{"type", "object"}}}}});
+}
+
+}  // namespace rheovane::daemon

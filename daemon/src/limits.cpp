@@ -1,0 +1,88 @@
+#include "rheovane/daemon/limits.hpp"
+
+#include <cmath>
+#include <numbers>
+#include <sstream>
+
+namespace rheovane::daemon {
+namespace {
+
+std::string range(double lo, double hi, const char* unit) {
+  std::ostringstream os;
+  os << "[" << lo << ", " << hi << "] " << unit;
+  return os.str();
+}
+
+}  // namespace
+
+std::vector<LimitViolation> check_plan(const SweepPlan& p, const RigLimits& l) {
+  std::vector<LimitViolation> v;
+  auto add = [&](const std::string& param, const std::string& msg) { v.push_back({param, msg}); };
+  std::ostringstream os;
+
+  const double a_mm = p.amplitude_m * 1e3;
+  if (!(p.amplitude_m >= l.min_amplitude_m && p.amplitude_m <= l.max_amplitude_m)) {
+    os.str("");
+    os << "amplitude " << a_mm << " mm is outside the shaker's range " << range(l.min_amplitude_m * 1e3, l.max_amplitude_m * 1e3, "mm");
+    add("amplitude_mm", os.str());
+  }
+  if (p.frequencies_hz.empty()) add("frequencies_hz", "the sweep has no frequencies: give start:stop:step or a list");
+  if (p.frequencies_hz.size() > l.max_points) {
+    add("frequencies_hz", "too many points (" + std::to_string(p.frequencies_hz.size()) + "); at most " +
+                              std::to_string(l.max_points));
+  }
+  for (double f : p.frequencies_hz) {
+    if (!(f > 0.0)) {
+      os.str("");
+      os << "frequency " << f << " Hz must be > 0 (allowed " << range(l.min_frequency_hz, l.max_frequency_hz, "Hz") << ")";
+      add("frequencies_hz", os.str());
+      break;
+    }
+    if (f < l.min_frequency_hz || f > l.max_frequency_hz) {
+      os.str("");
+      os << "frequency " << f << " Hz is outside the shaker's band " << range(l.min_frequency_hz, l.max_frequency_hz, "Hz");
+      add("frequencies_hz", os.str());
+      break;
+    }
+    const double accel = p.amplitude_m * std::pow(2.0 * std::numbers::pi * f, 2.0);
+    if (accel > l.max_acceleration_m_s2) {
+      os.str("");
+      os << "at " << f << " Hz and " << a_mm << " mm the plate acceleration would be " << accel
+         << " m/s^2, above the shaker limit " << l.max_acceleration_m_s2 << " m/s^2: lower the amplitude or the top frequency";
+      add("frequencies_hz", os.str());
+      break;
+    }
+  }
+  if (!(p.dwell_s > 0.0 && p.dwell_s <= l.max_dwell_s)) {
+    os.str("");
+    os << "dwell " << p.dwell_s << " s must be in (0, " << l.max_dwell_s << "] s";
+    add("dwell_s", os.str());
+  }
+  if (!(p.settle_s >= 0.0 && p.settle_s <= l.max_settle_s)) {
+    os.str("");
+    os << "settle " << p.settle_s << " s must be in [0, " << l.max_settle_s << "] s";
+    add("settle_s", os.str());
+  }
+  if (p.repeats < 1 || p.repeats > l.max_repeats) {
+    add("repeats", "repeats " + std::to_string(p.repeats) + " must be in [1, " + std::to_string(l.max_repeats) + "]");
+  }
+  if (!(p.motor_voltage_v >= 0.0 && p.motor_voltage_v <= l.max_motor_voltage_v)) {
+    os.str("");
+    os << "motor voltage " << p.motor_voltage_v << " V is outside " << range(0.0, l.max_motor_voltage_v, "V");
+    add("motor_voltage_v", os.str());
+  }
+  if (!(p.motor_current_limit_a > 0.0 && p.motor_current_limit_a <= l.max_motor_current_a)) {
+    os.str("");
+    os << "motor current limit " << p.motor_current_limit_a << " A is outside (0, " << l.max_motor_current_a << "] A";
+    add("motor_current_limit_a", os.str());
+  }
+  if (!(p.recovery_fraction > 0.0 && p.recovery_fraction < 1.0)) {
+    add("recovery_fraction", "recovery_fraction must be in (0, 1) (0.5 for the experiment, 0.25 for the seed's simulations)");
+  }
+  if (p.psd_nperseg < 16 || p.psd_nperseg > (1u << 20)) {
+    add("psd_nperseg", "psd_nperseg must be in [16, 1048576]");
+  }
+  return v;
+}
+
+}  // namespace rheovane::daemon

@@ -1,0 +1,3 @@
+rheovane_add_test(daemon_test LABEL unit
+  SOURCES limits_test.cpp storage_test.cpp sweep_engine_test.cpp api_test.cpp config_test.cpp
+  DEPS rheovane::daemon)

@@ -1,0 +1,96 @@
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "rheovane/daemon/api.hpp"
+#include "rheovane/sim/rig_factory.hpp"
+
+using namespace rheovane;
+using namespace rheovane::daemon;
+using jsonrpc::json;
+
+namespace {
+
+// The API exercised through the dispatcher with raw strings: no sockets.
+struct ApiFixture {
+  std::filesystem::path dir = std::filesystem::temp_directory_path() / ("rheovane-api-" + std::to_string(::getpid()));
+  DaemonConfig config;
+  std::unique_ptr<hal::Rig> rig = sim::make_virtual_rig(sim::load_scene(std::string(RHEOVANE_SOURCE_DIR) + "/scenes/surrogate-steel.toml"));
+  RunStore store{dir};
+  SweepEngine engine{*rig, store, "scene", [](const std::string&, const json&) {}};
+  jsonrpc::Dispatcher d{"rheovane", "test"};
+  ApiFixture() { register_api(d, {engine, store, config}); }
+  ~ApiFixture() {
+    engine.abort();
+    engine.join();
+    std::filesystem::remove_all(dir);
+  }
+  json call(const std::string& method, const json& params) {
+    const auto reply = d.handle(json{{"jsonrpc", "2.0"}, {"id", 1}, {"method", method}, {"params", params}}.dump());
+    return json::parse(*reply);
+  }
+};
+
+}  // namespace
+
+TEST(Api, BadSweepParametersGetInvalidParamsNamingTheParameter) {
+  ApiFixture fx;
+  struct Case {
+    json params;
+    std::string mentions;
+  };
+  const std::vector<Case> cases = {
+      {{{"amplitude_mm", 5.0}, {"start_hz", 30}, {"stop_hz", 100}}, "amplitude_mm"},
+      {{{"amplitude_mm", 0.026}, {"start_hz", 0}, {"stop_hz", 100}}, "start_hz"},
+      {{{"amplitude_mm", 0.026}, {"frequencies_hz", {-10}}}, "frequencies_hz"},
+      {{{"amplitude_mm", 0.026}, {"start_hz", 30}, {"stop_hz", 100}, {"dwell_s", 0}}, "dwell_s"},
+      {{{"amplitude_mm", 0.026}, {"start_hz", 30}, {"stop_hz", 100}, {"material", "sand"}}, "material"},
+      {{{"start_hz", 30}, {"stop_hz", 100}}, "amplitude_mm"},
+      {json::array({1, 2}), "named parameters"},
+  };
+  for (const auto& c : cases) {
+    const json r = fx.call("sweep.start", c.params);
+    ASSERT_TRUE(r.contains("error")) << r.dump();
+    EXPECT_EQ(r["error"]["code"], -32602) << r.dump();
+    EXPECT_NE(r["error"]["message"].get<std::string>().find(c.mentions), std::string::npos) << r.dump();
+  }
+  EXPECT_FALSE(fx.engine.running()) << "a rejected request must not touch the rig";
+}
+
+TEST(Api, AbortWithoutSweepIsAnApplicationError) {
+  ApiFixture fx;
+  const json r = fx.call("sweep.abort", json::object());
+  EXPECT_EQ(r["error"]["code"], jsonrpc::code::not_running);
+}
+
+TEST(Api, UnknownRunIsNotFound) {
+  ApiFixture fx;
+  const json r = fx.call("run.get", {{"id", "run-nope"}});
+  EXPECT_EQ(r["error"]["code"], jsonrpc::code::not_found);
+}
+
+TEST(Api, StartThenBusyThenStatus) {
+  ApiFixture fx;
+  const json ok = fx.call("sweep.start", {{"amplitude_mm", 0.026}, {"frequencies_hz", {120, 160}}, {"dwell_s", 0.5}});
+  ASSERT_TRUE(ok.contains("result")) << ok.dump();
+  const std::string id = ok["result"]["run_id"];
+  const json busy = fx.call("sweep.start", {{"amplitude_mm", 0.026}, {"frequencies_hz", {120}}});
+  if (busy.contains("error")) EXPECT_EQ(busy["error"]["code"], jsonrpc::code::busy);
+  fx.engine.join();
+  const json got = fx.call("run.get", {{"id", id}});
+  ASSERT_TRUE(got.contains("result")) << got.dump();
+  EXPECT_EQ(got["result"]["state"], "complete");
+  EXPECT_EQ(got["result"]["points"].size(), 2u);
+  const json rig = fx.call("rig.status", json::object());
+  EXPECT_FALSE(rig["result"]["shaker"]["output_on"].get<bool>());
+}
+
+TEST(Api, DiscoverListsEveryMethod) {
+  ApiFixture fx;
+  const json doc = fx.call("rpc.discover", json::object());
+  std::set<std::string> names;
+  for (const auto& m : doc["result"]["methods"]) names.insert(m["name"]);
+  for (const char* m : {"rig.status", "sweep.start", "sweep.status", "sweep.abort", "run.list", "run.get"}) {
+    EXPECT_TRUE(names.count(m)) << m;
+  }
+}
