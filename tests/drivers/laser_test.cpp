@@ -1,0 +1,208 @@
+// OptoNcdtLaser conformance (against the virtual ILD1402 on a pseudo-terminal, or a real sensor
+// with RHEOVANE_LASER_DEVICE=/dev/ttyUSB0) and fault tests: error codes flagged, lost bytes
+// resynchronised, a silent sensor reported and recovered.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <thread>
+
+#include "fake_rig.hpp"
+#include "rheovane/drivers/optoncdt_laser.hpp"
+#include "rheovane/drivers/serial_stream.hpp"
+#include "rheovane/sim/instruments/rig_host.hpp"
+#include "rheovane/sim/instruments/virtual_laser.hpp"
+#include "virtual_scpi_bench.hpp"
+
+using namespace rheovane;
+using namespace std::chrono_literals;
+
+namespace {
+
+struct LaserBench {
+  rheovane::testing::FakeRig* rig = nullptr;
+  std::unique_ptr<sim::instruments::RigHost> host;
+  std::unique_ptr<sim::instruments::VirtualLaser> laser;
+  hal::MonotonicClock clock;
+  std::unique_ptr<drivers::OptoNcdtLaser> driver;
+  bool real = false;
+
+  LaserBench() {
+    auto real_dev = rheovane::testing::real_target("RHEOVANE_LASER_DEVICE");
+    std::string path;
+    if (real_dev) {
+      real = true;
+      path = *real_dev;
+    } else {
+      auto r = std::make_unique<rheovane::testing::FakeRig>(5000.0);
+      rig = r.get();
+      host = std::make_unique<sim::instruments::RigHost>(std::move(r), 0.001);
+      host->start();
+      laser = std::make_unique<sim::instruments::VirtualLaser>(host.get());
+      laser->start();
+      path = laser->device_path();
+    }
+    drivers::OptoNcdtConfig c;
+    c.stall_timeout = 100ms;
+    c.backoff_initial = 20ms;
+    c.backoff_max = 100ms;
+    if (const char* mr = std::getenv("RHEOVANE_LASER_MR_MM")) c.measuring_range_mm = std::atof(mr);
+    driver = std::make_unique<drivers::OptoNcdtLaser>(c, std::make_unique<drivers::SerialStream>(path, 115200), clock);
+  }
+  ~LaserBench() {
+    driver.reset();
+    if (laser) laser->stop();
+    if (host) host->stop();
+  }
+  std::vector<hal::Sample> collect(std::chrono::milliseconds d, hal::Status* worst = nullptr) {
+    std::vector<hal::Sample> all;
+    std::array<hal::Sample, 512> buf{};
+    auto end = std::chrono::steady_clock::now() + d;
+    while (std::chrono::steady_clock::now() < end) {
+      auto r = driver->read(buf);
+      if (worst && r.status_code != 0) *worst = static_cast<hal::Status>(r.status_code);
+      all.insert(all.end(), buf.begin(), buf.begin() + r.count);
+      std::this_thread::sleep_for(5ms);
+    }
+    return all;
+  }
+};
+
+TEST(LaserConformance, StartsStreamingAtTheScanRateWithMonotonicStamps) {
+  LaserBench b;
+  auto o = b.driver->init();
+  ASSERT_TRUE(o.ok()) << o.message;
+  b.collect(50ms);  // settle
+  auto s = b.collect(400ms);
+  ASSERT_FALSE(s.empty());
+  double span = s.back().t_s - s.front().t_s;
+  double rate = (static_cast<double>(s.size()) - 1) / span;
+  EXPECT_NEAR(rate, 1500.0, 150.0) << s.size() << " samples in " << span << " s; sent "
+                                   << (b.laser ? b.laser->status().values_sent : 0) << ", decoded "
+                                   << b.driver->stats().values << ", resyncs " << b.driver->stats().resyncs;
+  for (std::size_t i = 1; i < s.size(); ++i) ASSERT_GT(s[i].t_s, s[i - 1].t_s);
+  EXPECT_TRUE(b.driver->safe_off().ok()) << b.driver->last_error();
+}
+
+TEST(LaserConformance, PlateAtRestReadsZeroWithinOneStep) {
+  LaserBench b;
+  if (b.real) GTEST_SKIP() << "needs the virtual rig's known plate position";
+  ASSERT_TRUE(b.driver->init().ok()) << b.driver->last_error();
+  auto s = b.collect(150ms);
+  ASSERT_GT(s.size(), 100u);
+  for (const auto& x : s) {
+    ASSERT_TRUE(x.valid);
+    ASSERT_NEAR(x.value, 0.0, b.driver->resolution_m());
+  }
+  auto st = b.laser->status();
+  EXPECT_TRUE(st.rs422);
+  EXPECT_FALSE(st.ascii);
+  EXPECT_EQ(st.reboots, 1);  // SET_SCANRATE reboots the sensor
+}
+
+TEST(LaserConformance, FollowsTheVibratingPlate) {
+  LaserBench b;
+  if (b.real) GTEST_SKIP() << "needs the virtual rig's shaker";
+  b.host->with_rig([](hal::Rig& r) { return r.shaker().set_sine(20.0, 1.0e-3); });  // 1 mm at 20 Hz
+  ASSERT_TRUE(b.driver->init().ok()) << b.driver->last_error();
+  auto s = b.collect(300ms);
+  ASSERT_GT(s.size(), 300u);
+  double lo = 1, hi = -1;
+  for (const auto& x : s) {
+    ASSERT_TRUE(x.valid);
+    lo = std::min(lo, x.value);
+    hi = std::max(hi, x.value);
+  }
+  EXPECT_NEAR(hi, 1.0e-3, 0.02e-3);
+  EXPECT_NEAR(lo, -1.0e-3, 0.02e-3);
+}
+
+TEST(LaserFaults, ErrorCodesBecomeFlaggedSamplesNeverDropped) {
+  LaserBench b;
+  if (b.real) GTEST_SKIP();
+  ASSERT_TRUE(b.driver->init().ok()) << b.driver->last_error();
+  sim::instruments::LinkFaults f;
+  f.sensor_error_code = 16374;
+  f.sensor_error_every = 10;
+  b.laser->set_faults(f);
+  b.collect(50ms);
+  auto s = b.collect(300ms);
+  ASSERT_GT(s.size(), 200u);
+  auto bad = std::count_if(s.begin(), s.end(), [](const hal::Sample& x) { return !x.valid; });
+  EXPECT_NEAR(static_cast<double>(bad) / static_cast<double>(s.size()), 0.1, 0.03);
+  for (const auto& x : s)
+    if (!x.valid) {
+      ASSERT_TRUE(std::isnan(x.value));
+    }
+  EXPECT_NE(b.driver->last_error().find("object too far"), std::string::npos) << b.driver->last_error();
+}
+
+TEST(LaserFaults, LostAndCorruptedBytesAreResynchronised) {
+  LaserBench b;
+  if (b.real) GTEST_SKIP();
+  b.host->with_rig([](hal::Rig& r) { return r.shaker().set_sine(20.0, 1.0e-3); });
+  ASSERT_TRUE(b.driver->init().ok()) << b.driver->last_error();
+  sim::instruments::LinkFaults f;
+  f.drop_probability = 0.01;
+  f.garble_probability = 0.01;
+  b.laser->set_faults(f);
+  auto s = b.collect(300ms);
+  ASSERT_GT(s.size(), 200u);
+  for (const auto& x : s) ASSERT_LE(std::fabs(x.value), 1.0e-3 + 2 * b.driver->resolution_m());  // no wild values
+  EXPECT_GT(b.driver->stats().resyncs, 0u);
+}
+
+TEST(LaserFaults, SilentSensorIsReportedWithinTheStallTimeoutAndRecovers) {
+  LaserBench b;
+  if (b.real) GTEST_SKIP();
+  ASSERT_TRUE(b.driver->init().ok()) << b.driver->last_error();
+  sim::instruments::LinkFaults f;
+  f.refuse_connections = true;  // unplugged: nothing in, nothing out
+  b.laser->set_faults(f);
+  hal::Status worst = hal::Status::ok;
+  auto s = b.collect(300ms, &worst);
+  EXPECT_EQ(worst, hal::Status::timeout);
+  EXPECT_TRUE(std::any_of(s.begin(), s.end(), [](const hal::Sample& x) { return !x.valid; }));
+  EXPECT_NE(b.driver->last_error().find("laser (optoNCDT ILD1402) at serial://"), std::string::npos)
+      << b.driver->last_error();
+  b.laser->set_faults({});
+  auto deadline = std::chrono::steady_clock::now() + 3s;
+  while (b.driver->stats().restarts == 0 && std::chrono::steady_clock::now() < deadline) b.collect(20ms);
+  EXPECT_GE(b.driver->stats().restarts, 1u) << b.driver->last_error();
+  auto after = b.collect(100ms);
+  EXPECT_GT(std::count_if(after.begin(), after.end(), [](const hal::Sample& x) { return x.valid; }), 50);
+}
+
+TEST(LaserFaults, WrongMeasuringRangeIsRefusedAtInit) {
+  rheovane::testing::FakeRig rig;
+  sim::instruments::VirtualLaserConfig vc;
+  vc.measuring_range_mm = 50.0;
+  vc.model = "ILD1402-50";
+  sim::instruments::VirtualLaser laser(nullptr, vc);
+  laser.start();
+  hal::MonotonicClock clock;
+  drivers::OptoNcdtConfig c;  // says 10 mm
+  drivers::OptoNcdtLaser d(c, std::make_unique<drivers::SerialStream>(laser.device_path(), 115200), clock);
+  auto o = d.init();
+  EXPECT_FALSE(o.ok());
+  EXPECT_NE(o.message.find("GET_INFO"), std::string::npos) << o.message;
+  EXPECT_NE(o.message.find("fix measuring_range_mm"), std::string::npos) << o.message;
+  laser.stop();
+}
+
+TEST(LaserFaults, NoSensorTimesOutNamingTheCommand) {
+  sim::instruments::VirtualLaser laser(nullptr);  // never started: a dead sensor on a live port
+  hal::MonotonicClock clock;
+  drivers::OptoNcdtConfig c;
+  c.command_timeout = 100ms;
+  drivers::OptoNcdtLaser d(c, std::make_unique<drivers::SerialStream>(laser.device_path(), 115200), clock);
+  auto t0 = std::chrono::steady_clock::now();
+  auto o = d.init();
+  EXPECT_FALSE(o.ok());
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, 1s);
+  EXPECT_NE(o.message.find("DAT_OUT_OFF"), std::string::npos) << o.message;
+  EXPECT_NE(o.message.find("no reply within 100 ms"), std::string::npos) << o.message;
+}
+
+}  // namespace
