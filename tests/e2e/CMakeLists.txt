@@ -1,0 +1,11 @@
+# End-to-end: the real daemon on the emulated rig, driven by the real CLI and by raw HTTP.
+find_program(RHEOVANE_SYSTEM_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(NOT RHEOVANE_SYSTEM_PYTHON)
+  message(WARNING "e2e tests need /usr/bin/python3 with python3-h5py (scripts/install-deps.sh)")
+  return()
+endif()
+add_test(NAME e2e_emulated_sweep
+  COMMAND ${RHEOVANE_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/emulated_sweep_test.py
+          --daemon $<TARGET_FILE:rheovaned> --cli $<TARGET_FILE:rheovane> --source-dir ${PROJECT_SOURCE_DIR}
+  WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+set_tests_properties(e2e_emulated_sweep PROPERTIES LABELS e2e TIMEOUT 600)

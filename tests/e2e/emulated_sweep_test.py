@@ -1,0 +1,203 @@
+#!/usr/bin/env python3
+"""End-to-end test: rheovaned on the emulated rig, sweeps run with the rheovane CLI.
+
+Checks what a technician relies on: f1 within 5% of sqrt(g/A)/2pi for the seed's three
+amplitudes, every point stored in the run's HDF5 file with its metadata, and bad requests
+answered with the right JSON-RPC error while the daemon keeps serving. Talks to 127.0.0.1 only.
+"""
+import argparse
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+import unittest
+import urllib.error
+import urllib.request
+
+import h5py
+
+ARGS = None
+
+
+def theory_f1(a_mm):
+    return math.sqrt(9.81 / (a_mm * 1e-3)) / (2 * math.pi)
+
+
+class Daemon:
+    def __init__(self, daemon, scene, runs_dir):
+        self.proc = subprocess.Popen(
+            [daemon, "--emulate", scene, "--port", "0", "--runs-dir", runs_dir, "--log-level", "warn"],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        line = self.proc.stdout.readline()
+        if "listening on" not in line:
+            self.proc.kill()
+            raise RuntimeError("daemon did not start: " + line + self.proc.stderr.read())
+        self.url = line.split()[3]  # "rheovaned listening on http://127.0.0.1:PORT (...)"
+
+    def stop(self):
+        self.proc.send_signal(signal.SIGTERM)
+        try:
+            return self.proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            raise
+
+
+def post(url, body, content_type="application/json"):
+    req = urllib.request.Request(url + "/rpc", data=body.encode(), method="POST",
+                                 headers={"Content-Type": content_type})
+    try:
+        with urllib.request.urlopen(req, timeout=10) as r:
+            return r.status, r.read().decode()
+    except urllib.error.HTTPError as e:
+        return e.code, e.read().decode()
+
+
+def rpc(url, method, params=None, id_=1):
+    status, text = post(url, json.dumps({"jsonrpc": "2.0", "id": id_, "method": method, "params": params or {}}))
+    return json.loads(text)
+
+
+class EmulatedSweep(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = tempfile.TemporaryDirectory(prefix="rheovane-e2e-")
+        cls.runs = os.path.join(cls.tmp.name, "runs")
+        scene = os.path.join(ARGS.source_dir, "scenes", "surrogate-steel.toml")
+        cls.daemon = Daemon(ARGS.daemon, scene, cls.runs)
+
+    @classmethod
+    def tearDownClass(cls):
+        rc = cls.daemon.stop()
+        cls.tmp.cleanup()
+        assert rc == 0, f"daemon exited with {rc} on SIGTERM"
+
+    def cli(self, *args):
+        return subprocess.run([ARGS.cli, "--url", self.daemon.url, *args], capture_output=True, text=True, timeout=300)
+
+    def sweep(self, a_mm, freq, dwell="1", extra=()):
+        r = self.cli("--json", "sweep", "--material", "steel", "--amplitude-mm", str(a_mm), "--freq", freq,
+                     "--dwell", dwell, "--settle", "0.5", *extra)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        return json.loads(r.stdout)
+
+    def test_f1_within_5_percent_of_theory_for_the_seeds_amplitudes(self):
+        for a_mm in (0.014, 0.026, 0.053):
+            f1 = theory_f1(a_mm)
+            step = round(0.02 * f1, 2)
+            run = self.sweep(a_mm, f"{0.6 * f1:.2f}:{1.6 * f1:.2f}:{step}")
+            measured = run["transitions"]["f1_hz"]
+            self.assertIsNotNone(measured, run["transitions"])
+            self.assertLess(abs(measured - f1) / f1, 0.05, f"A={a_mm} mm: f1 {measured} vs theory {f1}")
+            self.assertAlmostEqual(run["transitions"]["f1_theory_hz"], f1, delta=1e-6 * f1)
+
+    def test_wide_sweep_has_plateau_and_recovery(self):
+        run = self.sweep(0.026, "30:700:20", dwell="2")
+        t = run["transitions"]
+        f1 = theory_f1(0.026)
+        self.assertAlmostEqual(t["omega_max_rad_s"], 4.66 * 0.026, delta=0.15 * 4.66 * 0.026)
+        self.assertIsNotNone(t["f2_hz"])
+        self.assertLess(abs(t["f2_hz"] / f1 - 3.5) / 3.5, 0.1, t)
+        regimes = [p["regime"] for p in run["points"]]
+        self.assertEqual(regimes[0], "frictional")
+        self.assertIn("fluidized", regimes)
+        self.assertEqual(regimes[-1], "recovered")
+        self.check_file(run)
+
+    def check_file(self, run):
+        path = run["file"]
+        self.assertTrue(path.endswith(".h5") and os.path.exists(path), path)
+        self.assertFalse(os.path.exists(path + ".part"))
+        with h5py.File(path, "r") as f:
+            self.assertEqual(f.attrs["default"], "entry")
+            e = f["entry"]
+            self.assertEqual(e.attrs["NX_class"], "NXentry")
+            self.assertEqual(e.attrs["material"], "steel")
+            self.assertAlmostEqual(e.attrs["amplitude_mm"], 0.026)
+            self.assertTrue(e.attrs["scene"].endswith("surrogate-steel.toml"))
+            self.assertTrue(e.attrs["software_version"])
+            self.assertTrue(e.attrs["requested_by"].startswith("127.0.0.1:"))
+            self.assertEqual(e.attrs["requested_via"], "http")
+            for key in ("start_time", "end_time", "plan", "status"):
+                self.assertIn(key, e)
+            self.assertEqual(e["status"][()].decode(), "complete")
+            data = e["data"]
+            self.assertEqual(data.attrs["signal"], "omega")
+            self.assertEqual(data.attrs["axes"], "frequency")
+            self.assertEqual(data["omega"].attrs["units"], "rad/s")
+            n = len(run["points"])
+            self.assertEqual(data["frequency"].shape, (n,))
+            self.assertEqual(len(e["points"]), n)
+            for name, g in e["points"].items():
+                self.assertEqual(g["theta"].attrs["NX_class"], "NXlog")
+                self.assertEqual(g["theta/value"].attrs["units"], "rad")
+                self.assertEqual(g["dz/value"].attrs["units"], "m")
+                self.assertGreater(g["theta/value"].shape[0], 300)
+                self.assertGreater(g["dz/value"].shape[0], 2500)
+                self.assertEqual(g["spectrum/power"].attrs["units"], "mm^2/Hz")
+                self.assertEqual(g.attrs["status"], "ok")
+        listed = rpc(self.daemon.url, "run.list")["result"]["runs"]
+        self.assertIn(run["id"], [r["id"] for r in listed])
+
+    def expect_error(self, reply, code, mentions=None):
+        self.assertIn("error", reply, reply)
+        self.assertEqual(reply["error"]["code"], code, reply)
+        if mentions:
+            self.assertIn(mentions, reply["error"]["message"])
+
+    def test_bad_requests_get_the_right_errors_and_the_daemon_keeps_serving(self):
+        url = self.daemon.url
+        status, text = post(url, '{"jsonrpc": "2.0", "method": ')
+        self.expect_error(json.loads(text), -32700)
+        self.expect_error(json.loads(post(url, '{"method": "rig.status", "id": 1}')[1]), -32600)
+        self.expect_error(rpc(url, "no.such.method"), -32601, "no.such.method")
+        base = {"amplitude_mm": 0.026, "start_hz": 30, "stop_hz": 100, "step_hz": 10}
+        self.expect_error(rpc(url, "sweep.start", {**base, "amplitude_mm": 3.0}), -32602, "amplitude_mm")
+        self.expect_error(rpc(url, "sweep.start", {**base, "start_hz": 0}), -32602, "start_hz")
+        self.expect_error(rpc(url, "sweep.start", {"amplitude_mm": 0.026, "frequencies_hz": [50, -5]}), -32602, "> 0")
+        self.expect_error(rpc(url, "sweep.start", {**base, "dwell_s": 0}), -32602, "dwell")
+        self.expect_error(rpc(url, "run.get", {"id": "run-unknown"}), -32001)
+        # A notification gets no reply; a batch gets one reply per request.
+        status, text = post(url, '{"jsonrpc": "2.0", "method": "rig.status"}')
+        self.assertIn(status, (200, 204))
+        self.assertEqual(text.strip(), "")
+        status, text = post(url, json.dumps([{"jsonrpc": "2.0", "id": 7, "method": "rig.status"},
+                                             {"jsonrpc": "2.0", "id": 8, "method": "nope"}]))
+        replies = {r["id"]: r for r in json.loads(text)}
+        self.assertIn("result", replies[7])
+        self.expect_error(replies[8], -32601)
+        # Still serving, and nothing was switched on by the rejected requests.
+        status_reply = rpc(url, "rig.status")["result"]
+        self.assertFalse(status_reply["shaker"]["output_on"])
+        self.assertFalse(status_reply["motor"]["output_on"])
+
+    def test_cli_reports_rejections_with_exit_codes(self):
+        r = self.cli("sweep", "--amplitude-mm", "5", "--freq", "30:100:10")
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("amplitude_mm", r.stderr)
+        r = self.cli("sweep", "--amplitude-mm", "0.026", "--freq", "thirty")
+        self.assertEqual(r.returncode, 2)
+        r = self.cli("show", "run-unknown")
+        self.assertEqual(r.returncode, 4)
+        r = subprocess.run([ARGS.cli, "--url", "http://127.0.0.1:1", "status"], capture_output=True, text=True, timeout=30)
+        self.assertEqual(r.returncode, 3)
+        self.assertIn("cannot reach", r.stderr)
+
+    def test_discover_documents_the_api(self):
+        doc = rpc(self.daemon.url, "rpc.discover")["result"]
+        self.assertIn("openrpc", doc)
+        names = {m["name"] for m in doc["methods"]}
+        self.assertTrue({"rig.status", "sweep.start", "sweep.status", "sweep.abort", "run.list", "run.get"} <= names)
+
+
+if __name__ == "__main__":
+    p = argparse.ArgumentParser()
+    p.add_argument("--daemon", required=True)
+    p.add_argument("--cli", required=True)
+    p.add_argument("--source-dir", required=True)
+    ARGS, rest = p.parse_known_args()
+    unittest.main(argv=[sys.argv[0], "-v", *rest])
