@@ -139,18 +139,25 @@ TEST(LaserFaults, ErrorCodesBecomeFlaggedSamplesNeverDropped) {
 }
 
 TEST(LaserFaults, LostAndCorruptedBytesAreResynchronised) {
+  // Isolated faults (never two adjacent bytes): each costs one value, never a wrong value.
+  // (Two adjacent faults can pair the wrong bytes; the 2-byte format cannot detect that.)
   LaserBench b;
   if (b.real) GTEST_SKIP();
   b.host->with_rig([](hal::Rig& r) { return r.shaker().set_sine(20.0, 1.0e-3); });
   ASSERT_TRUE(b.driver->init().ok()) << b.driver->last_error();
-  sim::instruments::LinkFaults f;
-  f.drop_probability = 0.01;
-  f.garble_probability = 0.01;
-  b.laser->set_faults(f);
-  auto s = b.collect(300ms);
-  ASSERT_GT(s.size(), 200u);
-  for (const auto& x : s) ASSERT_LE(std::fabs(x.value), 1.0e-3 + 2 * b.driver->resolution_m());  // no wild values
-  EXPECT_GT(b.driver->stats().resyncs, 0u);
+  for (int phase = 0; phase < 2; ++phase) {
+    sim::instruments::LinkFaults f;
+    (phase == 0 ? f.drop_every : f.garble_every) = 97;  // odd: hits H and L bytes in turn
+    b.laser->set_faults(f);
+    b.collect(20ms);
+    auto before = b.driver->stats().resyncs;
+    auto s = b.collect(250ms);
+    ASSERT_GT(s.size(), 200u);
+    int wild = 0;
+    for (const auto& x : s) wild += !x.valid || std::fabs(x.value) > 1.0e-3 + 2 * b.driver->resolution_m();
+    EXPECT_EQ(wild, 0) << "phase " << phase << ": of " << s.size();
+    EXPECT_GT(b.driver->stats().resyncs, before) << "phase " << phase;
+  }
 }
 
 TEST(LaserFaults, SilentSensorIsReportedWithinTheStallTimeoutAndRecovers) {

@@ -11,7 +11,8 @@ LinkFaults parse_link_faults(const toml::table* t, const std::string& where) {
   static const std::set<std::string> known = {"drop_probability", "garble_probability", "reply_delay_ms",
                                               "disconnect_after", "refuse_connections", "error_on",
                                               "error_code", "error_message", "sensor_error_code",
-                                              "sensor_error_every", "heartbeat_lost", "seed"};
+                                              "sensor_error_every", "heartbeat_lost", "seed",
+                                              "drop_every", "garble_every"};
   for (auto&& [k, v] : *t) {
     if (!known.count(std::string(k.str())))
       throw std::invalid_argument(where + ": unknown fault key '" + std::string(k.str()) + "'");
@@ -34,6 +35,8 @@ LinkFaults parse_link_faults(const toml::table* t, const std::string& where) {
   f.error_message = (*t)["error_message"].value_or(std::string("Data out of range"));
   f.sensor_error_code = static_cast<int>(num("sensor_error_code", 0, 0, 16383));
   f.sensor_error_every = static_cast<int>(num("sensor_error_every", 0, 0, 1e9));
+  f.drop_every = static_cast<int>(num("drop_every", 0, 0, 1e9));
+  f.garble_every = static_cast<int>(num("garble_every", 0, 0, 1e9));
   f.heartbeat_lost = (*t)["heartbeat_lost"].value_or(false);
   f.seed = static_cast<std::uint64_t>(num("seed", 1, 0, 1e15));
   return f;

@@ -72,6 +72,9 @@ void VirtualLaser::write_bytes(const std::uint8_t* p, std::size_t n, bool faulta
     std::uniform_real_distribution<double> u(0.0, 1.0);
     std::vector<std::uint8_t> kept;
     for (std::uint8_t b : out) {
+      ++faulted_bytes_;
+      if (faults_.drop_every > 0 && faulted_bytes_ % static_cast<std::uint64_t>(faults_.drop_every) == 0) continue;
+      if (faults_.garble_every > 0 && faulted_bytes_ % static_cast<std::uint64_t>(faults_.garble_every) == 0) b ^= 0x80;
       if (faults_.drop_probability > 0 && u(rng_) < faults_.drop_probability) continue;
       if (faults_.garble_probability > 0 && u(rng_) < faults_.garble_probability) b ^= 0x80;
       kept.push_back(b);

@@ -13,6 +13,8 @@ namespace rheovane::sim::instruments {
 struct LinkFaults {
   double drop_probability = 0.0;     // a reply (or a stream chunk) is never sent
   double garble_probability = 0.0;   // one byte of a reply/chunk is corrupted
+  int drop_every = 0;                // streams: every Nth byte is lost (deterministic; 0: off)
+  int garble_every = 0;              // streams: bit 7 of every Nth byte is flipped (0: off)
   std::chrono::milliseconds reply_delay{0};  // every reply is sent this late
   int disconnect_after = 0;          // close the connection after N commands (0: never); once
   bool refuse_connections = false;   // "unplugged": connections are accepted and closed at once

@@ -71,6 +71,7 @@ class VirtualLaser {
   Status status_;
   double stream_t0_ = 0.0;
   std::uint64_t stream_sent_ = 0;
+  std::uint64_t faulted_bytes_ = 0;
   double booting_until_ = -1.0;
   std::chrono::steady_clock::time_point origin_ = std::chrono::steady_clock::now();
 };
