@@ -41,6 +41,8 @@ inline ContactOut contact_force(const Vec3& d, double rsq, double radsum, const 
       vtr.z -= d.y * wr.x - d.x * wr.y;
     }
     Vec3& sh = *shear;
+    Vec3 s_old{};
+    if constexpr (Ledger) s_old = sh;
     sh.x += vtr.x * dt;
     sh.y += vtr.y * dt;
     sh.z += vtr.z * dt;
@@ -53,9 +55,18 @@ inline ContactOut contact_force(const Vec3& d, double rsq, double radsum, const 
     const double fn = p.mu * std::fabs(ccel * r);
     if (fs2 > fn * fn) {
       const double scale = fn / std::sqrt(fs2);
-      if constexpr (Ledger) out.dissipated += 0.5 * p.kt * (sh.x * sh.x + sh.y * sh.y + sh.z * sh.z) * (1.0 - scale * scale);
       sh.x *= scale; sh.y *= scale; sh.z *= scale;
       fs.x *= scale; fs.y *= scale; fs.z *= scale;
+    }
+    if constexpr (Ledger) {
+      // Work the relative motion did against the tangential force, minus what the spring kept:
+      // Coulomb slip (and the tangent-plane projection) shows up here.
+      // Trapezoid in the force (old spring + new, capped spring): a sticking contact stores what it is
+      // given, so only slip and the projection count as dissipated.
+      const double work = 0.5 * p.kt * ((sh.x + s_old.x) * vtr.x + (sh.y + s_old.y) * vtr.y + (sh.z + s_old.z) * vtr.z) * dt;
+      const double stored = 0.5 * p.kt * (sh.x * sh.x + sh.y * sh.y + sh.z * sh.z - s_old.x * s_old.x -
+                                          s_old.y * s_old.y - s_old.z * s_old.z);
+      out.dissipated += work - stored;
     }
     out.force.x += fs.x;
     out.force.y += fs.y;

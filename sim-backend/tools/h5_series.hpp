@@ -1,0 +1,15 @@
+#pragma once
+// Writes a recorder's columns (and rates of the cumulative energy columns) to an HDF5 file: one 1-D
+// dataset per observable with a "unit" attribute, and the scene's notes as file attributes.
+#include <string>
+#include <vector>
+
+#include "rheovane/dem/observables.hpp"
+
+namespace rheovane::dem::tools {
+
+// Throws std::runtime_error naming the file when HDF5 fails.
+void write_series_h5(const std::string& path, const Recorder& rec, const std::vector<std::string>& notes,
+                     const std::string& scene_text);
+
+}  // namespace rheovane::dem::tools
