@@ -163,6 +163,51 @@ void StreamingOmega::start_streaming() {
 void StreamingOmega::push(double t, double y) {
   const double dt = t - t_ref_;
   const double r = (y - y_ref_) - b0_ * dt;
+  chunk_dt_.push_back(dt);
+  chunk_r_.push_back(r);
+  if (chunk_dt_.size() == kChunk) flush_chunk();
+}
+
+void StreamingOmega::flush_chunk() {
+  // Moments of the blocks at the current level, structure of arrays: n, t, y, tt, ty, yy.
+  std::array<std::vector<double>, 6> cur;
+  for (auto& c : cur) c.resize(kChunk);
+  for (std::size_t i = 0; i < kChunk; ++i) {
+    const double dt = chunk_dt_[i], r = chunk_r_[i];
+    cur[0][i] = 1.0;
+    cur[1][i] = dt;
+    cur[2][i] = r;
+    cur[3][i] = dt * dt;
+    cur[4][i] = dt * r;
+    cur[5][i] = r * r;
+  }
+  chunk_dt_.clear();
+  chunk_r_.clear();
+  while (open_.size() <= kChunkLevel + 1) {
+    open_.emplace_back();
+    sq_.emplace_back();
+  }
+  std::size_t len = kChunk;
+  for (std::size_t k = 0; k < kChunkLevel; ++k) {
+    double acc[15] = {};
+    for (std::size_t b = 0; b < len; ++b) {
+      const double v[kLinear] = {cur[0][b], cur[1][b], cur[2][b], cur[3][b], cur[4][b]};
+      std::size_t q = 0;
+      for (int i = 0; i < kLinear; ++i)
+        for (int j = i; j < kLinear; ++j) acc[q++] += v[i] * v[j];
+    }
+    for (std::size_t q = 0; q < 15; ++q) sq_[k][q] = dd_add(sq_[k][q], DD{acc[q], 0.0});
+    len /= 2;
+    for (auto& c : cur)
+      for (std::size_t b = 0; b < len; ++b) c[b] = c[2 * b] + c[2 * b + 1];
+  }
+  Moments chunk;
+  for (std::size_t x = 0; x < 6; ++x) chunk.m[x] = {cur[x][0], 0.0};
+  merge(total_, chunk);
+  add_block(kChunkLevel, chunk);
+}
+
+void StreamingOmega::feed_exact(double dt, double r) {
   Moments s;
   s.m[0] = {1.0, 0.0};
   s.m[1] = {dt, 0.0};
@@ -182,10 +227,8 @@ void StreamingOmega::add_block(std::size_t level, const Moments& first) {
     while (open_.size() <= level + 1) {
       open_.emplace_back();
       sq_.emplace_back();
-      blocks_.push_back(0);
     }
     add_outer(sq_[level], b);
-    ++blocks_[level];
     Moments& sibling = open_[level + 1];
     if (empty(sibling)) {
       sibling = b;
@@ -200,6 +243,16 @@ void StreamingOmega::add_block(std::size_t level, const Moments& first) {
 
 OmegaEstimate StreamingOmega::estimate() const {
   if (!streaming_) return detail::estimate_from_clean(bt_, by_, options_);
+  if (chunk_dt_.empty()) return finish();
+  // The partial chunk goes through the exact per-sample path, on a copy (O(chunk) per call).
+  StreamingOmega copy = *this;
+  copy.chunk_dt_.clear();
+  copy.chunk_r_.clear();
+  for (std::size_t i = 0; i < chunk_dt_.size(); ++i) copy.feed_exact(chunk_dt_[i], chunk_r_[i]);
+  return copy.finish();
+}
+
+OmegaEstimate StreamingOmega::finish() const {
   OmegaEstimate e;
   const std::size_t n = n_;
   e.samples_used = n;

@@ -45,6 +45,14 @@ class StreamingOmega {
   void push(double t, double y);
   void start_streaming();
   void add_block(std::size_t level, const Moments& b);
+  void flush_chunk();                 // a full chunk: levels below kChunkLevel in plain double
+  void feed_exact(double dt, double r);  // one sample through the double-double path
+  [[nodiscard]] OmegaEstimate finish() const;
+
+  // Samples are taken in chunks of 2^kChunkLevel; blocks smaller than a chunk are summed in
+  // double inside it (short sums, no cancellation to fear), larger ones in double-double.
+  static constexpr std::size_t kChunkLevel = 10;
+  static constexpr std::size_t kChunk = std::size_t{1} << kChunkLevel;
 
   OmegaOptions options_;
   std::size_t provisional_;
@@ -59,7 +67,7 @@ class StreamingOmega {
   Moments total_;
   std::vector<Moments> open_;                      // open_[k]: unpaired part of the level-k block
   std::vector<std::array<DoubleDouble, 15>> sq_;   // per level: sum over blocks of m m^T
-  std::vector<std::size_t> blocks_;                // completed blocks per level
+  std::vector<double> chunk_dt_, chunk_r_;         // the current chunk, provisional frame
 };
 
 class StreamingWelch {
