@@ -5,7 +5,7 @@ rheovane_add_layer(daemon SOURCES ${RHEOVANE_DAEMON_SOURCES}
   DEPS rheovane::hal rheovane::protocols rheovane::analysis rheovane::sim rheovane::drivers
        Boost::system spdlog::spdlog tomlplusplus::tomlplusplus rheovane::hdf5)
 target_compile_definitions(rheovane_daemon PUBLIC RHEOVANE_VERSION="${PROJECT_VERSION}")
-if(TARGET rheovane_virtual_instruments)
+if(TARGET rheovane_virtual_instruments AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/wire_rig.cpp)
   target_link_libraries(rheovane_daemon PUBLIC rheovane::virtual_instruments)
   target_compile_definitions(rheovane_daemon PUBLIC RHEOVANE_HAVE_WIRE_EMULATION=1)
 endif()
