@@ -16,8 +16,12 @@ struct ServerOptions {
   std::size_t queue_limit = 64;       // pending WebSocket writes per session before dropping
   int timeout_s = 30;                 // idle HTTP connection timeout
   int threads = 1;
+  int stop_grace_ms = 1000;           // stop(): how long sessions may close politely before being cut
 };
 
+// The dispatcher must outlive the server. Paths: POST /rpc (JSON-RPC over HTTP), GET /ws
+// (WebSocket upgrade; each text message is one JSON-RPC request, notifications are pushed),
+// GET / (a one-line text page saying where the API is).
 class RpcServer {
  public:
   RpcServer(const jsonrpc::Dispatcher& dispatcher, ServerOptions options);
@@ -34,7 +38,10 @@ class RpcServer {
   // Thread-safe: queues a JSON-RPC notification to every WebSocket session. A session whose
   // queue is full drops the message and counts it (never blocks the caller).
   void broadcast(const jsonrpc::json& notification);
+  // WebSocket sessions currently open (the ones broadcast() reaches).
   [[nodiscard]] std::size_t sessions() const;
+  // Notifications dropped so far because a WebSocket session's queue was full (all sessions).
+  [[nodiscard]] std::size_t dropped_messages() const;
 
  private:
   struct Impl;

@@ -1,0 +1,210 @@
+// JSON-RPC over HTTP for the CLI, on Beast. Synchronous to the caller, but each step is an async
+// operation on a tcp_stream whose expiry is the call's deadline: a daemon that accepts and never
+// answers costs the caller `timeout`, not forever.
+#include "rpc_client.hpp"
+
+#include <boost/asio/connect.hpp>
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <charconv>
+
+namespace rheovane::cli {
+namespace {
+
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace net = boost::asio;
+using tcp = net::ip::tcp;
+using error_code = beast::error_code;
+
+constexpr const char* start_hint = "is the daemon running? start it with 'rheovaned --emulate scenes/surrogate-steel.toml'";
+
+// Runs one async operation to completion on a private io_context. The stream's expiry
+// guarantees completion (with beast::error::timeout at worst).
+template <class Start>
+error_code run_to_completion(net::io_context& ioc, Start&& start) {
+  error_code result;
+  bool done = false;
+  std::forward<Start>(start)([&](error_code ec, auto&&...) {
+    result = ec;
+    done = true;
+  });
+  ioc.restart();
+  while (!done && ioc.run_one() > 0) {
+  }
+  return result;
+}
+
+bool is_stale_keepalive_error(const error_code& ec) {
+  // The daemon closed an idle kept-alive connection before we wrote: nothing was processed.
+  return ec == http::error::end_of_stream || ec == net::error::eof || ec == net::error::connection_reset ||
+         ec == net::error::broken_pipe;
+}
+
+std::string reason_text(const error_code& ec, std::chrono::milliseconds timeout) {
+  if (ec == beast::error::timeout) return "no answer within " + std::to_string(timeout.count()) + " ms";
+  if (ec == net::error::connection_refused) return "connection refused";
+  if (ec == net::error::host_not_found || ec == net::error::host_not_found_try_again) return "unknown host";
+  return ec.message();
+}
+
+std::string trimmed(std::string text, std::size_t limit = 200) {
+  while (!text.empty() && (text.back() == '\n' || text.back() == '\r')) text.pop_back();
+  if (text.size() > limit) text = text.substr(0, limit) + "...";
+  return text;
+}
+
+std::uint16_t parse_port(std::string_view text, const std::string& url) {
+  unsigned value = 0;
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (ec != std::errc{} || end != text.data() + text.size() || value == 0 || value > 65535) {
+    throw std::invalid_argument("invalid daemon URL '" + url + "': the port must be a number in [1, 65535]");
+  }
+  return static_cast<std::uint16_t>(value);
+}
+
+}  // namespace
+
+DaemonUrl parse_daemon_url(const std::string& url) {
+  DaemonUrl parsed;
+  std::string_view rest = url;
+  if (const auto scheme_end = rest.find("://"); scheme_end != std::string_view::npos) {
+    parsed.scheme = std::string(rest.substr(0, scheme_end));
+    rest.remove_prefix(scheme_end + 3);
+    if (parsed.scheme != "http" && parsed.scheme != "ws") {
+      throw std::invalid_argument("invalid daemon URL '" + url + "': use http://host:port (or ws://host:port/ws)");
+    }
+  }
+  const auto path_start = rest.find('/');
+  if (path_start != std::string_view::npos) {
+    parsed.path = std::string(rest.substr(path_start));
+    rest = rest.substr(0, path_start);
+  }
+  std::string_view host = rest;
+  if (!rest.empty() && rest.front() == '[') {  // [::1]:7410
+    const auto close = rest.find(']');
+    if (close == std::string_view::npos) throw std::invalid_argument("invalid daemon URL '" + url + "': unclosed '['");
+    host = rest.substr(1, close - 1);
+    rest.remove_prefix(close + 1);
+    if (!rest.empty()) {
+      if (rest.front() != ':') throw std::invalid_argument("invalid daemon URL '" + url + "': expected ':port' after ']'");
+      parsed.port = parse_port(rest.substr(1), url);
+    }
+  } else if (const auto colon = rest.rfind(':'); colon != std::string_view::npos) {
+    host = rest.substr(0, colon);
+    parsed.port = parse_port(rest.substr(colon + 1), url);
+  }
+  if (host.empty()) throw std::invalid_argument("invalid daemon URL '" + url + "': no host (e.g. http://127.0.0.1:7410)");
+  parsed.host = std::string(host);
+  return parsed;
+}
+
+struct RpcClient::Connection {
+  net::io_context ioc{1};
+  beast::tcp_stream stream{ioc};
+  beast::flat_buffer buffer;
+  bool open = false;
+
+  void close() {
+    error_code ignored;
+    stream.socket().shutdown(tcp::socket::shutdown_both, ignored);
+    stream.close();
+    buffer.clear();
+    open = false;
+  }
+};
+
+RpcClient::RpcClient(std::string url, std::chrono::milliseconds timeout)
+    : url_(std::move(url)), endpoint_(parse_daemon_url(url_)), timeout_(timeout), connection_(std::make_unique<Connection>()) {
+  if (endpoint_.path.empty() || endpoint_.path == "/") endpoint_.path = "/rpc";
+}
+
+RpcClient::~RpcClient() = default;
+
+// One HTTP exchange; retries once, on a fresh connection, only when a kept-alive connection
+// turns out to have been closed by the daemon (so the request cannot have been processed).
+RpcClient::Reply RpcClient::post_json(const std::string& body, const std::string& method) {
+  auto& c = *connection_;
+  const auto& endpoint = endpoint_;
+  const auto& url = url_;
+  const auto timeout = timeout_;
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  for (int attempt = 0;; ++attempt) {
+    const bool reused = c.open;
+    if (!c.open) {
+      tcp::resolver resolver(c.ioc);
+      error_code ec;
+      const auto endpoints = resolver.resolve(endpoint.host, std::to_string(endpoint.port), ec);
+      if (ec) throw ConnectionError("cannot reach rheovaned at " + url + " (" + reason_text(ec, timeout) + "): check the URL");
+      c.stream.expires_at(deadline);
+      ec = run_to_completion(c.ioc, [&](auto handler) { c.stream.async_connect(endpoints, std::move(handler)); });
+      if (ec) {
+        c.close();
+        throw ConnectionError("cannot reach rheovaned at " + url + " (" + reason_text(ec, timeout) + "): " + start_hint);
+      }
+      c.open = true;
+    }
+    http::request<http::string_body> request{http::verb::post, endpoint.path, 11};
+    request.set(http::field::host, endpoint.host + ":" + std::to_string(endpoint.port));
+    request.set(http::field::user_agent, "rheovane-cli");
+    request.set(http::field::content_type, "application/json");
+    request.keep_alive(true);
+    request.body() = body;
+    request.prepare_payload();
+
+    http::response_parser<http::string_body> parser;
+    parser.body_limit(64 * 1024 * 1024);
+    c.stream.expires_at(deadline);
+    auto ec = run_to_completion(c.ioc, [&](auto handler) { http::async_write(c.stream, request, std::move(handler)); });
+    if (!ec) ec = run_to_completion(c.ioc, [&](auto handler) { http::async_read(c.stream, c.buffer, parser, std::move(handler)); });
+    if (!ec) {
+      auto response = parser.release();
+      if (!response.keep_alive()) c.close();
+      return Reply{response.result_int(), std::move(response.body())};
+    }
+    c.close();
+    if (reused && attempt == 0 && is_stale_keepalive_error(ec)) continue;
+    if (ec == beast::error::timeout) {
+      throw ConnectionError("rheovaned at " + url + " accepted the connection but did not answer '" + method + "' within " +
+                            std::to_string(timeout.count()) + " ms: the daemon may be busy; retry with a longer timeout");
+    }
+    throw ConnectionError("lost the connection to rheovaned at " + url + " during '" + method + "' (" +
+                          reason_text(ec, timeout) + "): " + start_hint);
+  }
+}
+
+json RpcClient::call(const std::string& method, json params) {
+  const auto id = next_id_++;
+  const auto body = json{{"jsonrpc", "2.0"}, {"method", method}, {"params", std::move(params)}, {"id", id}}.dump();
+  const auto exchange = post_json(body, method);
+  if (exchange.status != 200) {
+    throw ProtocolError("rheovaned at " + url_ + " answered '" + method + "' with HTTP " + std::to_string(exchange.status) +
+                        (exchange.body.empty() ? std::string() : ": " + trimmed(exchange.body)));
+  }
+  const auto response = json::parse(exchange.body, nullptr, false);
+  if (response.is_discarded() || !response.is_object()) {
+    throw ProtocolError("rheovaned at " + url_ + " answered '" + method + "' with something that is not a JSON-RPC response: " +
+                        trimmed(exchange.body));
+  }
+  if (const auto error = response.find("error"); error != response.end() && error->is_object()) {
+    throw RpcCallError(error->value("code", 0), error->value("message", std::string("(no message)")),
+                       error->contains("data") ? error->at("data") : json(nullptr));
+  }
+  if (response.value("id", json()) != json(id) || !response.contains("result")) {
+    throw ProtocolError("rheovaned at " + url_ + " answered '" + method + "' with a response for another request: " +
+                        trimmed(exchange.body));
+  }
+  return response.at("result");
+}
+
+void RpcClient::notify(const std::string& method, json params) {
+  const auto body = json{{"jsonrpc", "2.0"}, {"method", method}, {"params", std::move(params)}}.dump();
+  const auto exchange = post_json(body, method);
+  if (exchange.status != 204 && exchange.status != 200) {
+    throw ProtocolError("rheovaned at " + url_ + " answered notification '" + method + "' with HTTP " +
+                        std::to_string(exchange.status) + (exchange.body.empty() ? std::string() : ": " + trimmed(exchange.body)));
+  }
+}
+
+}  // namespace rheovane::cli

@@ -1,0 +1,21 @@
+// The small dispatcher the transport tests serve (no Beast here, so pure tests can use it).
+#include "rpc_test_support.hpp"
+
+namespace rheovane::rpc_testing {
+
+jsonrpc::Dispatcher make_dispatcher() {
+  jsonrpc::Dispatcher d("rheovaned-test", "0.0.1");
+  d.add("echo", [](const json& params, const jsonrpc::CallContext&) { return params; }, {"Returns its params"});
+  d.add("who", [](const json&, const jsonrpc::CallContext& ctx) {
+    return json{{"transport", ctx.transport}, {"peer", ctx.peer}};
+  });
+  d.add("busy", [](const json&, const jsonrpc::CallContext&) -> json {
+    throw jsonrpc::RpcError(jsonrpc::code::busy, "a sweep is already running", json{{"run", 3}});
+  });
+  d.add("add", [](const json& params, const jsonrpc::CallContext&) {
+    return jsonrpc::require_number(params, "a", -1e6, 1e6) + jsonrpc::require_number(params, "b", -1e6, 1e6);
+  });
+  return d;
+}
+
+}  // namespace rheovane::rpc_testing

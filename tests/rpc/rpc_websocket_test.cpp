@@ -1,0 +1,142 @@
+// JSON-RPC over WebSocket, and broadcast() of notifications to every session.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <optional>
+
+#include "rpc_client.hpp"
+#include "rpc_test_support.hpp"
+#include "ws_client.hpp"
+
+namespace rheovane::rpc_testing {
+namespace {
+
+using ::testing::HasSubstr;
+using clock = std::chrono::steady_clock;
+
+// Reads messages until one satisfies `match` (others are skipped) or `limit` passes.
+template <class Match>
+std::optional<json> read_until(cli::WsClient& client, Match match, std::chrono::milliseconds limit = 3s) {
+  const auto deadline = clock::now() + limit;
+  while (clock::now() < deadline) {
+    auto message = client.read(std::chrono::duration_cast<std::chrono::milliseconds>(deadline - clock::now()));
+    if (message && match(*message)) return message;
+  }
+  return std::nullopt;
+}
+
+TEST(RpcWebSocket, RequestGetsItsReplyWithTheWebSocketContext) {
+  TestServer s;
+  cli::WsClient client(s.url(), 5s);
+  EXPECT_EQ(client.call("echo", json{{"v", 2}}), json::parse(R"({"v":2})"));
+  const auto who = client.call("who");
+  EXPECT_EQ(who.at("transport"), "websocket");
+  EXPECT_THAT(who.at("peer").get<std::string>(), HasSubstr("127.0.0.1:"));
+  EXPECT_THROW(client.call("busy"), cli::RpcCallError);
+}
+
+TEST(RpcWebSocket, MalformedMessageGetsAParseError) {
+  TestServer s;
+  cli::WsClient client(s.url(), 5s);
+  client.send_text("{not json");
+  const auto reply = client.read(3s);
+  ASSERT_TRUE(reply);
+  EXPECT_EQ(reply->at("error").at("code"), jsonrpc::code::parse_error);
+}
+
+TEST(RpcWebSocket, NotificationsGetNoReply) {
+  TestServer s;
+  cli::WsClient client(s.url(), 5s);
+  client.send(jsonrpc::make_notification("echo", json::array({1})));
+  client.send(jsonrpc::make_notification("no.such.method", json::object()));
+  EXPECT_FALSE(client.read(300ms));
+  EXPECT_EQ(client.call("echo", json{{"still", "here"}}).at("still"), "here");
+}
+
+TEST(RpcWebSocket, BroadcastReachesEverySession) {
+  TestServer s;
+  cli::WsClient first(s.url(), 5s);
+  cli::WsClient second(s.url(), 5s);
+  ASSERT_TRUE(eventually([&] { return s.server.sessions() == 2; }));
+  s.server.broadcast(jsonrpc::make_notification("sweep.progress", json{{"step", 4}}));
+  for (auto* client : {&first, &second}) {
+    const auto message = client->read(3s);
+    ASSERT_TRUE(message);
+    EXPECT_EQ(*message, json::parse(R"({"jsonrpc":"2.0","method":"sweep.progress","params":{"step":4}})"));
+  }
+  EXPECT_EQ(s.server.dropped_messages(), 0U);
+}
+
+TEST(RpcWebSocket, NotificationsArrivingDuringACallAreKeptForRead) {
+  TestServer s;
+  cli::WsClient client(s.url(), 5s);
+  ASSERT_TRUE(eventually([&] { return s.server.sessions() == 1; }));
+  s.server.broadcast(jsonrpc::make_notification("tick", json{{"n", 1}}));
+  EXPECT_EQ(client.call("echo", json{{"r", 1}}).at("r"), 1);
+  const auto kept = client.read(1s);
+  ASSERT_TRUE(kept);
+  EXPECT_EQ(kept->at("method"), "tick");
+}
+
+TEST(RpcWebSocket, ClosedSessionsAreForgotten) {
+  TestServer s;
+  {
+    cli::WsClient client(s.url(), 5s);
+    ASSERT_TRUE(eventually([&] { return s.server.sessions() == 1; }));
+  }
+  EXPECT_TRUE(eventually([&] { return s.server.sessions() == 0; }));
+  s.server.broadcast(jsonrpc::make_notification("tick", nullptr));  // nobody to reach: must not fail
+}
+
+TEST(RpcWebSocket, StalledClientOverflowsItsQueueWithoutBlockingBroadcast) {
+  daemon::ServerOptions options;
+  options.queue_limit = 8;
+  TestServer s(options);
+  StalledWebSocket stalled(s.port());
+  cli::WsClient healthy(s.url(), 5s);
+  ASSERT_TRUE(eventually([&] { return s.server.sessions() == 2; }));
+
+  // 2000 x 64 KiB is far beyond what the stalled peer's socket buffers hold.
+  const auto payload = jsonrpc::make_notification("spectrum", json{{"bins", std::string(64 * 1024, 'p')}});
+  const auto start = clock::now();
+  for (int i = 0; i < 2000; ++i) s.server.broadcast(payload);
+  const auto elapsed = clock::now() - start;
+  EXPECT_LT(elapsed, 3s) << "broadcast() must never wait for a slow client";
+  EXPECT_GT(s.server.dropped_messages(), 0U);
+
+  // The healthy client drains what it was sent and still receives later notifications.
+  while (healthy.read(300ms)) {
+  }
+  s.server.broadcast(jsonrpc::make_notification("sweep.done", json{{"run", 1}}));
+  EXPECT_TRUE(read_until(healthy, [](const json& m) { return m.value("method", "") == "sweep.done"; }));
+  EXPECT_EQ(healthy.call("echo", json{{"ok", true}}).at("ok"), true);
+}
+
+TEST(RpcWebSocket, OversizeMessageClosesThatSessionOnly) {
+  daemon::ServerOptions options;
+  options.body_limit = 16 * 1024;
+  TestServer s(options);
+  cli::WsClient greedy(s.url(), 5s);
+  cli::WsClient polite(s.url(), 5s);
+  // The server closes (1009) as soon as it sees the frame's size, so the send itself may fail.
+  EXPECT_THROW(
+      {
+        greedy.send_text(jsonrpc::make_request("echo", json{{"pad", std::string(64 * 1024, 'x')}}, 1).dump());
+        while (greedy.read(3s)) {
+        }
+        throw std::runtime_error("no close within 3 s");
+      },
+      cli::ConnectionError);
+  EXPECT_EQ(polite.call("echo", json{{"fine", 1}}).at("fine"), 1);
+}
+
+TEST(RpcWebSocket, PlainHttpClientsCanUseTheSameServerAlongside) {
+  TestServer s;
+  cli::WsClient ws(s.url(), 5s);
+  cli::RpcClient http(s.url(), 5s);
+  EXPECT_EQ(http.call("echo", json{{"via", "http"}}).at("via"), "http");
+  EXPECT_EQ(ws.call("echo", json{{"via", "ws"}}).at("via"), "ws");
+}
+
+}  // namespace
+}  // namespace rheovane::rpc_testing
