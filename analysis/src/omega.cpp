@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "blocking.hpp"
+#include "unwrapper.hpp"
 
 namespace rheovane::analysis {
 
@@ -62,7 +63,10 @@ Clean clean_series(const Series& s, const OmegaOptions& o) {
     c.t.push_back(s.t[i]);
     c.y.push_back(s.v[i]);
   }
-  if (o.wrap_period_rad > 0.0) c.y = unwrap(c.y, o.wrap_period_rad);
+  if (o.wrap_period_rad > 0.0) {
+    detail::Unwrapper u(o.wrap_period_rad);
+    for (std::size_t i = 0; i < c.y.size(); ++i) c.y[i] = u.next(c.t[i], c.y[i]);
+  }
   return c;
 }
 
@@ -161,7 +165,10 @@ Series instantaneous_omega(const Series& theta, double window_s, const OmegaOpti
     t[j] = theta.t[idx[j]];
     y[j] = theta.v[idx[j]];
   }
-  if (options.wrap_period_rad > 0.0) y = unwrap(y, options.wrap_period_rad);
+  if (options.wrap_period_rad > 0.0) {
+    detail::Unwrapper u(options.wrap_period_rad);
+    for (std::size_t j = 0; j < m; ++j) y[j] = u.next(t[j], y[j]);
+  }
 
   // Sliding window [lo, hi) of samples with |t_j - t_c| <= window_s / 2. Running sums are kept
   // relative to a reference sample and rebuilt whenever the centre has moved a window length

@@ -85,4 +85,12 @@ PeakReport find_drive_peaks(const Spectrum& s, double drive_hz, int max_harmonic
   return r;
 }
 
+Regime classify_spectrum(const PeakReport& r, const SpectralClassOptions& o) {
+  if (r.subharmonics.empty()) return Regime::frictional;
+  const PeakPower& half = r.subharmonics.front();
+  if (half.significance >= o.min_subharmonic_significance && r.period_doubling_index >= o.min_period_doubling_index)
+    return Regime::fluidized;
+  return Regime::frictional;
+}
+
 }  // namespace rheovane::analysis

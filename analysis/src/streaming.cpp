@@ -7,6 +7,7 @@
 
 #include "blocking.hpp"
 #include "fft.hpp"
+#include "unwrapper.hpp"
 
 namespace rheovane::analysis {
 
@@ -99,7 +100,34 @@ double quad_single(const Moments& b, const double* c) {
 }  // namespace
 
 StreamingOmega::StreamingOmega(OmegaOptions options, std::size_t provisional_samples)
-    : options_(options), provisional_(std::max<std::size_t>(provisional_samples, 8)) {}
+    : options_(options),
+      provisional_(std::max<std::size_t>(provisional_samples, 8)),
+      unwrapper_(std::make_shared<detail::Unwrapper>(options.wrap_period_rad)) {}
+
+StreamingOmega::StreamingOmega(const StreamingOmega& o) : StreamingOmega(o.options_, o.provisional_) { *this = o; }
+
+StreamingOmega& StreamingOmega::operator=(const StreamingOmega& o) {
+  if (this == &o) return *this;
+  const auto u = std::make_shared<detail::Unwrapper>(*o.unwrapper_);
+  options_ = o.options_;
+  provisional_ = o.provisional_;
+  n_ = o.n_;
+  rejected_ = o.rejected_;
+  last_t_ = o.last_t_;
+  bt_ = o.bt_;
+  by_ = o.by_;
+  streaming_ = o.streaming_;
+  t_ref_ = o.t_ref_;
+  y_ref_ = o.y_ref_;
+  b0_ = o.b0_;
+  total_ = o.total_;
+  open_ = o.open_;
+  sq_ = o.sq_;
+  chunk_dt_ = o.chunk_dt_;
+  chunk_r_ = o.chunk_r_;
+  unwrapper_ = u;
+  return *this;
+}
 
 void StreamingOmega::reset() { *this = StreamingOmega(options_, provisional_); }
 
@@ -115,20 +143,7 @@ void StreamingOmega::add(double t, double theta, bool valid) {
     ++rejected_;
     return;
   }
-  double y = theta;
-  if (options_.wrap_period_rad > 0.0) {
-    if (!have_prev_) {
-      unwrapped_ = theta;
-    } else {
-      const double P = options_.wrap_period_rad;
-      double d = theta - prev_raw_;
-      d -= P * std::floor(d / P + 0.5);
-      unwrapped_ += d;
-    }
-    prev_raw_ = theta;
-    have_prev_ = true;
-    y = unwrapped_;
-  }
+  const double y = unwrapper_->next(t, theta);
   last_t_ = t;
   ++n_;
   if (!streaming_) {

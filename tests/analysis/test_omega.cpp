@@ -197,3 +197,29 @@ TEST(Omega, UnwrapHelper) {
   EXPECT_TRUE(std::isnan(u[4]));
   EXPECT_NEAR(u[5], 5.9, 1e-12);
 }
+
+TEST(Omega, UnwrapsAcrossAGapLongerThanHalfATurn) {
+  // 40 rad/s at 1 kHz, wrapped; a 0.2 s hole (8 rad, more than a turn) in the record.
+  const double two_pi = 2.0 * std::numbers::pi;
+  Series s;
+  for (int i = 0; i < 3000; ++i) {
+    if (i >= 1000 && i < 1200) continue;
+    const double t = i * 1e-3;
+    s.t.push_back(t);
+    s.v.push_back(std::fmod(40.0 * t, two_pi));
+  }
+  OmegaOptions o;
+  o.wrap_period_rad = two_pi;
+  const auto e = estimate_omega(s, o);
+  EXPECT_NEAR(e.omega_rad_s, 40.0, 1e-9);
+  // The same hole made of flagged samples.
+  Series f;
+  for (int i = 0; i < 3000; ++i) {
+    f.t.push_back(i * 1e-3);
+    f.v.push_back(std::fmod(40.0 * i * 1e-3, two_pi));
+    f.valid.push_back(i >= 1000 && i < 1200 ? 0 : 1);
+  }
+  EXPECT_NEAR(estimate_omega(f, o).omega_rad_s, 40.0, 1e-9);
+  const Series w = instantaneous_omega(f, 0.5, o);
+  EXPECT_NEAR(w.v[1300], 40.0, 1e-9);
+}

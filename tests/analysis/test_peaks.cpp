@@ -78,3 +78,15 @@ TEST(Peaks, LinesAboveNyquistAreDropped) {
   EXPECT_EQ(r.subharmonics.size(), 3u);  // 10, 30, 50
   EXPECT_TRUE(find_drive_peaks(s, 0.0).harmonics.empty());
 }
+
+TEST(Peaks, SpectralClassificationFollowsPeriodDoubling) {
+  const double fs = 2000, f = 40;
+  WelchOptions o;
+  o.fs = fs;
+  o.nperseg = 2000;
+  const auto doubled = find_drive_peaks(welch(signal(fs, 100000, f, 1.0, 0.3, 0.01, 5), o), f);
+  const auto plain = find_drive_peaks(welch(signal(fs, 100000, f, 1.0, 0.0, 0.01, 6), o), f);
+  EXPECT_EQ(classify_spectrum(doubled), Regime::fluidized);
+  EXPECT_EQ(classify_spectrum(plain), Regime::frictional);
+  EXPECT_EQ(classify_spectrum(PeakReport{}), Regime::frictional);
+}

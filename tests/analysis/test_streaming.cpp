@@ -153,3 +153,19 @@ TEST(StreamingWelch, FlaggedSamplesAndShortInputMatchBatch) {
   EXPECT_EQ(few.spectrum().power, fb.power);
   EXPECT_THROW(StreamingWelch(WelchOptions{.fs = 1.0, .nperseg = 8, .noverlap = 8}), std::invalid_argument);
 }
+
+TEST(StreamingOmega, GapsAndCopiesMatchBatch) {
+  const double two_pi = 2.0 * std::numbers::pi;
+  Series s = noisy_theta(20000, 1e-3, 40.0, 0.3, 0.001, 5, two_pi);
+  s.valid.assign(s.size(), 1);
+  for (std::size_t i = 5000; i < 5300; ++i) s.valid[i] = 0;  // 0.3 s hole: ~2 turns unseen
+  OmegaOptions o;
+  o.wrap_period_rad = two_pi;
+  const auto batch = estimate_omega(s, o);
+  EXPECT_NEAR(batch.omega_rad_s, 40.0, 1e-3);
+  StreamingOmega st(o, 512);
+  st.add(s);
+  const StreamingOmega copy = st;  // copies carry the unwrapping state
+  expect_rel(copy.estimate().omega_rad_s, batch.omega_rad_s, 1e-9, "omega");
+  expect_rel(copy.estimate().stderr_rad_s, batch.stderr_rad_s, 1e-9, "stderr");
+}

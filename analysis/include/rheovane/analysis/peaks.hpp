@@ -5,6 +5,7 @@
 #include <span>
 #include <vector>
 
+#include "rheovane/analysis/transitions.hpp"
 #include "rheovane/analysis/welch.hpp"
 
 namespace rheovane::analysis {
@@ -39,5 +40,14 @@ PeakReport find_drive_peaks(const Spectrum& s, double drive_hz, int max_harmonic
 // One line's power and significance; exclude_hz: other lines kept out of the noise median.
 PeakPower measure_line(const Spectrum& s, double line_hz, const PeakOptions& options = {},
                        std::span<const double> exclude_hz = {});
+
+// A point's regime from its Delta Z spectrum alone, as in the seed's Fig. 3: fluidized when the
+// f/2 line stands out of the local noise (period doubling) and carries a noticeable share of
+// the drive's power; frictional otherwise. (Regime::recovered needs the sweep: classify_point.)
+struct SpectralClassOptions {
+  double min_subharmonic_significance = 10.0;  // f/2 power over its local noise floor
+  double min_period_doubling_index = 1e-3;     // sum subharmonic / sum harmonic power
+};
+Regime classify_spectrum(const PeakReport& r, const SpectralClassOptions& options = {});
 
 }  // namespace rheovane::analysis

@@ -15,6 +15,10 @@
 
 namespace rheovane::analysis {
 
+namespace detail {
+class Unwrapper;
+}
+
 // Double-double accumulator (about 32 significant digits), used where a running sum must
 // survive heavy cancellation.
 struct DoubleDouble {
@@ -27,6 +31,11 @@ class StreamingOmega {
   // later sums are taken about that line, which keeps the double-double sums well conditioned
   // for records of 1e8 samples and more. Before that many samples, estimate() is the batch fit.
   explicit StreamingOmega(OmegaOptions options = {}, std::size_t provisional_samples = 65536);
+  StreamingOmega(const StreamingOmega& other);
+  StreamingOmega& operator=(const StreamingOmega& other);
+  StreamingOmega(StreamingOmega&&) noexcept = default;
+  StreamingOmega& operator=(StreamingOmega&&) noexcept = default;
+  ~StreamingOmega() = default;
 
   // Samples must come in time order: one older than the last valid sample is dropped and
   // counted in rejected(). Flagged or non-finite samples are skipped, as the batch does.
@@ -57,8 +66,8 @@ class StreamingOmega {
   OmegaOptions options_;
   std::size_t provisional_;
   std::size_t n_ = 0, rejected_ = 0;
-  bool have_prev_ = false;
-  double prev_raw_ = 0.0, unwrapped_ = 0.0, last_t_ = 0.0;
+  double last_t_ = 0.0;
+  std::shared_ptr<detail::Unwrapper> unwrapper_;  // deep-copied on copy
   // Buffer phase.
   std::vector<double> bt_, by_;
   // Streaming phase.
