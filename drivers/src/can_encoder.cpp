@@ -1,0 +1,322 @@
+#include "rheovane/drivers/can_encoder.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+
+#include "rheovane/drivers/driver_error.hpp"
+
+namespace rheovane::drivers {
+
+namespace co = protocols::canopen;
+
+namespace {
+std::string object_name(std::uint16_t index, std::uint8_t sub) {
+  char buf[16];
+  std::snprintf(buf, sizeof buf, "%04X:%02X", index, sub);
+  return buf;
+}
+}  // namespace
+
+CanEncoder::CanEncoder(CanEncoderConfig config, std::unique_ptr<CanTransport> bus, hal::Clock& clock)
+    : config_(std::move(config)),
+      bus_(std::move(bus)),
+      clock_(clock),
+      ring_(config_.buffer_capacity),
+      backoff_(config_.backoff_initial, config_.backoff_max) {}
+
+CanEncoder::~CanEncoder() {
+  running_ = false;
+  if (thread_.joinable()) thread_.join();
+}
+
+std::string CanEncoder::endpoint() const { return bus_->endpoint() + "#node" + std::to_string(config_.node); }
+
+double CanEncoder::resolution_rad() const { return units_ ? 2 * std::numbers::pi / units_ : 0.0; }
+
+void CanEncoder::set_error(const std::string& e) {
+  std::lock_guard lock(mutex_);
+  last_error_ = e;
+}
+
+std::string CanEncoder::last_error() const {
+  std::lock_guard lock(mutex_);
+  return last_error_;
+}
+
+CanEncoder::Stats CanEncoder::stats() const {
+  std::lock_guard lock(mutex_);
+  Stats s = stats_;
+  s.lost = ring_.lost();
+  return s;
+}
+
+hal::Status CanEncoder::send(const co::CanFrame& f, const std::string& what) {
+  hal::Status s = bus_->send(f, deadline_in(config_.sdo_timeout));
+  if (s != hal::Status::ok) set_error(describe_failure(config_.name, endpoint(), what, bus_->last_error()));
+  return s;
+}
+
+hal::Status CanEncoder::sdo_read(std::uint16_t index, std::uint8_t sub, std::uint32_t& value) {
+  std::string what = "SDO read " + object_name(index, sub);
+  if (hal::Status s = send(co::make_sdo_upload_request(config_.node, {index, sub}), what); s != hal::Status::ok) return s;
+  Deadline deadline = deadline_in(config_.sdo_timeout);
+  for (;;) {
+    co::CanFrame f;
+    hal::Status s = bus_->receive(f, deadline);
+    if (s != hal::Status::ok) {
+      set_error(describe_failure(config_.name, endpoint(), what,
+                                 s == hal::Status::timeout ? "no SDO response within " + std::to_string(config_.sdo_timeout.count()) + " ms (node id, bitrate, power?)"
+                                                           : bus_->last_error()));
+      return s;
+    }
+    auto r = co::parse_sdo_response(f, config_.node);
+    if (!r) {
+      handle(f, clock_.now_s());  // heartbeats and PDOs keep flowing during SDO traffic
+      continue;
+    }
+    if (!(r->address == co::ObjectAddress{index, sub})) continue;
+    if (r->kind == co::SdoResponse::Kind::abort) {
+      set_error(describe_failure(config_.name, endpoint(), what, "aborted: " + co::describe_abort(r->value)));
+      return hal::Status::error;
+    }
+    if (r->kind != co::SdoResponse::Kind::upload) {
+      set_error(describe_failure(config_.name, endpoint(), what, "unexpected SDO response (segmented transfer?)"));
+      return hal::Status::error;
+    }
+    value = r->value;
+    return hal::Status::ok;
+  }
+}
+
+hal::Status CanEncoder::sdo_write(std::uint16_t index, std::uint8_t sub, std::uint32_t value, std::uint8_t size) {
+  std::string what = "SDO write " + object_name(index, sub) + " = " + std::to_string(value);
+  if (hal::Status s = send(co::make_sdo_download_request(config_.node, {index, sub}, value, size), what);
+      s != hal::Status::ok)
+    return s;
+  Deadline deadline = deadline_in(config_.sdo_timeout);
+  for (;;) {
+    co::CanFrame f;
+    hal::Status s = bus_->receive(f, deadline);
+    if (s != hal::Status::ok) {
+      set_error(describe_failure(config_.name, endpoint(), what,
+                                 s == hal::Status::timeout ? "no SDO response within " + std::to_string(config_.sdo_timeout.count()) + " ms"
+                                                           : bus_->last_error()));
+      return s;
+    }
+    auto r = co::parse_sdo_response(f, config_.node);
+    if (!r) {
+      handle(f, clock_.now_s());
+      continue;
+    }
+    if (!(r->address == co::ObjectAddress{index, sub})) continue;
+    if (r->kind == co::SdoResponse::Kind::abort) {
+      set_error(describe_failure(config_.name, endpoint(), what, "aborted: " + co::describe_abort(r->value)));
+      return hal::Status::error;
+    }
+    if (r->kind != co::SdoResponse::Kind::download_ack) {
+      set_error(describe_failure(config_.name, endpoint(), what, "unexpected SDO response"));
+      return hal::Status::error;
+    }
+    return hal::Status::ok;
+  }
+}
+
+hal::Outcome CanEncoder::setup() {
+  operational_ = false;
+  auto fail = [&](hal::Status s) { return hal::Outcome::failure(s, last_error()); };
+  if (!bus_->is_open()) {
+    hal::Outcome o = bus_->open();
+    if (!o.ok()) {
+      set_error(describe_failure(config_.name, endpoint(), "", "cannot open the bus: " + o.message));
+      return fail(o.status);
+    }
+  }
+  const std::uint8_t n = config_.node;
+  if (hal::Status s = send(co::make_nmt(co::NmtCommand::pre_operational, n), "NMT pre-operational"); s != hal::Status::ok)
+    return fail(s);
+  std::uint32_t device_type = 0, units = 0, range = 0;
+  if (hal::Status s = sdo_read(co::object::device_type, 0, device_type); s != hal::Status::ok) return fail(s);
+  if ((device_type & 0xFFFF) != co::profile_406) {
+    set_error(describe_failure(config_.name, endpoint(), "SDO read 1000:00",
+                               "device type 0x" + std::to_string(device_type) + " is not a CiA 406 encoder"));
+    return fail(hal::Status::error);
+  }
+  if (hal::Status s = sdo_read(co::object::units_per_revolution, 0, units); s != hal::Status::ok) return fail(s);
+  if (units == 0) {
+    set_error(describe_failure(config_.name, endpoint(), "SDO read 6001:00", "units per revolution is 0"));
+    return fail(hal::Status::error);
+  }
+  // 0x6002 is optional on some encoders: without it the register wraps at 2^32.
+  std::uint64_t wrap = std::uint64_t{1} << 32;
+  if (sdo_read(co::object::total_measuring_range, 0, range) == hal::Status::ok && range > 0) wrap = range;
+  const std::uint32_t cob = co::cob::tpdo1 + n;
+  struct Step {
+    std::uint16_t index;
+    std::uint8_t sub;
+    std::uint32_t value;
+    std::uint8_t size;
+  };
+  const Step steps[] = {
+      {co::object::heartbeat_producer_ms, 0, config_.heartbeat_ms, 2},
+      {co::object::tpdo1_communication, 1, co::cob_id_invalid | co::cob_id_no_rtr | cob, 4},
+      {co::object::tpdo1_mapping, 0, 0, 1},
+      {co::object::tpdo1_mapping, 1, co::mapping_entry(co::object::position, 0, 32), 4},
+      {co::object::tpdo1_mapping, 0, 1, 1},
+      {co::object::tpdo1_communication, 2, co::transmission_async_profile, 1},
+      {co::object::tpdo1_communication, 5, config_.event_timer_ms, 2},
+      {co::object::tpdo1_communication, 1, co::cob_id_no_rtr | cob, 4},
+  };
+  for (const Step& st : steps) {
+    if (hal::Status s = sdo_write(st.index, st.sub, st.value, st.size); s != hal::Status::ok) return fail(s);
+  }
+  units_ = units;
+  unwrap_ = co::PositionUnwrapper(wrap);
+  if (hal::Status s = send(co::make_nmt(co::NmtCommand::start, n), "NMT start"); s != hal::Status::ok) return fail(s);
+  operational_ = true;
+  heartbeat_ok_ = true;
+  last_heartbeat_ = clock_.now_s();
+  // NMT has no acknowledgement: wait for a heartbeat that says operational (or a TPDO). A
+  // heartbeat sent just before the node saw the start command still says pre-operational.
+  Deadline confirm = deadline_in(std::max<Millis>(config_.sdo_timeout, Millis(3 * config_.heartbeat_ms + 20)));
+  for (bool confirmed = false; !confirmed;) {
+    co::CanFrame f;
+    hal::Status s = bus_->receive(f, confirm);
+    if (s != hal::Status::ok) {
+      operational_ = false;
+      set_error(describe_failure(config_.name, endpoint(), "NMT start",
+                                 "node did not report operational (no heartbeat 05 or TPDO1)"));
+      return fail(s);
+    }
+    auto st = co::parse_heartbeat(f, n);
+    if (st && *st != co::NmtState::operational) continue;
+    confirmed = st.has_value() || co::parse_position_tpdo(f, n).has_value();
+    handle(f, clock_.now_s());
+  }
+  link_status_ = static_cast<std::uint8_t>(hal::Status::ok);
+  needs_setup_ = false;
+  std::lock_guard lock(mutex_);
+  ++stats_.setups;
+  return hal::Outcome::success();
+}
+
+hal::Outcome CanEncoder::init() {
+  if (thread_.joinable()) {
+    running_ = false;
+    thread_.join();
+  }
+  hal::Outcome o = setup();
+  if (!o.ok()) return o;
+  running_ = true;
+  thread_ = std::thread([this] { reader(); });
+  return o;
+}
+
+void CanEncoder::flag(double now, const std::string& why, hal::Status s) {
+  ring_.push({now, std::nan(""), false});
+  link_status_ = static_cast<std::uint8_t>(s);
+  std::lock_guard lock(mutex_);
+  ++stats_.flagged;
+  last_error_ = why;
+}
+
+void CanEncoder::handle(const co::CanFrame& f, double now) {
+  const std::uint8_t n = config_.node;
+  if (auto pos = co::parse_position_tpdo(f, n)) {
+    if (!operational_) return;
+    std::int64_t counts = unwrap_.update(*pos);
+    double theta = config_.direction * 2 * std::numbers::pi * static_cast<double>(counts) / units_;
+    ring_.push({now, theta, heartbeat_ok_.load()});
+    std::lock_guard lock(mutex_);
+    ++stats_.pdos;
+    return;
+  }
+  if (auto st = co::parse_heartbeat(f, n)) {
+    last_heartbeat_ = now;
+    {
+      std::lock_guard lock(mutex_);
+      ++stats_.heartbeats;
+    }
+    if (!heartbeat_ok_) {
+      heartbeat_ok_ = true;
+      link_status_ = static_cast<std::uint8_t>(hal::Status::ok);
+    }
+    if (*st != co::NmtState::operational && operational_) {
+      // The node rebooted or was switched by someone else: set it up again.
+      flag(now, describe_failure(config_.name, endpoint(), "", "node reports " + co::to_string(*st) +
+                                                                  " instead of operational; re-running setup"),
+           hal::Status::not_connected);
+      operational_ = false;
+      needs_setup_ = true;
+    }
+    return;
+  }
+  if (auto e = co::parse_emcy(f, n)) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "EMCY 0x%04X, error register 0x%02X", e->code, e->error_register);
+    std::lock_guard lock(mutex_);
+    ++stats_.emcy;
+    if (e->code != 0) last_error_ = describe_failure(config_.name, endpoint(), "", buf);
+  }
+}
+
+void CanEncoder::reader() {
+  const double hb_timeout = config_.heartbeat_timeout_factor * config_.heartbeat_ms / 1000.0;
+  while (running_) {
+    if (needs_setup_ || !bus_->is_open()) {
+      if (!backoff_.ready()) {
+        std::this_thread::sleep_for(Millis(5));
+        continue;
+      }
+      hal::Outcome o = setup();
+      if (o.ok()) {
+        backoff_.succeeded();
+      } else {
+        needs_setup_ = true;
+        backoff_.failed();
+      }
+      continue;
+    }
+    co::CanFrame f;
+    hal::Status s = bus_->receive(f, deadline_in(Millis(10)));
+    double now = clock_.now_s();
+    if (s == hal::Status::ok) {
+      handle(f, now);
+    } else if (s != hal::Status::timeout) {
+      flag(now, describe_failure(config_.name, endpoint(), "", "bus lost: " + bus_->last_error()), hal::Status::not_connected);
+      bus_->close();
+      needs_setup_ = true;
+      continue;
+    }
+    if (heartbeat_ok_ && now - last_heartbeat_ > hb_timeout) {
+      heartbeat_ok_ = false;
+      flag(now, describe_failure(config_.name, endpoint(), "",
+                                 "heartbeat lost: none for " + std::to_string(static_cast<int>(hb_timeout * 1000)) +
+                                     " ms (cable, power, bus-off?); angles flagged until it returns"),
+           hal::Status::not_connected);
+    }
+  }
+}
+
+hal::ReadResult CanEncoder::read(std::span<hal::Sample> out) {
+  hal::ReadResult r;
+  std::uint64_t lost = 0;
+  r.count = static_cast<std::uint32_t>(ring_.drain(out, r.more, lost));
+  hal::Status s = static_cast<hal::Status>(link_status_.load());
+  if (!running_) s = hal::Status::not_connected;
+  if (lost > 0 && s == hal::Status::ok) s = hal::Status::error;
+  r.status_code = static_cast<std::uint8_t>(s);
+  return r;
+}
+
+hal::Outcome CanEncoder::safe_off() {
+  running_ = false;
+  if (thread_.joinable()) thread_.join();
+  operational_ = false;
+  if (!bus_->is_open()) return hal::Outcome::success();
+  hal::Status s = send(co::make_nmt(co::NmtCommand::pre_operational, config_.node), "NMT pre-operational");
+  return s == hal::Status::ok ? hal::Outcome::success() : hal::Outcome::failure(s, last_error());
+}
+
+}  // namespace rheovane::drivers

@@ -1,0 +1,79 @@
+#pragma once
+// Virtual CiA 406 encoder node on the CAN datagram stand-in: a loopback UDP "bus" carrying
+// 16-byte struct can_frame records. Every peer that has sent a frame receives what the node
+// sends (a two-member bus). Implements NMT, heartbeat producer (0x1017), SDO expedited
+// access to its object dictionary, TPDO1 on the event timer (types 254/255) or on SYNC
+// (types 1..240), positions from the rig's theta. Faults: lost heartbeat (silent node),
+// dropped frames, node reset.
+#include <atomic>
+#include <chrono>
+#include <map>
+#include <mutex>
+#include <netinet/in.h>
+#include <random>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "rheovane/protocols/canopen.hpp"
+#include "rheovane/sim/instruments/faults.hpp"
+#include "rheovane/sim/instruments/rig_host.hpp"
+
+namespace rheovane::sim::instruments {
+
+struct VirtualEncoderConfig {
+  std::uint8_t node = 1;
+  std::uint32_t units_per_revolution = 8192;  // 13-bit single turn
+  std::uint32_t revolutions = 4096;           // 12-bit multi turn: total range 2^25
+  std::uint16_t default_heartbeat_ms = 0;     // 0x1017 at power-on (0: no heartbeat until set)
+  std::uint32_t preset = 0;                   // position at theta = 0 (0x6003)
+};
+
+class VirtualEncoder {
+ public:
+  VirtualEncoder(RigHost* rig, VirtualEncoderConfig config = {}, std::uint16_t port = 0);
+  ~VirtualEncoder();
+  VirtualEncoder(const VirtualEncoder&) = delete;
+  VirtualEncoder& operator=(const VirtualEncoder&) = delete;
+
+  void start();
+  void stop();
+  [[nodiscard]] std::uint16_t port() const { return port_; }
+  [[nodiscard]] std::string address() const { return "canudp://127.0.0.1:" + std::to_string(port_); }
+  void set_faults(const LinkFaults& f);
+  // A power cycle: object dictionary back to defaults, boot-up message, pre-operational.
+  void reset_node();
+
+  [[nodiscard]] protocols::canopen::NmtState state() const;
+  [[nodiscard]] std::uint64_t pdos_sent() const { return pdos_; }
+  // Raw position register the node would send now.
+  std::uint32_t position_now();
+
+ private:
+  void run();
+  void on_frame(const protocols::canopen::CanFrame& f);
+  void broadcast(const protocols::canopen::CanFrame& f, bool droppable = true);
+  void defaults();
+  std::optional<std::uint32_t> od_read(protocols::canopen::ObjectAddress a, std::uint32_t& abort);
+  std::uint32_t od_write(protocols::canopen::ObjectAddress a, std::uint32_t v, std::uint8_t size);
+  void send_tpdo();
+
+  RigHost* rig_;
+  VirtualEncoderConfig config_;
+  int fd_ = -1;
+  std::uint16_t port_ = 0;
+  std::atomic<bool> running_{false};
+  std::thread thread_;
+  mutable std::mutex mutex_;
+  std::vector<sockaddr_in> peers_;
+  LinkFaults faults_;
+  std::mt19937_64 rng_{1};
+  protocols::canopen::NmtState state_ = protocols::canopen::NmtState::pre_operational;
+  std::map<std::uint32_t, std::uint32_t> od_;  // (index<<8|sub) -> value
+  std::chrono::steady_clock::time_point next_heartbeat_{}, next_pdo_{};
+  std::uint32_t sync_count_ = 0;
+  bool boot_pending_ = true;
+  std::atomic<std::uint64_t> pdos_{0};
+};
+
+}  // namespace rheovane::sim::instruments
