@@ -62,7 +62,8 @@ int main(int argc, char** argv) {
 
   const sigset_t signals = block_termination_signals();
   try {
-    daemon::DaemonConfig config = config_path.empty() ? daemon::DaemonConfig{} : daemon::load_config(config_path);
+    daemon::DaemonConfig config;
+    if (!config_path.empty()) config = daemon::load_config(config_path);
     if (!address.empty()) config.server.address = address;
     if (port >= 0) config.server.port = static_cast<std::uint16_t>(port);
     if (!runs_dir.empty()) config.runs_dir = runs_dir;
