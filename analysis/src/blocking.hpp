@@ -3,6 +3,7 @@
 // and the streaming omega estimators so that both make the same decision on the same data.
 #include <cmath>
 #include <cstddef>
+#include <span>
 #include <vector>
 
 #include "rheovane/analysis/omega.hpp"
@@ -10,8 +11,7 @@
 namespace rheovane::analysis::detail {
 
 // The batch estimator on valid samples already in time order and unwrapped.
-OmegaEstimate estimate_from_clean(const std::vector<double>& t, const std::vector<double>& y,
-                                  const OmegaOptions& options);
+OmegaEstimate estimate_from_clean(std::span<const double> t, std::span<const double> y, const OmegaOptions& options);
 
 struct BlockLevel {
   std::size_t block_size = 1;  // samples per block, 2^k

@@ -73,16 +73,23 @@ Clean clean_series(const Series& s, const OmegaOptions& o) {
 }  // namespace
 
 OmegaEstimate estimate_omega(const Series& theta, const OmegaOptions& options) {
+  // Fast path: nothing to drop, sort or unwrap, so no copy.
+  const std::size_t n = std::min(theta.t.size(), theta.v.size());
+  bool clean = options.wrap_period_rad <= 0.0 && (theta.valid.empty() || theta.valid.size() >= n);
+  for (std::size_t i = 0; clean && i < n; ++i)
+    clean = sample_ok(theta, i) && std::isfinite(theta.t[i]) && std::isfinite(theta.v[i]) && (i == 0 || theta.t[i] >= theta.t[i - 1]);
+  if (clean)
+    return detail::estimate_from_clean(std::span<const double>(theta.t.data(), n), std::span<const double>(theta.v.data(), n),
+                                       options);
   const Clean c = clean_series(theta, options);
   return detail::estimate_from_clean(c.t, c.y, options);
 }
 
-OmegaEstimate detail::estimate_from_clean(const std::vector<double>& t, const std::vector<double>& y,
+OmegaEstimate detail::estimate_from_clean(std::span<const double> t, std::span<const double> y,
                                           const OmegaOptions& options) {
   OmegaEstimate e;
   struct {
-    const std::vector<double>& t;
-    const std::vector<double>& y;
+    std::span<const double> t, y;
   } c{t, y};
   const std::size_t n = c.t.size();
   e.samples_used = n;
@@ -121,21 +128,22 @@ OmegaEstimate detail::estimate_from_clean(const std::vector<double>& t, const st
   }
   e.naive_stderr_rad_s = std::sqrt(rss / (nn - 2.0) / sxx);
 
+  // Block sums level by level, pairing neighbours (the trailing partial block kept): O(n).
   std::vector<detail::BlockLevel> levels;
+  std::vector<double>& sums = u;
+  std::size_t len = n;
   for (std::size_t bs = 1;; bs *= 2) {
     detail::BlockLevel l;
     l.block_size = bs;
-    l.blocks = (n + bs - 1) / bs;
+    l.blocks = len;
     double ss = 0.0;
-    for (std::size_t s0 = 0; s0 < n; s0 += bs) {
-      const std::size_t s1 = std::min(n, s0 + bs);
-      double sum = 0.0;
-      for (std::size_t i = s0; i < s1; ++i) sum += u[i];
-      ss += sum * sum;
-    }
+    for (std::size_t k = 0; k < len; ++k) ss += sums[k] * sums[k];
     l.sum_sq = ss;
     levels.push_back(l);
-    if (l.blocks <= 1) break;
+    if (len <= 1) break;
+    const std::size_t half = (len + 1) / 2;
+    for (std::size_t k = 0; k < half; ++k) sums[k] = 2 * k + 1 < len ? sums[2 * k] + sums[2 * k + 1] : sums[2 * k];
+    len = half;
   }
   const auto choice = detail::choose_block_level(levels, n, options.min_blocks);
   e.stderr_rad_s = std::sqrt(choice.variance_sum) / sxx;
