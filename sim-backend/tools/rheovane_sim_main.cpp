@@ -56,7 +56,7 @@ int main(int argc, char** argv) {
     const double scale = scene.geometry == "rig" ? scene.units.t0_s : 1.0;  // rig: seconds on the command line
     std::uint64_t total = steps;
     if (time >= 0.0) total = static_cast<std::uint64_t>(std::llround(time / scale / dt));
-    if (steps == 0 && time < 0.0) total = static_cast<std::uint64_t>(std::llround(scene.run_time / dt));
+    if (steps_opt->count() == 0 && time < 0.0) total = static_cast<std::uint64_t>(std::llround(scene.run_time / dt));
     const auto sample_steps = std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::llround(scene.sample_every / dt)));
 
     Recorder rec(scene);

@@ -21,8 +21,11 @@ inline void split(std::size_t n, int t, int nt, std::size_t& begin, std::size_t&
   end = n * static_cast<std::size_t>(t + 1) / static_cast<std::size_t>(nt);
 }
 
-inline void barrier() {
+// One thread needs no barrier (and the runtime call is not free at ~10 per step).
+inline void barrier(int nthreads) {
+  if (nthreads > 1) {
 #pragma omp barrier
+  }
 }
 
 }  // namespace
@@ -48,16 +51,37 @@ void System::compute_forces(int thread, int nthreads) {
   double max_ov = 0.0, diss_b = 0.0, diss_g = 0.0;
   std::size_t begin = 0, end = 0;
   split(pos_.size(), thread, nthreads, begin, end);
+  // Two passes per row: a branch-free scan picks the slots that touch (or still hold history), then
+  // the contact loop runs over those only, so the touching/not test never mispredicts in the hot loop.
+  std::vector<std::uint32_t>& pick = pick_[thread];
   for (std::size_t i = begin; i < end; ++i) {
     const Vec3 xi = x[i];
-    const Vec3 vi = v[i];
     const double radi = rad[i];
+    const std::uint32_t s0 = rows[i], s1 = rows[i + 1];
+    if (pick.size() < s1 - s0) pick.resize(s1 - s0);
+    std::uint32_t* const sel = pick.data();
+    std::uint32_t n_sel = 0;
+    for (std::uint32_t s = s0; s < s1; ++s) {
+      const std::uint32_t j = jl[s];
+      const double dx = xi.x - x[j].x + sxl[s], dy = xi.y - x[j].y + syl[s], dz = xi.z - x[j].z;
+      const double radsum = radi + rad[j];
+      bool keep = dx * dx + dy * dy + dz * dz < radsum * radsum;
+      if constexpr (Friction) {
+        const Vec3& h = shear[s];
+        keep = keep | ((h.x != 0.0) | (h.y != 0.0) | (h.z != 0.0));
+      }
+      sel[n_sel] = s;
+      n_sel += keep ? 1u : 0u;
+    }
+    if (n_sel == 0) continue;
+    const Vec3 vi = v[i];
     const double mi = mm[i];
     const int ci = cls[i];
     Vec3 wi{};
     if constexpr (Rotation) wi = {radi * w[i].x, radi * w[i].y, radi * w[i].z};
     Vec3 fi{}, ti{};
-    for (std::uint32_t s = rows[i]; s < rows[i + 1]; ++s) {
+    for (std::uint32_t k = 0; k < n_sel; ++k) {
+      const std::uint32_t s = sel[k];
       const std::uint32_t j = jl[s];
       const Vec3 d{xi.x - x[j].x + sxl[s], xi.y - x[j].y + syl[s], xi.z - x[j].z};
       const double rsq = d.x * d.x + d.y * d.y + d.z * d.z;
@@ -188,7 +212,7 @@ void System::run_impl(std::uint64_t steps) {
         }
         acc.max_disp2 = max_d2;
         acc.max_v2 = max_v2;
-        barrier();
+        barrier(T);
         // 2. Bodies, time, and the neighbour list (one thread).
         if (thread == 0) {
           bodies_first_half();
@@ -228,7 +252,7 @@ void System::run_impl(std::uint64_t steps) {
           }
           stop = !stop_reason_.empty();
         }
-        barrier();
+        barrier(T);
         if (stop) break;
       }
       // 3. Forces: gravity on free grains, then contacts.
@@ -245,9 +269,9 @@ void System::run_impl(std::uint64_t steps) {
           std::fill(thread_force_[thread].begin(), thread_force_[thread].end(), Vec3{});
           if constexpr (Rotation) std::fill(thread_torque_[thread].begin(), thread_torque_[thread].end(), Vec3{});
         }
-        barrier();
+        barrier(T);
         compute_forces<Friction, Rotation, Ledger>(thread, T);
-        barrier();
+        barrier(T);
         if (T > 1) {
           for (std::size_t i = ab; i < ae; ++i) {
             for (int t = 1; t < T; ++t) {
@@ -255,10 +279,10 @@ void System::run_impl(std::uint64_t steps) {
               if constexpr (Rotation) torque_[i] += thread_torque_[t][i];
             }
           }
-          barrier();
+          barrier(T);
         }
         wall_forces<Friction, Rotation, Ledger>(thread, T);
-        barrier();
+        barrier(T);
       }
       // 4. Bodies' forces and second half kick, watchdogs, ledger (one thread).
       if (thread == 0) {
@@ -267,7 +291,7 @@ void System::run_impl(std::uint64_t steps) {
         watchdog_after_forces();
         stop = !stop_reason_.empty();
       }
-      barrier();
+      barrier(T);
       if (stop) break;
       // 5. Second half kick of free grains.
       if (!first_forces) {
@@ -276,7 +300,7 @@ void System::run_impl(std::uint64_t steps) {
           if constexpr (Rotation) omega_[i] += (0.5 * dt * inv_inertia_[i]) * torque_[i];
         }
       }
-      barrier();
+      barrier(T);
       if (thread == 0 && Ledger) {
         // Power put in by the driven plate/container and by external forces, trapezoid in time.
         double p_in = 0.0;

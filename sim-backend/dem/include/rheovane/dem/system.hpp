@@ -176,6 +176,7 @@ class System {
   };
   std::vector<ThreadAcc> acc_;
   std::vector<std::vector<Vec3>> thread_force_, thread_torque_;
+  std::vector<std::vector<std::uint32_t>> pick_;  // per-thread touching-slot scratch of the force loop
 
   EnergyLedger ledger_{};
   double power_in_prev_ = 0.0;
