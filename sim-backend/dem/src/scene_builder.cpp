@@ -204,7 +204,9 @@ DemScene build_seed_box(const toml::table& t, std::uint64_t seed, int threads) {
     s.probe = sys.add_body(probe);
   }
   if (top_on) {
-    Body top = lattice_plate("top plate", lx, ly, z_top + scene_value(t, "box.top_gap", 1.5, 1.0, 1e6), rng, 0.0);
+    // Above the grains and above the probe's upper arm, never inside either.
+    const double below = std::max(z_top, probe_on ? probe_z + 1.0 : 0.0);
+    Body top = lattice_plate("top plate", lx, ly, below + scene_value(t, "box.top_gap", 1.5, 1.0, 1e6), rng, 0.0);
     top.mass = scene_value(t, "box.top_mass", static_cast<double>(top.offsets.size()), 1e-6, 1e12);
     top.free_translation = {false, false, true};
     s.top = sys.add_body(top);

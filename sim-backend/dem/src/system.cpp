@@ -60,12 +60,12 @@ void System::add_wall(Wall wall) {
   walls_.push_back(std::move(wall));
 }
 
-void System::set_drive(double amplitude, double frequency) {
+void System::set_drive(double amplitude, double frequency, double phase) {
   if (!std::isfinite(amplitude) || !std::isfinite(frequency) || amplitude < 0.0 || frequency < 0.0) {
     throw DemRefusal("drive amplitude and frequency must be finite and >= 0 (got A = " + fmt(amplitude) +
                      ", f = " + fmt(frequency) + ")");
   }
-  drive_.set(amplitude, frequency, t_);
+  drive_.set(amplitude, frequency, t_, phase);
 }
 
 double System::wall_z(std::size_t w) const {

@@ -6,6 +6,7 @@
 #include <array>
 #include <cmath>
 #include <cstddef>
+#include <limits>
 #include <numbers>
 #include <string>
 #include <vector>
@@ -25,8 +26,10 @@ struct Drive {
   double phase(double t) const { return phase_at_set + 2.0 * std::numbers::pi * frequency * (t - t_set); }
   double z(double t) const { return amplitude * std::sin(phase(t)); }
   double v(double t) const { return amplitude * 2.0 * std::numbers::pi * frequency * std::cos(phase(t)); }
-  void set(double a, double f, double t) {
-    phase_at_set = phase(t);
+  // Keeps the phase continuous unless `new_phase` is given (finite): a start at a turning point
+  // (phase -pi/2) has no velocity jump.
+  void set(double a, double f, double t, double new_phase = std::numeric_limits<double>::quiet_NaN()) {
+    phase_at_set = std::isnan(new_phase) ? phase(t) : new_phase;
     t_set = t;
     amplitude = a;
     frequency = f;

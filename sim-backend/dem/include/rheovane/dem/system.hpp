@@ -5,6 +5,7 @@
 // the effects (friction with history, rotations, energy ledger) as one template instantiation, so an
 // effect that is off costs nothing per contact. Watchdogs refuse unsafe runs with a DemRefusal.
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <span>
 #include <string>
@@ -84,7 +85,8 @@ class System {
   std::size_t add_grain(Vec3 pos, Vec3 vel, double radius, double mass);
   int add_body(Body body);  // members placed from offsets; returns the body index
   void add_wall(Wall wall);
-  void set_drive(double amplitude, double frequency);  // also valid while running
+  // Also valid while running; the phase stays continuous unless `phase` is given.
+  void set_drive(double amplitude, double frequency, double phase = std::numeric_limits<double>::quiet_NaN());
 
   // Checks the timestep against every contact type present (throws DemRefusal naming the contact and
   // the dt it needs), builds the neighbour list and the first forces.
