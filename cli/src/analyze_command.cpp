@@ -408,12 +408,22 @@ int run_psd(const PsdArgs& a, std::ostream& out, std::ostream& err) {
 
 int run_transitions(const TransitionArgs& a, std::ostream& out, std::ostream&) {
   std::vector<an::SweepPoint> pts;
+  std::optional<double> amplitude = a.amplitude_m;  // a run file's /entry@amplitude_mm otherwise
   if (is_hdf5(a.file)) {
     H5File f(a.file);
     const auto fr = f.read<double>("/entry/data/frequency", H5T_NATIVE_DOUBLE);
     const auto w = f.read<double>("/entry/data/omega", H5T_NATIVE_DOUBLE);
     std::vector<double> e(fr.size(), 0.0);
-    if (f.exists("/entry/data/omega_error")) e = f.read<double>("/entry/data/omega_error", H5T_NATIVE_DOUBLE);
+    // NeXus names the uncertainty of a signal "<signal>_errors"; accept the singular too.
+    for (const char* name : {"/entry/data/omega_errors", "/entry/data/omega_error"}) {
+      if (f.exists(name)) {
+        e = f.read<double>(name, H5T_NATIVE_DOUBLE);
+        break;
+      }
+    }
+    if (!amplitude) {
+      if (const auto mm = f.attr_double("/entry", "amplitude_mm"); mm && *mm > 0.0) amplitude = *mm * 1e-3;
+    }
     if (w.size() != fr.size() || e.size() != fr.size()) throw InputError(a.file + ": /entry/data arrays differ in length");
     for (std::size_t i = 0; i < fr.size(); ++i) pts.push_back({fr[i], w[i], e[i]});
   } else {
@@ -440,9 +450,10 @@ int run_transitions(const TransitionArgs& a, std::ostream& out, std::ostream&) {
     const double ratio = *tr.f2_hz / *tr.f1_hz;
     out << "f2_over_f1," << num(ratio) << ',' << num(ratio * rel) << '\n';
   }
-  if (a.amplitude_m) {
-    out << "theory_f1_hz," << num(an::theory_f1_hz(*a.amplitude_m, a.g)) << ",\n";
-    out << "capozza_f2_hz," << num(an::capozza_f2_hz(*a.amplitude_m, a.g)) << ",\n";
+  if (amplitude) {
+    out << "amplitude_m," << num(*amplitude) << ",\n";
+    out << "theory_f1_hz," << num(an::theory_f1_hz(*amplitude, a.g)) << ",\n";
+    out << "capozza_f2_hz," << num(an::capozza_f2_hz(*amplitude, a.g)) << ",\n";
   }
   out << "frequencies," << tr.frequencies << ",\n";
   out << "bootstrap_resamples," << tr.bootstrap_resamples << ",\n";
@@ -510,7 +521,7 @@ CLI::App* build(CLI::App& app, int& exit_code, std::ostream& out, std::ostream& 
   t->add_option("--recovery-fraction", tr->recovery, "f2: downward crossing of this fraction (0.25 for the seed's simulations)")
       ->capture_default_str();
   t->add_option("--min-significance", tr->significance, "omega_max must exceed this many errors")->capture_default_str();
-  t->add_option("--amplitude", tr->amplitude_m, "drive amplitude, m: also print the theory lines f1 and Capozza's f2");
+  t->add_option("--amplitude", tr->amplitude_m, "drive amplitude, m: also print the theory lines f1 and Capozza's f2 (run files: from /entry@amplitude_mm)");
   t->add_option("--g", tr->g, "gravity, m/s^2")->capture_default_str();
   t->add_flag("--classify", tr->classify, "also print each point's regime (frictional, fluidized, recovered)");
   t->callback([tr, &exit_code, &out, &err] { exit_code = guarded(err, [&] { return run_transitions(*tr, out, err); }); });

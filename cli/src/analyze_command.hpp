@@ -2,7 +2,7 @@
 // `rheovane analyze omega|psd|transitions FILE`: the analysis layer on a user's own data, run
 // locally (no daemon). FILE is CSV (time,value; or frequency,omega[,error] for transitions)
 // or a run's HDF5 file (/entry/points/point_NNN/{theta,dz}/{time,value[,valid]} and
-// /entry/data/{frequency,omega,omega_error}). Results are CSV on stdout.
+// /entry/data/{frequency,omega,omega_errors}). Results are CSV on stdout.
 #include <CLI/CLI.hpp>
 
 #include <iosfwd>

@@ -69,6 +69,14 @@ fs::path make_run_file() {
   const fs::path p = tmpdir() / "run.h5";
   const hid_t f = H5Fcreate(p.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
   const hid_t entry = H5Gcreate2(f, "entry", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  {
+    const double amplitude_mm = 0.4;
+    const hid_t as = H5Screate(H5S_SCALAR);
+    const hid_t at = H5Acreate2(entry, "amplitude_mm", H5T_IEEE_F64LE, as, H5P_DEFAULT, H5P_DEFAULT);
+    H5Awrite(at, H5T_NATIVE_DOUBLE, &amplitude_mm);
+    H5Aclose(at);
+    H5Sclose(as);
+  }
   const hid_t points = H5Gcreate2(entry, "points", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
   for (int k = 0; k < 2; ++k) {
     char name[32];
@@ -106,7 +114,7 @@ fs::path make_run_file() {
   }
   write_h5_doubles(data, "frequency", fr);
   write_h5_doubles(data, "omega", w);
-  write_h5_doubles(data, "omega_error", e);
+  write_h5_doubles(data, "omega_errors", e);  // the daemon's (NeXus) name
   H5Gclose(data);
   H5Gclose(entry);
   H5Fclose(f);
@@ -223,6 +231,9 @@ TEST(AnalyzeCli, RunFileOmegaPsdTransitions) {
   const auto tr = analyze({"transitions", p.string()});
   ASSERT_EQ(tr.rc, 0) << tr.err;
   EXPECT_NEAR(std::stod(rows(tr.out)[3][1]), 25.0, 1.0);
+  EXPECT_NE(tr.out.find("bootstrap_resamples,400"), std::string::npos) << tr.out;  // errors were read
+  EXPECT_NE(tr.out.find("amplitude_m,0.00040000000000000002"), std::string::npos) << tr.out;
+  EXPECT_NE(tr.out.find("theory_f1_hz"), std::string::npos);
 }
 
 TEST(AnalyzeCli, BadInputsExitWithUsage) {
