@@ -1,0 +1,64 @@
+// Reproducibility and neighbour bookkeeping: a fixed seed gives bitwise-identical runs on one thread
+// (and on two, run to run); two threads agree with one to round-off growth; contact history survives
+// rebuilds and spatial sorting (sort every build vs never gives the same trajectory to round-off).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "rheovane/dem/scene_builder.hpp"
+#include "rheovane/dem/scene_values.hpp"
+
+using namespace rheovane::dem;
+
+namespace {
+
+// Positions by tag after `steps` of a 300-grain driven box.
+std::vector<Vec3> run_box(int threads, int sort_every, std::uint64_t steps) {
+  toml::table t = toml::parse(R"(
+    [dem]
+    geometry = "seed_box"
+    [box]
+    grains = 300
+    [drive]
+    amplitude = 0.1
+    frequency = 3.0
+    [run]
+    settle_time = 0.25
+  )");
+  apply_override(t, "dem.sort_every=" + std::to_string(sort_every));
+  DemScene s = build_dem_scene(t, 11, threads);
+  settle_and_start_drive(s);
+  s.system->run(steps);
+  const auto pos = s.system->positions();
+  const auto tags = s.system->tags();
+  std::vector<Vec3> by_tag(pos.size());
+  for (std::size_t i = 0; i < pos.size(); ++i) by_tag[tags[i]] = pos[i];
+  return by_tag;
+}
+
+double max_difference(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
+  double m = 0.0;
+  for (std::size_t i = 0; i < a.size(); ++i) m = std::max(m, std::sqrt(norm2(a[i] - b[i])));
+  return m;
+}
+
+}  // namespace
+
+TEST(Reproducibility, OneThreadIsBitwiseRepeatable) {
+  const auto a = run_box(1, 20, 1000), b = run_box(1, 20, 1000);
+  EXPECT_EQ(max_difference(a, b), 0.0);
+}
+
+TEST(Reproducibility, TwoThreadsAreRepeatableAndAgreeWithOne) {
+  const auto a = run_box(2, 20, 300), b = run_box(2, 20, 300), one = run_box(1, 20, 300);
+  EXPECT_EQ(max_difference(a, b), 0.0);
+  EXPECT_LT(max_difference(a, one), 1e-8);
+}
+
+TEST(Reproducibility, HistorySurvivesSpatialSorting) {
+  // Sorting renumbers grains; the tangential history must follow them. Without the transfer the two
+  // runs would differ at the first sort by the size of a tangential spring force.
+  const auto sorted = run_box(1, 1, 300), unsorted = run_box(1, 0, 300);
+  EXPECT_LT(max_difference(sorted, unsorted), 1e-8);
+}
