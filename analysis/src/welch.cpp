@@ -41,8 +41,8 @@ class PlanCache {
     std::lock_guard lock(mutex_);
     return plans_.size();
   }
-  // Allocation goes through the same lock: fftw_malloc is thread-safe, but keeping every
-  // FFTW call except execute under one mutex is the simple rule.
+  // FFTW documents only fftw_execute (and its new-array variants) as thread-safe, so every other
+  // FFTW call here, allocation included, goes through this one mutex.
   std::mutex& mutex() { return mutex_; }
   ~PlanCache() {
     std::lock_guard lock(mutex_);
@@ -58,13 +58,20 @@ class PlanCache {
 }  // namespace
 
 R2C::R2C(std::size_t n) : n_(n) {
-  plan_ = PlanCache::instance().get(n);
+  auto& cache = PlanCache::instance();
+  plan_ = cache.get(n);
+  std::lock_guard lock(cache.mutex());
   in_ = fftw_alloc_real(n);
   out_ = reinterpret_cast<double*>(fftw_alloc_complex(n / 2 + 1));
-  if (in_ == nullptr || out_ == nullptr) throw std::bad_alloc();
+  if (in_ == nullptr || out_ == nullptr) {
+    fftw_free(in_);
+    fftw_free(out_);
+    throw std::bad_alloc();
+  }
 }
 
 R2C::~R2C() {
+  std::lock_guard lock(PlanCache::instance().mutex());
   fftw_free(in_);
   fftw_free(out_);
 }
