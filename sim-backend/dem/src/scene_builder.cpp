@@ -316,7 +316,8 @@ DemScene build_rig(const toml::table& t, std::uint64_t seed, int threads) {
   if (top_on) {
     Body top;
     top.name = "top plate";
-    top.ref = {0.0, 0.0, z_top + 1.5};
+    // Resting above the grains and above the vane (a shallow bed must not trap the plate on the vane).
+    top.ref = {0.0, 0.0, std::max(z_top, vane_on ? vz + 0.5 * vh : 0.0) + 1.5};
     top.mass = u.mass_from_si(scene_value(t, "rig.top_plate_mass_kg", 0.218, 1e-6, 100.0));
     top.free_translation = {false, false, true};
     s.top = sys.add_body(top);

@@ -1,0 +1,90 @@
+// The DEM-backed virtual rig through the HAL: the simulation clock advances the DEM, the sensors
+// deliver theta(t) at 500 Hz and Delta Z(t) at 1500 Hz of simulated time, the shaker and the motor
+// act on the model; and the shipped DEM scene files build.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cmath>
+#include <vector>
+
+#include "rheovane/dem/dem_rig.hpp"
+#include "rheovane/dem/scene_builder.hpp"
+#include "rheovane/dem/scene_values.hpp"
+
+using namespace rheovane;
+
+namespace {
+
+toml::table small_rig() {
+  toml::table t = toml::parse_file(std::string(RHEOVANE_SOURCE_DIR) + "/scenes/dem-rig-quick.toml");
+  dem::apply_override(t, "rig.grains=400");
+  dem::apply_override(t, "run.settle_time=0.05");
+  return t;
+}
+
+std::vector<hal::Sample> drain(hal::SampleStream& s) {
+  std::vector<hal::Sample> all;
+  std::array<hal::Sample, 256> buf{};
+  while (true) {
+    const hal::ReadResult r = s.read(buf);
+    all.insert(all.end(), buf.begin(), buf.begin() + r.count);
+    if (!r.more) break;
+  }
+  return all;
+}
+
+}  // namespace
+
+TEST(DemRig, ClockAdvancesTheModelAndSensorsSampleAtTheirRates) {
+  auto rig = dem::make_dem_rig(small_rig(), 1, 0.0);
+  EXPECT_TRUE(rig->clock().is_simulated());
+  rig->clock().wait_until(0.1);
+  EXPECT_DOUBLE_EQ(rig->clock().now_s(), 0.1);
+  const auto theta = drain(rig->angle());
+  const auto dz = drain(rig->displacement());
+  EXPECT_NEAR(static_cast<double>(theta.size()), 0.1 * 500.0, 2.0);
+  EXPECT_NEAR(static_cast<double>(dz.size()), 0.1 * 1500.0, 2.0);
+  for (std::size_t k = 1; k < theta.size(); ++k) {
+    EXPECT_GT(theta[k].t_s, theta[k - 1].t_s);
+    EXPECT_TRUE(theta[k].valid);
+    EXPECT_TRUE(std::isfinite(theta[k].value));
+  }
+  for (const hal::Sample& s : dz) EXPECT_LT(std::fabs(s.value), 4e-3);  // plate moves less than a grain
+  EXPECT_EQ(rig->angle().nominal_rate_hz(), 500.0);
+}
+
+TEST(DemRig, MotorTorqueTurnsTheVaneAndShakerReadsBack) {
+  auto rig = dem::make_dem_rig(small_rig(), 1, 0.0);
+  ASSERT_EQ(rig->shaker().set_sine(100.0, 2.6e-5), hal::Status::ok);
+  hal::ShakerReadback rb;
+  ASSERT_EQ(rig->shaker().readback(rb), hal::Status::ok);
+  EXPECT_DOUBLE_EQ(rb.frequency_hz, 100.0);
+  EXPECT_DOUBLE_EQ(rb.amplitude_m, 2.6e-5);
+  EXPECT_TRUE(rb.output_on);
+  rig->clock().wait_until(0.05);
+  auto before = drain(rig->angle());
+  ASSERT_FALSE(before.empty());
+  ASSERT_EQ(rig->motor().set_voltage(3.0), hal::Status::ok);
+  ASSERT_EQ(rig->motor().set_output(true), hal::Status::ok);
+  hal::MotorReadback m;
+  rig->motor().measure(m);
+  EXPECT_GT(m.current_a, 0.0);
+  rig->clock().wait_until(0.15);
+  auto after = drain(rig->angle());
+  ASSERT_FALSE(after.empty());
+  // 6e-3 N m on a shallowly buried vane: it turns forward.
+  EXPECT_GT(after.back().value - before.back().value, 1e-3);
+  EXPECT_EQ(rig->shaker().off(), hal::Status::ok);
+  EXPECT_TRUE(rig->safe_off_all().ok());
+}
+
+TEST(DemScenes, ShippedSceneFilesBuild) {
+  for (const char* name : {"dem-seed-box.toml", "dem-rig-steel.toml", "dem-rig-quick.toml"}) {
+    toml::table t = toml::parse_file(std::string(RHEOVANE_SOURCE_DIR) + "/scenes/" + name);
+    dem::apply_override(t, "box.grains=50");
+    dem::apply_override(t, "rig.grains=200");
+    dem::DemScene s = dem::build_dem_scene(t, 1);
+    EXPECT_GT(s.system->grain_count(), 0u) << name;
+    s.system->run(10);
+  }
+}
