@@ -47,6 +47,56 @@ class Daemon:
             raise
 
 
+class WebSocket:
+    """Just enough of RFC 6455 for a test client: handshake, masked text frames out, text in."""
+
+    def __init__(self, url, timeout=10):
+        import base64
+        import socket
+        host, port = url.split("//")[1].split(":")
+        self.sock = socket.create_connection((host, int(port)), timeout=timeout)
+        key = base64.b64encode(os.urandom(16)).decode()
+        self.sock.sendall((f"GET /ws HTTP/1.1\r\nHost: {host}:{port}\r\nUpgrade: websocket\r\n"
+                           f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\n"
+                           "Sec-WebSocket-Version: 13\r\n\r\n").encode())
+        head = b""
+        while b"\r\n\r\n" not in head:
+            head += self.sock.recv(1)
+        if b" 101 " not in head.split(b"\r\n")[0]:
+            raise RuntimeError("WebSocket upgrade refused: " + head.decode(errors="replace"))
+
+    def _read(self, n):
+        data = b""
+        while len(data) < n:
+            chunk = self.sock.recv(n - len(data))
+            if not chunk:
+                raise EOFError("WebSocket closed")
+            data += chunk
+        return data
+
+    def send(self, text):
+        payload = text.encode()
+        mask = os.urandom(4)
+        n = len(payload)
+        header = bytes([0x81]) + (bytes([0x80 | n]) if n < 126 else bytes([0x80 | 126]) + n.to_bytes(2, "big"))
+        self.sock.sendall(header + mask + bytes(b ^ mask[i % 4] for i, b in enumerate(payload)))
+
+    def recv(self):
+        b0, b1 = self._read(2)
+        n = b1 & 0x7F
+        if n == 126:
+            n = int.from_bytes(self._read(2), "big")
+        elif n == 127:
+            n = int.from_bytes(self._read(8), "big")
+        payload = self._read(n)
+        if b0 & 0x0F == 0x8:
+            raise EOFError("WebSocket closed by server")
+        return payload.decode() if b0 & 0x0F == 0x1 else self.recv()
+
+    def close(self):
+        self.sock.close()
+
+
 def post(url, body, content_type="application/json"):
     req = urllib.request.Request(url + "/rpc", data=body.encode(), method="POST",
                                  headers={"Content-Type": content_type})
@@ -186,6 +236,33 @@ class EmulatedSweep(unittest.TestCase):
         r = subprocess.run([ARGS.cli, "--url", "http://127.0.0.1:1", "status"], capture_output=True, text=True, timeout=30)
         self.assertEqual(r.returncode, 3)
         self.assertIn("cannot reach", r.stderr)
+
+    def test_progress_arrives_as_websocket_notifications(self):
+        ws = WebSocket(self.daemon.url)
+        try:
+            ws.send(json.dumps({"jsonrpc": "2.0", "id": 1, "method": "sweep.start",
+                                "params": {"amplitude_mm": 0.026, "frequencies_hz": [60, 120, 180], "dwell_s": 1}}))
+            methods, progress, run_id = [], [], None
+            deadline = time.time() + 60
+            while time.time() < deadline:
+                msg = json.loads(ws.recv())
+                if msg.get("id") == 1:
+                    self.assertIn("result", msg, msg)
+                    run_id = msg["result"]["run_id"]
+                    continue
+                methods.append(msg["method"])
+                self.assertNotIn("id", msg, "a notification carries no id")
+                if msg["method"] == "sweep.progress":
+                    progress.append(msg["params"]["point"]["frequency_hz"])
+                if msg["method"] == "sweep.finished":
+                    self.assertEqual(msg["params"]["state"], "complete")
+                    self.assertEqual(msg["params"]["id"], run_id)
+                    break
+            self.assertEqual(methods[0], "sweep.started")
+            self.assertEqual(methods[-1], "sweep.finished")
+            self.assertEqual(progress, [60, 120, 180])
+        finally:
+            ws.close()
 
     def test_discover_documents_the_api(self):
         doc = rpc(self.daemon.url, "rpc.discover")["result"]
