@@ -60,6 +60,17 @@ struct Core {
   std::string note;
 };
 
+// Noise of a curve without stated errors: the median absolute step between neighbours, as a
+// Gaussian sigma (steps have sqrt(2) sigma; median |N(0,1)| = 0.6745). A smooth rise adds
+// little to the median, so this measures the scatter, not the signal, for 5 points or more.
+double scatter_sigma(const Curve& c) {
+  if (c.w.size() < 5) return 0.0;
+  std::vector<double> d;
+  for (std::size_t i = 1; i < c.w.size(); ++i) d.push_back(std::fabs(c.w[i] - c.w[i - 1]));
+  std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2), d.end());
+  return d[d.size() / 2] / (0.6745 * std::sqrt(2.0));
+}
+
 Core detect_core(const Curve& c, const TransitionOptions& o, bool check_significance) {
   Core r;
   const std::size_t n = c.f.size();
@@ -82,6 +93,17 @@ Core detect_core(const Curve& c, const TransitionOptions& o, bool check_signific
          << " errors: no significant motion, no transition reported";
       r.note = os.str();
       return r;
+    }
+    bool any_error = false;
+    for (double e : c.err) any_error = any_error || e > 0.0;
+    if (!any_error) {
+      const double sigma = scatter_sigma(c);
+      if (sigma > 0.0 && !(r.wmax > o.min_significance * sigma)) {
+        os << "omega_max = " << r.wmax << " is below " << o.min_significance << " x the curve's own scatter ("
+           << sigma << "; no errors given): no significant motion, no transition reported";
+        r.note = os.str();
+        return r;
+      }
     }
   }
   r.moving = true;

@@ -147,3 +147,26 @@ TEST(Transitions, InsignificantMaximumIsNotMotion) {
   EXPECT_FALSE(t.moving);
   EXPECT_NE(t.note.find("significant"), std::string::npos);
 }
+
+TEST(Transitions, NoErrorsGivenUsesTheCurvesOwnScatter) {
+  std::mt19937_64 rng(21);
+  std::normal_distribution<double> g(0.0, 0.01);
+  std::vector<SweepPoint> flat, rising;
+  for (int i = 0; i < 30; ++i) {
+    const double f = 10.0 + i;
+    flat.push_back({f, g(rng), 0.0});
+    rising.push_back({f, surrogate(f, 20.0, 1.0) + g(rng), 0.0});
+  }
+  const auto tf = detect_transitions(flat);
+  EXPECT_FALSE(tf.moving) << tf.note;
+  EXPECT_FALSE(tf.f1_hz);
+  EXPECT_NE(tf.note.find("scatter"), std::string::npos);
+  const auto tr = detect_transitions(rising);
+  ASSERT_TRUE(tr.moving) << tr.note;
+  ASSERT_TRUE(tr.f1_hz);
+  EXPECT_NEAR(*tr.f1_hz, 20.0, 1.0);
+  // A clean ramp of five points is motion.
+  std::vector<SweepPoint> ramp;
+  for (int i = 0; i < 5; ++i) ramp.push_back({10.0 + i, 0.25 * i, 0.0});
+  EXPECT_TRUE(detect_transitions(ramp).moving);
+}

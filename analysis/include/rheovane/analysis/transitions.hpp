@@ -39,7 +39,9 @@ struct Transitions {
 
 // Points need not be sorted; they are sorted by frequency (repeats at one f are averaged; the
 // error of a merged point is max(standard error of the repeats, combined stated errors)).
-// omega_max must be > 0 and > min_significance x its error, otherwise moving = false.
+// omega_max must be > 0 and > min_significance x its error, otherwise moving = false. Without
+// any stated error or repeat, the error is the curve's own point-to-point scatter (median
+// absolute step / (0.6745 sqrt 2), from 5 points on), so noise alone never makes a transition.
 // f1: the upward crossing of onset_fraction * omega_max that leads to the maximum (between the
 // last point below the threshold before f_max and the next one), linearly interpolated; on a
 // clean curve this is the first upward crossing, while an isolated noisy point at low f cannot
