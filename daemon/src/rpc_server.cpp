@@ -295,6 +295,26 @@ class HttpSession final : public Session {
     parser_.emplace();
     parser_->body_limit(state_.options.body_limit);
     stream_.expires_after(std::chrono::seconds(state_.options.timeout_s));
+    http::async_read_header(stream_, buffer_, *parser_,
+                            beast::bind_front_handler(&HttpSession::on_header, self<HttpSession>()));
+  }
+
+  // Headers first, so a client that sent "Expect: 100-continue" (curl does, for bodies over
+  // 1 KiB) gets its go-ahead instead of waiting a second; limit errors surface here too.
+  void on_header(error_code ec, std::size_t bytes) {
+    if (ec || parser_->is_done()) return on_read(ec, bytes);
+    if (beast::iequals(parser_->get()[http::field::expect], "100-continue")) {
+      static constexpr std::string_view go_ahead = "HTTP/1.1 100 Continue\r\n\r\n";
+      return net::async_write(stream_, net::buffer(go_ahead.data(), go_ahead.size()),
+                              [session = self<HttpSession>()](error_code write_ec, std::size_t) {
+                                if (write_ec) return;
+                                session->read_body();
+                              });
+    }
+    read_body();
+  }
+
+  void read_body() {
     http::async_read(stream_, buffer_, *parser_, beast::bind_front_handler(&HttpSession::on_read, self<HttpSession>()));
   }
 
@@ -514,6 +534,12 @@ void RpcServer::start() {
 }
 
 void RpcServer::stop() {
+  for (const auto& thread : impl_->threads) {
+    if (thread.get_id() == std::this_thread::get_id()) {
+      throw std::logic_error("RpcServer::stop() called from one of its own I/O threads (a JSON-RPC handler?): "
+                             "it would wait for itself; ask the main thread to stop the server instead");
+    }
+  }
   const std::lock_guard lock(impl_->lifecycle_mutex);
   if (!impl_->started || impl_->stopped) {
     impl_->stopped = true;

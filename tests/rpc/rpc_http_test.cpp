@@ -115,6 +115,15 @@ TEST(RpcHttp, OversizeBodyIs413AndTheServerKeepsServing) {
   EXPECT_EQ(client.call("echo", json{{"after", true}}).at("after"), true);
 }
 
+TEST(RpcHttp, ExpectContinueGetsAGoAheadBeforeTheBody) {
+  TestServer s;
+  const auto r = raw_http(s.port(),
+                          "POST /rpc HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+                          "Content-Length: 40\r\nExpect: 100-continue\r\n\r\n",
+                          2s);
+  EXPECT_EQ(r.status, 100U);
+}
+
 TEST(RpcHttp, GarbageInsteadOfHttpGets400OrAClose) {
   TestServer s;
   const auto r = raw_http(s.port(), "THIS IS NOT HTTP\r\n\r\n");

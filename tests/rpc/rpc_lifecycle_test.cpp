@@ -93,6 +93,28 @@ TEST(RpcLifecycle, StopWithClientsConnectedReturnsPromptly) {
   s.reset();  // destructor after stop(): nothing left to do, must not hang
 }
 
+TEST(RpcLifecycle, StopFromAHandlerIsRefusedInsteadOfDeadlocking) {
+  jsonrpc::Dispatcher dispatcher("t", "1");
+  daemon::RpcServer* server_ptr = nullptr;
+  dispatcher.add("shutdown", [&](const json&, const jsonrpc::CallContext&) {
+    server_ptr->stop();
+    return json(true);
+  });
+  daemon::ServerOptions options;
+  options.port = 0;
+  daemon::RpcServer server(dispatcher, options);
+  server_ptr = &server;
+  server.start();
+  cli::RpcClient client("http://127.0.0.1:" + std::to_string(server.port()), 2s);
+  try {
+    client.call("shutdown");
+    FAIL() << "stop() from a handler returned";
+  } catch (const cli::RpcCallError& e) {
+    EXPECT_EQ(e.code(), jsonrpc::code::internal_error);
+    EXPECT_THAT(e.what(), HasSubstr("own I/O threads"));
+  }
+}
+
 TEST(RpcLifecycle, DestructorStopsARunningServer) {
   std::uint16_t port = 0;
   const auto start = clock::now();

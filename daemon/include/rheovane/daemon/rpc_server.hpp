@@ -31,7 +31,9 @@ class RpcServer {
 
   // Binds and starts the I/O threads; throws std::runtime_error naming address:port on failure.
   void start();
-  // Closes the listener and all sessions, joins the threads. Idempotent.
+  // Closes the listener and all sessions, joins the threads. Idempotent. Sessions get
+  // stop_grace_ms to close politely (WebSocket close frame), then their sockets are cut. Must not
+  // be called from a handler (an I/O thread): that throws std::logic_error.
   void stop();
   // Bound port (useful with port 0).
   [[nodiscard]] std::uint16_t port() const;
