@@ -18,7 +18,7 @@ constexpr int kForward[13][3] = {{1, 0, 0},  {-1, 1, 0}, {0, 1, 0},  {1, 1, 0}, 
 
 std::size_t NeighborList::bytes() const {
   return row_start.capacity() * 4 + partner.capacity() * 4 + shift_x.capacity() * 8 + shift_y.capacity() * 8 +
-         shear.capacity() * sizeof(Vec3) + cell_of_.capacity() * 4 + cell_start_.capacity() * 4 +
+         shear.capacity() * sizeof(Vec3) + held.capacity() + cell_of_.capacity() * 4 + cell_start_.capacity() * 4 +
          cell_atoms_.capacity() * 4 + pos_in_cell_.capacity() * 4 + hist_start_.capacity() * 4 +
          hist_partner_.capacity() * 4 + hist_shear_.capacity() * sizeof(Vec3) + scratch_.capacity() * 4;
 }
@@ -175,9 +175,13 @@ void NeighborList::build(std::span<const Vec3> pos, std::span<const double> radi
     row_start[i + 1] = static_cast<std::uint32_t>(partner.size());
   }
   shear.assign(partner.size(), Vec3{});
+  held.assign(partner.size(), 0);
   if (keep_history && !hist_partner_.empty()) {
     for (std::uint32_t i = 0; i < n; ++i) {
-      for (std::uint32_t s = row_start[i]; s < row_start[i + 1]; ++s) shear[s] = lookup_history(i, partner[s]);
+      for (std::uint32_t s = row_start[i]; s < row_start[i + 1]; ++s) {
+        shear[s] = lookup_history(i, partner[s]);
+        held[s] = (shear[s].x != 0.0 || shear[s].y != 0.0 || shear[s].z != 0.0) ? 1 : 0;
+      }
     }
   }
 }

@@ -48,6 +48,7 @@ void System::compute_forces(int thread, int nthreads) {
   const double* const sxl = nl_.shift_x.data();
   const double* const syl = nl_.shift_y.data();
   Vec3* const shear = nl_.shear.data();
+  std::uint8_t* const held = nl_.held.data();
   double max_ov = 0.0, diss_b = 0.0, diss_g = 0.0;
   std::size_t begin = 0, end = 0;
   split(pos_.size(), thread, nthreads, begin, end);
@@ -66,10 +67,7 @@ void System::compute_forces(int thread, int nthreads) {
       const double dx = xi.x - x[j].x + sxl[s], dy = xi.y - x[j].y + syl[s], dz = xi.z - x[j].z;
       const double radsum = radi + rad[j];
       bool keep = dx * dx + dy * dy + dz * dz < radsum * radsum;
-      if constexpr (Friction) {
-        const Vec3& h = shear[s];
-        keep = keep | ((h.x != 0.0) | (h.y != 0.0) | (h.z != 0.0));
-      }
+      if constexpr (Friction) keep = keep | (held[s] != 0);
       sel[n_sel] = s;
       n_sel += keep ? 1u : 0u;
     }
@@ -96,9 +94,11 @@ void System::compute_forces(int thread, int nthreads) {
             if (table.of(ci, cls[j]).boundary) diss_b += e; else diss_g += e;
           }
           shear[s] = Vec3{};
+          held[s] = 0;
         }
         continue;
       }
+      if constexpr (Friction) held[s] = 1;
       const ContactParams& p = table.of(ci, cls[j]);
       const double mj = mm[j];
       const double meff = mi * mj / (mi + mj);
@@ -200,11 +200,16 @@ void System::run_impl(std::uint64_t steps) {
       if (!first_forces) {
         // 1. Half kick and drift of free grains; displacement since the last build.
         double max_d2 = 0.0, max_v2 = 0.0;
+        const Vec3 g = cfg_.gravity;
         for (std::size_t i = b; i < e; ++i) {
           const double s = 0.5 * dt * inv_mass_[i];
           vel_[i] += s * force_[i];
           pos_[i] += dt * vel_[i];
-          if constexpr (Rotation) omega_[i] += (0.5 * dt * inv_inertia_[i]) * torque_[i];
+          force_[i] = mass_[i] * g;  // the next force sum starts from gravity (fused: one pass less)
+          if constexpr (Rotation) {
+            omega_[i] += (0.5 * dt * inv_inertia_[i]) * torque_[i];
+            torque_[i] = {};
+          }
           const double d2 = norm2(pos_[i] - pos_at_build_[i]);
           const double v2 = norm2(vel_[i]);
           if (d2 > max_d2 || std::isnan(d2)) max_d2 = d2;
@@ -260,10 +265,20 @@ void System::run_impl(std::uint64_t steps) {
         const std::size_t n = pos_.size();
         std::size_t ab = 0, ae = 0;
         split(n, thread, T, ab, ae);
-        const Vec3 g = cfg_.gravity;
-        for (std::size_t i = ab; i < ae; ++i) {
-          force_[i] = i < n_free_ ? mass_[i] * g : Vec3{};
-          torque_[i] = {};
+        if (first_forces) {
+          const Vec3 g = cfg_.gravity;
+          for (std::size_t i = ab; i < ae; ++i) {
+            force_[i] = i < n_free_ ? mass_[i] * g : Vec3{};
+            torque_[i] = {};
+          }
+        } else {
+          // Free grains were reset in the drift loop; body members here.
+          std::size_t mb = 0, me = 0;
+          split(n - n_free_, thread, T, mb, me);
+          for (std::size_t i = n_free_ + mb; i < n_free_ + me; ++i) {
+            force_[i] = {};
+            torque_[i] = {};
+          }
         }
         if (thread > 0) {
           std::fill(thread_force_[thread].begin(), thread_force_[thread].end(), Vec3{});

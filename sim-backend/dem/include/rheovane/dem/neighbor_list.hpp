@@ -27,6 +27,7 @@ class NeighborList {
   std::vector<double> shift_x;  // added to (x_i - x_j) to get the minimum image
   std::vector<double> shift_y;
   std::vector<Vec3> shear;      // tangential displacement, oriented i -> j (friction only)
+  std::vector<std::uint8_t> held;  // 1 while the slot carries history (a byte to scan, not 24)
 
   // Builds the list for pairs closer than r_i + r_j + skin. Pairs of atoms with the same body id >= 0
   // (glued grains) are left out. With keep_history, shear values of pairs still present are carried
