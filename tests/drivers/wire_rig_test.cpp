@@ -1,0 +1,75 @@
+// The daemon's wire emulation end to end through the real drivers: the surrogate rig behind
+// virtual instruments on TCP, a pty and the CAN stand-in; setpoints go out as SCPI, theta
+// comes back as CiA 406 PDOs and Delta Z as ILD1402 frames, stamped on the rig's clock.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <thread>
+
+#include "rheovane/daemon/wire_rig.hpp"
+#include "rheovane/sim/scene.hpp"
+
+using namespace rheovane;
+using namespace std::chrono_literals;
+
+namespace {
+
+std::vector<hal::Sample> drain_for(hal::SampleStream& s, std::chrono::milliseconds d, hal::Clock& clock) {
+  std::vector<hal::Sample> out;
+  std::array<hal::Sample, 512> buf{};
+  double end = clock.now_s() + std::chrono::duration<double>(d).count();
+  while (clock.now_s() < end) {
+    auto r = s.read(buf);
+    out.insert(out.end(), buf.begin(), buf.begin() + r.count);
+    clock.wait_until(clock.now_s() + 0.005);
+  }
+  return out;
+}
+
+TEST(WireRig, SweepStepThroughRealDriversAndTransports) {
+  auto scene = sim::load_scene(std::string(RHEOVANE_SOURCE_DIR) + "/scenes/wire-glass.toml");
+  std::unique_ptr<hal::Rig> rig;
+  ASSERT_NO_THROW(rig = daemon::make_wire_emulated_rig(scene));
+  EXPECT_NE(rig->description().find("tcp://127.0.0.1:"), std::string::npos) << rig->description();
+  EXPECT_FALSE(rig->clock().is_simulated());
+
+  ASSERT_EQ(rig->motor().set_current_limit(0.5), hal::Status::ok);
+  ASSERT_EQ(rig->motor().set_voltage(3.0), hal::Status::ok);
+  ASSERT_EQ(rig->motor().set_output(true), hal::Status::ok);
+  ASSERT_EQ(rig->shaker().set_sine(100.0, 0.05e-3), hal::Status::ok);
+  hal::ShakerReadback sb;
+  ASSERT_EQ(rig->shaker().readback(sb), hal::Status::ok);
+  EXPECT_TRUE(sb.output_on);
+  EXPECT_NEAR(sb.amplitude_m, 0.05e-3, 1e-12);
+
+  drain_for(rig->angle(), 100ms, rig->clock());
+  drain_for(rig->displacement(), 1ms, rig->clock());
+  double t0 = rig->clock().now_s();
+  auto theta = drain_for(rig->angle(), 500ms, rig->clock());
+  auto dz = drain_for(rig->displacement(), 1ms, rig->clock());
+  double t1 = rig->clock().now_s();
+  ASSERT_GT(theta.size(), 100u);
+  ASSERT_GT(dz.size(), 500u);
+  for (const auto* s : {&theta, &dz}) {
+    EXPECT_GE(s->front().t_s, t0 - 0.7);  // stamps are on the rig clock's timebase
+    EXPECT_LE(s->back().t_s, t1 + 1e-6);
+  }
+  double rms = 0;
+  std::size_t n = 0;
+  for (const auto& x : dz)
+    if (x.valid) rms += x.value * x.value, ++n;
+  ASSERT_GT(n, dz.size() * 9 / 10);
+  rms = std::sqrt(rms / static_cast<double>(n));
+  EXPECT_GT(rms, 1e-6);  // the plate moves
+  EXPECT_LT(rms, 1e-3);
+
+  hal::Outcome o = rig->safe_off_all();
+  EXPECT_TRUE(o.ok()) << o.message;
+  ASSERT_EQ(rig->shaker().readback(sb), hal::Status::ok);
+  EXPECT_FALSE(sb.output_on);
+}
+
+}  // namespace
