@@ -203,18 +203,28 @@ void System::finalize() {
   rebuild_neighbors(false);
   finalized_ = true;
 
-  const Effects& e = cfg_.effects;
-  // One instantiation per combination of effects, chosen here once for the whole run.
+  select_effects(cfg_.effects);
+  run(0);  // first forces, and the ledger's starting energy
+  ledger_.energy_start = current_energy();
+  ledger_.energy = ledger_.energy_start;
+}
+
+void System::select_effects(Effects e) {
+  // One instantiation per combination of effects, chosen once for the whole run.
   const int key = (e.friction ? 4 : 0) | (e.rotations ? 2 : 0) | (e.ledger ? 1 : 0);
   static constexpr RunFn table[8] = {
       &System::run_impl<false, false, false>, &System::run_impl<false, false, true>,
       &System::run_impl<false, true, false>,  &System::run_impl<false, true, true>,
       &System::run_impl<true, false, false>,  &System::run_impl<true, false, true>,
       &System::run_impl<true, true, false>,   &System::run_impl<true, true, true>};
+  if (e.friction && !cfg_.effects.friction) {
+    std::fill(nl_.shear.begin(), nl_.shear.end(), Vec3{});
+    std::fill(nl_.held.begin(), nl_.held.end(), 0);
+    std::fill(wall_shear_.begin(), wall_shear_.end(), Vec3{});
+  }
+  if (!e.rotations) std::fill(omega_.begin(), omega_.begin() + static_cast<std::ptrdiff_t>(n_free_), Vec3{});
+  cfg_.effects = e;
   run_fn_ = table[key];
-  run(0);  // first forces, and the ledger's starting energy
-  ledger_.energy_start = current_energy();
-  ledger_.energy = ledger_.energy_start;
 }
 
 void System::run(std::uint64_t steps) {

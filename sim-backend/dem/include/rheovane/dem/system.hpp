@@ -92,6 +92,9 @@ class System {
   // the dt it needs), builds the neighbour list and the first forces.
   void finalize();
   std::vector<TimestepCheck> check_timestep() const;
+  // Picks the force-loop instantiation for these effects (between runs; finalize() does it once).
+  // Turning friction on later starts every contact with zero history.
+  void select_effects(Effects effects);
 
   // Advances `steps` steps. Throws DemRefusal when a watchdog stops the run (state is left as it was at
   // the failing step, so the message can name the grain).
