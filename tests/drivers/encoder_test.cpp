@@ -140,7 +140,12 @@ TEST(EncoderFaults, LostHeartbeatFlagsSamplesAndRecovers) {
   EXPECT_NE(b.driver->last_error().find("heartbeat lost"), std::string::npos) << b.driver->last_error();
   EXPECT_NE(b.driver->last_error().find("canudp://127.0.0.1:"), std::string::npos) << b.driver->last_error();
   b.node->set_faults({});
-  b.collect(100ms);
+  auto deadline = std::chrono::steady_clock::now() + 2s;  // recovery: the next heartbeat clears the flag
+  for (;;) {
+    auto s2 = b.collect(20ms);
+    if (!s2.empty() && s2.back().valid) break;
+    ASSERT_LT(std::chrono::steady_clock::now(), deadline) << b.driver->last_error();
+  }
   auto after = b.collect(100ms);
   ASSERT_GT(after.size(), 20u);
   EXPECT_TRUE(std::all_of(after.begin(), after.end(), [](const hal::Sample& x) { return x.valid; }));

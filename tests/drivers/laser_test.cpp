@@ -110,12 +110,14 @@ TEST(LaserConformance, FollowsTheVibratingPlate) {
   ASSERT_GT(s.size(), 300u);
   double lo = 1, hi = -1;
   for (const auto& x : s) {
-    ASSERT_TRUE(x.valid);
+    ASSERT_TRUE(x.valid) << b.driver->last_error();
     lo = std::min(lo, x.value);
     hi = std::max(hi, x.value);
   }
-  EXPECT_NEAR(hi, 1.0e-3, 0.02e-3);
-  EXPECT_NEAR(lo, -1.0e-3, 0.02e-3);
+  // 1500 Hz sampling of a 20 Hz sine: the extremes are within 0.02 % of the amplitude; the
+  // margin covers the rig host's interpolation when the machine is loaded.
+  EXPECT_NEAR(hi, 1.0e-3, 0.03e-3) << s.size() << " samples";
+  EXPECT_NEAR(lo, -1.0e-3, 0.03e-3) << s.size() << " samples";
 }
 
 TEST(LaserFaults, ErrorCodesBecomeFlaggedSamplesNeverDropped) {

@@ -1,0 +1,241 @@
+#include "rheovane/drivers/usbtmc_link.hpp"
+
+#include <libusb-1.0/libusb.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <thread>
+
+namespace rheovane::drivers {
+
+namespace tmc = protocols::usbtmc;
+
+namespace {
+Millis left(Deadline d) { return std::max(Millis(1), std::chrono::duration_cast<Millis>(d - SteadyClock::now())); }
+libusb_context* ctx(void* p) { return static_cast<libusb_context*>(p); }
+libusb_device_handle* dev(void* p) { return static_cast<libusb_device_handle*>(p); }
+hal::Status map_usb(int r) {
+  if (r == LIBUSB_ERROR_TIMEOUT) return hal::Status::timeout;
+  if (r == LIBUSB_ERROR_NO_DEVICE || r == LIBUSB_ERROR_NOT_FOUND || r == LIBUSB_ERROR_IO) return hal::Status::not_connected;
+  return r < 0 ? hal::Status::error : hal::Status::ok;
+}
+}  // namespace
+
+// --- libusb seam ------------------------------------------------------------------------------
+
+LibusbBulkSeam::LibusbBulkSeam(std::uint16_t vid, std::uint16_t pid, std::string serial)
+    : vid_(vid), pid_(pid), serial_(std::move(serial)) {}
+
+LibusbBulkSeam::~LibusbBulkSeam() {
+  close();
+  if (context_) libusb_exit(ctx(context_));
+}
+
+std::string LibusbBulkSeam::endpoint() const {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "usbtmc://%04x:%04x", vid_, pid_);
+  return std::string(buf) + (serial_.empty() ? "" : "/" + serial_);
+}
+
+hal::Outcome LibusbBulkSeam::open() {
+  close();
+  if (!context_) {
+    libusb_context* c = nullptr;
+    if (int r = libusb_init(&c); r != 0) {
+      error_ = std::string("libusb_init failed: ") + libusb_error_name(r);
+      return hal::Outcome::failure(hal::Status::not_connected, error_);
+    }
+    context_ = c;
+  }
+  libusb_device** list = nullptr;
+  ssize_t count = libusb_get_device_list(ctx(context_), &list);
+  libusb_device_handle* h = nullptr;
+  int iface = -1;
+  std::uint8_t out = 0, in = 0;
+  for (ssize_t i = 0; i < count && !h; ++i) {
+    libusb_device_descriptor d{};
+    if (libusb_get_device_descriptor(list[i], &d) != 0 || d.idVendor != vid_ || d.idProduct != pid_) continue;
+    libusb_config_descriptor* cfg = nullptr;
+    if (libusb_get_active_config_descriptor(list[i], &cfg) != 0) continue;
+    for (int k = 0; k < cfg->bNumInterfaces && iface < 0; ++k) {
+      const libusb_interface_descriptor& alt = cfg->interface[k].altsetting[0];
+      if (alt.bInterfaceClass != tmc::interface_class || alt.bInterfaceSubClass != tmc::interface_subclass) continue;
+      for (int e = 0; e < alt.bNumEndpoints; ++e) {
+        const auto& ep = alt.endpoint[e];
+        if ((ep.bmAttributes & 0x03) != LIBUSB_TRANSFER_TYPE_BULK) continue;
+        (ep.bEndpointAddress & LIBUSB_ENDPOINT_IN ? in : out) = ep.bEndpointAddress;
+      }
+      iface = alt.bInterfaceNumber;
+    }
+    libusb_free_config_descriptor(cfg);
+    if (iface < 0) continue;
+    if (libusb_open(list[i], &h) != 0) {
+      h = nullptr;
+      error_ = "found the device but cannot open it (permissions? add a udev rule for " + endpoint() + ")";
+      continue;
+    }
+    if (!serial_.empty() && d.iSerialNumber) {
+      unsigned char s[128] = {};
+      libusb_get_string_descriptor_ascii(h, d.iSerialNumber, s, sizeof s);
+      if (serial_ != reinterpret_cast<char*>(s)) {
+        libusb_close(h);
+        h = nullptr;
+        iface = -1;
+      }
+    }
+  }
+  libusb_free_device_list(list, 1);
+  if (!h) {
+    if (error_.empty()) error_ = "no USBTMC device " + endpoint() + " on the bus (cable, power, VID:PID?)";
+    return hal::Outcome::failure(hal::Status::not_connected, error_);
+  }
+  if (libusb_kernel_driver_active(h, iface) == 1) {
+    if (libusb_detach_kernel_driver(h, iface) != 0) {
+      libusb_close(h);
+      error_ = "cannot detach the usbtmc kernel driver from " + endpoint();
+      return hal::Outcome::failure(hal::Status::error, error_);
+    }
+    reattach_ = true;
+  }
+  if (int r = libusb_claim_interface(h, iface); r != 0) {
+    libusb_close(h);
+    error_ = std::string("cannot claim the USBTMC interface: ") + libusb_error_name(r);
+    return hal::Outcome::failure(hal::Status::error, error_);
+  }
+  handle_ = h;
+  interface_ = iface;
+  ep_out_ = out;
+  ep_in_ = in;
+  error_.clear();
+  return hal::Outcome::success();
+}
+
+void LibusbBulkSeam::close() {
+  if (!handle_) return;
+  libusb_release_interface(dev(handle_), interface_);
+  if (reattach_) libusb_attach_kernel_driver(dev(handle_), interface_);
+  libusb_close(dev(handle_));
+  handle_ = nullptr;
+  reattach_ = false;
+}
+
+hal::Status LibusbBulkSeam::bulk_out(std::span<const std::uint8_t> bytes, Millis timeout) {
+  if (!handle_) return hal::Status::not_connected;
+  int done = 0;
+  int r = libusb_bulk_transfer(dev(handle_), ep_out_, const_cast<unsigned char*>(bytes.data()),
+                               static_cast<int>(bytes.size()), &done, static_cast<unsigned>(timeout.count()));
+  if (r != 0) error_ = std::string("bulk-OUT failed: ") + libusb_error_name(r);
+  return map_usb(r);
+}
+
+hal::Status LibusbBulkSeam::bulk_in(std::span<std::uint8_t> buffer, std::size_t& n, Millis timeout) {
+  n = 0;
+  if (!handle_) return hal::Status::not_connected;
+  int got = 0;
+  int r = libusb_bulk_transfer(dev(handle_), ep_in_, buffer.data(), static_cast<int>(buffer.size()), &got,
+                               static_cast<unsigned>(timeout.count()));
+  n = static_cast<std::size_t>(std::max(got, 0));
+  if (r != 0) error_ = std::string("bulk-IN failed: ") + libusb_error_name(r);
+  return map_usb(r);
+}
+
+hal::Status LibusbBulkSeam::class_request(std::uint8_t request, std::uint16_t value, std::span<std::uint8_t> reply,
+                                          std::size_t& n, Millis timeout) {
+  n = 0;
+  if (!handle_) return hal::Status::not_connected;
+  // bmRequestType: device-to-host, class, interface (abort-bulk requests go to the endpoint).
+  const bool to_endpoint =
+      request == tmc::request::initiate_abort_bulk_in || request == tmc::request::check_abort_bulk_in_status ||
+      request == tmc::request::initiate_abort_bulk_out || request == tmc::request::check_abort_bulk_out_status;
+  std::uint8_t type = static_cast<std::uint8_t>(
+      static_cast<unsigned>(LIBUSB_ENDPOINT_IN) | static_cast<unsigned>(LIBUSB_REQUEST_TYPE_CLASS) |
+      static_cast<unsigned>(to_endpoint ? LIBUSB_RECIPIENT_ENDPOINT : LIBUSB_RECIPIENT_INTERFACE));
+  std::uint16_t index = to_endpoint
+                            ? (request <= tmc::request::check_abort_bulk_out_status ? ep_out_ : ep_in_)
+                            : static_cast<std::uint16_t>(interface_);
+  int r = libusb_control_transfer(dev(handle_), type, request, value, index, reply.data(),
+                                  static_cast<std::uint16_t>(reply.size()), static_cast<unsigned>(timeout.count()));
+  if (r < 0) {
+    error_ = std::string("class request failed: ") + libusb_error_name(r);
+    return map_usb(r);
+  }
+  n = static_cast<std::size_t>(r);
+  return hal::Status::ok;
+}
+
+// --- SCPI over USBTMC ---------------------------------------------------------------------------
+
+hal::Outcome UsbtmcLink::connect(Deadline) {
+  error_.clear();
+  // A device found on (re)connect may still hold the answer to a query we gave up on.
+  needs_clear_ = true;
+  return seam_->open();
+}
+
+hal::Status UsbtmcLink::send(const std::string& message, Deadline deadline) {
+  error_.clear();
+  std::string text = message + "\n";
+  std::span<const std::uint8_t> all(reinterpret_cast<const std::uint8_t*>(text.data()), text.size());
+  for (std::size_t off = 0; off < all.size(); off += max_transfer_) {
+    auto chunk = all.subspan(off, std::min<std::size_t>(max_transfer_, all.size() - off));
+    bool eom = off + chunk.size() == all.size();
+    auto t = tmc::make_dev_dep_msg_out(tags_.next(), chunk, eom);
+    if (hal::Status s = seam_->bulk_out(t, left(deadline)); s != hal::Status::ok) {
+      needs_clear_ = true;
+      return s;
+    }
+  }
+  return hal::Status::ok;
+}
+
+hal::Status UsbtmcLink::receive(std::string& message, Deadline deadline) {
+  error_.clear();
+  message.clear();
+  std::vector<std::uint8_t> buf(tmc::header_size + max_transfer_ + 4);
+  for (;;) {
+    std::uint8_t tag = tags_.next();
+    auto req = tmc::make_request_dev_dep_msg_in(tag, max_transfer_, static_cast<std::uint8_t>('\n'));
+    if (hal::Status s = seam_->bulk_out(req, left(deadline)); s != hal::Status::ok) {
+      needs_clear_ = true;
+      return s;
+    }
+    std::size_t n = 0;
+    if (hal::Status s = seam_->bulk_in(buf, n, left(deadline)); s != hal::Status::ok) {
+      needs_clear_ = true;  // the device may still answer this request: clear it before the next one
+      return s;
+    }
+    auto m = tmc::parse_transfer({buf.data(), n}, tmc::Direction::bulk_in, &error_);
+    if (!m) {
+      error_ = "bad DEV_DEP_MSG_IN: " + error_;
+      needs_clear_ = true;
+      return hal::Status::error;
+    }
+    if (m->header.tag != tag) {
+      error_ = "DEV_DEP_MSG_IN answers bTag " + std::to_string(m->header.tag) + ", expected " + std::to_string(tag);
+      needs_clear_ = true;
+      return hal::Status::error;
+    }
+    message.append(m->payload.begin(), m->payload.end());
+    if (m->eom()) break;
+    if (expired(deadline)) return hal::Status::timeout;
+  }
+  while (!message.empty() && (message.back() == '\n' || message.back() == '\r')) message.pop_back();
+  return hal::Status::ok;
+}
+
+void UsbtmcLink::flush_input() {
+  if (!needs_clear_ || !seam_->is_open()) return;
+  needs_clear_ = false;
+  std::array<std::uint8_t, 2> reply{};
+  std::size_t n = 0;
+  if (seam_->class_request(tmc::request::initiate_clear, 0, {reply.data(), 1}, n, Millis(200)) != hal::Status::ok ||
+      n < 1 || reply[0] != tmc::status::success)
+    return;
+  for (int i = 0; i < 20; ++i) {  // CHECK_CLEAR_STATUS until not PENDING
+    if (seam_->class_request(tmc::request::check_clear_status, 0, reply, n, Millis(200)) != hal::Status::ok) return;
+    if (n >= 1 && reply[0] != tmc::status::pending) return;
+    std::this_thread::sleep_for(Millis(5));
+  }
+}
+
+}  // namespace rheovane::drivers

@@ -1,0 +1,102 @@
+#include "rheovane/sim/instruments/virtual_usbtmc.hpp"
+
+#include <algorithm>
+
+namespace rheovane::sim::instruments {
+
+namespace tmc = protocols::usbtmc;
+
+bool VirtualUsbtmcDevice::bulk_out(std::span<const std::uint8_t> transfer) {
+  std::string why;
+  auto m = tmc::parse_transfer(transfer, tmc::Direction::bulk_out, &why);
+  std::lock_guard lock(mutex_);
+  if (!m) {
+    error_ = why;
+    return false;
+  }
+  if (m->header.msg_id == tmc::msg::request_dev_dep_msg_in) {
+    request_ = m->header;
+    return true;
+  }
+  if (m->header.msg_id != tmc::msg::dev_dep_msg_out) {
+    error_ = "MsgID " + std::to_string(m->header.msg_id) + " not supported";
+    return false;
+  }
+  pending_out_.append(m->payload.begin(), m->payload.end());
+  if (!m->eom()) return true;
+  std::string message;
+  message.swap(pending_out_);
+  while (!message.empty() && (message.back() == '\n' || message.back() == '\r')) message.pop_back();
+  // One message may hold several program lines; each may answer.
+  std::size_t start = 0;
+  while (start <= message.size()) {
+    std::size_t nl = message.find('\n', start);
+    std::string line = message.substr(start, nl == std::string::npos ? std::string::npos : nl - start);
+    if (auto reply = device_.handle_line(line)) responses_.push_back(*reply + "\n");
+    if (nl == std::string::npos) break;
+    start = nl + 1;
+  }
+  return true;
+}
+
+std::optional<std::vector<std::uint8_t>> VirtualUsbtmcDevice::bulk_in(std::size_t max_length) {
+  std::lock_guard lock(mutex_);
+  if (!request_) return std::nullopt;  // no REQUEST_DEV_DEP_MSG_IN: nothing may be sent
+  if (current_.empty()) {
+    if (responses_.empty()) return std::nullopt;
+    if (withhold_ > 0) {
+      --withhold_;
+      responses_.pop_front();
+      return std::nullopt;
+    }
+    current_ = responses_.front();
+    responses_.pop_front();
+  }
+  std::size_t room = max_length > tmc::header_size ? max_length - tmc::header_size : 0;
+  std::size_t n = std::min<std::size_t>({current_.size(), request_->transfer_size, room});
+  std::span<const std::uint8_t> payload(reinterpret_cast<const std::uint8_t*>(current_.data()), n);
+  bool eom = n == current_.size();
+  auto t = tmc::make_dev_dep_msg_in(request_->tag, payload, eom);
+  current_.erase(0, n);
+  request_.reset();
+  return t;
+}
+
+std::vector<std::uint8_t> VirtualUsbtmcDevice::class_request(std::uint8_t request, std::uint16_t) {
+  std::lock_guard lock(mutex_);
+  switch (request) {
+    case tmc::request::initiate_clear:
+      pending_out_.clear();
+      responses_.clear();
+      current_.clear();
+      request_.reset();
+      ++clears_;
+      return {tmc::status::success};
+    case tmc::request::check_clear_status: return {tmc::status::success, 0};
+    case tmc::request::get_capabilities: {
+      std::vector<std::uint8_t> caps(24, 0);
+      caps[0] = tmc::status::success;
+      caps[2] = 0x00;  // bcdUSBTMC 1.00
+      caps[3] = 0x01;
+      return caps;
+    }
+    default: return {tmc::status::failed};
+  }
+}
+
+void VirtualUsbtmcDevice::withhold_responses(int n) {
+  std::lock_guard lock(mutex_);
+  withhold_ = n;
+}
+
+std::string VirtualUsbtmcDevice::last_error() const {
+  std::lock_guard lock(mutex_);
+  return error_;
+}
+
+int VirtualUsbtmcDevice::clears() const {
+  std::lock_guard lock(mutex_);
+  return clears_;
+}
+
+}  // namespace rheovane::sim::instruments

@@ -1,0 +1,149 @@
+// USBTMC: the bulk header codec (vectors built from the class spec's layout), and the SCPI
+// drivers over UsbtmcLink against the virtual device at the bulk seam: the same
+// FunctionGenerator conformance steps as on TCP, a withheld reply (timeout + INITIATE_CLEAR),
+// and a missing USB device explained by LibusbBulkSeam.
+#include <gtest/gtest.h>
+
+#include "rheovane/drivers/usbtmc_link.hpp"
+#include "rheovane/protocols/usbtmc.hpp"
+#include "rheovane/sim/instruments/virtual_usbtmc.hpp"
+#include "virtual_scpi_bench.hpp"
+
+using namespace rheovane;
+namespace tmc = rheovane::protocols::usbtmc;
+
+TEST(UsbtmcCodec, DevDepMsgOutHeaderAndPadding) {
+  const std::string cmd = "*IDN?\n";
+  auto t = tmc::make_dev_dep_msg_out(1, {reinterpret_cast<const std::uint8_t*>(cmd.data()), cmd.size()});
+  const std::vector<std::uint8_t> head = {0x01, 0x01, 0xFE, 0x00, 0x06, 0x00, 0x00, 0x00, 0x01, 0x00, 0x00, 0x00};
+  EXPECT_EQ(std::vector<std::uint8_t>(t.begin(), t.begin() + 12), head);
+  EXPECT_EQ(t.size(), 12u + 8u);  // 6 payload bytes padded to 8
+  EXPECT_EQ(t[18], 0);
+  EXPECT_EQ(t[19], 0);
+  auto m = tmc::parse_transfer(t, tmc::Direction::bulk_out);
+  ASSERT_TRUE(m);
+  EXPECT_EQ(std::string(m->payload.begin(), m->payload.end()), cmd);
+  EXPECT_TRUE(m->eom());
+}
+
+TEST(UsbtmcCodec, RequestDevDepMsgIn) {
+  auto r = tmc::make_request_dev_dep_msg_in(0x7F, 1024, static_cast<std::uint8_t>('\n'));
+  const std::array<std::uint8_t, 12> want = {0x02, 0x7F, 0x80, 0x00, 0x00, 0x04, 0x00, 0x00, 0x02, 0x0A, 0x00, 0x00};
+  EXPECT_EQ(r, want);
+  auto plain = tmc::make_request_dev_dep_msg_in(3, 64);
+  EXPECT_EQ(plain[8], 0x00);
+  auto h = tmc::parse_transfer(r, tmc::Direction::bulk_out);
+  ASSERT_TRUE(h);
+  EXPECT_EQ(h->header.transfer_size, 1024u);
+  EXPECT_TRUE(h->payload.empty());
+}
+
+TEST(UsbtmcCodec, RejectsBadHeaders) {
+  auto t = tmc::make_dev_dep_msg_out(5, {});
+  std::string why;
+  auto bad_tag = t;
+  bad_tag[2] = 0x00;
+  EXPECT_FALSE(tmc::decode_header(bad_tag, &why));
+  EXPECT_EQ(why, "bTagInverse does not match bTag");
+  auto reserved = t;
+  reserved[3] = 1;
+  EXPECT_FALSE(tmc::decode_header(reserved, &why));
+  auto zero = tmc::encode_header({1, 0, 0, 1, 0});
+  EXPECT_FALSE(tmc::decode_header(zero, &why));
+  EXPECT_FALSE(tmc::decode_header(std::span<const std::uint8_t>(t.data(), 11), &why));
+  auto in = tmc::make_dev_dep_msg_in(9, std::vector<std::uint8_t>{'1', '\n'});
+  in[4] = 200;  // claims more payload than the transfer holds
+  EXPECT_FALSE(tmc::parse_transfer(in, tmc::Direction::bulk_in, &why));
+  EXPECT_EQ(why, "transfer shorter than its TransferSize");
+}
+
+TEST(UsbtmcCodec, TagSequenceSkipsZero) {
+  tmc::TagSequencer s;
+  EXPECT_EQ(s.next(), 1);
+  for (int i = 2; i <= 255; ++i) s.next();
+  EXPECT_EQ(s.next(), 1);  // 255 -> 1, never 0
+}
+
+namespace {
+
+// The driver's seam, served by the virtual device (what libusb does on hardware).
+class VirtualSeam final : public drivers::UsbtmcBulkSeam {
+ public:
+  explicit VirtualSeam(sim::instruments::VirtualUsbtmcDevice& d) : d_(d) {}
+  hal::Outcome open() override {
+    open_ = true;
+    return {};
+  }
+  void close() override { open_ = false; }
+  bool is_open() const override { return open_; }
+  hal::Status bulk_out(std::span<const std::uint8_t> b, drivers::Millis) override {
+    return d_.bulk_out(b) ? hal::Status::ok : hal::Status::error;
+  }
+  hal::Status bulk_in(std::span<std::uint8_t> buf, std::size_t& n, drivers::Millis timeout) override {
+    auto t = d_.bulk_in(buf.size());
+    if (!t) {
+      std::this_thread::sleep_for(std::min(timeout, drivers::Millis(20)));
+      return hal::Status::timeout;
+    }
+    n = t->size();
+    std::copy(t->begin(), t->end(), buf.begin());
+    return hal::Status::ok;
+  }
+  hal::Status class_request(std::uint8_t r, std::uint16_t v, std::span<std::uint8_t> reply, std::size_t& n,
+                            drivers::Millis) override {
+    auto bytes = d_.class_request(r, v);
+    n = std::min(bytes.size(), reply.size());
+    std::copy_n(bytes.begin(), n, reply.begin());
+    return hal::Status::ok;
+  }
+  std::string endpoint() const override { return "usbtmc://0957:2807 (virtual seam)"; }
+  std::string last_error() const override { return d_.last_error(); }
+
+ private:
+  sim::instruments::VirtualUsbtmcDevice& d_;
+  bool open_ = false;
+};
+
+}  // namespace
+
+TEST(UsbtmcDriver, FunctionGeneratorOverTheBulkSeam) {
+  rheovane::testing::VirtualScpiBench bench;
+  sim::instruments::VirtualUsbtmcDevice usb(*bench.fg);
+  drivers::FunctionGeneratorConfig c;
+  c.calibration = rheovane::testing::test_calibration();
+  c.timing = rheovane::testing::fast_timing();
+  // A small max transfer forces multi-transfer replies (EOM only on the last one).
+  drivers::FunctionGenerator fg(c, std::make_unique<drivers::UsbtmcLink>(std::make_unique<VirtualSeam>(usb), 16));
+  auto o = fg.init();
+  ASSERT_TRUE(o.ok()) << o.message;
+  EXPECT_EQ(fg.identity().model, "33522B");
+  ASSERT_EQ(fg.set_sine(100.0, 0.02e-3), hal::Status::ok) << fg.last_error();
+  EXPECT_NEAR(bench.rig->shaker_state().amplitude_m, 0.02e-3, 1e-12);
+  hal::ShakerReadback rb;
+  ASSERT_EQ(fg.readback(rb), hal::Status::ok) << fg.last_error();
+  EXPECT_TRUE(rb.output_on);
+  EXPECT_TRUE(fg.safe_off().ok()) << fg.last_error();
+}
+
+TEST(UsbtmcDriver, WithheldReplyTimesOutAndTheNextQueryClearsFirst) {
+  rheovane::testing::VirtualScpiBench bench;
+  sim::instruments::VirtualUsbtmcDevice usb(*bench.fg);
+  drivers::ScpiSession s("shaker generator", std::make_unique<drivers::UsbtmcLink>(std::make_unique<VirtualSeam>(usb)),
+                         rheovane::testing::fast_timing());
+  usb.withhold_responses(1);
+  std::string reply;
+  EXPECT_EQ(s.query("*IDN?", reply), hal::Status::timeout);
+  EXPECT_NE(s.last_error().find("*IDN?"), std::string::npos) << s.last_error();
+  int clears_before = usb.clears();
+  EXPECT_EQ(s.query("*IDN?", reply), hal::Status::ok) << s.last_error();
+  EXPECT_EQ(reply.substr(0, 20), "Agilent Technologies");
+  EXPECT_GT(usb.clears(), clears_before);  // INITIATE_CLEAR went out before the new query
+}
+
+TEST(UsbtmcDriver, MissingDeviceIsExplained) {
+  drivers::LibusbBulkSeam seam(0x0957, 0x2807);
+  auto o = seam.open();
+  EXPECT_FALSE(o.ok());  // no 33500B on a build machine
+  EXPECT_TRUE(o.message.find("0957:2807") != std::string::npos || o.message.find("libusb_init") != std::string::npos)
+      << o.message;
+}
