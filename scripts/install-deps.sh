@@ -16,6 +16,7 @@ PACKAGES=(
   libgtest-dev libgmock-dev googletest
   libbenchmark-dev
   python3 python3-scipy python3-h5py python3-numpy
+  python3-pyvisa python3-pyvisa-py
   lammps
 )
 
