@@ -149,8 +149,10 @@ void NeighborList::build(std::span<const Vec3> pos, std::span<const double> radi
     double dx = pos[i].x - pos[j].x, dy = pos[i].y - pos[j].y;
     const double dz = pos[i].z - pos[j].z;
     double sx = 0.0, sy = 0.0;
-    if (box.periodic_x) { sx = -box.lx * std::nearbyint(dx / box.lx); dx += sx; }
-    if (box.periodic_y) { sy = -box.ly * std::nearbyint(dy / box.ly); dy += sy; }
+    // Nearest image by truncation (inline; std::nearbyint is a libm call without SSE4.1).
+    auto image = [](double u) { return static_cast<double>(static_cast<long long>(u + (u >= 0.0 ? 0.5 : -0.5))); };
+    if (box.periodic_x) { sx = -box.lx * image(dx / box.lx); dx += sx; }
+    if (box.periodic_y) { sy = -box.ly * image(dy / box.ly); dy += sy; }
     const double reach = radius[i] + radius[j] + skin;
     if (dx * dx + dy * dy + dz * dz < reach * reach) {
       partner.push_back(j);

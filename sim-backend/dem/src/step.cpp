@@ -59,16 +59,23 @@ void System::compute_forces(int thread, int nthreads) {
     const Vec3 xi = x[i];
     const double radi = rad[i];
     const std::uint32_t s0 = rows[i], s1 = rows[i + 1];
-    if (pick.size() < s1 - s0) pick.resize(s1 - s0);
+    if (pick.size() < s1 - s0) {
+      pick.resize(s1 - s0);
+      pick_d_[thread].resize(s1 - s0);
+    }
     std::uint32_t* const sel = pick.data();
+    PairGeometry* const geo = pick_d_[thread].data();
     std::uint32_t n_sel = 0;
     for (std::uint32_t s = s0; s < s1; ++s) {
       const std::uint32_t j = jl[s];
       const double dx = xi.x - x[j].x + sxl[s], dy = xi.y - x[j].y + syl[s], dz = xi.z - x[j].z;
       const double radsum = radi + rad[j];
-      bool keep = dx * dx + dy * dy + dz * dz < radsum * radsum;
+      const double rsq = dx * dx + dy * dy + dz * dz;
+      bool keep = rsq < radsum * radsum;
       if constexpr (Friction) keep = keep | (held[s] != 0);
+      // Written unconditionally (branch-free); the slot advances only when kept.
       sel[n_sel] = s;
+      geo[n_sel] = {dx, dy, dz, rsq, radsum, j};
       n_sel += keep ? 1u : 0u;
     }
     if (n_sel == 0) continue;
@@ -80,11 +87,12 @@ void System::compute_forces(int thread, int nthreads) {
     Vec3 fi{}, ti{};
     for (std::uint32_t k = 0; k < n_sel; ++k) {
       const std::uint32_t s = sel[k];
-      const std::uint32_t j = jl[s];
-      const Vec3 d{xi.x - x[j].x + sxl[s], xi.y - x[j].y + syl[s], xi.z - x[j].z};
-      const double rsq = d.x * d.x + d.y * d.y + d.z * d.z;
-      const double radj = rad[j];
-      const double radsum = radi + radj;
+      const PairGeometry& gk = geo[k];
+      const std::uint32_t j = gk.j;
+      const Vec3 d{gk.dx, gk.dy, gk.dz};
+      const double rsq = gk.rsq;
+      const double radsum = gk.radsum;
+      const double radj = radsum - radi;
       if (rsq >= radsum * radsum) {
         if constexpr (Friction) {
           // Contact broken: LAMMPS zeroes the history; its stored spring energy is lost.

@@ -195,6 +195,7 @@ void System::finalize() {
   thread_force_.assign(static_cast<std::size_t>(T), {});
   thread_torque_.assign(static_cast<std::size_t>(T), {});
   pick_.assign(static_cast<std::size_t>(T), std::vector<std::uint32_t>(64));
+  pick_d_.assign(static_cast<std::size_t>(T), std::vector<PairGeometry>(64));
   for (int t = 1; t < T; ++t) {
     thread_force_[t].assign(n, {});
     thread_torque_[t].assign(n, {});

@@ -182,6 +182,11 @@ class System {
   std::vector<ThreadAcc> acc_;
   std::vector<std::vector<Vec3>> thread_force_, thread_torque_;
   std::vector<std::vector<std::uint32_t>> pick_;  // per-thread touching-slot scratch of the force loop
+  struct PairGeometry {
+    double dx, dy, dz, rsq, radsum;
+    std::uint32_t j;
+  };
+  std::vector<std::vector<PairGeometry>> pick_d_;  // the scan's geometry, reused by the contact pass
 
   EnergyLedger ledger_{};
   double power_in_prev_ = 0.0;
