@@ -149,6 +149,19 @@ OmegaEstimate detail::estimate_from_clean(std::span<const double> t, std::span<c
   e.stderr_rad_s = std::sqrt(choice.variance_sum) / sxx;
   e.block_size = choice.block_size;
   e.stderr_converged = choice.converged;
+  if (!e.stderr_converged) {
+    // The residuals stay correlated over the whole record, as when the noise is in the velocity
+    // itself (theta integrates it): their blocking underestimates. The spread of per-block
+    // slopes (batch means) stays right in that case, so the larger of the two is reported.
+    detail::SlopeLadder ladder;
+    for (std::size_t i = 0; i < n; ++i) ladder.push(c.t[i] - t0, c.y[i] - y0);
+    std::size_t m = 0;
+    const double se_bm = ladder.stderr_of_mean(options.min_blocks, &m);
+    if (se_bm > e.stderr_rad_s) {
+      e.stderr_rad_s = se_bm;
+      e.block_size = m;
+    }
+  }
   e.stalled = std::fabs(e.omega_rad_s) <= std::max(options.stall_threshold_rad_s, 2.0 * e.stderr_rad_s);
   return e;
 }

@@ -102,7 +102,8 @@ double quad_single(const Moments& b, const double* c) {
 StreamingOmega::StreamingOmega(OmegaOptions options, std::size_t provisional_samples)
     : options_(options),
       provisional_(std::max<std::size_t>(provisional_samples, 8)),
-      unwrapper_(std::make_shared<detail::Unwrapper>(options.wrap_period_rad)) {}
+      unwrapper_(std::make_shared<detail::Unwrapper>(options.wrap_period_rad)),
+      ladder_(std::make_shared<detail::SlopeLadder>()) {}
 
 StreamingOmega::StreamingOmega(const StreamingOmega& o) : StreamingOmega(o.options_, o.provisional_) { *this = o; }
 
@@ -126,6 +127,7 @@ StreamingOmega& StreamingOmega::operator=(const StreamingOmega& o) {
   chunk_dt_ = o.chunk_dt_;
   chunk_r_ = o.chunk_r_;
   unwrapper_ = u;
+  ladder_ = std::make_shared<detail::SlopeLadder>(*o.ladder_);
   return *this;
 }
 
@@ -178,6 +180,7 @@ void StreamingOmega::start_streaming() {
 void StreamingOmega::push(double t, double y) {
   const double dt = t - t_ref_;
   const double r = (y - y_ref_) - b0_ * dt;
+  ladder_->push(dt, r);
   chunk_dt_.push_back(dt);
   chunk_r_.push_back(r);
   if (chunk_dt_.size() == kChunk) flush_chunk();
@@ -307,6 +310,15 @@ OmegaEstimate StreamingOmega::finish() const {
   e.stderr_rad_s = std::sqrt(choice.variance_sum) / sxxd;
   e.block_size = choice.block_size;
   e.stderr_converged = choice.converged;
+  if (!e.stderr_converged) {
+    // As the batch estimator: batch means when the residuals' blocking cannot resolve the noise.
+    std::size_t m = 0;
+    const double se_bm = ladder_->stderr_of_mean(options_.min_blocks, &m);
+    if (se_bm > e.stderr_rad_s) {
+      e.stderr_rad_s = se_bm;
+      e.block_size = m;
+    }
+  }
   e.stalled = std::fabs(e.omega_rad_s) <= std::max(options_.stall_threshold_rad_s, 2.0 * e.stderr_rad_s);
   return e;
 }

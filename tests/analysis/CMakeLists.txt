@@ -1,7 +1,7 @@
 # Analysis layer: omega, Welch (against scipy golden files), peaks, transitions, streaming.
 rheovane_add_test(rheovane_analysis_tests LABEL unit
   SOURCES test_omega.cpp test_welch.cpp test_peaks.cpp test_transitions.cpp test_fits.cpp
-          test_streaming.cpp
+          test_streaming.cpp test_omega_velocity_noise.cpp
   DEPS rheovane::analysis nlohmann_json::nlohmann_json)
 # 1e8 samples streamed (a few seconds optimised; slow under the sanitizers).
 rheovane_add_test(rheovane_analysis_huge_tests LABEL slow TIMEOUT 900

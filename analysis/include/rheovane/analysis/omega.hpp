@@ -33,6 +33,9 @@ struct OmegaEstimate {
 // influence terms u_i = (t_i - tbar) r_i (block sizes 1, 2, 4, ...; a block-sum, HAC-style
 // variance per level with an m/(m-2) small-sample factor) and picks the smallest block size B
 // with B^3 > 2 n (V_B / V_1)^2 (Lee, Needs & Towler 2011), so correlated noise widens the bar.
+// When no level converges (noise in the velocity itself: theta integrates it, and the residuals
+// stay correlated over the whole record), the larger of that and the batch-means error of the
+// per-block slopes is reported, and stderr_converged stays false.
 OmegaEstimate estimate_omega(const Series& theta, const OmegaOptions& options = {});
 
 // Unwraps an angle record wrapped modulo period (successive steps folded into [-period/2,

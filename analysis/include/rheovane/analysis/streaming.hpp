@@ -17,6 +17,7 @@ namespace rheovane::analysis {
 
 namespace detail {
 class Unwrapper;
+class SlopeLadder;
 }
 
 // Double-double accumulator (about 32 significant digits), used where a running sum must
@@ -77,6 +78,7 @@ class StreamingOmega {
   std::vector<Moments> open_;                      // open_[k]: unpaired part of the level-k block
   std::vector<std::array<DoubleDouble, 15>> sq_;   // per level: sum over blocks of m m^T
   std::vector<double> chunk_dt_, chunk_r_;         // the current chunk, provisional frame
+  std::shared_ptr<detail::SlopeLadder> ladder_;    // batch means, for records the blocking cannot resolve
 };
 
 class StreamingWelch {
