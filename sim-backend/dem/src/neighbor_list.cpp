@@ -144,6 +144,7 @@ void NeighborList::build(std::span<const Vec3> pos, std::span<const double> radi
   shift_x.clear();
   shift_y.clear();
   const auto nx = static_cast<long long>(nx_), ny = static_cast<long long>(ny_), nz = static_cast<long long>(nz_);
+  const double inv_lx = box.periodic_x ? 1.0 / box.lx : 0.0, inv_ly = box.periodic_y ? 1.0 / box.ly : 0.0;
   auto consider = [&](std::uint32_t i, std::uint32_t j) {
     if (body[i] >= 0 && body[i] == body[j]) return;  // glued grains of one body never interact
     double dx = pos[i].x - pos[j].x, dy = pos[i].y - pos[j].y;
@@ -151,8 +152,8 @@ void NeighborList::build(std::span<const Vec3> pos, std::span<const double> radi
     double sx = 0.0, sy = 0.0;
     // Nearest image by truncation (inline; std::nearbyint is a libm call without SSE4.1).
     auto image = [](double u) { return static_cast<double>(static_cast<long long>(u + (u >= 0.0 ? 0.5 : -0.5))); };
-    if (box.periodic_x) { sx = -box.lx * image(dx / box.lx); dx += sx; }
-    if (box.periodic_y) { sy = -box.ly * image(dy / box.ly); dy += sy; }
+    if (box.periodic_x) { sx = -box.lx * image(dx * inv_lx); dx += sx; }
+    if (box.periodic_y) { sy = -box.ly * image(dy * inv_ly); dy += sy; }
     const double reach = radius[i] + radius[j] + skin;
     if (dx * dx + dy * dy + dz * dz < reach * reach) {
       partner.push_back(j);

@@ -109,7 +109,8 @@ void System::compute_forces(int thread, int nthreads) {
       if constexpr (Friction) held[s] = 1;
       const ContactParams& p = table.of(ci, cls[j]);
       const double mj = mm[j];
-      const double meff = mi * mj / (mi + mj);
+      // Equal masses (nearly every grain-grain contact) need no division.
+      const double meff = mi == mj ? 0.5 * mi : mi * mj / (mi + mj);
       const Vec3 vr{vi.x - v[j].x, vi.y - v[j].y, vi.z - v[j].z};
       Vec3 ws{};
       if constexpr (Rotation) ws = {wi.x + radj * w[j].x, wi.y + radj * w[j].y, wi.z + radj * w[j].z};
@@ -189,6 +190,8 @@ void System::wall_forces(int thread, int nthreads) {
 
 template <bool Friction, bool Rotation, bool Ledger>
 void System::run_impl(std::uint64_t steps) {
+  // Five barriers per step. Each thread owns the same ranges of free grains (drift, kicks) and of all
+  // atoms (buffer sums, walls) in every phase, so phases on the same range need no barrier between them.
   const int T = cfg_.threads;
   const double dt = cfg_.dt;
   const double half_skin2 = 0.25 * cfg_.skin * cfg_.skin;
@@ -201,19 +204,33 @@ void System::run_impl(std::uint64_t steps) {
     thread = omp_get_thread_num();
 #endif
     ThreadAcc& acc = acc_[thread];
+    const std::size_t n = pos_.size();
+    std::size_t b = 0, e = 0, ab = 0, ae = 0;
+    split(n_free_, thread, T, b, e);
+    split(n, thread, T, ab, ae);
     const std::uint64_t todo = first_forces ? 1 : steps;
     for (std::uint64_t step = 0; step < todo; ++step) {
-      std::size_t b = 0, e = 0;
-      split(n_free_, thread, T, b, e);
-      if (!first_forces) {
-        // 1. Half kick and drift of free grains; displacement since the last build.
+      if (thread > 0) {
+        std::fill(thread_force_[thread].begin(), thread_force_[thread].end(), Vec3{});
+        if constexpr (Rotation) std::fill(thread_torque_[thread].begin(), thread_torque_[thread].end(), Vec3{});
+      }
+      if (first_forces) {
+        const Vec3 g = cfg_.gravity;
+        for (std::size_t i = ab; i < ae; ++i) {
+          force_[i] = i < n_free_ ? mass_[i] * g : Vec3{};
+          torque_[i] = {};
+        }
+        barrier(T);
+      } else {
+        // 1. Half kick and drift of free grains (their force sum restarts from gravity here);
+        //    displacement since the last build.
         double max_d2 = 0.0, max_v2 = 0.0;
         const Vec3 g = cfg_.gravity;
         for (std::size_t i = b; i < e; ++i) {
           const double s = 0.5 * dt * inv_mass_[i];
           vel_[i] += s * force_[i];
           pos_[i] += dt * vel_[i];
-          force_[i] = mass_[i] * g;  // the next force sum starts from gravity (fused: one pass less)
+          force_[i] = mass_[i] * g;
           if constexpr (Rotation) {
             omega_[i] += (0.5 * dt * inv_inertia_[i]) * torque_[i];
             torque_[i] = {};
@@ -226,7 +243,7 @@ void System::run_impl(std::uint64_t steps) {
         acc.max_disp2 = max_d2;
         acc.max_v2 = max_v2;
         barrier(T);
-        // 2. Bodies, time, and the neighbour list (one thread).
+        // 2. Bodies, time, the neighbour list (one thread); body members' forces restart at zero.
         if (thread == 0) {
           bodies_first_half();
           t_ += dt;
@@ -237,7 +254,9 @@ void System::run_impl(std::uint64_t steps) {
             if (a.max_disp2 > d2 || std::isnan(a.max_disp2)) d2 = a.max_disp2;
             if (a.max_v2 > v2 || std::isnan(a.max_v2)) v2 = a.max_v2;
           }
-          for (std::size_t k = n_free_; k < pos_.size(); ++k) {
+          for (std::size_t k = n_free_; k < n; ++k) {
+            force_[k] = {};
+            torque_[k] = {};
             const double dk = norm2(pos_[k] - pos_at_build_[k]);
             if (dk > d2 || std::isnan(dk)) d2 = dk;
             const double vk = norm2(vel_[k]);
@@ -247,7 +266,7 @@ void System::run_impl(std::uint64_t steps) {
             if (!(v2 * dt * dt < half_skin2)) {
               std::size_t worst = 0;
               double wv = -1.0;
-              for (std::size_t k = 0; k < pos_.size(); ++k) {
+              for (std::size_t k = 0; k < n; ++k) {
                 const double vk = norm2(vel_[k]);
                 if (vk > wv || std::isnan(vk)) { wv = vk; worst = k; }
               }
@@ -268,81 +287,54 @@ void System::run_impl(std::uint64_t steps) {
         barrier(T);
         if (stop) break;
       }
-      // 3. Forces: gravity on free grains, then contacts.
-      {
-        const std::size_t n = pos_.size();
-        std::size_t ab = 0, ae = 0;
-        split(n, thread, T, ab, ae);
-        if (first_forces) {
-          const Vec3 g = cfg_.gravity;
-          for (std::size_t i = ab; i < ae; ++i) {
-            force_[i] = i < n_free_ ? mass_[i] * g : Vec3{};
-            torque_[i] = {};
-          }
-        } else {
-          // Free grains were reset in the drift loop; body members here.
-          std::size_t mb = 0, me = 0;
-          split(n - n_free_, thread, T, mb, me);
-          for (std::size_t i = n_free_ + mb; i < n_free_ + me; ++i) {
-            force_[i] = {};
-            torque_[i] = {};
+      // 3. Contact forces; then this thread's atoms collect the other threads' buffers and wall forces.
+      compute_forces<Friction, Rotation, Ledger>(thread, T);
+      barrier(T);
+      if (T > 1) {
+        for (std::size_t i = ab; i < ae; ++i) {
+          for (int t = 1; t < T; ++t) {
+            force_[i] += thread_force_[t][i];
+            if constexpr (Rotation) torque_[i] += thread_torque_[t][i];
           }
         }
-        if (thread > 0) {
-          std::fill(thread_force_[thread].begin(), thread_force_[thread].end(), Vec3{});
-          if constexpr (Rotation) std::fill(thread_torque_[thread].begin(), thread_torque_[thread].end(), Vec3{});
-        }
-        barrier(T);
-        compute_forces<Friction, Rotation, Ledger>(thread, T);
-        barrier(T);
-        if (T > 1) {
-          for (std::size_t i = ab; i < ae; ++i) {
-            for (int t = 1; t < T; ++t) {
-              force_[i] += thread_force_[t][i];
-              if constexpr (Rotation) torque_[i] += thread_torque_[t][i];
-            }
-          }
-          barrier(T);
-        }
-        wall_forces<Friction, Rotation, Ledger>(thread, T);
-        barrier(T);
       }
+      wall_forces<Friction, Rotation, Ledger>(thread, T);
+      barrier(T);
       // 4. Bodies' forces and second half kick, watchdogs, ledger (one thread).
       if (thread == 0) {
         collect_body_forces();
         if (!first_forces) bodies_second_half();
         watchdog_after_forces();
         stop = !stop_reason_.empty();
+        if (Ledger && !stop) {
+          // Power put in by the driven plate/container and by external forces, trapezoid in time.
+          double p_in = 0.0;
+          for (const ThreadAcc& a : acc_) p_in += a.drive_power;
+          for (const Body& body : bodies_) {
+            if (body.driven) {
+              for (std::size_t k = 0; k < body.size(); ++k) p_in -= dot(force_[body.first + k], vel_[body.first + k]);
+            } else if (body.moves_freely()) {
+              p_in += dot(body.external_force, body.vel) + body.external_torque * body.omega;
+            }
+          }
+          if (!first_forces) ledger_.injected += 0.5 * dt * (power_in_prev_ + p_in);
+          power_in_prev_ = p_in;
+          for (ThreadAcc& a : acc_) {
+            if (!first_forces) {
+              ledger_.dissipated_boundary += a.diss_boundary;
+              ledger_.dissipated_bulk += a.diss_bulk;
+            }
+            a.diss_boundary = a.diss_bulk = 0.0;
+          }
+        }
       }
       barrier(T);
       if (stop) break;
-      // 5. Second half kick of free grains.
+      // 5. Second half kick of free grains (the next step's drift works on the same range).
       if (!first_forces) {
         for (std::size_t i = b; i < e; ++i) {
           vel_[i] += (0.5 * dt * inv_mass_[i]) * force_[i];
           if constexpr (Rotation) omega_[i] += (0.5 * dt * inv_inertia_[i]) * torque_[i];
-        }
-      }
-      barrier(T);
-      if (thread == 0 && Ledger) {
-        // Power put in by the driven plate/container and by external forces, trapezoid in time.
-        double p_in = 0.0;
-        for (const ThreadAcc& a : acc_) p_in += a.drive_power;
-        for (const Body& body : bodies_) {
-          if (body.driven) {
-            for (std::size_t k = 0; k < body.size(); ++k) p_in -= dot(force_[body.first + k], vel_[body.first + k]);
-          } else if (body.moves_freely()) {
-            p_in += dot(body.external_force, body.vel) + body.external_torque * body.omega;
-          }
-        }
-        if (!first_forces) ledger_.injected += 0.5 * dt * (power_in_prev_ + p_in);
-        power_in_prev_ = p_in;
-        for (ThreadAcc& a : acc_) {
-          if (!first_forces) {
-            ledger_.dissipated_boundary += a.diss_boundary;
-            ledger_.dissipated_bulk += a.diss_bulk;
-          }
-          a.diss_boundary = a.diss_bulk = 0.0;
         }
       }
     }
