@@ -1,0 +1,2 @@
+add_executable(rheovane_omega_error_honesty omega_error_honesty.cpp)
+target_link_libraries(rheovane_omega_error_honesty PRIVATE rheovane::sim rheovane::analysis)
