@@ -17,6 +17,7 @@ PACKAGES=(
   libbenchmark-dev
   python3 python3-scipy python3-h5py python3-numpy
   python3-pyvisa python3-pyvisa-py
+  clang libclang-rt-14-dev
   lammps
 )
 

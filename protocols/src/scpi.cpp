@@ -235,6 +235,7 @@ bool node_matches(const PatternNode& p, std::string_view h, int* suffix) {
   while (digits < h.size() && std::isdigit(static_cast<unsigned char>(h[h.size() - 1 - digits]))) ++digits;
   std::string_view word = h;
   int value = 0;  // 0: no suffix written
+  if (digits > 6) return false;  // no instrument has a million channels (found by fuzz_scpi)
   if (digits > 0 && p.numeric) {
     word = h.substr(0, h.size() - digits);
     value = 0;

@@ -115,6 +115,7 @@ TEST(ScpiPattern, ShortLongOptionalAndSuffix) {
   EXPECT_FALSE(scpi::header_matches(volt, "VOLTA"));  // neither short nor long form
   EXPECT_FALSE(scpi::header_matches("OUTPut[:STATe]", "OUTP1"));  // no '#': no suffix allowed
   EXPECT_TRUE(scpi::header_matches("SYSTem:ERRor[:NEXT]", "SYST:ERR"));
+  EXPECT_FALSE(scpi::header_matches(volt, "SOUR2444444444444:VOLT"));  // fuzz_scpi found an int overflow here
   EXPECT_TRUE(scpi::is_keyword("INFINITY", "INFinity"));
   EXPECT_TRUE(scpi::is_keyword("inf", "INFinity"));
   EXPECT_FALSE(scpi::is_keyword("INFI", "INFinity"));
