@@ -17,7 +17,7 @@ constexpr int kForward[13][3] = {{1, 0, 0},  {-1, 1, 0}, {0, 1, 0},  {1, 1, 0}, 
 }  // namespace
 
 std::size_t NeighborList::bytes() const {
-  return row_start.capacity() * 4 + partner.capacity() * 4 + shift_x.capacity() * 8 + shift_y.capacity() * 8 +
+  return row_start.capacity() * 4 + partner.capacity() * 4 + image_x.capacity() * 2 + image_y.capacity() * 2 +
          shear.capacity() * sizeof(Vec3) + held.capacity() + cell_of_.capacity() * 4 + cell_start_.capacity() * 4 +
          cell_atoms_.capacity() * 4 + pos_in_cell_.capacity() * 4 + hist_start_.capacity() * 4 +
          hist_partner_.capacity() * 4 + hist_shear_.capacity() * sizeof(Vec3) + scratch_.capacity() * 4;
@@ -141,24 +141,30 @@ void NeighborList::build(std::span<const Vec3> pos, std::span<const double> radi
 
   row_start.assign(n + 1, 0);
   partner.clear();
-  shift_x.clear();
-  shift_y.clear();
+  image_x.clear();
+  image_y.clear();
+  period_x = box.periodic_x ? box.lx : 0.0;
+  period_y = box.periodic_y ? box.ly : 0.0;
   const auto nx = static_cast<long long>(nx_), ny = static_cast<long long>(ny_), nz = static_cast<long long>(nz_);
   const double inv_lx = box.periodic_x ? 1.0 / box.lx : 0.0, inv_ly = box.periodic_y ? 1.0 / box.ly : 0.0;
   auto consider = [&](std::uint32_t i, std::uint32_t j) {
     if (body[i] >= 0 && body[i] == body[j]) return;  // glued grains of one body never interact
     double dx = pos[i].x - pos[j].x, dy = pos[i].y - pos[j].y;
     const double dz = pos[i].z - pos[j].z;
-    double sx = 0.0, sy = 0.0;
+    long long kx = 0, ky = 0;
     // Nearest image by truncation (inline; std::nearbyint is a libm call without SSE4.1).
-    auto image = [](double u) { return static_cast<double>(static_cast<long long>(u + (u >= 0.0 ? 0.5 : -0.5))); };
-    if (box.periodic_x) { sx = -box.lx * image(dx * inv_lx); dx += sx; }
-    if (box.periodic_y) { sy = -box.ly * image(dy * inv_ly); dy += sy; }
+    auto image = [](double u) { return static_cast<long long>(u + (u >= 0.0 ? 0.5 : -0.5)); };
+    if (box.periodic_x) { kx = -image(dx * inv_lx); dx += static_cast<double>(kx) * box.lx; }
+    if (box.periodic_y) { ky = -image(dy * inv_ly); dy += static_cast<double>(ky) * box.ly; }
     const double reach = radius[i] + radius[j] + skin;
     if (dx * dx + dy * dy + dz * dz < reach * reach) {
+      if (kx > 30000 || kx < -30000 || ky > 30000 || ky < -30000) {
+        throw DemRefusal("atom " + std::to_string(i) + " drifted more than 30000 periods from atom " + std::to_string(j) +
+                         ": restart the run from wrapped positions");
+      }
       partner.push_back(j);
-      shift_x.push_back(sx);
-      shift_y.push_back(sy);
+      image_x.push_back(static_cast<std::int16_t>(kx));
+      image_y.push_back(static_cast<std::int16_t>(ky));
     }
   };
   for (std::uint32_t i = 0; i < n; ++i) {

@@ -45,8 +45,9 @@ void System::compute_forces(int thread, int nthreads) {
   const std::uint8_t* const cls = cls_.data();
   const std::uint32_t* const rows = nl_.row_start.data();
   const std::uint32_t* const jl = nl_.partner.data();
-  const double* const sxl = nl_.shift_x.data();
-  const double* const syl = nl_.shift_y.data();
+  const std::int16_t* const ixl = nl_.image_x.data();
+  const std::int16_t* const iyl = nl_.image_y.data();
+  const double lx = nl_.period_x, ly = nl_.period_y;
   Vec3* const shear = nl_.shear.data();
   std::uint8_t* const held = nl_.held.data();
   double max_ov = 0.0, diss_b = 0.0, diss_g = 0.0;
@@ -68,7 +69,7 @@ void System::compute_forces(int thread, int nthreads) {
     std::uint32_t n_sel = 0;
     for (std::uint32_t s = s0; s < s1; ++s) {
       const std::uint32_t j = jl[s];
-      const double dx = xi.x - x[j].x + sxl[s], dy = xi.y - x[j].y + syl[s], dz = xi.z - x[j].z;
+      const double dx = xi.x - x[j].x + ixl[s] * lx, dy = xi.y - x[j].y + iyl[s] * ly, dz = xi.z - x[j].z;
       const double radsum = radi + rad[j];
       const double rsq = dx * dx + dy * dy + dz * dz;
       bool keep = rsq < radsum * radsum;
@@ -367,7 +368,7 @@ void System::refuse_overlap() {
   for (std::size_t i = 0; i < pos_.size(); ++i) {
     for (std::uint32_t s = nl_.row_start[i]; s < nl_.row_start[i + 1]; ++s) {
       const std::uint32_t j = nl_.partner[s];
-      const Vec3 d{pos_[i].x - pos_[j].x + nl_.shift_x[s], pos_[i].y - pos_[j].y + nl_.shift_y[s], pos_[i].z - pos_[j].z};
+      const Vec3 d{pos_[i].x - pos_[j].x + nl_.shift_x(s), pos_[i].y - pos_[j].y + nl_.shift_y(s), pos_[i].z - pos_[j].z};
       const double ov = radius_[i] + radius_[j] - std::sqrt(norm2(d));
       if (ov > worst || std::isnan(ov)) {
         worst = ov;
@@ -412,7 +413,7 @@ double System::current_energy() const {
   for (std::size_t i = 0; i < pos_.size(); ++i) {
     for (std::uint32_t s = nl_.row_start[i]; s < nl_.row_start[i + 1]; ++s) {
       const std::uint32_t j = nl_.partner[s];
-      const Vec3 d{pos_[i].x - pos_[j].x + nl_.shift_x[s], pos_[i].y - pos_[j].y + nl_.shift_y[s], pos_[i].z - pos_[j].z};
+      const Vec3 d{pos_[i].x - pos_[j].x + nl_.shift_x(s), pos_[i].y - pos_[j].y + nl_.shift_y(s), pos_[i].z - pos_[j].z};
       const double ov = radius_[i] + radius_[j] - std::sqrt(norm2(d));
       if (ov <= 0.0) continue;
       const ContactParams& p = ct.of(cls_[i], cls_[j]);
@@ -454,7 +455,7 @@ Snapshot System::snapshot() const {
   for (std::size_t i = 0; i < pos_.size(); ++i) {
     for (std::uint32_t k = nl_.row_start[i]; k < nl_.row_start[i + 1]; ++k) {
       const std::uint32_t j = nl_.partner[k];
-      const Vec3 d{pos_[i].x - pos_[j].x + nl_.shift_x[k], pos_[i].y - pos_[j].y + nl_.shift_y[k], pos_[i].z - pos_[j].z};
+      const Vec3 d{pos_[i].x - pos_[j].x + nl_.shift_x(k), pos_[i].y - pos_[j].y + nl_.shift_y(k), pos_[i].z - pos_[j].z};
       const double rs = radius_[i] + radius_[j];
       if (norm2(d) >= rs * rs) continue;
       contacts += (i < n_free_ ? 1u : 0u) + (j < n_free_ ? 1u : 0u);

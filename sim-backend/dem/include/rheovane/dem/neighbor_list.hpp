@@ -24,8 +24,13 @@ class NeighborList {
   // Pair slots of atom i are [row_start[i], row_start[i+1]).
   std::vector<std::uint32_t> row_start;
   std::vector<std::uint32_t> partner;
-  std::vector<double> shift_x;  // added to (x_i - x_j) to get the minimum image
-  std::vector<double> shift_y;
+  // Minimum image: (x_i - x_j) + image_x * lx. Positions are never wrapped, so the counts are whole
+  // periods; 16 bits keep the slot small (a grain would have to drift 30000 periods to overflow).
+  std::vector<std::int16_t> image_x;
+  std::vector<std::int16_t> image_y;
+  double period_x = 0.0, period_y = 0.0;
+  double shift_x(std::size_t s) const { return image_x[s] * period_x; }
+  double shift_y(std::size_t s) const { return image_y[s] * period_y; }
   std::vector<Vec3> shear;      // tangential displacement, oriented i -> j (friction only)
   std::vector<std::uint8_t> held;  // 1 while the slot carries history (a byte to scan, not 24)
 
