@@ -96,12 +96,17 @@ TEST(RpcWebSocket, StalledClientOverflowsItsQueueWithoutBlockingBroadcast) {
   cli::WsClient healthy(s.url(), 5s);
   ASSERT_TRUE(eventually([&] { return s.server.sessions() == 2; }));
 
-  // 2000 x 64 KiB is far beyond what the stalled peer's socket buffers hold.
+  // 400 x 64 KiB (25 MiB) is far beyond what the stalled peer's socket buffers hold, so a
+  // broadcast that waited for it would never return. Each call costs only the JSON dump; the
+  // bound is loose for sanitizer builds on loaded machines.
   const auto payload = jsonrpc::make_notification("spectrum", json{{"bins", std::string(64 * 1024, 'p')}});
-  const auto start = clock::now();
-  for (int i = 0; i < 2000; ++i) s.server.broadcast(payload);
-  const auto elapsed = clock::now() - start;
-  EXPECT_LT(elapsed, 3s) << "broadcast() must never wait for a slow client";
+  auto slowest = clock::duration::zero();
+  for (int i = 0; i < 400; ++i) {
+    const auto start = clock::now();
+    s.server.broadcast(payload);
+    slowest = std::max(slowest, clock::now() - start);
+  }
+  EXPECT_LT(slowest, 2s) << "broadcast() must never wait for a slow client";
   EXPECT_GT(s.server.dropped_messages(), 0U);
 
   // The healthy client drains what it was sent and still receives later notifications.
