@@ -14,54 +14,38 @@
 namespace rheovane::daemon {
 namespace {
 
-// Acquisition proceeds in chunks so an abort is honoured quickly and buffers stay small.
-constexpr double acquisition_chunk_s = 0.1;
+// The sweep thread advances time (and, in emulation, the model) in chunks: an abort is honoured
+// within one, and each chunk end moves the consumers' horizon, so on hardware it bounds the
+// sample-to-storage latency the sweep adds.
+constexpr double acquisition_chunk_s = 0.05;
+// How long the sweep waits for the analysis thread to catch up before deciding on stale data.
+constexpr auto live_wait = std::chrono::milliseconds(250);
+constexpr auto point_wait = std::chrono::seconds(10);
+constexpr auto storage_wait = std::chrono::seconds(60);
 
-void drain(hal::SampleStream& stream, analysis::Series* into, std::size_t& invalid) {
-  std::array<hal::Sample, 4096> buffer;
-  for (;;) {
-    const hal::ReadResult r = stream.read(buffer);
-    if (into) {
-      for (std::uint32_t i = 0; i < r.count; ++i) {
-        into->t.push_back(buffer[i].t_s);
-        into->v.push_back(buffer[i].value);
-        into->valid.push_back(buffer[i].valid ? 1 : 0);
-        if (!buffer[i].valid) ++invalid;
-      }
-    }
-    if (!r.more) break;
-  }
-}
+// The run file's writer as the acquisition loop's sink: the storage thread calls it.
+class WriterSink final : public acq::PointSink {
+ public:
+  explicit WriterSink(RunWriter& w) : w_(w) {}
+  void write_point(const PointResult& point) override { w_.add_point(point); }
 
-// Welch needs a uniform record: flagged samples are replaced by the last valid value (counted
-// in the point's invalid_dz), and the rate comes from the timestamps themselves.
-analysis::Spectrum dz_spectrum(const analysis::Series& dz, std::size_t nperseg) {
-  std::vector<double> mm;
-  mm.reserve(dz.size());
-  double last = 0.0;
-  bool have = false;
-  for (std::size_t i = 0; i < dz.size(); ++i) {
-    if (dz.is_valid(i) && std::isfinite(dz.v[i])) {
-      last = dz.v[i] * 1e3;
-      have = true;
-    }
-    if (have) mm.push_back(last);
-  }
-  if (mm.size() < 8 || dz.t.back() <= dz.t.front()) return {};
-  analysis::WelchOptions o;
-  o.fs = static_cast<double>(dz.size() - 1) / (dz.t.back() - dz.t.front());
-  o.nperseg = std::min(nperseg, mm.size());
-  return analysis::welch(mm, o);
-}
+ private:
+  RunWriter& w_;
+};
 
 }  // namespace
 
-SweepEngine::SweepEngine(hal::Rig& rig, RunStore& store, std::string scene, Notify notify)
-    : rig_(rig), store_(store), scene_(std::move(scene)), notify_(std::move(notify)) {}
+SweepEngine::SweepEngine(hal::Rig& rig, RunStore& store, std::string scene, Notify notify, acq::LoopOptions acquisition)
+    : rig_(rig), store_(store), acq_options_(std::move(acquisition)),
+      loop_(std::make_unique<acq::AcquisitionLoop>(rig.clock(), rig.angle(), rig.displacement(), acq_options_)),
+      scene_(std::move(scene)), notify_(std::move(notify)) {
+  loop_->start();
+}
 
 SweepEngine::~SweepEngine() {
   abort();
   join();
+  loop_->stop();
 }
 
 std::optional<std::string> SweepEngine::start(const SweepPlan& plan, const Requester& who) {
@@ -105,10 +89,9 @@ bool SweepEngine::check(hal::Status s, const std::string& instrument, const std:
   return false;
 }
 
-PointResult SweepEngine::acquire_point(const RunRecord& run, int index, int repeat, double f_hz) {
+bool SweepEngine::acquire_point(const RunRecord& run, int index, int repeat, double f_hz, PointSummary& sm,
+                                analysis::Spectrum& spectrum) {
   const SweepPlan& plan = run.plan;
-  PointResult pt;
-  PointSummary& sm = pt.summary;
   sm.index = index;
   sm.repeat = repeat;
   sm.frequency_hz = f_hz;
@@ -121,43 +104,106 @@ PointResult SweepEngine::acquire_point(const RunRecord& run, int index, int repe
         !check(rig_.motor().set_output(true), rig_.motor().name(), "output on", error)) {
       sm.status = "failed";
       sm.message = error;
-      return pt;
+      return false;
     }
   }
-  // Settle, then throw away what arrived meanwhile: the point is the stationary state only.
-  const double settle_end = clock.now_s() + plan.settle_s;
-  while (clock.now_s() < settle_end && !abort_) clock.wait_until(std::min(settle_end, clock.now_s() + acquisition_chunk_s));
-  std::size_t ignored = 0;
-  drain(rig_.angle(), nullptr, ignored);
-  drain(rig_.displacement(), nullptr, ignored);
+  acq::AcquisitionLoop& loop = *loop_;
+  const acq::SettleOptions& so = acq_options_.settle;
+  // A theta sample is due every period; the analysis has caught up with time t once it has
+  // taken theta up to t minus (a little more than) one period.
+  const double theta_lag = 1.5 / std::max(1e-3, rig_.angle().nominal_rate_hz());
+  auto advance = [&](double to) {
+    clock.wait_until(to);
+    const double now = clock.now_s();
+    loop.set_horizon(now);
+    return now;
+  };
 
-  sm.acq_start_s = clock.now_s();
-  const double end = sm.acq_start_s + plan.dwell_s;
-  while (clock.now_s() < end && !abort_) {
-    clock.wait_until(std::min(end, clock.now_s() + acquisition_chunk_s));
-    drain(rig_.angle(), &pt.theta, sm.invalid_theta);
-    drain(rig_.displacement(), &pt.dz, sm.invalid_dz);
+  // Settle: the samples of this phase feed the stationarity test only.
+  double t = clock.now_s();
+  loop.begin_point(index, f_hz, t);
+  loop.set_horizon(t);
+  const double t_set = t, t_max = t_set + std::max(0.0, plan.settle_s);
+  const double t_min = t_set + std::min(so.min_s, std::max(0.0, plan.settle_s));
+  while (!abort_ && t < t_max) {
+    t = advance(std::min(t_max, t + acquisition_chunk_s));
+    if (so.stationary_test && t >= t_min && t < t_max && loop.wait_live(t - theta_lag, live_wait).stationary) break;
   }
+
+  // Acquire: the window (acq_start_s, end] is cut out of both streams by every consumer alike.
+  sm.acq_start_s = t;
+  loop.open_window(index, t);
+  const double end = t + plan.dwell_s;
+  while (!abort_ && t < end) {
+    t = advance(std::min(end, t + acquisition_chunk_s));
+    if (so.target_stderr_rad_s > 0.0 && t < end && t - sm.acq_start_s >= so.min_dwell_s) {
+      const analysis::OmegaEstimate w = loop.wait_live(t - theta_lag, live_wait).window_omega;
+      if (w.ok && w.stderr_converged && w.stderr_rad_s < so.target_stderr_rad_s) break;
+    }
+  }
+  loop.close_window(index, t);
   if (abort_) {
     sm.status = "aborted";
     sm.message = "sweep aborted during this point";
   }
-  sm.theta_count = pt.theta.size();
-  sm.dz_count = pt.dz.size();
-  const analysis::OmegaEstimate w = analysis::estimate_omega(pt.theta);
+  const std::optional<acq::PointAnalysis> a = loop.wait_point(index, point_wait);
+  if (!a) {
+    sm.status = "failed";
+    sm.message = "acquisition: the analysis of point " + std::to_string(index) + " did not complete within " +
+                 std::to_string(point_wait.count()) + " s (acquisition counters: " + loop.counters_json().dump() + ")";
+    return true;
+  }
+  sm.theta_count = a->theta_count;
+  sm.dz_count = a->dz_count;
+  sm.invalid_theta = a->invalid_theta;
+  sm.invalid_dz = a->invalid_dz;
+  const analysis::OmegaEstimate& w = a->omega;
   sm.omega_ok = w.ok;
   sm.omega = w.omega_rad_s;
   sm.omega_err = w.stderr_rad_s;
   sm.stalled = w.stalled;
   if (!w.ok && sm.status == "ok") {
     sm.status = "failed";
-    sm.message = "too few valid angle samples (" + std::to_string(pt.theta.size() - sm.invalid_theta) + ") for omega";
+    sm.message = "too few valid angle samples (" + std::to_string(sm.theta_count - sm.invalid_theta) + ") for omega";
   }
-  pt.spectrum = dz_spectrum(pt.dz, plan.psd_nperseg);
-  if (!pt.spectrum.frequency_hz.empty()) {
-    sm.period_doubling_index = analysis::find_drive_peaks(pt.spectrum, f_hz).period_doubling_index;
+  spectrum = a->spectrum;
+  if (!spectrum.frequency_hz.empty()) {
+    sm.period_doubling_index = analysis::find_drive_peaks(spectrum, f_hz).period_doubling_index;
   }
-  return pt;
+  {
+    std::lock_guard lock(state_mutex_);
+    last_point_extra_ = {{"settle_s", sm.acq_start_s - t_set},
+                         {"dwell_s", t - sm.acq_start_s},
+                         {"drive_phase_rad", std::isfinite(a->drive_phase_rad) ? json(a->drive_phase_rad) : json(nullptr)},
+                         {"drive_amplitude_mm", a->drive_amplitude_m * 1e3}};
+  }
+  return true;
+}
+
+// The point's regime and the sweep's running f1/f2, from the points so far.
+void SweepEngine::publish_live_point(const RunRecord& run, const PointSummary& done) {
+  std::vector<analysis::SweepPoint> curve;
+  for (const auto& p : run.points) {
+    if (p.omega_ok && p.status != "failed") curve.push_back({p.frequency_hz, p.omega, p.omega_err});
+  }
+  analysis::TransitionOptions topt;
+  topt.recovery_fraction = run.plan.recovery_fraction;
+  const analysis::Transitions tr = analysis::detect_transitions(curve, topt);
+  json point = point_summary_json(done);
+  point["regime"] = done.omega_ok ? analysis::to_string(analysis::classify_point(done.frequency_hz, done.omega, tr)) : "";
+  {
+    std::lock_guard lock(state_mutex_);
+    point["acquisition"] = last_point_extra_;
+  }
+  loop_->publish_sweep_frame({"live.point", {{"run_id", run.id}, {"point", point}}});
+  RunRecord partial;
+  partial.transitions = tr;
+  partial.f1_theory_hz = run.f1_theory_hz;
+  loop_->publish_sweep_frame({"live.sweep",
+                              {{"run_id", run.id},
+                               {"done", run.points.size()},
+                               {"total", total_points_},
+                               {"transitions", transitions_json(partial)}}});
 }
 
 void SweepEngine::publish(const RunRecord& run) {
@@ -172,6 +218,7 @@ void SweepEngine::publish(const RunRecord& run) {
 }
 
 void SweepEngine::finish_run(RunRecord& run, RunWriter* writer) {
+  // The rig first: nothing below (waiting for storage, the file) may delay making it safe.
   {
     std::lock_guard lock(rig_mutex_);
     const hal::Outcome off = rig_.safe_off_all();
@@ -191,6 +238,17 @@ void SweepEngine::finish_run(RunRecord& run, RunWriter* writer) {
     p.regime = p.omega_ok ? analysis::to_string(analysis::classify_point(p.frequency_hz, p.omega, run.transitions)) : "";
   }
   run.end_time = utc_now_iso8601();
+  // Storage never drops: every point handed to it is written before the file is closed.
+  if (!loop_->end_run(points_sent_to_storage_, storage_wait)) {
+    run.state = "failed";
+    run.message += std::string(run.message.empty() ? "" : "; ") + "storage: only " +
+                   std::to_string(loop_->points_stored()) + " of " + std::to_string(points_sent_to_storage_) +
+                   " points written within " + std::to_string(storage_wait.count()) + " s";
+  }
+  if (const std::string e = loop_->storage_error(); !e.empty()) {
+    run.state = "failed";
+    run.message += std::string(run.message.empty() ? "" : "; ") + "storage: " + e;
+  }
   if (writer) {
     try {
       run.file = writer->finish(run).string();
@@ -207,8 +265,12 @@ void SweepEngine::run_sweep(RunRecord run) {
                run.plan.repeats, run.plan.amplitude_m * 1e3, run.plan.material);
   notify_("sweep.started", run_summary_json(run, false));
   std::unique_ptr<RunWriter> writer;
+  std::unique_ptr<WriterSink> sink;
+  points_sent_to_storage_ = 0;
   try {
     writer = std::make_unique<RunWriter>(store_.directory(), run);
+    sink = std::make_unique<WriterSink>(*writer);
+    loop_->begin_run(sink.get(), run.plan.psd_nperseg, acq_options_.settle);
     {
       std::lock_guard lock(rig_mutex_);
       std::string error;
@@ -221,16 +283,21 @@ void SweepEngine::run_sweep(RunRecord run) {
     for (int repeat = 0; repeat < run.plan.repeats && !abort_; ++repeat) {
       for (double f : run.plan.frequencies_hz) {
         if (abort_) break;
-        const PointResult pt = acquire_point(run, index++, repeat, f);
-        writer->add_point(pt);
-        run.points.push_back(pt.summary);
+        PointSummary sm;
+        analysis::Spectrum spectrum;
+        const bool has_window = acquire_point(run, index++, repeat, f, sm, spectrum);
+        loop_->store_point(sm, spectrum, has_window);
+        ++points_sent_to_storage_;
+        run.points.push_back(sm);
         const PointSummary& done = run.points.back();
         publish(run);
         notify_("sweep.progress", {{"run_id", run.id},
                                    {"done", run.points.size()},
                                    {"total", total_points_},
                                    {"point", point_summary_json(done)}});
+        publish_live_point(run, done);
         if (done.status == "failed") throw std::runtime_error(done.message);
+        if (const std::string e = loop_->storage_error(); !e.empty()) throw std::runtime_error("storage: " + e);
       }
     }
     run.state = abort_ ? "aborted" : "complete";
@@ -248,7 +315,7 @@ void SweepEngine::run_sweep(RunRecord run) {
 
 json SweepEngine::status() const {
   std::lock_guard lock(state_mutex_);
-  json j = {{"state", running_ ? "running" : "idle"}};
+  json j = {{"state", running_ ? "running" : "idle"}, {"acquisition", loop_->counters_json()}};
   if (has_snapshot_) {
     j["run"] = run_summary_json(snapshot_, true);
     j["progress"] = {{"done", snapshot_.points.size()}, {"total", total_points_}};
