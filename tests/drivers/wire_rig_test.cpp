@@ -72,4 +72,19 @@ TEST(WireRig, SweepStepThroughRealDriversAndTransports) {
   EXPECT_FALSE(sb.output_on);
 }
 
+TEST(WireRig, SceneFaultsReachTheDriversAsFlaggedSamples) {
+  auto scene = sim::load_scene(std::string(RHEOVANE_SOURCE_DIR) + "/scenes/wire-faults.toml");
+  std::unique_ptr<hal::Rig> rig;
+  ASSERT_NO_THROW(rig = daemon::make_wire_emulated_rig(scene));
+  ASSERT_EQ(rig->shaker().set_sine(50.0, 0.02e-3), hal::Status::ok);  // slow replies, inside the deadline
+  drain_for(rig->displacement(), 100ms, rig->clock());
+  auto dz = drain_for(rig->displacement(), 400ms, rig->clock());
+  auto theta = drain_for(rig->angle(), 1ms, rig->clock());
+  ASSERT_GT(dz.size(), 300u);
+  auto flagged = std::count_if(dz.begin(), dz.end(), [](const hal::Sample& x) { return !x.valid; });
+  EXPECT_NEAR(static_cast<double>(flagged) / static_cast<double>(dz.size()), 0.01, 0.006);  // every 100th
+  EXPECT_GT(theta.size(), 100u);  // 1 % of PDOs lost, the rest arrive
+  EXPECT_TRUE(rig->safe_off_all().ok());
+}
+
 }  // namespace

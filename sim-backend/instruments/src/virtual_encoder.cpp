@@ -264,10 +264,14 @@ void VirtualEncoder::run() {
       broadcast(co::make_heartbeat(config_.node, state), false);
       next_heartbeat_ = now + std::chrono::milliseconds(hb_ms);
     }
-    if (state == co::NmtState::operational && (type == 254 || type == 255) && timer_ms > 0 && now >= next_pdo_) {
-      send_tpdo();
-      next_pdo_ += std::chrono::milliseconds(timer_ms);
-      if (next_pdo_ < now) next_pdo_ = now + std::chrono::milliseconds(timer_ms);
+    if (state == co::NmtState::operational && (type == 254 || type == 255) && timer_ms > 0) {
+      // Keep the event-timer cadence when this thread wakes late (a loaded host): send the
+      // PDOs that are due; after a long stall (> 50 ms) restart the schedule instead.
+      if (now - next_pdo_ > std::chrono::milliseconds(50)) next_pdo_ = now;
+      for (int k = 0; k < 25 && now >= next_pdo_; ++k) {
+        send_tpdo();
+        next_pdo_ += std::chrono::milliseconds(timer_ms);
+      }
     }
   }
 }
