@@ -303,12 +303,12 @@ json AcquisitionLoop::counters_json() const {
 // Returns the time up to which this stream is now covered, or nullopt when nothing moved.
 template <class Pass, class Take>
 static std::optional<double> walk_stream(std::size_t s, SpscRing<hal::Sample>& ring, auto& cons, double h,
-                                         const std::atomic<double>& drained_mark, StreamCounters& c, Pass&& pass,
-                                         Take&& take, std::size_t max_samples) {
+                                         const std::atomic<double>& drained_mark, double latency, StreamCounters& c,
+                                         Pass&& pass, Take&& take, std::size_t max_samples) {
   bool moved = false;
   double covered = -1e300;
   for (std::size_t n = 0; n < max_samples; ++n) {
-    const double drained = drained_mark.load(std::memory_order_acquire);  // before looking at the ring
+    const double drained = drained_mark.load(std::memory_order_acquire) - latency;  // before the ring
     hal::Sample* f = ring.front();
     if (f && f->t_s <= h) {
       while (cons.cursor[s] < cons.events.size() && cons.events[cons.cursor[s]].t < f->t_s) {
@@ -392,7 +392,8 @@ void AcquisitionLoop::storage_main() {
     const double h = horizon_s_.load(std::memory_order_acquire);
     cons.pull(storage_events_);
     for (std::size_t s = 0; s < stream_count; ++s) {
-      progress |= walk_stream(s, *storage_rings_[s], cons, h, drained_s_[s], counters_[s], pass, take, 65536).has_value();
+      progress |= walk_stream(s, *storage_rings_[s], cons, h, drained_s_[s], options_.delivery_latency_s, counters_[s],
+                              pass, take, 65536).has_value();
     }
     cons.trim();
 
@@ -602,7 +603,8 @@ void AcquisitionLoop::analysis_main() {
     cons.pull(analysis_events_);
     std::optional<double> theta_covered;
     for (std::size_t s = 0; s < stream_count; ++s) {
-      const auto c = walk_stream(s, *analysis_rings_[s], cons, h, drained_s_[s], counters_[s], pass, take, 16384);
+      const auto c = walk_stream(s, *analysis_rings_[s], cons, h, drained_s_[s], options_.delivery_latency_s,
+                                   counters_[s], pass, take, 16384);
       if (c) progress = true;
       if (s == theta) theta_covered = c;
     }

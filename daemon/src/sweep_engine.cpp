@@ -146,7 +146,16 @@ bool SweepEngine::acquire_point(const RunRecord& run, int index, int repeat, dou
     sm.status = "aborted";
     sm.message = "sweep aborted during this point";
   }
-  const std::optional<acq::PointAnalysis> a = loop.wait_point(index, point_wait);
+  // Each consumer closes the window once it sees a sample stamped after it; in emulation time
+  // moves only when the sweep moves it, so move it on a little (at the old setpoints, outside
+  // any window) until those samples exist.
+  std::optional<acq::PointAnalysis> a;
+  const auto deadline = std::chrono::steady_clock::now() + point_wait;
+  const double min_rate = std::max(1e-3, std::min(rig_.angle().nominal_rate_hz(), rig_.displacement().nominal_rate_hz()));
+  if (clock.is_simulated()) t = advance(t + 2.0 / min_rate);
+  while (!(a = loop.wait_point(index, std::chrono::milliseconds(20))) && std::chrono::steady_clock::now() < deadline) {
+    if (clock.is_simulated()) t = advance(t + acquisition_chunk_s);
+  }
   if (!a) {
     sm.status = "failed";
     sm.message = "acquisition: the analysis of point " + std::to_string(index) + " did not complete within " +
@@ -173,7 +182,7 @@ bool SweepEngine::acquire_point(const RunRecord& run, int index, int repeat, dou
   {
     std::lock_guard lock(state_mutex_);
     last_point_extra_ = {{"settle_s", sm.acq_start_s - t_set},
-                         {"dwell_s", t - sm.acq_start_s},
+                         {"dwell_s", a->t1 - a->t0},
                          {"drive_phase_rad", std::isfinite(a->drive_phase_rad) ? json(a->drive_phase_rad) : json(nullptr)},
                          {"drive_amplitude_mm", a->drive_amplitude_m * 1e3}};
   }

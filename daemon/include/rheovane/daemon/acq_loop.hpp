@@ -48,6 +48,10 @@ struct LoopOptions {
   std::size_t live_ring_frames = 256;
   std::size_t read_batch = 2048;                              // samples per driver read
   std::chrono::microseconds idle_poll{250};                   // reader sleep when a read was empty
+  // A stream counts as complete up to (drained mark - this) even before a later sample shows
+  // it: the fallback for a stream that stopped. Events are normally passed by the first sample
+  // stamped after them, so this only needs to exceed the longest delivery delay (bursts).
+  double delivery_latency_s = 1.0;
   double live_interval_s = 0.05;  // sample time between rolling-omega frames (before decimation)
   std::size_t psd_nperseg = 1024;
   SettleOptions settle;

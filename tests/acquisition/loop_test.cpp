@@ -1,0 +1,283 @@
+#include <gtest/gtest.h>
+
+#include <hdf5.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <filesystem>
+
+#include "harness.hpp"
+#include "rheovane/analysis/omega.hpp"
+#include "rheovane/analysis/welch.hpp"
+#include "rheovane/daemon/h5.hpp"
+#include "rheovane/daemon/storage.hpp"
+#include "rheovane/daemon/sweep_engine.hpp"
+
+using namespace acqtest;
+using rheovane::daemon::SweepEngine;
+using rheovane::daemon::SweepPlan;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+struct TempDir {
+  std::filesystem::path path;
+  explicit TempDir(const std::string& name)
+      : path(std::filesystem::temp_directory_path() / ("rheovane-acq-" + name + "-" + std::to_string(::getpid()))) {
+    std::filesystem::remove_all(path);
+  }
+  ~TempDir() { std::filesystem::remove_all(path); }
+};
+
+analysis::Series read_log(hid_t point, const std::string& name) {
+  daemon::h5::Handle g = daemon::h5::open_group(point, name);
+  analysis::Series s;
+  s.t = daemon::h5::read_doubles(g.id(), "time");
+  s.v = daemon::h5::read_doubles(g.id(), "value");
+  s.valid.resize(s.t.size());
+  daemon::h5::Handle d(H5Dopen2(g.id(), "valid", H5P_DEFAULT), H5Dclose);
+  if (!s.valid.empty()) H5Dread(d.id(), H5T_NATIVE_UINT8, H5S_ALL, H5S_ALL, H5P_DEFAULT, s.valid.data());
+  return s;
+}
+
+// The batch spectrum of a stored Delta Z record, as the skeleton computed it: flagged samples
+// hold the last valid value, the rate comes from the record's own stamps.
+analysis::Spectrum batch_spectrum(const analysis::Series& dz, std::size_t nperseg) {
+  std::vector<double> mm;
+  double last = 0.0;
+  bool have = false;
+  for (std::size_t i = 0; i < dz.size(); ++i) {
+    if (dz.is_valid(i) && std::isfinite(dz.v[i])) {
+      last = dz.v[i] * 1e3;
+      have = true;
+    }
+    if (have) mm.push_back(last);
+  }
+  if (mm.size() < 8) return {};
+  analysis::WelchOptions o;
+  o.fs = static_cast<double>(dz.size() - 1) / (dz.t.back() - dz.t.front());
+  o.nperseg = std::min(nperseg, mm.size());
+  return analysis::welch(mm, o);
+}
+
+SweepPlan plan_of(std::vector<double> f, double dwell, double settle) {
+  SweepPlan p;
+  p.amplitude_m = 0.026e-3;
+  p.frequencies_hz = std::move(f);
+  p.dwell_s = dwell;
+  p.settle_s = settle;
+  return p;
+}
+
+void expect_no_drops(const acq::AcquisitionLoop& loop) {
+  for (auto s : {acq::StreamId::theta, acq::StreamId::dz}) {
+    const auto& c = loop.counters(s);
+    EXPECT_EQ(c.storage_dropped.load(), 0u);
+    EXPECT_EQ(c.analysis_dropped.load(), 0u);
+    EXPECT_EQ(c.out_of_order.load(), 0u);
+    EXPECT_EQ(c.late.load(), 0u);
+    EXPECT_GT(c.read.load(), 0u);
+  }
+}
+
+}  // namespace
+
+TEST(AcquisitionLoop, LiveOmegaAndSpectrumEqualTheBatchAnalysisOfTheStoredSamples) {
+  TempDir dir("live-batch");
+  auto rig = surrogate("[faults]\ninvalid_angle_probability = 0.02\ninvalid_laser_probability = 0.01\n");
+  daemon::RunStore store(dir.path);
+  SweepEngine engine(*rig, store, "test", [](const std::string&, const daemon::json&) {});
+  ASSERT_TRUE(engine.start(plan_of({70, 150, 320}, 2.0, 1.0), {"t", "in-process"}));
+  engine.join();
+  const daemon::json st = engine.status();
+  ASSERT_EQ(st["run"]["state"], "complete") << st.dump();
+  expect_no_drops(engine.acquisition());
+
+  daemon::h5::Handle f = daemon::h5::open_file_readonly(st["run"]["file"].get<std::string>());
+  daemon::h5::Handle points = daemon::h5::open_group(f.id(), "entry/points");
+  const auto names = daemon::h5::child_names(points.id());
+  ASSERT_EQ(names.size(), 3u);
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    daemon::h5::Handle p = daemon::h5::open_group(points.id(), names[i]);
+    const analysis::Series theta = read_log(p.id(), "theta");
+    const analysis::Series dz = read_log(p.id(), "dz");
+    const daemon::json& summary = st["run"]["points"][i];
+    ASSERT_EQ(theta.size(), summary["theta_samples"].get<std::size_t>());
+    EXPECT_EQ(theta.size(), 400u);  // (t0, t0 + 2 s] at 200 Hz
+    EXPECT_EQ(dz.size(), 3000u);    // at 1500 Hz
+
+    const analysis::OmegaEstimate batch = analysis::estimate_omega(theta);
+    const double live = *daemon::h5::read_attr_double(p.id(), "omega_rad_s");
+    const double live_err = *daemon::h5::read_attr_double(p.id(), "omega_err_rad_s");
+    EXPECT_NEAR(live, batch.omega_rad_s, 1e-9 * std::max(1.0, std::abs(batch.omega_rad_s))) << names[i];
+    EXPECT_NEAR(live_err, batch.stderr_rad_s, 1e-9 * std::max(1e-3, batch.stderr_rad_s)) << names[i];
+
+    daemon::h5::Handle sg = daemon::h5::open_group(p.id(), "spectrum");
+    const std::vector<double> freq = daemon::h5::read_doubles(sg.id(), "frequency");
+    const std::vector<double> power = daemon::h5::read_doubles(sg.id(), "power");
+    const analysis::Spectrum b = batch_spectrum(dz, 1024);
+    ASSERT_EQ(freq.size(), b.frequency_hz.size()) << names[i];
+    ASSERT_FALSE(freq.empty());
+    double worst = 0.0;
+    for (std::size_t k = 0; k < freq.size(); ++k) {
+      EXPECT_NEAR(freq[k], b.frequency_hz[k], 1e-9 * std::max(1.0, b.frequency_hz[k]));
+      worst = std::max(worst, std::abs(power[k] - b.power[k]) / std::max(b.power[k], 1e-300));
+    }
+    EXPECT_LT(worst, 1e-8) << names[i] << ": worst relative PSD difference";
+  }
+}
+
+TEST(AcquisitionLoop, SoakWithInjectedBurstsLosesNothingAndKeepsOrder) {
+  // Fast sensors (4 kHz encoder, 20 kHz laser), delivered in bursts of 0.3 s of samples (6000
+  // laser samples at once, three times the reader's batch), over a 12-point sweep.
+  TempDir dir("soak");
+  BurstyRig rig(surrogate("[sensors]\nencoder_rate_hz = 4000\nlaser_rate_hz = 20000\n"), 0.3);
+  daemon::RunStore store(dir.path);
+  acq::LoopOptions o;
+  o.settle.stationary_test = false;
+  SweepEngine engine(rig, store, "soak", [](const std::string&, const daemon::json&) {}, o);
+  std::vector<double> f;
+  for (int i = 0; i < 12; ++i) f.push_back(60.0 + 25.0 * i);
+  const auto t0 = Clock::now();
+  ASSERT_TRUE(engine.start(plan_of(f, 1.0, 0.5), {"t", "in-process"}));
+  engine.join();
+  EXPECT_LT(Clock::now() - t0, std::chrono::seconds(60));
+  const daemon::json st = engine.status();
+  ASSERT_EQ(st["run"]["state"], "complete") << st.dump();
+  expect_no_drops(engine.acquisition());
+
+  daemon::h5::Handle file = daemon::h5::open_file_readonly(st["run"]["file"].get<std::string>());
+  daemon::h5::Handle points = daemon::h5::open_group(file.id(), "entry/points");
+  const auto names = daemon::h5::child_names(points.id());
+  ASSERT_EQ(names.size(), f.size());
+  for (const auto& n : names) {
+    daemon::h5::Handle p = daemon::h5::open_group(points.id(), n);
+    const double t0 = *daemon::h5::read_attr_double(p.id(), "acquisition_start_s");
+    for (const auto& [stream, rate] : {std::pair{"theta", 4000.0}, std::pair{"dz", 20000.0}}) {
+      const analysis::Series s = read_log(p.id(), stream);
+      EXPECT_NEAR(static_cast<double>(s.size()), rate * 1.0, 1.0) << n << " " << stream;
+      EXPECT_TRUE(std::is_sorted(s.t.begin(), s.t.end(), std::less_equal<>()) &&
+                  std::adjacent_find(s.t.begin(), s.t.end()) == s.t.end())
+          << n << " " << stream << ": stamps must increase strictly";
+      // Nothing missing inside the window: consecutive stamps one sample period apart.
+      double worst_gap = 0.0;
+      for (std::size_t i = 1; i < s.size(); ++i) worst_gap = std::max(worst_gap, s.t[i] - s.t[i - 1]);
+      EXPECT_LT(worst_gap, 1.5 / rate) << n << " " << stream;
+      // ... nor at its ends: the window is (t0, t0 + 1 s].
+      ASSERT_FALSE(s.t.empty());
+      EXPECT_GT(s.t.front(), t0);
+      EXPECT_LE(s.t.front() - t0, 1.0 / rate + 1e-9) << n << " " << stream;
+      EXPECT_LT(t0 + 1.0 - s.t.back(), 1.0 / rate + 1e-9) << n << " " << stream;
+    }
+  }
+}
+
+TEST(AcquisitionLoop, AStalledSubscriberNeverBlocksAcquisition) {
+  TempDir dir("stalled");
+  auto rig = surrogate();
+  daemon::RunStore store(dir.path);
+  SweepEngine engine(*rig, store, "test", [](const std::string&, const daemon::json&) {});
+  // The subscriber takes the first frame and then never returns (until the test lets it go).
+  std::mutex m;
+  std::condition_variable cv;
+  bool release = false;
+  std::atomic<int> entered{0};
+  engine.acquisition().set_publisher([&](acq::LiveFrame&&) {
+    ++entered;
+    std::unique_lock lock(m);
+    cv.wait_for(lock, std::chrono::seconds(30), [&] { return release; });
+  });
+  struct Release {
+    std::function<void()> f;
+    ~Release() { f(); }
+  } releaser{[&] {
+    std::lock_guard lock(m);
+    release = true;
+    cv.notify_all();
+  }};
+  const auto t0 = Clock::now();
+  ASSERT_TRUE(engine.start(plan_of({80, 120, 160, 200, 240, 280}, 2.0, 1.0), {"t", "in-process"}));
+  engine.join();
+  EXPECT_LT(Clock::now() - t0, std::chrono::seconds(20));
+  const daemon::json st = engine.status();
+  ASSERT_EQ(st["run"]["state"], "complete") << st.dump();
+  EXPECT_EQ(entered.load(), 1);
+  // The policy: live frames are dropped (and counted); storage and analysis lose nothing and
+  // the readers never had to wait.
+  EXPECT_GT(engine.acquisition().live_dropped(), 0u);
+  expect_no_drops(engine.acquisition());
+  for (auto s : {acq::StreamId::theta, acq::StreamId::dz}) {
+    EXPECT_EQ(engine.acquisition().counters(s).backpressure_waits.load(), 0u);
+  }
+  for (const auto& p : st["run"]["points"]) {
+    EXPECT_EQ(p["theta_samples"].get<int>(), 400);
+    EXPECT_EQ(p["dz_samples"].get<int>(), 3000);
+  }
+}
+
+TEST(AcquisitionLoop, AThrottledStorageWriterNeverBlocksAcquisition) {
+  auto rig = surrogate();
+  acq::LoopOptions o;
+  acq::AcquisitionLoop loop(rig->clock(), rig->angle(), rig->displacement(), o);
+  loop.start();
+  RecordingSink sink(std::chrono::milliseconds(400));  // a disk far slower than the sweep
+  loop.begin_run(&sink, 1024, o.settle);
+  const std::vector<double> f{80, 120, 160, 200, 240};
+  const auto t0 = Clock::now();
+  const auto results = mini_sweep(*rig, loop, f, 0.5, 2.0);
+  ASSERT_EQ(results.size(), f.size());
+  for (const auto& r : results) {
+    daemon::PointSummary sm;
+    sm.index = r.index;
+    sm.theta_count = r.theta_count;
+    sm.dz_count = r.dz_count;
+    loop.store_point(sm, r.spectrum);
+  }
+  const auto acquired = Clock::now() - t0;
+  // Acquisition and analysis finished while storage was still writing the first points.
+  EXPECT_LT(acquired, std::chrono::milliseconds(400) * static_cast<int>(f.size()) / 2);
+  EXPECT_LT(loop.points_stored(), f.size());
+  ASSERT_TRUE(loop.end_run(f.size(), std::chrono::seconds(20)));
+  expect_no_drops(loop);
+  for (auto s : {acq::StreamId::theta, acq::StreamId::dz}) EXPECT_EQ(loop.counters(s).backpressure_waits.load(), 0u);
+  std::lock_guard lock(sink.m);
+  ASSERT_EQ(sink.points.size(), f.size());
+  for (const auto& p : sink.points) {
+    // (t0, t0 + 2 s]: 400 and 3000 samples, give or take the one a rounded boundary decides.
+    EXPECT_NEAR(static_cast<double>(p.theta.size()), 400.0, 1.0);
+    EXPECT_NEAR(static_cast<double>(p.dz.size()), 3000.0, 1.0);
+    EXPECT_EQ(p.theta.size(), p.summary.theta_count) << "storage and analysis cut the same window";
+    EXPECT_EQ(p.dz.size(), p.summary.dz_count);
+  }
+}
+
+TEST(AcquisitionLoop, AStorageRingTooSmallForTheStallBackpressuresButNeverDrops) {
+  // The policy's other side: when storage falls behind by more than its ring holds, the reader
+  // waits (counted) and leaves the samples in the driver; nothing is dropped.
+  auto rig = surrogate();
+  acq::LoopOptions o;
+  o.storage_ring_samples = 1024;
+  acq::AcquisitionLoop loop(rig->clock(), rig->angle(), rig->displacement(), o);
+  loop.start();
+  RecordingSink sink(std::chrono::milliseconds(300));
+  loop.begin_run(&sink, 1024, o.settle);
+  const std::vector<double> f{80, 160, 240};
+  const auto results = mini_sweep(*rig, loop, f, 0.2, 2.0);
+  ASSERT_EQ(results.size(), f.size());
+  for (const auto& r : results) {
+    daemon::PointSummary sm;
+    sm.index = r.index;
+    loop.store_point(sm, r.spectrum);
+  }
+  ASSERT_TRUE(loop.end_run(f.size(), std::chrono::seconds(20)));
+  expect_no_drops(loop);
+  EXPECT_GT(loop.counters(acq::StreamId::dz).backpressure_waits.load(), 0u);
+  std::lock_guard lock(sink.m);
+  ASSERT_EQ(sink.points.size(), f.size());
+  for (const auto& p : sink.points) {
+    EXPECT_NEAR(static_cast<double>(p.theta.size()), 400.0, 1.0);
+    EXPECT_NEAR(static_cast<double>(p.dz.size()), 3000.0, 1.0);
+  }
+}
