@@ -17,3 +17,4 @@ if(TARGET rheovane_daemon AND EXISTS ${PROJECT_SOURCE_DIR}/daemon/src/wire_rig.c
 endif()
 rheovane_add_test(drivers_usbtmc_test LABEL unit TIMEOUT 60 SOURCES usbtmc_test.cpp DEPS ${RHEOVANE_DRIVER_TEST_DEPS})
 rheovane_add_test(drivers_pyvisa_test LABEL unit TIMEOUT 60 SOURCES pyvisa_test.cpp DEPS ${RHEOVANE_DRIVER_TEST_DEPS})
+rheovane_add_test(drivers_hardware_rig_test LABEL unit TIMEOUT 60 SOURCES hardware_rig_test.cpp DEPS ${RHEOVANE_DRIVER_TEST_DEPS})
