@@ -7,3 +7,15 @@ rheovane_add_test(dem_vibrated_plate_test LABEL physics SOURCES vibrated_plate_t
 rheovane_add_test(dem_hard_cases_test LABEL physics SOURCES hard_cases_test.cpp DEPS rheovane::dem)
 rheovane_add_test(dem_reproducibility_test LABEL physics SOURCES reproducibility_test.cpp DEPS rheovane::dem)
 rheovane_add_test(dem_rig_test LABEL physics SOURCES dem_rig_test.cpp DEPS rheovane::dem)
+# The standalone tool end to end: a small box runs, writes HDF5 and ends with its throughput line.
+if(TARGET rheovane-sim)
+  add_test(NAME dem_rheovane_sim_runs_a_scene
+           COMMAND rheovane-sim ${PROJECT_SOURCE_DIR}/scenes/dem-seed-box.toml --steps 400 --no-settle --quiet
+                   --set box.grains=100 --set contact.e_g=0.8 --out ${CMAKE_CURRENT_BINARY_DIR}/dem_tool_test.h5)
+  set_tests_properties(dem_rheovane_sim_runs_a_scene PROPERTIES LABELS physics TIMEOUT 120
+                       PASS_REGULAR_EXPRESSION "wrote .*dem_tool_test.h5.*\nthroughput: [0-9.e+]+ atom-steps/s")
+  add_test(NAME dem_rheovane_sim_refuses_a_stiff_contact
+           COMMAND rheovane-sim ${PROJECT_SOURCE_DIR}/scenes/dem-seed-box.toml --steps 10 --set contact.e_g=0.99)
+  set_tests_properties(dem_rheovane_sim_refuses_a_stiff_contact PROPERTIES LABELS physics TIMEOUT 60
+                       PASS_REGULAR_EXPRESSION "refused: timestep dt = 0.0005 refused: grain-grain contact")
+endif()
