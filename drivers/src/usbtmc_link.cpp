@@ -179,8 +179,10 @@ hal::Status UsbtmcLink::send(const std::string& message, Deadline deadline) {
   for (std::size_t off = 0; off < all.size(); off += max_transfer_) {
     auto chunk = all.subspan(off, std::min<std::size_t>(max_transfer_, all.size() - off));
     bool eom = off + chunk.size() == all.size();
-    auto t = tmc::make_dev_dep_msg_out(tags_.next(), chunk, eom);
+    std::uint8_t tag = tags_.next();
+    auto t = tmc::make_dev_dep_msg_out(tag, chunk, eom);
     if (hal::Status s = seam_->bulk_out(t, left(deadline)); s != hal::Status::ok) {
+      if (s == hal::Status::timeout) abort_transfer(false, tag);
       needs_clear_ = true;
       return s;
     }
@@ -201,7 +203,9 @@ hal::Status UsbtmcLink::receive(std::string& message, Deadline deadline) {
     }
     std::size_t n = 0;
     if (hal::Status s = seam_->bulk_in(buf, n, left(deadline)); s != hal::Status::ok) {
-      needs_clear_ = true;  // the device may still answer this request: clear it before the next one
+      // The device may still answer this request: abort it now, and clear before the next one.
+      if (s == hal::Status::timeout) abort_transfer(true, tag);
+      needs_clear_ = true;
       return s;
     }
     auto m = tmc::parse_transfer({buf.data(), n}, tmc::Direction::bulk_in, &error_);
@@ -221,6 +225,21 @@ hal::Status UsbtmcLink::receive(std::string& message, Deadline deadline) {
   }
   while (!message.empty() && (message.back() == '\n' || message.back() == '\r')) message.pop_back();
   return hal::Status::ok;
+}
+
+void UsbtmcLink::abort_transfer(bool bulk_in, std::uint8_t tag) {
+  std::array<std::uint8_t, 8> reply{};
+  std::size_t n = 0;
+  std::uint8_t initiate = bulk_in ? tmc::request::initiate_abort_bulk_in : tmc::request::initiate_abort_bulk_out;
+  std::uint8_t check = bulk_in ? tmc::request::check_abort_bulk_in_status : tmc::request::check_abort_bulk_out_status;
+  if (seam_->class_request(initiate, tag, {reply.data(), 2}, n, Millis(200)) != hal::Status::ok || n < 1 ||
+      reply[0] != tmc::status::success)
+    return;  // nothing in progress (or refused): the clear before the next exchange handles it
+  for (int i = 0; i < 20; ++i) {
+    if (seam_->class_request(check, 0, reply, n, Millis(200)) != hal::Status::ok) return;
+    if (n >= 1 && reply[0] != tmc::status::pending) return;
+    std::this_thread::sleep_for(Millis(5));
+  }
 }
 
 void UsbtmcLink::flush_input() {

@@ -125,7 +125,7 @@ TEST(UsbtmcDriver, FunctionGeneratorOverTheBulkSeam) {
   EXPECT_TRUE(fg.safe_off().ok()) << fg.last_error();
 }
 
-TEST(UsbtmcDriver, WithheldReplyTimesOutAndTheNextQueryClearsFirst) {
+TEST(UsbtmcDriver, LateReplyIsAbortedAndNeverAnswersTheNextQuery) {
   rheovane::testing::VirtualScpiBench bench;
   sim::instruments::VirtualUsbtmcDevice usb(*bench.fg);
   drivers::ScpiSession s("shaker generator", std::make_unique<drivers::UsbtmcLink>(std::make_unique<VirtualSeam>(usb)),
@@ -134,10 +134,11 @@ TEST(UsbtmcDriver, WithheldReplyTimesOutAndTheNextQueryClearsFirst) {
   std::string reply;
   EXPECT_EQ(s.query("*IDN?", reply), hal::Status::timeout);
   EXPECT_NE(s.last_error().find("*IDN?"), std::string::npos) << s.last_error();
+  EXPECT_EQ(usb.aborts(), 1);  // INITIATE_ABORT_BULK_IN with the request's bTag
   int clears_before = usb.clears();
-  EXPECT_EQ(s.query("*IDN?", reply), hal::Status::ok) << s.last_error();
-  EXPECT_EQ(reply.substr(0, 20), "Agilent Technologies");
-  EXPECT_GT(usb.clears(), clears_before);  // INITIATE_CLEAR went out before the new query
+  EXPECT_EQ(s.query("SYST:ERR?", reply), hal::Status::ok) << s.last_error();
+  EXPECT_EQ(reply, "+0,\"No error\"");  // not the stale *IDN? answer
+  EXPECT_GT(usb.clears(), clears_before);  // and INITIATE_CLEAR went out on the reconnect
 }
 
 TEST(UsbtmcDriver, MissingDeviceIsExplained) {

@@ -46,8 +46,7 @@ std::optional<std::vector<std::uint8_t>> VirtualUsbtmcDevice::bulk_in(std::size_
     if (responses_.empty()) return std::nullopt;
     if (withhold_ > 0) {
       --withhold_;
-      responses_.pop_front();
-      return std::nullopt;
+      return std::nullopt;  // late: it stays queued and would answer the next request
     }
     current_ = responses_.front();
     responses_.pop_front();
@@ -62,7 +61,7 @@ std::optional<std::vector<std::uint8_t>> VirtualUsbtmcDevice::bulk_in(std::size_
   return t;
 }
 
-std::vector<std::uint8_t> VirtualUsbtmcDevice::class_request(std::uint8_t request, std::uint16_t) {
+std::vector<std::uint8_t> VirtualUsbtmcDevice::class_request(std::uint8_t request, std::uint16_t value) {
   std::lock_guard lock(mutex_);
   switch (request) {
     case tmc::request::initiate_clear:
@@ -73,6 +72,19 @@ std::vector<std::uint8_t> VirtualUsbtmcDevice::class_request(std::uint8_t reques
       ++clears_;
       return {tmc::status::success};
     case tmc::request::check_clear_status: return {tmc::status::success, 0};
+    case tmc::request::initiate_abort_bulk_in: {
+      // wValue is the bTag of the transfer to abort; the reply echoes it.
+      auto tag = static_cast<std::uint8_t>(value & 0xFF);
+      if (!request_ || request_->tag != tag) return {tmc::status::transfer_not_in_progress, tag};
+      request_.reset();
+      current_.clear();
+      if (!responses_.empty()) responses_.pop_front();  // the reply that would have answered it
+      ++aborts_;
+      return {tmc::status::success, tag};
+    }
+    case tmc::request::check_abort_bulk_in_status: return {tmc::status::success, 0, 0, 0, 0, 0, 0, 0};
+    case tmc::request::initiate_abort_bulk_out: return {tmc::status::transfer_not_in_progress, static_cast<std::uint8_t>(value)};
+    case tmc::request::check_abort_bulk_out_status: return {tmc::status::success, 0, 0, 0, 0, 0, 0, 0};
     case tmc::request::get_capabilities: {
       std::vector<std::uint8_t> caps(24, 0);
       caps[0] = tmc::status::success;
@@ -92,6 +104,11 @@ void VirtualUsbtmcDevice::withhold_responses(int n) {
 std::string VirtualUsbtmcDevice::last_error() const {
   std::lock_guard lock(mutex_);
   return error_;
+}
+
+int VirtualUsbtmcDevice::aborts() const {
+  std::lock_guard lock(mutex_);
+  return aborts_;
 }
 
 int VirtualUsbtmcDevice::clears() const {

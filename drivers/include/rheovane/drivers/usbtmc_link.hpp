@@ -74,6 +74,10 @@ class UsbtmcLink final : public ScpiLink {
   std::unique_ptr<UsbtmcBulkSeam> seam_;
   std::uint32_t max_transfer_;
   protocols::usbtmc::TagSequencer tags_;
+  // INITIATE_ABORT_BULK_IN/OUT for the transfer with bTag `tag`, then CHECK_*_STATUS until
+  // it is no longer PENDING. Falls back to a clear when the device refuses.
+  void abort_transfer(bool bulk_in, std::uint8_t tag);
+
   std::string error_;
   bool needs_clear_ = false;
 };

@@ -1,7 +1,7 @@
 #pragma once
 // A USBTMC device at its bulk-transfer seam: bulk-OUT transfers in (DEV_DEP_MSG_OUT,
 // REQUEST_DEV_DEP_MSG_IN), bulk-IN transfers out (DEV_DEP_MSG_IN with the request's bTag),
-// and the INITIATE_CLEAR / CHECK_CLEAR_STATUS class requests, in front of any ScpiDevice.
+// and the INITIATE_CLEAR / CHECK_CLEAR_STATUS and INITIATE_ABORT_BULK_IN class requests, in front of any ScpiDevice.
 // A test adapts it to the driver's UsbtmcBulkSeam; no kernel or USB stack is involved.
 #include <cstdint>
 #include <deque>
@@ -28,10 +28,12 @@ class VirtualUsbtmcDevice {
   // Class request; returns the reply bytes (status first).
   std::vector<std::uint8_t> class_request(std::uint8_t request, std::uint16_t value);
 
-  // Fault: hold back the next n responses (the host sees a bulk-IN timeout).
+  // Fault: the next n bulk-IN attempts send nothing although a response is queued (a late
+  // reply: unless the host aborts or clears, it answers the following request).
   void withhold_responses(int n);
   [[nodiscard]] std::string last_error() const;
   [[nodiscard]] int clears() const;
+  [[nodiscard]] int aborts() const;
 
  private:
   ScpiDevice& device_;
@@ -42,6 +44,7 @@ class VirtualUsbtmcDevice {
   std::optional<protocols::usbtmc::BulkHeader> request_;  // last REQUEST_DEV_DEP_MSG_IN
   int withhold_ = 0;
   int clears_ = 0;
+  int aborts_ = 0;
   std::string error_;
 };
 
