@@ -10,9 +10,10 @@
 namespace rheovane::dem {
 namespace {
 
+// Reorders v[0, n) by new_to_old through a caller-kept scratch buffer (no allocation once grown).
 template <class T>
-void permute(std::vector<T>& v, const std::vector<std::uint32_t>& new_to_old, std::size_t n) {
-  std::vector<T> tmp(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(n));
+void permute(std::vector<T>& v, const std::vector<std::uint32_t>& new_to_old, std::size_t n, std::vector<T>& tmp) {
+  tmp.assign(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(n));
   for (std::size_t k = 0; k < n; ++k) v[k] = tmp[new_to_old[k]];
 }
 
@@ -261,7 +262,8 @@ void System::spatial_sort() {
   const auto cells = nl_.cell_of();
   if (cells.size() != pos_.size() || n_free_ < 2) return;
   const std::size_t n = pos_.size();
-  std::vector<std::uint32_t> count(nl_.cell_count() + 1, 0);
+  std::vector<std::uint32_t>& count = sort_count_;
+  count.assign(nl_.cell_count() + 1, 0);
   for (std::size_t i = 0; i < n_free_; ++i) ++count[cells[i] + 1];
   for (std::size_t c = 0; c + 1 < count.size(); ++c) count[c + 1] += count[c];
   perm_.resize(n);
@@ -269,21 +271,21 @@ void System::spatial_sort() {
   for (std::size_t i = n_free_; i < n; ++i) perm_[i] = static_cast<std::uint32_t>(i);
   renumber_.resize(n);
   for (std::size_t k = 0; k < n; ++k) renumber_[perm_[k]] = static_cast<std::uint32_t>(k);
-  permute(pos_, perm_, n_free_);
-  permute(vel_, perm_, n_free_);
-  permute(force_, perm_, n_free_);
-  permute(omega_, perm_, n_free_);
-  permute(torque_, perm_, n_free_);
-  permute(radius_, perm_, n_free_);
-  permute(mass_, perm_, n_free_);
-  permute(inv_mass_, perm_, n_free_);
-  permute(inv_inertia_, perm_, n_free_);
-  permute(meff_mass_, perm_, n_free_);
-  permute(tag_, perm_, n_free_);
+  permute(pos_, perm_, n_free_, sort_vec_);
+  permute(vel_, perm_, n_free_, sort_vec_);
+  permute(force_, perm_, n_free_, sort_vec_);
+  permute(omega_, perm_, n_free_, sort_vec_);
+  permute(torque_, perm_, n_free_, sort_vec_);
+  permute(radius_, perm_, n_free_, sort_dbl_);
+  permute(mass_, perm_, n_free_, sort_dbl_);
+  permute(inv_mass_, perm_, n_free_, sort_dbl_);
+  permute(inv_inertia_, perm_, n_free_, sort_dbl_);
+  permute(meff_mass_, perm_, n_free_, sort_dbl_);
+  permute(tag_, perm_, n_free_, sort_u32_);
   for (std::size_t w = 0; w < walls_.size(); ++w) {
-    std::vector<Vec3> tmp(wall_shear_.begin() + static_cast<std::ptrdiff_t>(w * n),
-                          wall_shear_.begin() + static_cast<std::ptrdiff_t>(w * n + n_free_));
-    for (std::size_t k = 0; k < n_free_; ++k) wall_shear_[w * n + k] = tmp[perm_[k]];
+    sort_vec_.assign(wall_shear_.begin() + static_cast<std::ptrdiff_t>(w * n),
+                     wall_shear_.begin() + static_cast<std::ptrdiff_t>(w * n + n_free_));
+    for (std::size_t k = 0; k < n_free_; ++k) wall_shear_[w * n + k] = sort_vec_[perm_[k]];
   }
 }
 

@@ -168,6 +168,10 @@ class System {
 
   NeighborList nl_;
   std::vector<std::uint32_t> renumber_, perm_;
+  // Spatial-sort scratch, kept so that a sort allocates nothing once the buffers have grown.
+  std::vector<std::uint32_t> sort_count_, sort_u32_;
+  std::vector<Vec3> sort_vec_;
+  std::vector<double> sort_dbl_;
 
   // Per-thread scratch: force/torque buffers for threads > 0, and reductions (padded).
   struct alignas(64) ThreadAcc {
