@@ -4,7 +4,8 @@
 //   probe     probe-velocity standard error against trajectory length and wall time
 //   rig       rig-scene cost per simulated second against grain count
 //   memory    bytes per grain
-// Usage: dem_tradeoffs_bench [contact|effects|probe|rig|memory|all] (each table takes seconds).
+//   seedsweep the seed's probe velocity against f/f1, short trajectories
+// Usage: dem_tradeoffs_bench [contact|effects|probe|rig|memory|seedsweep|all] (each takes seconds).
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -147,6 +148,38 @@ void memory_table() {
   }
 }
 
+// The seed's numerical experiment in miniature: probe velocity against f/f1 at A = 0.1 d (f1 =
+// sqrt(g/A)/2 pi), each point settled 2 t0 and averaged over 10 t0 (the seed: 3e5 t0).
+void seed_sweep_table() {
+  std::printf("\n### Seed box: probe velocity against f/f1 (A = 0.1 d, F = 500, 10 t0 per point)\n\n");
+  std::printf("| f/f1 | f (1/t0) | Gamma | probe v (d/t0) | coordination | E_rot/E_tra | bottom share of dissipation | CPU s |\n");
+  std::printf("|---|---|---|---|---|---|---|---|\n");
+  const double f1 = std::sqrt(10.0 / 0.1) / (2.0 * 3.141592653589793);
+  for (double r : {0.5, 1.0, 2.0, 4.0, 8.0}) {
+    const double f = r * f1;
+    DemScene s = build_dem_scene(seed_box({"drive.frequency=" + std::to_string(f)}), 1);
+    settle_and_start_drive(s);
+    System& sys = *s.system;
+    Timer tm;
+    const double x0 = sys.body(s.probe).ref.x, t0 = sys.time();
+    const EnergyLedger l0 = sys.ledger();
+    double coord = 0.0, erot = 0.0, etra = 0.0;
+    for (int k = 0; k < 20; ++k) {
+      sys.run(1000);
+      const Snapshot snap = sys.snapshot();
+      coord += snap.coordination / 20.0;
+      erot += snap.e_rot_per_grain / 20.0;
+      etra += snap.e_tra_per_grain / 20.0;
+    }
+    const EnergyLedger l1 = sys.ledger();
+    const double db = l1.dissipated_boundary - l0.dissipated_boundary, dg = l1.dissipated_bulk - l0.dissipated_bulk;
+    const double v = (sys.body(s.probe).ref.x - x0) / (sys.time() - t0);
+    const double gamma = 0.1 * std::pow(2.0 * 3.141592653589793 * f, 2) / 10.0;
+    std::printf("| %.1f | %.3f | %.2f | %.4f | %.2f | %.3f | %.2f | %.2f |\n", r, f, gamma, v, coord,
+                etra > 0 ? erot / etra : 0.0, db / std::max(db + dg, 1e-300), tm.cpu());
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -156,5 +189,6 @@ int main(int argc, char** argv) {
   if (what == "probe" || what == "all") probe_table();
   if (what == "rig" || what == "all") rig_table();
   if (what == "memory" || what == "all") memory_table();
+  if (what == "seedsweep" || what == "all") seed_sweep_table();
   return 0;
 }
