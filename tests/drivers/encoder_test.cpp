@@ -203,6 +203,40 @@ TEST(SocketCan, OpensVcanWhereTheKernelHasIt) {
   EXPECT_EQ(t.send(f, drivers::deadline_in(100ms)), hal::Status::ok) << t.last_error();
 }
 
+TEST(SocketCan, DriverAndVirtualNodeOnVcan) {
+  if (!drivers::SocketCanTransport::kernel_supports_can())
+    GTEST_SKIP() << "socket(PF_CAN) unavailable in this kernel (EAFNOSUPPORT): the datagram stand-in is tested instead";
+  sim::instruments::VirtualEncoderConfig vc;
+  vc.can_interface = "vcan0";
+  std::unique_ptr<sim::instruments::VirtualEncoder> node;
+  try {
+    node = std::make_unique<sim::instruments::VirtualEncoder>(nullptr, vc);
+  } catch (const std::exception& e) {
+    GTEST_SKIP() << e.what() << " (modprobe vcan; ip link add vcan0 type vcan; ip link set vcan0 up)";
+  }
+  node->start();
+  hal::MonotonicClock clock;
+  drivers::CanEncoderConfig c;
+  c.heartbeat_ms = 20;
+  drivers::CanEncoder d(c, drivers::make_can_transport(node->address()), clock);
+  auto o = d.init();
+  EXPECT_TRUE(o.ok()) << o.message;
+  EXPECT_TRUE(d.safe_off().ok());
+  node->stop();
+}
+
+TEST(SocketCan, VirtualNodeExplainsMissingKernelSupport) {
+  if (drivers::SocketCanTransport::kernel_supports_can()) GTEST_SKIP() << "this kernel has CAN";
+  sim::instruments::VirtualEncoderConfig vc;
+  vc.can_interface = "vcan0";
+  try {
+    sim::instruments::VirtualEncoder node(nullptr, vc);
+    FAIL() << "a PF_CAN node opened on a kernel without CAN";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("use the UDP stand-in"), std::string::npos) << e.what();
+  }
+}
+
 TEST(SocketCan, MissingKernelSupportIsExplained) {
   if (drivers::SocketCanTransport::kernel_supports_can()) GTEST_SKIP() << "this kernel has CAN";
   drivers::SocketCanTransport t("vcan0");

@@ -1,6 +1,10 @@
 #include "rheovane/sim/instruments/virtual_encoder.hpp"
 
 #include <arpa/inet.h>
+#include <linux/can.h>
+#include <linux/can/raw.h>
+#include <net/if.h>
+#include <sys/ioctl.h>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -21,6 +25,24 @@ std::uint32_t key(co::ObjectAddress a) { return (std::uint32_t{a.index} << 8) | 
 
 VirtualEncoder::VirtualEncoder(RigHost* rig, VirtualEncoderConfig config, std::uint16_t port)
     : rig_(rig), config_(config) {
+  if (!config_.can_interface.empty()) {
+    fd_ = ::socket(PF_CAN, SOCK_RAW | SOCK_CLOEXEC, CAN_RAW);
+    if (fd_ < 0)
+      throw std::runtime_error(std::string("virtual encoder: socket(PF_CAN): ") + std::strerror(errno) +
+                               " (no CAN in this kernel: use the UDP stand-in)");
+    ifreq ifr{};
+    std::strncpy(ifr.ifr_name, config_.can_interface.c_str(), IFNAMSIZ - 1);
+    sockaddr_can addr{};
+    addr.can_family = AF_CAN;
+    if (::ioctl(fd_, SIOCGIFINDEX, &ifr) != 0 ||
+        (addr.can_ifindex = ifr.ifr_ifindex, ::bind(fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0)) {
+      std::string why = std::strerror(errno);
+      ::close(fd_);
+      throw std::runtime_error("virtual encoder: cannot use CAN interface " + config_.can_interface + ": " + why);
+    }
+    defaults();
+    return;
+  }
   fd_ = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
   if (fd_ < 0) throw std::runtime_error(std::string("virtual encoder: socket: ") + std::strerror(errno));
   sockaddr_in a{};
@@ -122,6 +144,10 @@ void VirtualEncoder::broadcast(const co::CanFrame& f, bool droppable) {
     peers = peers_;
   }
   auto w = co::to_wire(f);
+  if (!config_.can_interface.empty()) {
+    (void)::send(fd_, w.data(), w.size(), MSG_DONTWAIT);  // a real bus: everyone hears it
+    return;
+  }
   for (const auto& p : peers)
     ::sendto(fd_, w.data(), w.size(), MSG_DONTWAIT, reinterpret_cast<const sockaddr*>(&p), sizeof p);
 }
@@ -256,7 +282,7 @@ void VirtualEncoder::run() {
       type = od_[key({co::object::tpdo1_communication, 2})];
       timer_ms = od_[key({co::object::tpdo1_communication, 5})];
       state = state_;
-      boot = boot_pending_ && !peers_.empty();
+      boot = boot_pending_ && (!peers_.empty() || !config_.can_interface.empty());
       if (boot) boot_pending_ = false;
     }
     if (boot) broadcast(co::make_heartbeat(config_.node, co::NmtState::boot_up), false);

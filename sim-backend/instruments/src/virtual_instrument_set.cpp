@@ -43,6 +43,7 @@ WireSettings parse_wire_settings(const Scene& scene) {
   w.shaker_port = static_cast<std::uint16_t>(number(*t, "shaker_port", 0, 0, 65535, where));
   w.supply_port = static_cast<std::uint16_t>(number(*t, "supply_port", 0, 0, 65535, where));
   w.encoder_port = static_cast<std::uint16_t>(number(*t, "encoder_port", 0, 0, 65535, where));
+  w.encoder_can_interface = (*t)["encoder_can_interface"].value_or(std::string());
   return w;
 }
 
@@ -61,6 +62,7 @@ VirtualInstrumentSet::VirtualInstrumentSet(const Scene& scene, std::unique_ptr<h
   VirtualEncoderConfig ec;
   ec.node = settings_.encoder_node;
   ec.units_per_revolution = settings_.encoder_units_per_rev;
+  ec.can_interface = settings_.encoder_can_interface;
   encoder_ = std::make_unique<VirtualEncoder>(host_.get(), ec, settings_.encoder_port);
   const toml::table* faults = scene.table["faults"].as_table();
   auto f = [&](const char* name) {

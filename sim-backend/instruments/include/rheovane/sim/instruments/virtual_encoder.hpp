@@ -3,7 +3,8 @@
 // 16-byte struct can_frame records. Every peer that has sent a frame receives what the node
 // sends (a two-member bus). Implements NMT, heartbeat producer (0x1017), SDO expedited
 // access to its object dictionary, TPDO1 on the event timer (types 254/255) or on SYNC
-// (types 1..240), positions from the rig's theta. Faults: lost heartbeat (silent node),
+// (types 1..240), positions from the rig's theta. On vcan/can (config.can_interface) the
+// same node serves a real SocketCAN bus. Faults: lost heartbeat (silent node),
 // dropped frames, node reset.
 #include <atomic>
 #include <chrono>
@@ -27,6 +28,9 @@ struct VirtualEncoderConfig {
   std::uint32_t revolutions = 4096;           // 12-bit multi turn: total range 2^25
   std::uint16_t default_heartbeat_ms = 0;     // 0x1017 at power-on (0: no heartbeat until set)
   std::uint32_t preset = 0;                   // position at theta = 0 (0x6003)
+  // Non-empty: serve on this SocketCAN interface (e.g. "vcan0") instead of the UDP stand-in.
+  // Throws where the kernel has no CAN (EAFNOSUPPORT) or the interface is missing.
+  std::string can_interface;
 };
 
 class VirtualEncoder {
@@ -39,7 +43,9 @@ class VirtualEncoder {
   void start();
   void stop();
   [[nodiscard]] std::uint16_t port() const { return port_; }
-  [[nodiscard]] std::string address() const { return "canudp://127.0.0.1:" + std::to_string(port_); }
+  [[nodiscard]] std::string address() const {
+    return config_.can_interface.empty() ? "canudp://127.0.0.1:" + std::to_string(port_) : "can://" + config_.can_interface;
+  }
   void set_faults(const LinkFaults& f);
   // A power cycle: object dictionary back to defaults, boot-up message, pre-operational.
   void reset_node();

@@ -28,6 +28,7 @@ struct WireSettings {
   std::uint32_t encoder_units_per_rev = 8192;
   std::uint8_t encoder_node = 1;
   std::uint16_t shaker_port = 0, supply_port = 0, encoder_port = 0;  // 0: ephemeral
+  std::string encoder_can_interface;  // "vcan0": the encoder on SocketCAN instead of the UDP stand-in
 };
 // Reads [wire]; errors name the key.
 WireSettings parse_wire_settings(const Scene& scene);
