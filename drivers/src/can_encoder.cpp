@@ -59,6 +59,17 @@ hal::Status CanEncoder::send(const co::CanFrame& f, const std::string& what) {
 }
 
 hal::Status CanEncoder::sdo_read(std::uint16_t index, std::uint8_t sub, std::uint32_t& value) {
+  // One retry on a timeout: a lost frame on a busy bus should not fail the whole setup.
+  hal::Status s = sdo_read_once(index, sub, value);
+  return s == hal::Status::timeout ? sdo_read_once(index, sub, value) : s;
+}
+
+hal::Status CanEncoder::sdo_write(std::uint16_t index, std::uint8_t sub, std::uint32_t value, std::uint8_t size) {
+  hal::Status s = sdo_write_once(index, sub, value, size);
+  return s == hal::Status::timeout ? sdo_write_once(index, sub, value, size) : s;
+}
+
+hal::Status CanEncoder::sdo_read_once(std::uint16_t index, std::uint8_t sub, std::uint32_t& value) {
   std::string what = "SDO read " + object_name(index, sub);
   if (hal::Status s = send(co::make_sdo_upload_request(config_.node, {index, sub}), what); s != hal::Status::ok) return s;
   Deadline deadline = deadline_in(config_.sdo_timeout);
@@ -90,7 +101,7 @@ hal::Status CanEncoder::sdo_read(std::uint16_t index, std::uint8_t sub, std::uin
   }
 }
 
-hal::Status CanEncoder::sdo_write(std::uint16_t index, std::uint8_t sub, std::uint32_t value, std::uint8_t size) {
+hal::Status CanEncoder::sdo_write_once(std::uint16_t index, std::uint8_t sub, std::uint32_t value, std::uint8_t size) {
   std::string what = "SDO write " + object_name(index, sub) + " = " + std::to_string(value);
   if (hal::Status s = send(co::make_sdo_download_request(config_.node, {index, sub}, value, size), what);
       s != hal::Status::ok)

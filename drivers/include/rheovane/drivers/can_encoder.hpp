@@ -44,7 +44,8 @@ class CanEncoder final : public hal::AngleSensor {
   [[nodiscard]] double nominal_rate_hz() const override { return 1000.0 / config_.event_timer_ms; }
   [[nodiscard]] double resolution_rad() const override;
 
-  // SDO access (also used by tests and tools). Errors name the object and the abort reason.
+  // SDO access (also used by tests and tools), one retry after a timeout. Errors name the
+  // object and the abort reason.
   hal::Status sdo_read(std::uint16_t index, std::uint8_t sub, std::uint32_t& value);
   hal::Status sdo_write(std::uint16_t index, std::uint8_t sub, std::uint32_t value, std::uint8_t size);
 
@@ -57,6 +58,8 @@ class CanEncoder final : public hal::AngleSensor {
 
  private:
   hal::Outcome setup();
+  hal::Status sdo_read_once(std::uint16_t index, std::uint8_t sub, std::uint32_t& value);
+  hal::Status sdo_write_once(std::uint16_t index, std::uint8_t sub, std::uint32_t value, std::uint8_t size);
   void reader();
   void handle(const protocols::canopen::CanFrame& f, double now);
   void flag(double now, const std::string& why, hal::Status s);
