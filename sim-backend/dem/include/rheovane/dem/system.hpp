@@ -29,7 +29,7 @@ struct Watchdogs {
   double reference_diameter = 1.0;  // overlaps are judged as fractions of this
   double overlap_warn = 0.02;
   double overlap_stop = 0.10;
-  double nan_check_every = 1;       // steps (checks ride on the displacement test, so it is every step)
+  // Non-finite positions and velocities are caught every step (they ride on the displacement test).
 };
 
 struct SystemConfig {
