@@ -88,3 +88,16 @@ TEST(DemScenes, ShippedSceneFilesBuild) {
     s.system->run(10);
   }
 }
+
+TEST(DemRig, AStoppedModelKeepsTimeAndFlagsItsSamplesInvalid) {
+  auto rig = dem::make_dem_rig(small_rig(), 1, 0.0);
+  // 1 mm at 20 kHz: the floor moves at 125 m/s, grains are flung faster than the skin allows.
+  ASSERT_EQ(rig->shaker().set_sine(2.0e4, 1.0e-3), hal::Status::ok);
+  rig->clock().wait_until(0.05);
+  EXPECT_DOUBLE_EQ(rig->clock().now_s(), 0.05);
+  const auto theta = drain(rig->angle());
+  ASSERT_FALSE(theta.empty());
+  EXPECT_FALSE(theta.back().valid);
+  EXPECT_NE(rig->description().find("STOPPED"), std::string::npos) << rig->description();
+  EXPECT_EQ(rig->shaker().set_sine(100.0, 1e-5), hal::Status::error);
+}

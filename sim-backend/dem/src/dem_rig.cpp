@@ -139,6 +139,7 @@ class DemRig final : public hal::Rig {
     std::ostringstream os;
     os << "DEM virtual rig '" << scene_.name << "' (" << scene_.geometry << ", " << scene_.system->grain_count()
        << " grains, dt = " << scene_.units.time_to_si(scene_.system->config().dt) << " s)";
+    std::lock_guard lock(set_mutex_);
     if (!failure_.empty()) os << " STOPPED: " << failure_;
     return os.str();
   }
@@ -220,18 +221,18 @@ class DemRig final : public hal::Rig {
       const double now_si = u.time_to_si(sys.time() - t_origin_);
       // Record every sample instant already reached.
       while (next_angle_ <= now_si + 1e-12) {
-        angle_q_.push({now_si, failure_.empty() ? vane_angle() : 0.0, failure_.empty()});
+        angle_q_.push({now_si, stopped_ ? 0.0 : vane_angle(), !stopped_});
         next_angle_ += 1.0 / angle_rate_;
       }
       while (next_disp_ <= now_si + 1e-12) {
-        disp_q_.push({now_si, failure_.empty() ? u.length_to_si(top_z() - z_ref_) : 0.0, failure_.empty()});
+        disp_q_.push({now_si, stopped_ ? 0.0 : u.length_to_si(top_z() - z_ref_), !stopped_});
         next_disp_ += 1.0 / disp_rate_;
       }
       if (now_si >= t_si - 1e-15) break;
       const double next = std::min({t_si, next_angle_, next_disp_});
       auto steps = static_cast<std::uint64_t>(std::ceil((u.time_from_si(next) + t_origin_ - sys.time()) / dt - 1e-9));
       if (steps == 0) steps = 1;
-      if (!failure_.empty()) {
+      if (stopped_) {
         // A stopped model still keeps time, with samples flagged invalid, so the daemon can see it.
         t_origin_ -= static_cast<double>(steps) * dt;
         continue;
@@ -240,7 +241,9 @@ class DemRig final : public hal::Rig {
       try {
         sys.run(steps);
       } catch (const DemRefusal& e) {
+        std::lock_guard lock(set_mutex_);
         failure_ = e.what();
+        stopped_ = true;
       }
     }
   }
@@ -249,9 +252,10 @@ class DemRig final : public hal::Rig {
   double angle_rate_, disp_rate_;
   double t_origin_ = 0.0, z_ref_ = 0.0;
   double next_angle_ = 0.0, next_disp_ = 0.0;
-  std::string failure_;
+  std::string failure_;     // why the model stopped (under set_mutex_)
+  bool stopped_ = false;    // the clock thread's own copy of "failure_ is set"
   SampleQueue angle_q_, disp_q_;
-  std::mutex set_mutex_;
+  mutable std::mutex set_mutex_;
   bool dirty_ = false, drive_on_ = false, motor_on_ = false;
   double freq_hz_ = 0.0, amp_m_ = 0.0, volts_ = 0.0, current_limit_ = 1.0;
   double tau3_si_ = 6e-3;
