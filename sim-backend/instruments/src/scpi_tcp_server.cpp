@@ -46,12 +46,12 @@ void ScpiTcpServer::start() {
 void ScpiTcpServer::stop() {
   if (!running_.exchange(false)) return;
   if (acceptor_.joinable()) acceptor_.join();
-  std::list<std::thread> sessions;
+  std::list<Session> sessions;
   {
     std::lock_guard lock(mutex_);
     sessions.swap(sessions_);
   }
-  for (auto& t : sessions) t.join();
+  for (auto& s : sessions) s.thread.join();
 }
 
 void ScpiTcpServer::set_faults(const LinkFaults& f) {
@@ -84,7 +84,21 @@ void ScpiTcpServer::accept_loop() {
     ::setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
     ++accepted_;
     std::lock_guard lock(mutex_);
-    sessions_.emplace_back([this, fd] { serve(fd); });
+    // Reap sessions that ended (a client that reconnects for days must not pile up threads).
+    for (auto it = sessions_.begin(); it != sessions_.end();) {
+      if (it->done->load()) {
+        it->thread.join();
+        it = sessions_.erase(it);
+      } else {
+        ++it;
+      }
+    }
+    auto done = std::make_shared<std::atomic<bool>>(false);
+    sessions_.push_back({std::thread([this, fd, done] {
+                           serve(fd);
+                           done->store(true);
+                         }),
+                         done});
   }
 }
 

@@ -5,6 +5,7 @@
 #include <atomic>
 #include <cstdint>
 #include <list>
+#include <memory>
 #include <mutex>
 #include <random>
 #include <string>
@@ -49,7 +50,11 @@ class ScpiTcpServer {
   std::atomic<int> generation_{0};  // bumped by drop_connections()
   std::thread acceptor_;
   mutable std::mutex mutex_;
-  std::list<std::thread> sessions_;
+  struct Session {
+    std::thread thread;
+    std::shared_ptr<std::atomic<bool>> done;
+  };
+  std::list<Session> sessions_;  // finished ones are joined by the accept loop
   LinkFaults faults_;
   bool disconnect_done_ = false;
   int fault_base_ = 0;
