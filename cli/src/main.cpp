@@ -3,6 +3,7 @@
 
 #include "commands.hpp"
 #include "exit_codes.hpp"
+#include "watch_command.hpp"
 #if __has_include("analyze_command.hpp")
 #include "analyze_command.hpp"
 #define RHEOVANE_HAVE_ANALYZE 1
@@ -17,6 +18,7 @@ int main(int argc, char** argv) {
   app.add_option("--timeout-ms", global.timeout_ms, "deadline for each request, ms")->check(CLI::Range(1, 600000));
   app.add_flag("--json", global.json_output, "print results as JSON instead of tables");
   rheovane::cli::add_daemon_commands(app, global, exit_code);
+  rheovane::cli::add_watch_command(app, global, exit_code);
 #ifdef RHEOVANE_HAVE_ANALYZE
   rheovane::cli::add_analyze_command(app, exit_code);
 #endif

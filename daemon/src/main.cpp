@@ -11,6 +11,7 @@
 
 #include "rheovane/daemon/api.hpp"
 #include "rheovane/daemon/config.hpp"
+#include "rheovane/daemon/live_api.hpp"
 #include "rheovane/daemon/rig_builder.hpp"
 #include "rheovane/daemon/rpc_server.hpp"
 #include "rheovane/daemon/storage.hpp"
@@ -82,10 +83,15 @@ int main(int argc, char** argv) {
     daemon::RunStore store(config.runs_dir);
     jsonrpc::Dispatcher dispatcher("rheovane", RHEOVANE_VERSION);
     std::unique_ptr<daemon::RpcServer> server;
+    // Live results go to the sessions that asked (live.subscribe), each at its own rate. Declared
+    // before the engine, so the engine's publisher thread is gone before the hub is.
+    daemon::LiveHub live([&server](const std::string& peer, const jsonrpc::json& n) { return server && server->send_to(peer, n); });
     daemon::SweepEngine engine(*rig, store, scene_path, [&server](const std::string& method, const jsonrpc::json& params) {
       if (server) server->broadcast(jsonrpc::make_notification(method, params));
     });
     daemon::register_api(dispatcher, {engine, store, config});
+    engine.acquisition().set_publisher([&live](daemon::acq::LiveFrame&& f) { live.deliver(std::move(f)); });
+    daemon::register_live_api(dispatcher, live, engine);
 
     server = std::make_unique<daemon::RpcServer>(dispatcher, config.server);
     server->start();
@@ -99,6 +105,7 @@ int main(int argc, char** argv) {
     spdlog::info("signal {}: shutting down", received == SIGINT ? "SIGINT" : "SIGTERM");
     engine.abort();
     engine.join();
+    engine.acquisition().set_publisher({});  // no frame may reach the hub or the server below
     server->stop();
     const hal::Outcome off = rig->safe_off_all();
     if (!off.ok()) spdlog::error("safe-off incomplete: {}", off.message);

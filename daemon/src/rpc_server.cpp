@@ -137,6 +137,9 @@ class WebSocketSession final : public Session {
     net::dispatch(ws_.get_executor(), beast::bind_front_handler(&WebSocketSession::on_run, self<WebSocketSession>()));
   }
 
+  // The CallContext.peer of this session's requests (set at construction, never changed).
+  [[nodiscard]] const std::string& peer() const { return peer_; }
+
   // Thread-safe, never blocks.
   void send_notification(const std::shared_ptr<const std::string>& text) {
     if (pending_notifications_.fetch_add(1) >= state_.options.queue_limit) {
@@ -563,6 +566,17 @@ void RpcServer::stop() {
 }
 
 std::uint16_t RpcServer::port() const { return impl_->bound_port; }
+
+bool RpcServer::send_to(const std::string& peer, const jsonrpc::json& notification) {
+  if (impl_->state.stopping) return false;
+  for (const auto& session : impl_->state.live_websockets()) {
+    if (session->peer() != peer) continue;
+    session->send_notification(
+        std::make_shared<const std::string>(notification.dump(-1, ' ', false, jsonrpc::json::error_handler_t::replace)));
+    return true;
+  }
+  return false;
+}
 
 void RpcServer::broadcast(const jsonrpc::json& notification) {
   if (impl_->state.stopping) return;

@@ -40,6 +40,10 @@ class RpcServer {
   // Thread-safe: queues a JSON-RPC notification to every WebSocket session. A session whose
   // queue is full drops the message and counts it (never blocks the caller).
   void broadcast(const jsonrpc::json& notification);
+  // Thread-safe, never blocks: queues a notification to the one WebSocket session whose
+  // CallContext.peer is `peer` (dropped and counted like broadcast() when its queue is full).
+  // False when no such session is open (it closed): live subscriptions use this to forget it.
+  bool send_to(const std::string& peer, const jsonrpc::json& notification);
   // WebSocket sessions currently open (the ones broadcast() reaches).
   [[nodiscard]] std::size_t sessions() const;
   // Notifications dropped so far because a WebSocket session's queue was full (all sessions).
