@@ -235,10 +235,12 @@ class WebSocketSession final : public Session {
 
   void drop_queue() {
     closing_ = true;
-    for (const auto& item : queue_) {
-      if (item.is_notification) pending_notifications_.fetch_sub(1);
+    // A message being written stays at the front: its on_write still has to pop it.
+    const std::size_t in_flight = writing_ ? 1 : 0;
+    while (queue_.size() > in_flight) {
+      if (queue_.back().is_notification) pending_notifications_.fetch_sub(1);
+      queue_.pop_back();
     }
-    queue_.clear();
   }
 
   void close_politely() {

@@ -12,6 +12,10 @@ jsonrpc::Dispatcher make_dispatcher() {
   d.add("busy", [](const json&, const jsonrpc::CallContext&) -> json {
     throw jsonrpc::RpcError(jsonrpc::code::busy, "a sweep is already running", json{{"run", 3}});
   });
+  d.add("blob", [](const json& params, const jsonrpc::CallContext&) {
+    const auto bytes = jsonrpc::require_integer(params, "bytes", 0, 1 << 24);
+    return json{{"n", params.value("n", 0)}, {"blob", std::string(static_cast<std::size_t>(bytes), 'b')}};
+  });
   d.add("add", [](const json& params, const jsonrpc::CallContext&) {
     return jsonrpc::require_number(params, "a", -1e6, 1e6) + jsonrpc::require_number(params, "b", -1e6, 1e6);
   });

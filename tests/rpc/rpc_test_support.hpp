@@ -17,7 +17,7 @@ using json = jsonrpc::json;
 using namespace std::chrono_literals;
 
 // Methods: echo (returns params), who (the CallContext), busy (RpcError -32000 with data),
-// add {a, b} (by-name numbers).
+// add {a, b} (by-name numbers), blob {bytes, n} (a reply of `bytes` bytes, echoing n).
 jsonrpc::Dispatcher make_dispatcher();
 
 struct RawResponse {

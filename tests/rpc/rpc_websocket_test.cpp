@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <optional>
+#include <thread>
 
 #include "rpc_client.hpp"
 #include "rpc_test_support.hpp"
@@ -115,6 +116,40 @@ TEST(RpcWebSocket, StalledClientOverflowsItsQueueWithoutBlockingBroadcast) {
   s.server.broadcast(jsonrpc::make_notification("sweep.done", json{{"run", 1}}));
   EXPECT_TRUE(read_until(healthy, [](const json& m) { return m.value("method", "") == "sweep.done"; }));
   EXPECT_EQ(healthy.call("echo", json{{"ok", true}}).at("ok"), true);
+}
+
+TEST(RpcWebSocket, RepliesAreNeverDroppedWhenAClientPipelinesRequests) {
+  daemon::ServerOptions options;
+  options.queue_limit = 4;  // far fewer than the requests in flight: reading pauses instead
+  TestServer s(options);
+  cli::WsClient client(s.url(), 5s);
+  // Small requests (they fit in the socket buffers, so sending never blocks), large replies
+  // (6 MiB in all, more than the buffers hold): the server's queue fills while we are not
+  // reading, it stops reading requests, and resumes as we read the replies.
+  constexpr int requests = 100;
+  for (int id = 1; id <= requests; ++id) {
+    client.send(jsonrpc::make_request("blob", json{{"bytes", 64 * 1024}, {"n", id}}, id));
+  }
+  std::this_thread::sleep_for(200ms);
+  for (int id = 1; id <= requests; ++id) {
+    const auto reply = client.read(3s);
+    ASSERT_TRUE(reply) << "reply " << id << " missing";
+    EXPECT_EQ(reply->at("id"), id);
+    EXPECT_EQ(reply->at("result").at("n"), id);
+  }
+  EXPECT_EQ(s.server.dropped_messages(), 0U);
+}
+
+TEST(RpcWebSocket, BatchOverWebSocket) {
+  TestServer s;
+  cli::WsClient client(s.url(), 5s);
+  client.send(json::array({jsonrpc::make_request("echo", json{{"a", 1}}, 1), jsonrpc::make_notification("echo", nullptr),
+                           jsonrpc::make_request("nope", nullptr, 2)}));
+  const auto reply = client.read(3s);
+  ASSERT_TRUE(reply);
+  ASSERT_TRUE(reply->is_array());
+  ASSERT_EQ(reply->size(), 2U);
+  EXPECT_EQ(reply->at(1).at("error").at("code"), jsonrpc::code::method_not_found);
 }
 
 TEST(RpcWebSocket, OversizeMessageClosesThatSessionOnly) {
