@@ -4,6 +4,7 @@
 
 #include "rheovane/drivers/hardware_rig.hpp"
 #include "rheovane/sim/instruments/virtual_encoder.hpp"
+#include "rheovane/sim/instruments/scpi_pty_server.hpp"
 #include "rheovane/sim/instruments/virtual_laser.hpp"
 #include "virtual_scpi_bench.hpp"
 
@@ -73,6 +74,26 @@ TEST(HardwareRig, BuildsAndInitialisesEveryDriverFromTheConfig) {
   rig.reset();
   laser.stop();
   encoder.stop();
+}
+
+TEST(HardwareRig, SerialScpiLinkToAnRs232Supply) {
+  // The DP832 over its RS232 port: SerialStream on a pty, same driver, same dialect.
+  rheovane::testing::VirtualScpiBench bench;
+  sim::instruments::ScpiPtyServer pty(*bench.psu);
+  pty.start();
+  drivers::DcSupplyConfig c;
+  c.timing = rheovane::testing::fast_timing();
+  drivers::DcSupply psu(c, drivers::make_scpi_link(pty.address(9600)));
+  auto o = psu.init();
+  ASSERT_TRUE(o.ok()) << o.message;
+  EXPECT_NE(psu.endpoint().find("serial:///dev/pts/"), std::string::npos) << psu.endpoint();
+  ASSERT_EQ(psu.set_voltage(2.5), hal::Status::ok) << psu.last_error();
+  ASSERT_EQ(psu.set_output(true), hal::Status::ok) << psu.last_error();
+  hal::MotorReadback m;
+  ASSERT_EQ(psu.measure(m), hal::Status::ok) << psu.last_error();
+  EXPECT_NEAR(m.voltage_v, 2.5, 1e-9);
+  EXPECT_TRUE(psu.safe_off().ok()) << psu.last_error();
+  pty.stop();
 }
 
 }  // namespace
