@@ -1,6 +1,7 @@
 #pragma once
 // Test bench for the SCPI drivers: either a real instrument named by an environment variable
-// (RHEOVANE_FG_ADDRESS / RHEOVANE_PSU_ADDRESS = tcp://HOST:PORT), or the virtual instrument
+// (RHEOVANE_FG_ADDRESS / RHEOVANE_PSU_ADDRESS = tcp://HOST:PORT, usbtmc://VID:PID or
+// serial://PATH@BAUD), or the virtual instrument
 // on loopback driven by a FakeRig. The conformance suites run the same bodies on both.
 #include <cstdlib>
 #include <memory>
@@ -10,6 +11,7 @@
 #include "fake_rig.hpp"
 #include "rheovane/drivers/dc_supply.hpp"
 #include "rheovane/drivers/function_generator.hpp"
+#include "rheovane/drivers/hardware_rig.hpp"
 #include "rheovane/drivers/tcp_stream.hpp"
 #include "rheovane/sim/instruments/rig_host.hpp"
 #include "rheovane/sim/instruments/scpi_tcp_server.hpp"
@@ -71,15 +73,14 @@ inline std::unique_ptr<drivers::FunctionGenerator> make_fg(const std::string& ad
   drivers::FunctionGeneratorConfig c;
   c.calibration = test_calibration();
   c.timing = timing;
-  return std::make_unique<drivers::FunctionGenerator>(
-      c, std::make_unique<drivers::LineLink>(drivers::make_tcp_stream(address)));
+  return std::make_unique<drivers::FunctionGenerator>(c, drivers::make_scpi_link(address));
 }
 
 inline std::unique_ptr<drivers::DcSupply> make_psu(const std::string& address,
                                                    drivers::ScpiTiming timing = fast_timing()) {
   drivers::DcSupplyConfig c;
   c.timing = timing;
-  return std::make_unique<drivers::DcSupply>(c, std::make_unique<drivers::LineLink>(drivers::make_tcp_stream(address)));
+  return std::make_unique<drivers::DcSupply>(c, drivers::make_scpi_link(address));
 }
 
 }  // namespace rheovane::testing
