@@ -18,3 +18,6 @@ target_link_libraries(rpc_load PRIVATE rheovane_rpc_transport CLI11::CLI11)
 
 add_executable(rheovane_bench_jsonrpc dispatcher_bench.cpp)
 target_link_libraries(rheovane_bench_jsonrpc PRIVATE rheovane::protocols benchmark::benchmark)
+
+add_executable(rpc_broadcast rpc_broadcast.cpp)
+target_link_libraries(rpc_broadcast PRIVATE rheovane_rpc_transport CLI11::CLI11)
