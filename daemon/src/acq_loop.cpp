@@ -379,7 +379,9 @@ void AcquisitionLoop::storage_main() {
         break;
     }
   };
+  std::array<double, stream_count> newest{};
   auto take = [&](std::size_t s, const hal::Sample& x) {
+    newest[s] = x.t_s;
     if (!win[s].in_window) return;
     analysis::Series& ser = open_series[win[s].point][s];
     ser.t.push_back(x.t_s);
@@ -392,8 +394,11 @@ void AcquisitionLoop::storage_main() {
     const double h = horizon_s_.load(std::memory_order_acquire);
     cons.pull(storage_events_);
     for (std::size_t s = 0; s < stream_count; ++s) {
+      newest[s] = -1e300;
       progress |= walk_stream(s, *storage_rings_[s], cons, h, drained_s_[s], options_.delivery_latency_s, counters_[s],
-                              pass, take, 65536).has_value();
+                              pass, take, 65536)
+                      .has_value();
+      if (newest[s] > -1e299 && options_.storage_probe) options_.storage_probe(s, newest[s]);
     }
     cons.trim();
 

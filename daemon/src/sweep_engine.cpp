@@ -134,6 +134,11 @@ bool SweepEngine::acquire_point(const RunRecord& run, int index, int repeat, dou
   sm.acq_start_s = t;
   loop.open_window(index, t);
   const double end = t + plan.dwell_s;
+  // With no early end, nothing can be decided before `end` but an abort: the consumers may take
+  // the window's samples as they come (on hardware this keeps the chunk out of the latency).
+  // An abort closes the window at once; in emulation no sample past it exists yet, on hardware
+  // an aborted point may keep the few samples taken after the abort.
+  if (so.target_stderr_rad_s <= 0.0) loop.set_horizon(end);
   while (!abort_ && t < end) {
     t = advance(std::min(end, t + acquisition_chunk_s));
     if (so.target_stderr_rad_s > 0.0 && t < end && t - sm.acq_start_s >= so.min_dwell_s) {

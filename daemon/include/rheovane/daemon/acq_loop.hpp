@@ -56,6 +56,9 @@ struct LoopOptions {
   std::size_t psd_nperseg = 1024;
   SettleOptions settle;
   RtOptions rt;
+  // Benchmark probe: called by the storage thread after each batch it takes from a stream, with
+  // the newest stamp of the batch (empty in the daemon: one branch per batch).
+  std::function<void(std::size_t stream, double newest_t_s)> storage_probe;
 };
 
 // Per-stream counters, written by one thread each and read by anyone (relaxed atomics).

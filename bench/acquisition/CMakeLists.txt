@@ -1,0 +1,5 @@
+# acq_bench: the acquisition loop's throughput (synthetic sources at rising rates until drops)
+# and its sample-to-storage / sample-to-subscriber latency, alone and under RPC load from
+# another process (rpc_load). Figures: docs/performance/acquisition.md.
+add_executable(acq_bench acq_bench.cpp)
+target_link_libraries(acq_bench PRIVATE rheovane::daemon rheovane::cli CLI11::CLI11)
