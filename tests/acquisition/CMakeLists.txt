@@ -3,3 +3,12 @@
 rheovane_add_test(acquisition_test LABEL unit TIMEOUT 240
   SOURCES ring_test.cpp settle_test.cpp loop_test.cpp live_hub_test.cpp
   DEPS rheovane::daemon)
+
+# rheovane watch against the real daemon (e2e): live notifications, sequence numbers, stored omega.
+find_program(RHEOVANE_ACQ_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(RHEOVANE_ACQ_PYTHON)
+  add_test(NAME e2e_acquisition_watch
+    COMMAND ${RHEOVANE_ACQ_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/watch_e2e_test.py
+            --daemon $<TARGET_FILE:rheovaned> --cli $<TARGET_FILE:rheovane> --source-dir ${PROJECT_SOURCE_DIR})
+  set_tests_properties(e2e_acquisition_watch PROPERTIES LABELS e2e TIMEOUT 180)
+endif()
