@@ -51,6 +51,7 @@ hal::Status FunctionGenerator::configure_output() {
     if (hal::Status s = session_.command(cmd); s != hal::Status::ok) return remember(s);
   }
   output_on_ = false;
+  configured_at_reconnects_ = session_.reconnects();
   return hal::Status::ok;
 }
 
@@ -93,14 +94,20 @@ hal::Status FunctionGenerator::set_sine(double frequency_hz, double amplitude_m)
                                                  scpi::format_number(*vpp) + " Vpp, above the limit " +
                                                  scpi::format_number(limit) + " Vpp");
   const std::string& src = dialect_.source;
+  // After a reconnect the generator may have been power-cycled (LOAD back to 50 ohm would
+  // double the plate amplitude): configure it again before any setpoint. Connect first, so a
+  // reconnect that this very call makes is seen.
+  if (hal::Status s = session_.ensure_connected(); s != hal::Status::ok) return remember(s);
+  if (session_.reconnects() != configured_at_reconnects_) {
+    if (hal::Status s = configure_output(); s != hal::Status::ok) return s;
+  }
   if (hal::Status s = session_.command(src + ":FREQ " + scpi::format_number(frequency_hz)); s != hal::Status::ok)
     return remember(s);
   if (hal::Status s = session_.command(src + ":VOLT " + scpi::format_number(*vpp)); s != hal::Status::ok)
     return remember(s);
-  if (!output_on_) {
-    if (hal::Status s = session_.command(dialect_.output + " ON"); s != hal::Status::ok) return remember(s);
-    output_on_ = true;
-  }
+  // Always sent (idempotent): a cached "already on" could be wrong after a front-panel change.
+  if (hal::Status s = session_.command(dialect_.output + " ON"); s != hal::Status::ok) return remember(s);
+  output_on_ = true;
   std::string reply;
   if (hal::Status s = session_.query(src + ":APPL?", reply); s != hal::Status::ok) return remember(s);
   auto a = scpi::parse_apply(reply);

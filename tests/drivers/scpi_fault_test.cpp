@@ -67,6 +67,20 @@ TEST_F(FgFault, DisconnectMidSessionReconnects) {
   EXPECT_GE(fg->session().reconnects(), 1);
 }
 
+TEST_F(FgFault, PowerCycledGeneratorIsConfiguredAgainAfterReconnect) {
+  // The generator reboots (LOAD back to 50 ohm, which would double the plate amplitude) and
+  // the link drops: the next setpoint must restore OUTP:LOAD INF first.
+  bench.fg->handle_line("*RST");
+  bench.fg_server->drop_connections();
+  std::this_thread::sleep_for(std::chrono::milliseconds(120));  // server session notices the drop
+  hal::ShakerReadback rb;
+  (void)fg->readback(rb);  // fails on the dead link (or succeeds on a fresh one)
+  ASSERT_EQ(fg->set_sine(100.0, 0.02e-3), hal::Status::ok) << fg->last_error();
+  EXPECT_EQ(bench.fg->state().load_ohm, 9.9e37);
+  EXPECT_NEAR(bench.rig->shaker_state().amplitude_m, 0.02e-3, 1e-12);
+  EXPECT_TRUE(fg->safe_off().ok());
+}
+
 TEST_F(FgFault, GarbledReplyIsReportedNotBelieved) {
   sim::instruments::LinkFaults f;
   f.garble_probability = 1.0;

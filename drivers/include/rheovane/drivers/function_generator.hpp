@@ -61,6 +61,7 @@ class FunctionGenerator final : public hal::ShakerDrive {
   protocols::scpi::Identity identity_;
   std::string last_error_;
   bool output_on_ = false;
+  int configured_at_reconnects_ = -1;  // session reconnect count when configure_output() last ran
 };
 
 }  // namespace rheovane::drivers
