@@ -68,6 +68,29 @@ TEST(RpcWebSocket, BroadcastReachesEverySession) {
   EXPECT_EQ(s.server.dropped_messages(), 0U);
 }
 
+TEST(RpcWebSocket, SendToReachesOnlyTheAddressedSession) {
+  TestServer s;
+  cli::WsClient addressed(s.url(), 5s);
+  cli::WsClient bystander(s.url(), 5s);
+  const auto peer = addressed.call("who").at("peer").get<std::string>();
+  EXPECT_TRUE(s.server.send_to(peer, jsonrpc::make_notification("live.sample", json{{"theta", 1.5}})));
+  const auto message = addressed.read(3s);
+  ASSERT_TRUE(message);
+  EXPECT_EQ(message->at("method"), "live.sample");
+  EXPECT_FALSE(bystander.read(200ms)) << "send_to() must not reach other sessions";
+  EXPECT_FALSE(s.server.send_to("127.0.0.1:1", jsonrpc::make_notification("live.sample", nullptr)));
+}
+
+TEST(RpcWebSocket, SendToAClosedSessionReportsFalse) {
+  TestServer s;
+  std::string peer;
+  {
+    cli::WsClient gone(s.url(), 5s);
+    peer = gone.call("who").at("peer").get<std::string>();
+  }
+  EXPECT_TRUE(eventually([&] { return !s.server.send_to(peer, jsonrpc::make_notification("live.sample", nullptr)); }));
+}
+
 TEST(RpcWebSocket, NotificationsArrivingDuringACallAreKeptForRead) {
   TestServer s;
   cli::WsClient client(s.url(), 5s);
