@@ -3,3 +3,6 @@
 # another process (rpc_load). Figures: docs/performance/acquisition.md.
 add_executable(acq_bench acq_bench.cpp)
 target_link_libraries(acq_bench PRIVATE rheovane::daemon rheovane::cli CLI11::CLI11)
+
+add_executable(settle_table settle_table.cpp)
+target_link_libraries(settle_table PRIVATE rheovane::daemon CLI11::CLI11)
