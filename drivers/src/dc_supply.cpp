@@ -81,21 +81,32 @@ hal::Outcome DcSupply::init() {
                                    "' for dialect " + dialect_.name + "; fix the config");
     return hal::Outcome::failure(hal::Status::error, last_error_);
   }
-  auto step = [&](const std::string& tmpl, const std::string& v = {}) {
-    return tmpl.empty() ? hal::Status::ok : run(tmpl, v);
-  };
   if (dialect_.clear_status) {
     if (hal::Status s = remember(session_.command("*CLS")); s != hal::Status::ok)
       return hal::Outcome::failure(s, last_error_);
   }
-  for (auto [tmpl, v] : {std::pair{dialect_.output_off, std::string()},
-                         std::pair{dialect_.set_ovp, scpi::format_number(config_.ovp_v)},
+  if (hal::Status s = run(dialect_.output_off); s != hal::Status::ok) return hal::Outcome::failure(s, last_error_);
+  if (hal::Status s = arm_protection(); s != hal::Status::ok) return hal::Outcome::failure(s, last_error_);
+  return hal::Outcome::success();
+}
+
+hal::Status DcSupply::arm_protection() {
+  for (auto [tmpl, v] : {std::pair{dialect_.set_ovp, scpi::format_number(config_.ovp_v)},
                          std::pair{dialect_.enable_ovp, std::string()},
                          std::pair{dialect_.set_ocp, scpi::format_number(config_.ocp_a)},
                          std::pair{dialect_.enable_ocp, std::string()}}) {
-    if (hal::Status s = step(tmpl, v); s != hal::Status::ok) return hal::Outcome::failure(s, last_error_);
+    if (tmpl.empty()) continue;
+    if (hal::Status s = run(tmpl, v); s != hal::Status::ok) return s;
   }
-  return hal::Outcome::success();
+  armed_at_reconnects_ = session_.reconnects();
+  return hal::Status::ok;
+}
+
+hal::Status DcSupply::ensure_armed() {
+  // After a reconnect the supply may have been power-cycled, with OVP/OCP off: arm them again
+  // before any setting that could drive the motor (the output is left as it is).
+  if (hal::Status s = session_.ensure_connected(); s != hal::Status::ok) return remember(s);
+  return session_.reconnects() == armed_at_reconnects_ ? hal::Status::ok : arm_protection();
 }
 
 hal::Status DcSupply::set_voltage(double volts) {
@@ -103,6 +114,7 @@ hal::Status DcSupply::set_voltage(double volts) {
     return refuse(hal::Status::out_of_range, "voltage " + std::to_string(volts) + " V is outside 0.." +
                                                  scpi::format_number(std::min(config_.max_voltage_v, config_.ovp_v)) +
                                                  " V (software limit / OVP)");
+  if (hal::Status s = ensure_armed(); s != hal::Status::ok) return s;
   return run(dialect_.set_voltage, scpi::format_number(volts));
 }
 
@@ -110,10 +122,16 @@ hal::Status DcSupply::set_current_limit(double amps) {
   if (!std::isfinite(amps) || amps < 0.0 || amps > config_.ocp_a)
     return refuse(hal::Status::out_of_range, "current limit " + std::to_string(amps) + " A is outside 0.." +
                                                  scpi::format_number(config_.ocp_a) + " A (OCP)");
+  if (hal::Status s = ensure_armed(); s != hal::Status::ok) return s;
   return run(dialect_.set_current, scpi::format_number(amps));
 }
 
-hal::Status DcSupply::set_output(bool on) { return run(on ? dialect_.output_on : dialect_.output_off); }
+hal::Status DcSupply::set_output(bool on) {
+  if (on) {
+    if (hal::Status s = ensure_armed(); s != hal::Status::ok) return s;
+  }
+  return run(on ? dialect_.output_on : dialect_.output_off);
+}
 
 hal::Status DcSupply::query_state(bool& on) {
   std::string cmd = expand_template(dialect_.output_query, config_.channel);

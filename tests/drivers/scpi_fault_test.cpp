@@ -139,6 +139,24 @@ TEST(PsuFault, OvpTripOnTheInstrumentIsSeenInTheReadback) {
   EXPECT_FALSE(bench.rig->motor_state().output_on || bench.psu->channel(1).output);
 }
 
+TEST(PsuFault, PowerCycledSupplyIsReArmedBeforeTheMotorRuns) {
+  VirtualScpiBench bench;
+  auto psu = rheovane::testing::make_psu(bench.psu_server->address());
+  ASSERT_TRUE(psu->init().ok()) << psu->last_error();
+  ASSERT_TRUE(bench.psu->channel(1).ovp_on);
+  bench.psu->handle_line("*RST");  // power glitch: protections off
+  bench.psu_server->drop_connections();
+  std::this_thread::sleep_for(std::chrono::milliseconds(120));
+  hal::MotorReadback m;
+  (void)psu->measure(m);  // fails on the dead link
+  ASSERT_EQ(psu->set_voltage(3.0), hal::Status::ok) << psu->last_error();
+  ASSERT_EQ(psu->set_output(true), hal::Status::ok) << psu->last_error();
+  EXPECT_TRUE(bench.psu->channel(1).ovp_on);
+  EXPECT_DOUBLE_EQ(bench.psu->channel(1).ovp_v, 3.5);
+  EXPECT_TRUE(bench.psu->channel(1).ocp_on);
+  EXPECT_TRUE(psu->safe_off().ok());
+}
+
 TEST(PsuFault, ConnectionRefusedNamesTheEndpoint) {
   auto psu = rheovane::testing::make_psu("tcp://127.0.0.1:1");
   auto o = psu->init();

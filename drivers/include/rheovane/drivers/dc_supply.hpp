@@ -58,11 +58,14 @@ class DcSupply final : public hal::MotorSupply {
   hal::Status remember(hal::Status s);
   hal::Status refuse(hal::Status s, const std::string& what);
   hal::Status query_state(bool& on);
+  hal::Status arm_protection();
+  hal::Status ensure_armed();
 
   DcSupplyConfig config_;
   const SupplyDialect& dialect_;
   ScpiSession session_;
   std::string last_error_;
+  int armed_at_reconnects_ = -1;  // session reconnect count when OVP/OCP were last armed
 };
 
 }  // namespace rheovane::drivers
