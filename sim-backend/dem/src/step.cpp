@@ -43,11 +43,6 @@ void System::compute_forces(int thread, int nthreads) {
   const double* const rad = radius_.data();
   const double* const mm = meff_mass_.data();
   const std::uint8_t* const cls = cls_.data();
-  const std::uint32_t* const rows = nl_.row_start.data();
-  const std::uint32_t* const jl = nl_.partner.data();
-  const std::int16_t* const ixl = nl_.image_x.data();
-  const std::int16_t* const iyl = nl_.image_y.data();
-  const double lx = nl_.period_x, ly = nl_.period_y;
   Vec3* const shear = nl_.shear.data();
   std::uint8_t* const held = nl_.held.data();
   double max_ov = 0.0, diss_b = 0.0, diss_g = 0.0;
@@ -55,21 +50,25 @@ void System::compute_forces(int thread, int nthreads) {
   split(pos_.size(), thread, nthreads, begin, end);
   // Two passes per row: a branch-free scan picks the slots that touch (or still hold history), then
   // the contact loop runs over those only, so the touching/not test never mispredicts in the hot loop.
+  if (inner_stale_) build_inner(thread, begin, end);
+  const std::uint32_t* const irow = inner_[thread].row.data();
+  const InnerSlot* const isl = inner_[thread].slot.data();
   std::vector<std::uint32_t>& pick = pick_[thread];
   for (std::size_t i = begin; i < end; ++i) {
     const Vec3 xi = x[i];
     const double radi = rad[i];
-    const std::uint32_t s0 = rows[i], s1 = rows[i + 1];
-    if (pick.size() < s1 - s0) {
-      pick.resize(s1 - s0);
-      pick_d_[thread].resize(s1 - s0);
+    const std::uint32_t k0 = irow[i - begin], k1 = irow[i - begin + 1];
+    if (pick.size() < k1 - k0) {
+      pick.resize(k1 - k0);
+      pick_d_[thread].resize(k1 - k0);
     }
     std::uint32_t* const sel = pick.data();
     PairGeometry* const geo = pick_d_[thread].data();
     std::uint32_t n_sel = 0;
-    for (std::uint32_t s = s0; s < s1; ++s) {
-      const std::uint32_t j = jl[s];
-      const double dx = xi.x - x[j].x + ixl[s] * lx, dy = xi.y - x[j].y + iyl[s] * ly, dz = xi.z - x[j].z;
+    for (std::uint32_t k = k0; k < k1; ++k) {
+      const InnerSlot& is = isl[k];
+      const std::uint32_t s = is.s, j = is.j;
+      const double dx = xi.x - x[j].x + is.sx, dy = xi.y - x[j].y + is.sy, dz = xi.z - x[j].z;
       const double radsum = radi + rad[j];
       const double rsq = dx * dx + dy * dy + dz * dz;
       bool keep = rsq < radsum * radsum;
@@ -136,6 +135,43 @@ void System::compute_forces(int thread, int nthreads) {
   acc.diss_bulk += diss_g;
 }
 
+// Rows [begin, end): keeps the slots within radsum + inner skin now, or holding history (a contact
+// that broke since the last step still has to be zeroed). Each atom's position is recorded so the step
+// can tell when one has moved half the inner skin.
+void System::build_inner(int thread, std::size_t begin, std::size_t end) {
+  InnerList& in = inner_[thread];
+  const Vec3* const x = pos_.data();
+  const double* const rad = radius_.data();
+  const std::uint32_t* const rows = nl_.row_start.data();
+  const std::uint32_t* const jl = nl_.partner.data();
+  const std::int16_t* const ixl = nl_.image_x.data();
+  const std::int16_t* const iyl = nl_.image_y.data();
+  const std::uint8_t* const held = nl_.held.data();
+  const double lx = nl_.period_x, ly = nl_.period_y;
+  const double sk = inner_skin_;
+  in.row.resize(end - begin + 1);
+  const std::size_t slots = begin < end ? rows[end] - rows[begin] : 0;
+  if (in.slot.size() < slots) in.slot.resize(slots);
+  InnerSlot* const out = in.slot.data();
+  std::uint32_t n = 0;
+  in.row[0] = 0;
+  for (std::size_t i = begin; i < end; ++i) {
+    const Vec3 xi = x[i];
+    const double radi = rad[i];
+    for (std::uint32_t s = rows[i]; s < rows[i + 1]; ++s) {
+      const std::uint32_t j = jl[s];
+      const double sx = ixl[s] * lx, sy = iyl[s] * ly;
+      const double dx = xi.x - x[j].x + sx, dy = xi.y - x[j].y + sy, dz = xi.z - x[j].z;
+      const double reach = radi + rad[j] + sk;
+      const bool keep = (dx * dx + dy * dy + dz * dz < reach * reach) | (held[s] != 0);
+      out[n] = {s, j, sx, sy};
+      n += keep ? 1u : 0u;
+    }
+    in.row[i - begin + 1] = n;
+    pos_at_inner_[i] = xi;
+  }
+}
+
 template <bool Friction, bool Rotation, bool Ledger>
 void System::wall_forces(int thread, int nthreads) {
   ThreadAcc& acc = acc_[thread];
@@ -198,6 +234,14 @@ void System::run_impl(std::uint64_t steps) {
   const double half_skin2 = 0.25 * cfg_.skin * cfg_.skin;
   const bool first_forces = steps == 0;
   bool stop = false;
+  // Inner skin: 0.15 of the neighbour skin (0.1-0.2 measured alike under callgrind, 0.3+ worse);
+  // rebuilt at the start of every run (positions may have been set between runs) and after every
+  // neighbour build.
+  inner_skin_ = 0.15 * cfg_.skin;
+  const double half_inner2 = 0.2401 * inner_skin_ * inner_skin_;  // (0.49 inner skin)^2: a margin for rounding
+  inner_.resize(static_cast<std::size_t>(T));
+  pos_at_inner_.resize(pos_.size());
+  inner_stale_ = true;
 #pragma omp parallel num_threads(T) if (T > 1)
   {
     int thread = 0;
@@ -225,7 +269,7 @@ void System::run_impl(std::uint64_t steps) {
       } else {
         // 1. Half kick and drift of free grains (their force sum restarts from gravity here);
         //    displacement since the last build.
-        double max_d2 = 0.0, max_v2 = 0.0;
+        double max_d2 = 0.0, max_v2 = 0.0, max_i2 = 0.0;
         const Vec3 g = cfg_.gravity;
         for (std::size_t i = b; i < e; ++i) {
           const double s = 0.5 * dt * inv_mass_[i];
@@ -237,11 +281,14 @@ void System::run_impl(std::uint64_t steps) {
             torque_[i] = {};
           }
           const double d2 = norm2(pos_[i] - pos_at_build_[i]);
+          const double i2 = norm2(pos_[i] - pos_at_inner_[i]);
           const double v2 = norm2(vel_[i]);
           if (d2 > max_d2 || std::isnan(d2)) max_d2 = d2;
+          max_i2 = std::max(max_i2, i2);
           if (v2 > max_v2 || std::isnan(v2)) max_v2 = v2;
         }
         acc.max_disp2 = max_d2;
+        acc.max_inner2 = max_i2;
         acc.max_v2 = max_v2;
         barrier(T);
         // 2. Bodies, time, the neighbour list (one thread); body members' forces restart at zero.
@@ -250,9 +297,10 @@ void System::run_impl(std::uint64_t steps) {
           t_ += dt;
           ++step_;
           place_body_members(t_);
-          double d2 = 0.0, v2 = 0.0;
+          double d2 = 0.0, v2 = 0.0, i2 = 0.0;
           for (const ThreadAcc& a : acc_) {
             if (a.max_disp2 > d2 || std::isnan(a.max_disp2)) d2 = a.max_disp2;
+            i2 = std::max(i2, a.max_inner2);
             if (a.max_v2 > v2 || std::isnan(a.max_v2)) v2 = a.max_v2;
           }
           for (std::size_t k = n_free_; k < n; ++k) {
@@ -260,6 +308,7 @@ void System::run_impl(std::uint64_t steps) {
             torque_[k] = {};
             const double dk = norm2(pos_[k] - pos_at_build_[k]);
             if (dk > d2 || std::isnan(dk)) d2 = dk;
+            i2 = std::max(i2, norm2(pos_[k] - pos_at_inner_[k]));
             const double vk = norm2(vel_[k]);
             if (vk > v2 || std::isnan(vk)) v2 = vk;
           }
@@ -279,6 +328,9 @@ void System::run_impl(std::uint64_t steps) {
               stop_reason_ = os.str();
             } else if (!(d2 < half_skin2)) {
               rebuild_neighbors(true);
+              inner_stale_ = true;
+            } else if (!(i2 < half_inner2)) {
+              inner_stale_ = true;  // NaN displacements reach the neighbour build above first
             }
           } catch (const DemRefusal& ex) {
             stop_reason_ = ex.what();
@@ -303,6 +355,7 @@ void System::run_impl(std::uint64_t steps) {
       barrier(T);
       // 4. Bodies' forces and second half kick, watchdogs, ledger (one thread).
       if (thread == 0) {
+        inner_stale_ = false;  // every thread rebuilt its rows in compute_forces if it was stale
         collect_body_forces();
         if (!first_forces) bodies_second_half();
         watchdog_after_forces();

@@ -177,6 +177,7 @@ class System {
   struct alignas(64) ThreadAcc {
     double max_overlap = 0.0;
     double max_disp2 = 0.0;
+    double max_inner2 = 0.0;  // largest squared displacement since the inner list was built
     double max_v2 = 0.0;
     double diss_boundary = 0.0;
     double diss_bulk = 0.0;
@@ -191,6 +192,23 @@ class System {
     std::uint32_t j;
   };
   std::vector<std::vector<PairGeometry>> pick_d_;  // the scan's geometry, reused by the contact pass
+  // Inner list: per thread, the slots of its rows whose pair was within radsum + inner skin (or held
+  // history) when it was built, with the periodic shift premultiplied. Rebuilt when an atom has moved
+  // more than half the inner skin since; slots outside it cannot touch, so the force loop skips them
+  // without changing a bit of the result (the slot order inside a row is kept).
+  struct InnerSlot {
+    std::uint32_t s, j;
+    double sx, sy;
+  };
+  struct InnerList {
+    std::vector<std::uint32_t> row;  // [i - begin], size rows + 1
+    std::vector<InnerSlot> slot;
+  };
+  std::vector<InnerList> inner_;
+  std::vector<Vec3> pos_at_inner_;
+  bool inner_stale_ = true;
+  double inner_skin_ = 0.0;
+  void build_inner(int thread, std::size_t begin, std::size_t end);
 
   EnergyLedger ledger_{};
   double power_in_prev_ = 0.0;
