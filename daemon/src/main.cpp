@@ -9,6 +9,7 @@
 #include <iostream>
 #include <pthread.h>
 
+#include "rheovane/daemon/acq_config.hpp"
 #include "rheovane/daemon/api.hpp"
 #include "rheovane/daemon/config.hpp"
 #include "rheovane/daemon/live_api.hpp"
@@ -86,9 +87,14 @@ int main(int argc, char** argv) {
     // Live results go to the sessions that asked (live.subscribe), each at its own rate. Declared
     // before the engine, so the engine's publisher thread is gone before the hub is.
     daemon::LiveHub live([&server](const std::string& peer, const jsonrpc::json& n) { return server && server->send_to(peer, n); });
-    daemon::SweepEngine engine(*rig, store, scene_path, [&server](const std::string& method, const jsonrpc::json& params) {
-      if (server) server->broadcast(jsonrpc::make_notification(method, params));
-    });
+    const daemon::acq::LoopOptions acquisition =
+        config_path.empty() ? daemon::acq::LoopOptions{} : daemon::load_acquisition_options(config_path);
+    daemon::SweepEngine engine(
+        *rig, store, scene_path,
+        [&server](const std::string& method, const jsonrpc::json& params) {
+          if (server) server->broadcast(jsonrpc::make_notification(method, params));
+        },
+        acquisition);
     daemon::register_api(dispatcher, {engine, store, config});
     engine.acquisition().set_publisher([&live](daemon::acq::LiveFrame&& f) { live.deliver(std::move(f)); });
     daemon::register_live_api(dispatcher, live, engine);
