@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include "rheovane/analysis/streaming.hpp"
@@ -230,6 +231,10 @@ void AcquisitionLoop::set_horizon(double t_s) {
   double cur = horizon_s_.load(std::memory_order_relaxed);
   while (t_s > cur && !horizon_s_.compare_exchange_weak(cur, t_s, std::memory_order_release)) {
   }
+}
+
+void AcquisitionLoop::set_idle(bool idle) {
+  horizon_s_.store(idle ? std::numeric_limits<double>::infinity() : clock_.now_s(), std::memory_order_release);
 }
 
 std::optional<PointAnalysis> AcquisitionLoop::wait_point(int index, std::chrono::milliseconds timeout) {

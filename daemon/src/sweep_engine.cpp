@@ -40,6 +40,7 @@ SweepEngine::SweepEngine(hal::Rig& rig, RunStore& store, std::string scene, Noti
       loop_(std::make_unique<acq::AcquisitionLoop>(rig.clock(), rig.angle(), rig.displacement(), acq_options_)),
       scene_(std::move(scene)), notify_(std::move(notify)) {
   loop_->start();
+  loop_->set_idle(true);
 }
 
 SweepEngine::~SweepEngine() {
@@ -281,6 +282,7 @@ void SweepEngine::run_sweep(RunRecord run) {
   std::unique_ptr<RunWriter> writer;
   std::unique_ptr<WriterSink> sink;
   points_sent_to_storage_ = 0;
+  loop_->set_idle(false);
   try {
     writer = std::make_unique<RunWriter>(store_.directory(), run);
     sink = std::make_unique<WriterSink>(*writer);
@@ -322,6 +324,7 @@ void SweepEngine::run_sweep(RunRecord run) {
     spdlog::error("run {} failed: {}", run.id, e.what());
   }
   finish_run(run, writer.get());
+  loop_->set_idle(true);
   spdlog::info("run {} {}: {}", run.id, run.state, run.file);
   notify_("sweep.finished", run_summary_json(run, true));
   running_ = false;

@@ -281,3 +281,34 @@ TEST(AcquisitionLoop, AStorageRingTooSmallForTheStallBackpressuresButNeverDrops)
     EXPECT_NEAR(static_cast<double>(p.dz.size()), 3000.0, 1.0);
   }
 }
+
+TEST(AcquisitionLoop, BetweenSweepsTheRingsAreDrainedSoARunningStreamFillsNothing) {
+  TempDir dir("idle");
+  auto rig = surrogate();
+  daemon::RunStore store(dir.path);
+  acq::LoopOptions o;
+  o.storage_ring_samples = 4096;  // 2.7 s of the laser: a stalled idle consumer would fill it
+  SweepEngine engine(*rig, store, "test", [](const std::string&, const daemon::json&) {}, o);
+  ASSERT_TRUE(engine.start(plan_of({100}, 1.0, 0.5), {"t", "in-process"}));
+  engine.join();
+  // The sensors stream on for 10 s (15000 laser samples, nearly 4 rings' worth), no sweep runs.
+  for (int i = 0; i < 20; ++i) {
+    rig->clock().wait_until(rig->clock().now_s() + 0.5);
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  daemon::json c;
+  for (int i = 0; i < 200; ++i) {
+    c = engine.acquisition().counters_json();
+    if (c["dz"]["storage_backlog"] == 0 && c["dz"]["analysis_backlog"] == 0 && c["theta"]["storage_backlog"] == 0) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_EQ(c["dz"]["storage_backlog"], 0) << c.dump();
+  EXPECT_EQ(c["dz"]["analysis_backlog"], 0) << c.dump();
+  EXPECT_EQ(c["dz"]["backpressure_waits"], 0) << c.dump();
+  // And the next sweep still cuts exact windows.
+  ASSERT_TRUE(engine.start(plan_of({150}, 2.0, 0.5), {"t", "in-process"}));
+  engine.join();
+  const daemon::json st = engine.status();
+  ASSERT_EQ(st["run"]["state"], "complete") << st.dump();
+  EXPECT_NEAR(st["run"]["points"][0]["dz_samples"].get<double>(), 3000.0, 1.0);
+}

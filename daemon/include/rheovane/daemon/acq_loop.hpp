@@ -126,6 +126,10 @@ class AcquisitionLoop {
   void close_window(int index, double t_s);
   // Consumers take samples stamped <= horizon only: the sweep thread promises no event earlier.
   void set_horizon(double t_s);
+  // Between sweeps no event can come: idle(true) lets the consumers take (and discard) every
+  // sample as it arrives, so a stream that keeps running fills no ring; idle(false), before a
+  // sweep's first event, brings the horizon back to now.
+  void set_idle(bool idle);
   // The analysis of a closed window, or nullopt after `timeout`.
   std::optional<PointAnalysis> wait_point(int index, std::chrono::milliseconds timeout);
   // Blocks until the analysis thread has taken theta up to t_s (or timeout); returns the state.
