@@ -44,7 +44,7 @@ struct LaserBench {
       path = laser->device_path();
     }
     drivers::OptoNcdtConfig c;
-    c.stall_timeout = 100ms;
+    c.stall_timeout = 300ms;  // generous: 2 cores shared by several builds can starve a thread that long
     c.backoff_initial = 20ms;
     c.backoff_max = 100ms;
     if (const char* mr = std::getenv("RHEOVANE_LASER_MR_MM")) c.measuring_range_mm = std::atof(mr);
@@ -54,6 +54,16 @@ struct LaserBench {
     driver.reset();
     if (laser) laser->stop();
     if (host) host->stop();
+  }
+  // Collects until n samples have come (or max_d passed): robust to a loaded machine.
+  std::vector<hal::Sample> collect_at_least(std::size_t n, std::chrono::milliseconds max_d) {
+    std::vector<hal::Sample> all;
+    auto end = std::chrono::steady_clock::now() + max_d;
+    while (all.size() < n && std::chrono::steady_clock::now() < end) {
+      auto more = collect(20ms);
+      all.insert(all.end(), more.begin(), more.end());
+    }
+    return all;
   }
   std::vector<hal::Sample> collect(std::chrono::milliseconds d, hal::Status* worst = nullptr) {
     std::vector<hal::Sample> all;
@@ -89,8 +99,8 @@ TEST(LaserConformance, PlateAtRestReadsZeroWithinOneStep) {
   LaserBench b;
   if (b.real) GTEST_SKIP() << "needs the virtual rig's known plate position";
   ASSERT_TRUE(b.driver->init().ok()) << b.driver->last_error();
-  auto s = b.collect(150ms);
-  ASSERT_GT(s.size(), 100u);
+  auto s = b.collect_at_least(200, 3s);
+  ASSERT_GE(s.size(), 200u) << b.driver->last_error();
   for (const auto& x : s) {
     ASSERT_TRUE(x.valid);
     ASSERT_NEAR(x.value, 0.0, b.driver->resolution_m());
@@ -106,8 +116,8 @@ TEST(LaserConformance, FollowsTheVibratingPlate) {
   if (b.real) GTEST_SKIP() << "needs the virtual rig's shaker";
   b.host->with_rig([](hal::Rig& r) { return r.shaker().set_sine(20.0, 1.0e-3); });  // 1 mm at 20 Hz
   ASSERT_TRUE(b.driver->init().ok()) << b.driver->last_error();
-  auto s = b.collect(300ms);
-  ASSERT_GT(s.size(), 300u);
+  auto s = b.collect_at_least(450, 3s);  // 0.3 s at 1500 Hz: six periods of 20 Hz
+  ASSERT_GE(s.size(), 450u) << b.driver->last_error();
   double lo = 1, hi = -1;
   for (const auto& x : s) {
     ASSERT_TRUE(x.valid) << b.driver->last_error();
@@ -129,8 +139,8 @@ TEST(LaserFaults, ErrorCodesBecomeFlaggedSamplesNeverDropped) {
   f.sensor_error_every = 10;
   b.laser->set_faults(f);
   b.collect(50ms);
-  auto s = b.collect(300ms);
-  ASSERT_GT(s.size(), 200u);
+  auto s = b.collect_at_least(450, 3s);
+  ASSERT_GE(s.size(), 450u) << b.driver->last_error();
   auto bad = std::count_if(s.begin(), s.end(), [](const hal::Sample& x) { return !x.valid; });
   // Every 10th value carries the code. Once (under heavy load, ctest -j2 with other agents
   // building) 24 % came back flagged instead of 10 %: the bounds keep the test meaningful
@@ -160,8 +170,8 @@ TEST(LaserFaults, LostAndCorruptedBytesAreResynchronised) {
     b.laser->set_faults(f);
     b.collect(20ms);
     auto before = b.driver->stats().resyncs;
-    auto s = b.collect(250ms);
-    ASSERT_GT(s.size(), 200u);
+    auto s = b.collect_at_least(400, 3s);
+    ASSERT_GE(s.size(), 400u) << b.driver->last_error();
     int wild = 0;
     for (const auto& x : s) wild += !x.valid || std::fabs(x.value) > 1.0e-3 + 2 * b.driver->resolution_m();
     EXPECT_EQ(wild, 0) << "phase " << phase << ": of " << s.size();
@@ -177,7 +187,7 @@ TEST(LaserFaults, SilentSensorIsReportedWithinTheStallTimeoutAndRecovers) {
   f.refuse_connections = true;  // unplugged: nothing in, nothing out
   b.laser->set_faults(f);
   hal::Status worst = hal::Status::ok;
-  auto s = b.collect(300ms, &worst);
+  auto s = b.collect(600ms, &worst);  // stall timeout 300 ms
   EXPECT_EQ(worst, hal::Status::timeout);
   EXPECT_TRUE(std::any_of(s.begin(), s.end(), [](const hal::Sample& x) { return !x.valid; }));
   EXPECT_NE(b.driver->last_error().find("laser (optoNCDT ILD1402) at serial://"), std::string::npos)
@@ -186,8 +196,9 @@ TEST(LaserFaults, SilentSensorIsReportedWithinTheStallTimeoutAndRecovers) {
   auto deadline = std::chrono::steady_clock::now() + 3s;
   while (b.driver->stats().restarts == 0 && std::chrono::steady_clock::now() < deadline) b.collect(20ms);
   EXPECT_GE(b.driver->stats().restarts, 1u) << b.driver->last_error();
-  auto after = b.collect(100ms);
-  EXPECT_GT(std::count_if(after.begin(), after.end(), [](const hal::Sample& x) { return x.valid; }), 50);
+  auto after = b.collect_at_least(100, 3s);
+  EXPECT_GT(std::count_if(after.begin(), after.end(), [](const hal::Sample& x) { return x.valid; }), 50)
+      << b.driver->last_error();
 }
 
 TEST(LaserFaults, WrongMeasuringRangeIsRefusedAtInit) {
