@@ -20,7 +20,7 @@ std::size_t NeighborList::bytes() const {
   return row_start.capacity() * 4 + partner.capacity() * 4 + image_x.capacity() * 2 + image_y.capacity() * 2 +
          shear.capacity() * sizeof(Vec3) + held.capacity() + cell_of_.capacity() * 4 + cell_start_.capacity() * 4 +
          cell_atoms_.capacity() * 4 + pos_in_cell_.capacity() * 4 + hist_start_.capacity() * 4 +
-         hist_partner_.capacity() * 4 + hist_shear_.capacity() * sizeof(Vec3) + scratch_.capacity() * 4;
+         hist_partner_.capacity() * 4 + hist_shear_.capacity() * sizeof(Vec3) + scratch_.capacity() * 4 + stencil_.capacity() * 4;
 }
 
 void NeighborList::bin(std::span<const Vec3> pos, const BoxSpec& box, double cutoff) {
@@ -140,49 +140,89 @@ void NeighborList::build(std::span<const Vec3> pos, std::span<const double> radi
   bin(pos, box, cutoff);
 
   row_start.assign(n + 1, 0);
-  partner.clear();
-  image_x.clear();
-  image_y.clear();
   period_x = box.periodic_x ? box.lx : 0.0;
   period_y = box.periodic_y ? box.ly : 0.0;
   const auto nx = static_cast<long long>(nx_), ny = static_cast<long long>(ny_), nz = static_cast<long long>(nz_);
+  // A non-periodic axis has inv = 0, so its image count comes out 0 without a branch.
   const double inv_lx = box.periodic_x ? 1.0 / box.lx : 0.0, inv_ly = box.periodic_y ? 1.0 / box.ly : 0.0;
-  auto consider = [&](std::uint32_t i, std::uint32_t j) {
-    if (body[i] >= 0 && body[i] == body[j]) return;  // glued grains of one body never interact
-    double dx = pos[i].x - pos[j].x, dy = pos[i].y - pos[j].y;
-    const double dz = pos[i].z - pos[j].z;
-    long long kx = 0, ky = 0;
-    // Nearest image by truncation (inline; std::nearbyint is a libm call without SSE4.1).
-    auto image = [](double u) { return static_cast<long long>(u + (u >= 0.0 ? 0.5 : -0.5)); };
-    if (box.periodic_x) { kx = -image(dx * inv_lx); dx += static_cast<double>(kx) * box.lx; }
-    if (box.periodic_y) { ky = -image(dy * inv_ly); dy += static_cast<double>(ky) * box.ly; }
-    const double reach = radius[i] + radius[j] + skin;
-    if (dx * dx + dy * dy + dz * dz < reach * reach) {
-      if (kx > 30000 || kx < -30000 || ky > 30000 || ky < -30000) {
-        throw DemRefusal("atom " + std::to_string(i) + " drifted more than 30000 periods from atom " + std::to_string(j) +
-                         ": restart the run from wrapped positions");
-      }
-      partner.push_back(j);
-      image_x.push_back(static_cast<std::int16_t>(kx));
-      image_y.push_back(static_cast<std::int16_t>(ky));
-    }
-  };
-  for (std::uint32_t i = 0; i < n; ++i) {
-    const std::uint32_t c = cell_of_[i];
-    // Same cell: the atoms after i in the cell's list.
-    for (std::uint32_t k = pos_in_cell_[i] + 1; k < cell_start_[c + 1]; ++k) consider(i, cell_atoms_[k]);
+  const double lx = box.periodic_x ? box.lx : 0.0, ly = box.periodic_y ? box.ly : 0.0;
+  // Forward stencil of every cell (-1 where it leaves a non-periodic side), in kForward order.
+  stencil_.resize(cell_count_ * 13);
+  std::size_t max_occ = 0;
+  for (std::size_t c = 0; c < cell_count_; ++c) {
+    max_occ = std::max<std::size_t>(max_occ, cell_start_[c + 1] - cell_start_[c]);
     const auto ix = static_cast<long long>(c % nx_), iy = static_cast<long long>((c / nx_) % ny_),
                iz = static_cast<long long>(c / (nx_ * ny_));
-    for (const auto& o : kForward) {
+    for (int k = 0; k < 13; ++k) {
+      const auto& o = kForward[k];
       long long jx = ix + o[0], jy = iy + o[1], jz = iz + o[2];
-      if (box.periodic_x) jx = (jx + nx) % nx; else if (jx < 0 || jx >= nx) continue;
-      if (box.periodic_y) jy = (jy + ny) % ny; else if (jy < 0 || jy >= ny) continue;
-      if (jz < 0 || jz >= nz) continue;
-      const auto cj = static_cast<std::uint32_t>((jz * ny + jy) * nx + jx);
-      for (std::uint32_t k = cell_start_[cj]; k < cell_start_[cj + 1]; ++k) consider(i, cell_atoms_[k]);
+      std::int64_t cj = -1;
+      bool ok = jz >= 0 && jz < nz;
+      if (box.periodic_x) jx = (jx + nx) % nx; else ok = ok && jx >= 0 && jx < nx;
+      if (box.periodic_y) jy = (jy + ny) % ny; else ok = ok && jy >= 0 && jy < ny;
+      if (ok) cj = (jz * ny + jy) * nx + jx;
+      stencil_[c * 13 + k] = static_cast<std::int32_t>(cj);
     }
-    row_start[i + 1] = static_cast<std::uint32_t>(partner.size());
   }
+  // Rows are written branch-free into slots sized for the worst row (14 cells), then trimmed.
+  const std::size_t row_max = 14 * max_occ;
+  std::size_t cap = std::max<std::size_t>(partner.size(), 8 * n + row_max);
+  partner.resize(cap);
+  image_x.resize(cap);
+  image_y.resize(cap);
+  // Nearest image by rounding with the 1.5 * 2^52 trick (no libm call). It rounds halves to even,
+  // not away from zero, but a pair exactly half a period apart is far beyond the cutoff (the period
+  // holds at least 3 cells), so every kept pair gets the same image as before.
+  constexpr double kRound = 6755399441055744.0;
+  std::size_t m = 0;
+  bool far = false;
+  for (std::uint32_t i = 0; i < n; ++i) {
+    if (m + row_max > cap) {
+      cap = 2 * cap + row_max;
+      partner.resize(cap);
+      image_x.resize(cap);
+      image_y.resize(cap);
+    }
+    std::uint32_t* const pj = partner.data();
+    std::int16_t* const pix = image_x.data();
+    std::int16_t* const piy = image_y.data();
+    const Vec3 xi = pos[i];
+    const double ri = radius[i] + skin;
+    const std::int32_t bi = body[i];
+    auto consider = [&](std::uint32_t j) {
+      double dx = xi.x - pos[j].x, dy = xi.y - pos[j].y;
+      const double dz = xi.z - pos[j].z;
+      const double ux = dx * inv_lx + kRound, uy = dy * inv_ly + kRound;
+      const double kx = -(ux - kRound), ky = -(uy - kRound);
+      dx += kx * lx;
+      dy += ky * ly;
+      const double reach = ri + radius[j];
+      // Glued grains of one body never interact.
+      const bool keep = (dx * dx + dy * dy + dz * dz < reach * reach) & !(bi >= 0 & bi == body[j]);
+      far |= keep & ((std::fabs(kx) > 30000.0) | (std::fabs(ky) > 30000.0));
+      pj[m] = j;
+      pix[m] = static_cast<std::int16_t>(std::max(-32000.0, std::min(32000.0, kx)));
+      piy[m] = static_cast<std::int16_t>(std::max(-32000.0, std::min(32000.0, ky)));
+      m += keep ? 1u : 0u;
+    };
+    const std::uint32_t c = cell_of_[i];
+    // Same cell: the atoms after i in the cell's list.
+    for (std::uint32_t k = pos_in_cell_[i] + 1; k < cell_start_[c + 1]; ++k) consider(cell_atoms_[k]);
+    const std::int32_t* const st = stencil_.data() + static_cast<std::size_t>(c) * 13;
+    for (int o = 0; o < 13; ++o) {
+      if (st[o] < 0) continue;
+      const auto cj = static_cast<std::uint32_t>(st[o]);
+      for (std::uint32_t k = cell_start_[cj]; k < cell_start_[cj + 1]; ++k) consider(cell_atoms_[k]);
+    }
+    if (far) {
+      throw DemRefusal("atom " + std::to_string(i) + " drifted more than 30000 periods from a neighbour" +
+                       ": restart the run from wrapped positions");
+    }
+    row_start[i + 1] = static_cast<std::uint32_t>(m);
+  }
+  partner.resize(m);
+  image_x.resize(m);
+  image_y.resize(m);
   shear.assign(partner.size(), Vec3{});
   held.assign(partner.size(), 0);
   if (keep_history && !hist_partner_.empty()) {

@@ -60,6 +60,7 @@ class NeighborList {
   std::vector<std::uint32_t> hist_start_, hist_partner_;
   std::vector<Vec3> hist_shear_;
   std::vector<std::uint32_t> scratch_;
+  std::vector<std::int32_t> stencil_;  // 13 forward neighbour cells per cell, -1 outside
 };
 
 }  // namespace rheovane::dem
