@@ -30,6 +30,10 @@ int guarded(F&& body) {
   } catch (const RpcCallError& e) {
     std::cerr << "rheovane: the daemon refused: " << e.what() << " (code " << e.code() << ")\n";
     return e.code() == -32602 || e.code() == -32600 ? exit_code::usage : exit_code::daemon_error;
+  } catch (const ProtocolError& e) {
+    // Something answered, but not as rheovaned would: not "unreachable".
+    std::cerr << "rheovane: " << e.what() << "\n";
+    return exit_code::daemon_error;
   } catch (const ConnectionError& e) {
     std::cerr << "rheovane: " << e.what() << "\n";
     return exit_code::unreachable;
