@@ -242,6 +242,7 @@ void System::run_impl(std::uint64_t steps) {
   inner_.resize(static_cast<std::size_t>(T));
   pos_at_inner_.resize(pos_.size());
   inner_stale_ = true;
+  inner_travel_ = 0.0;
 #pragma omp parallel num_threads(T) if (T > 1)
   {
     int thread = 0;
@@ -269,7 +270,7 @@ void System::run_impl(std::uint64_t steps) {
       } else {
         // 1. Half kick and drift of free grains (their force sum restarts from gravity here);
         //    displacement since the last build.
-        double max_d2 = 0.0, max_v2 = 0.0, max_i2 = 0.0;
+        double max_d2 = 0.0, max_v2 = 0.0;
         const Vec3 g = cfg_.gravity;
         for (std::size_t i = b; i < e; ++i) {
           const double s = 0.5 * dt * inv_mass_[i];
@@ -281,14 +282,11 @@ void System::run_impl(std::uint64_t steps) {
             torque_[i] = {};
           }
           const double d2 = norm2(pos_[i] - pos_at_build_[i]);
-          const double i2 = norm2(pos_[i] - pos_at_inner_[i]);
           const double v2 = norm2(vel_[i]);
           if (d2 > max_d2 || std::isnan(d2)) max_d2 = d2;
-          max_i2 = std::max(max_i2, i2);
           if (v2 > max_v2 || std::isnan(v2)) max_v2 = v2;
         }
         acc.max_disp2 = max_d2;
-        acc.max_inner2 = max_i2;
         acc.max_v2 = max_v2;
         barrier(T);
         // 2. Bodies, time, the neighbour list (one thread); body members' forces restart at zero.
@@ -300,9 +298,11 @@ void System::run_impl(std::uint64_t steps) {
           double d2 = 0.0, v2 = 0.0, i2 = 0.0;
           for (const ThreadAcc& a : acc_) {
             if (a.max_disp2 > d2 || std::isnan(a.max_disp2)) d2 = a.max_disp2;
-            i2 = std::max(i2, a.max_inner2);
             if (a.max_v2 > v2 || std::isnan(a.max_v2)) v2 = a.max_v2;
           }
+          // A free grain moved exactly dt |v| in this step's drift, so the sum of dt * max |v| bounds
+          // every free grain's path since the inner list was built; body members are measured.
+          inner_travel_ += dt * std::sqrt(v2);
           for (std::size_t k = n_free_; k < n; ++k) {
             force_[k] = {};
             torque_[k] = {};
@@ -329,9 +329,10 @@ void System::run_impl(std::uint64_t steps) {
             } else if (!(d2 < half_skin2)) {
               rebuild_neighbors(true);
               inner_stale_ = true;
-            } else if (!(i2 < half_inner2)) {
+            } else if (!(std::max(inner_travel_ * inner_travel_, i2) < half_inner2)) {
               inner_stale_ = true;  // NaN displacements reach the neighbour build above first
             }
+            if (inner_stale_) inner_travel_ = 0.0;
           } catch (const DemRefusal& ex) {
             stop_reason_ = ex.what();
           }

@@ -177,7 +177,6 @@ class System {
   struct alignas(64) ThreadAcc {
     double max_overlap = 0.0;
     double max_disp2 = 0.0;
-    double max_inner2 = 0.0;  // largest squared displacement since the inner list was built
     double max_v2 = 0.0;
     double diss_boundary = 0.0;
     double diss_bulk = 0.0;
@@ -208,6 +207,7 @@ class System {
   std::vector<Vec3> pos_at_inner_;
   bool inner_stale_ = true;
   double inner_skin_ = 0.0;
+  double inner_travel_ = 0.0;  // sum of dt * max |v| of free grains since the inner list was built
   void build_inner(int thread, std::size_t begin, std::size_t end);
 
   EnergyLedger ledger_{};
