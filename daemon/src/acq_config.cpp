@@ -60,6 +60,7 @@ acq::LoopOptions parse_acquisition_options(std::string_view toml_text, const std
   s.abs_tol_rad_s = number(*a, "settle_abs_tol_rad_s", s.abs_tol_rad_s, 0.0, 100.0, origin);
   s.target_stderr_rad_s = number(*a, "target_stderr_rad_s", s.target_stderr_rad_s, 0.0, 100.0, origin);
   s.min_dwell_s = number(*a, "min_dwell_s", s.min_dwell_s, 0.0, 3600.0, origin);
+  s.early_end_needs_converged = boolean(*a, "early_end_needs_converged", s.early_end_needs_converged, origin);
   o.storage_ring_samples =
       static_cast<std::size_t>(number(*a, "storage_ring_samples", static_cast<double>(o.storage_ring_samples), 1024, 1 << 28, origin));
   o.analysis_ring_samples =

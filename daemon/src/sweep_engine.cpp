@@ -144,7 +144,7 @@ bool SweepEngine::acquire_point(const RunRecord& run, int index, int repeat, dou
     t = advance(std::min(end, t + acquisition_chunk_s));
     if (so.target_stderr_rad_s > 0.0 && t < end && t - sm.acq_start_s >= so.min_dwell_s) {
       const analysis::OmegaEstimate w = loop.wait_live(t - theta_lag, live_wait).window_omega;
-      if (w.ok && w.stderr_converged && w.stderr_rad_s < so.target_stderr_rad_s) break;
+      if (w.ok && (w.stderr_converged || !so.early_end_needs_converged) && w.stderr_rad_s < so.target_stderr_rad_s) break;
     }
   }
   loop.close_window(index, t);

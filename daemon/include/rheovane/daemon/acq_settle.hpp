@@ -27,6 +27,9 @@ struct SettleOptions {
   // below this, after at least min_dwell_s. 0 disables it.
   double target_stderr_rad_s = 0.0;
   double min_dwell_s = 0.5;
+  // Only trust the error bar once the blocking estimate has converged (the record is long
+  // against omega's correlation time); otherwise the standard error is an underestimate.
+  bool early_end_needs_converged = true;
 };
 
 class StationarityTest {
