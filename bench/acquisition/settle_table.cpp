@@ -47,7 +47,7 @@ int main(int argc, char** argv) {
   const auto dir = std::filesystem::temp_directory_path() / ("rheovane-settle-table-" + std::to_string(::getpid()));
   for (const Rule& r : rules) {
     double sq = 0, zsum = 0, settle = 0, dwell = 0, f1err = 0, simtime = 0;
-    std::size_t n = 0, npoints = 0, nframes = 0;
+    double n = 0, npoints = 0, nframes = 0;
     for (int seed = 1; seed <= seeds; ++seed) {
       const sim::Scene scene = sim::parse_scene("[scene]\nmodel='surrogate'\nseed=" + std::to_string(seed) + "\n", "t.toml");
       const sim::SurrogateParams params = sim::surrogate_params_from(scene);
@@ -73,7 +73,7 @@ int main(int argc, char** argv) {
       engine.start(plan, {"table", "in-process"});
       engine.join();
       simtime += rig->clock().now_s() - t_start;
-      npoints += plan.frequencies_hz.size();
+      npoints += static_cast<double>(plan.frequencies_hz.size());
       const daemon::json st = engine.status();
       const double omega_max = params.b_rad_s_per_mm * a_m * 1e3;
       for (const auto& p : st["run"]["points"]) {
@@ -85,7 +85,7 @@ int main(int argc, char** argv) {
         ++n;
       }
       std::lock_guard lock(m);
-      nframes += frames.size();  // the last frame may still be in flight: average over those seen
+      nframes += static_cast<double>(frames.size());  // the last frame may still be in flight: average over those seen
       for (const auto& f : frames) {
         settle += f["acquisition"]["settle_s"].get<double>();
         dwell += f["acquisition"]["dwell_s"].get<double>();
