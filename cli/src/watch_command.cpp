@@ -27,6 +27,14 @@ std::string num(const json& v, int precision, const char* unit = "") {
   return buf;
 }
 
+// An error bar: two significant figures, whatever its size.
+std::string err(const json& v) {
+  if (!v.is_number()) return "-";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.2g", v.get<double>());
+  return buf;
+}
+
 // The three strongest bins of a spectrum (above 1 Hz), as "f (power)".
 std::string top_lines(const json& p) {
   const auto& f = p.at("frequency_hz");
@@ -62,7 +70,7 @@ class View {
       std::ostringstream os;
       os << "point " << p.value("point", -1) << "  f " << num(p.value("f_hz", json()), 1, " Hz") << "  "
          << p.value("phase", "") << "  omega " << num(p.value("omega_rad_s", json()), 4, " rad/s");
-      if (p.contains("stderr_rad_s")) os << " +/- " << num(p["stderr_rad_s"], 4);
+      if (p.contains("stderr_rad_s")) os << " +/- " << err(p["stderr_rad_s"]);
       if (p.contains("stationary")) os << (p["stationary"].get<bool>() ? "  stationary" : "  settling");
       os << "  t " << num(p.value("t_s", json()), 2, " s");
       status_line(os.str());
@@ -73,7 +81,7 @@ class View {
       const json& pt = p.value("point", json::object());
       const json acq = pt.value("acquisition", json::object());
       line("point " + std::to_string(pt.value("index", -1)) + "  f " + num(pt.value("frequency_hz", json()), 1, " Hz") +
-           "  omega " + num(pt.value("omega_rad_s", json()), 4) + " +/- " + num(pt.value("omega_err_rad_s", json()), 4) +
+           "  omega " + num(pt.value("omega_rad_s", json()), 4) + " +/- " + err(pt.value("omega_err_rad_s", json())) +
            " rad/s  " + pt.value("regime", "") + "  settled in " + num(acq.value("settle_s", json()), 2, " s") +
            "  drive phase " + num(acq.value("drive_phase_rad", json()), 2, " rad") + "  [" + pt.value("status", "") + "]");
     } else if (method == "live.sweep") {
