@@ -154,7 +154,7 @@ TEST(AcquisitionLoop, SoakWithInjectedBurstsLosesNothingAndKeepsOrder) {
   ASSERT_EQ(names.size(), f.size());
   for (const auto& n : names) {
     daemon::h5::Handle p = daemon::h5::open_group(points.id(), n);
-    const double t0 = *daemon::h5::read_attr_double(p.id(), "acquisition_start_s");
+    const double w0 = *daemon::h5::read_attr_double(p.id(), "acquisition_start_s");
     for (const auto& [stream, rate] : {std::pair{"theta", 4000.0}, std::pair{"dz", 20000.0}}) {
       const analysis::Series s = read_log(p.id(), stream);
       EXPECT_NEAR(static_cast<double>(s.size()), rate * 1.0, 1.0) << n << " " << stream;
@@ -167,9 +167,9 @@ TEST(AcquisitionLoop, SoakWithInjectedBurstsLosesNothingAndKeepsOrder) {
       EXPECT_LT(worst_gap, 1.5 / rate) << n << " " << stream;
       // ... nor at its ends: the window is (t0, t0 + 1 s].
       ASSERT_FALSE(s.t.empty());
-      EXPECT_GT(s.t.front(), t0);
-      EXPECT_LE(s.t.front() - t0, 1.0 / rate + 1e-9) << n << " " << stream;
-      EXPECT_LT(t0 + 1.0 - s.t.back(), 1.0 / rate + 1e-9) << n << " " << stream;
+      EXPECT_GT(s.t.front(), w0);
+      EXPECT_LE(s.t.front() - w0, 1.0 / rate + 1e-9) << n << " " << stream;
+      EXPECT_LT(w0 + 1.0 - s.t.back(), 1.0 / rate + 1e-9) << n << " " << stream;
     }
   }
 }
