@@ -48,12 +48,13 @@ void setup_logging(const daemon::DaemonConfig& config) {
 
 int main(int argc, char** argv) {
   CLI::App app{"rheovaned: experiment control and data acquisition for the vibrated-granular vane rheometer"};
-  std::string config_path, scene_path, transport = "in-process", address, log_level, runs_dir;
+  std::string config_path, scene_path, transport, address, log_level, runs_dir;
   int port = -1;
   app.add_option("--config", config_path, "TOML configuration file (see config/rheovaned.toml)")->check(CLI::ExistingFile);
   app.add_option("--emulate", scene_path, "run on the emulated rig described by this scene file (scenes/*.toml)")
       ->check(CLI::ExistingFile);
-  app.add_option("--transport", transport, "emulation transport: in-process, or wire (real drivers over OS transports)")
+  app.add_option("--transport", transport,
+                 "emulation transport: in-process, or wire (real drivers over OS transports); default: the scene's")
       ->check(CLI::IsMember({"in-process", "wire"}));
   app.add_option("--address", address, "listen address (default 127.0.0.1)");
   app.add_option("--port", port, "listen port (default 7410; 0 picks a free one)")->check(CLI::Range(0, 65535));
@@ -72,13 +73,21 @@ int main(int argc, char** argv) {
     if (!log_level.empty()) config.log_level = log_level;
     setup_logging(config);
 
-    if (scene_path.empty()) {
-      std::cerr << "rheovaned: no rig to drive. Hardware rigs are configured in the drivers' [rig] section "
-                   "(see docs/DRIVERS.md); to run on the emulated rig, pass --emulate scenes/surrogate-steel.toml\n";
+    std::unique_ptr<hal::Rig> rig;
+    std::string rig_origin;
+    if (!scene_path.empty()) {
+      const sim::Scene scene = sim::load_scene(scene_path);
+      const auto how = transport.empty() ? daemon::scene_transport(scene) : daemon::parse_transport(transport);
+      rig = daemon::build_emulated_rig(scene, how);
+      rig_origin = scene_path;
+    } else if (!config_path.empty() && (rig = daemon::build_hardware_rig(config_path))) {
+      rig_origin = config_path + " [rig]";
+    } else {
+      std::cerr << "rheovaned: no rig to drive. Describe the lab rig in the config's [rig] section "
+                   "(docs/DRIVERS.md) and pass --config FILE, or run on the emulated rig with "
+                   "--emulate scenes/surrogate-steel.toml\n";
       return 2;
     }
-    const sim::Scene scene = sim::load_scene(scene_path);
-    std::unique_ptr<hal::Rig> rig = daemon::build_emulated_rig(scene, daemon::parse_transport(transport));
     spdlog::info("rig: {}", rig->description());
 
     daemon::RunStore store(config.runs_dir);
@@ -90,7 +99,7 @@ int main(int argc, char** argv) {
     const daemon::acq::LoopOptions acquisition =
         config_path.empty() ? daemon::acq::LoopOptions{} : daemon::load_acquisition_options(config_path);
     daemon::SweepEngine engine(
-        *rig, store, scene_path,
+        *rig, store, rig_origin,
         [&server](const std::string& method, const jsonrpc::json& params) {
           if (server) server->broadcast(jsonrpc::make_notification(method, params));
         },

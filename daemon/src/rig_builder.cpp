@@ -2,6 +2,9 @@
 
 #include <stdexcept>
 
+#include <toml++/toml.h>
+
+#include "rheovane/drivers/hardware_rig.hpp"
 #include "rheovane/sim/rig_factory.hpp"
 #ifdef RHEOVANE_HAVE_WIRE_EMULATION
 #include "rheovane/daemon/wire_rig.hpp"
@@ -32,6 +35,28 @@ std::unique_ptr<hal::Rig> build_emulated_rig(const sim::Scene& scene, EmulationT
 #endif
   }
   return sim::make_virtual_rig(scene);
+}
+
+EmulationTransport scene_transport(const sim::Scene& scene) {
+  const auto name = scene.table["scene"]["transport"].value<std::string>();
+  if (!name) return EmulationTransport::in_process;
+  try {
+    return parse_transport(*name);
+  } catch (const std::invalid_argument& e) {
+    throw sim::SceneError(scene.path.string() + ": [scene] transport: " + e.what());
+  }
+}
+
+std::unique_ptr<hal::Rig> build_hardware_rig(const std::filesystem::path& config_path) {
+  toml::table table;
+  try {
+    table = toml::parse_file(config_path.string());
+  } catch (const toml::parse_error& e) {
+    throw std::runtime_error(config_path.string() + ": not valid TOML: " + std::string(e.description()));
+  }
+  const toml::table* rig = table["rig"].as_table();
+  if (!rig) return nullptr;
+  return drivers::make_hardware_rig(drivers::parse_rig_config(*rig, config_path.string() + " [rig]"));
 }
 
 }  // namespace rheovane::daemon

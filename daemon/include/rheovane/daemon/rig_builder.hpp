@@ -1,6 +1,7 @@
 #pragma once
 // Chooses the rig the daemon drives: the emulated rig of a scene, in-process or through the
 // real drivers over OS transports (wire), or the hardware named in the config.
+#include <filesystem>
 #include <memory>
 #include <string>
 
@@ -15,5 +16,9 @@ EmulationTransport parse_transport(const std::string& name);  // "in-process" | 
 bool wire_emulation_available();
 
 std::unique_ptr<hal::Rig> build_emulated_rig(const sim::Scene& scene, EmulationTransport transport);
+// The transport a scene asks for ([scene] transport = "in-process" | "wire"; default in-process).
+EmulationTransport scene_transport(const sim::Scene& scene);
+// The lab rig from the config file's [rig] section (docs/DRIVERS.md); nullptr when it has none.
+std::unique_ptr<hal::Rig> build_hardware_rig(const std::filesystem::path& config_path);
 
 }  // namespace rheovane::daemon
