@@ -271,6 +271,39 @@ class EmulatedSweep(unittest.TestCase):
         self.assertTrue({"rig.status", "sweep.start", "sweep.status", "sweep.abort", "run.list", "run.get"} <= names)
 
 
+class WireEmulatedSweep(unittest.TestCase):
+    """The same daemon with the scene's transport = "wire": real drivers against virtual instruments
+    over loopback TCP, a pty and the CAN stand-in, in real time."""
+
+    def test_sweep_through_the_real_drivers(self):
+        with tempfile.TemporaryDirectory(prefix="rheovane-e2e-wire-") as tmp:
+            scene = os.path.join(ARGS.source_dir, "scenes", "wire-glass.toml")
+            daemon = Daemon(ARGS.daemon, scene, os.path.join(tmp, "runs"))
+            try:
+                status = rpc(daemon.url, "rig.status")["result"]
+                self.assertTrue(status["shaker"]["endpoint"].startswith("tcp://127.0.0.1:"), status)
+                self.assertTrue(status["laser"]["endpoint"].startswith("serial://"), status)
+                r = subprocess.run([ARGS.cli, "--url", daemon.url, "--json", "sweep", "--material", "glass",
+                                    "--amplitude-mm", "0.026", "--freq", "60,200", "--dwell", "1", "--settle", "0.5"],
+                                   capture_output=True, text=True, timeout=120)
+                self.assertEqual(r.returncode, 0, r.stderr)
+                run = json.loads(r.stdout)
+                self.assertEqual(run["state"], "complete")
+                low, high = run["points"]
+                self.assertEqual(low["regime"], "frictional")
+                self.assertGreater(high["omega_rad_s"], 0.05)
+                with h5py.File(run["file"], "r") as f:
+                    for name, g in f["entry/points"].items():
+                        n_dz = g["dz/value"].shape[0]
+                        self.assertTrue(1000 <= n_dz <= 2000, f"{name}: {n_dz} laser samples in a 1 s dwell at 1.5 kHz")
+                        self.assertGreater(g["theta/value"].shape[0], 100)
+                off = rpc(daemon.url, "rig.status")["result"]
+                self.assertFalse(off["shaker"]["output_on"])
+                self.assertFalse(off["motor"]["output_on"])
+            finally:
+                self.assertEqual(daemon.stop(), 0)
+
+
 if __name__ == "__main__":
     p = argparse.ArgumentParser()
     p.add_argument("--daemon", required=True)

@@ -1,5 +1,6 @@
 #include "rheovane/sim/instruments/virtual_laser.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -175,7 +176,10 @@ void VirtualLaser::stream_due(double now) {
   if (!s.streaming || !s.rs422 || f.refuse_connections || now <= stream_t0_) return;
   auto due = static_cast<std::uint64_t>(std::floor((now - stream_t0_) * s.scan_rate_hz));
   if (due <= stream_sent_) return;
-  if (due - stream_sent_ > 2 * static_cast<std::uint64_t>(s.scan_rate_hz)) stream_sent_ = due - 1;  // stalled: skip
+  // A real sensor keeps its own clock and never bursts: frames this thread could not send in
+  // time (a stalled reader, a full pty) are lost, not replayed at line speed, which would
+  // crowd them into a fraction of their real duration on the receiver's timebase.
+  if (due - stream_sent_ > std::max<std::uint64_t>(2, static_cast<std::uint64_t>(s.scan_rate_hz / 20))) stream_sent_ = due - 1;
   std::vector<std::uint8_t> out;
   std::string ascii;
   for (; stream_sent_ < due; ++stream_sent_) {
