@@ -455,7 +455,12 @@ void AcquisitionLoop::analysis_main() {
   int empties = 0;
   Analysis& a = *analysis_;
   SettleOptions settle;
-  std::size_t nperseg = psd_nperseg_;
+  std::size_t nperseg = 1024;
+  {
+    std::lock_guard lock(result_mutex_);  // begin_run may be writing them
+    settle = settle_;
+    nperseg = psd_nperseg_;
+  }
   const auto theta = static_cast<std::size_t>(StreamId::theta), dz = static_cast<std::size_t>(StreamId::dz);
 
   auto push_live = [&](LiveFrame&& f) {
