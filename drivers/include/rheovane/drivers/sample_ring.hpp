@@ -2,6 +2,7 @@
 // Bounded queue of timestamped samples between a driver's reader thread and the acquisition
 // loop. When it overflows the oldest samples go and the loss is counted and reported by the
 // next drain, never silent.
+#include <algorithm>
 #include <cstdint>
 #include <deque>
 #include <mutex>
@@ -62,10 +63,19 @@ class StreamStamper {
       t = by_receipt;
       started_ = true;
     } else {
-      double expected = last_ + period_;
-      double err = by_receipt - expected;
-      t = (err > snap_ || err < -snap_) ? by_receipt : expected + 0.02 * err;
-      if (t <= last_) t = last_ + 1e-9;
+      // A value can only arrive after it was sampled, so its receipt time bounds its stamp from
+      // above. Late (a gap, lost values): snap forward. Ahead of the receipt bound (the anchor
+      // came from a delayed chunk): pull back, but never closer than half a period to the last
+      // stamp, so a burst cannot crowd values onto one instant.
+      const double expected = last_ + period_;
+      const double err = by_receipt - expected;
+      if (err > snap_) {
+        t = by_receipt;
+      } else if (err < 0.0) {
+        t = std::max(by_receipt, last_ + 0.5 * period_);
+      } else {
+        t = expected + 0.02 * err;
+      }
     }
     last_ = t;
     return t;
