@@ -293,7 +293,7 @@ void CanEncoder::reader() {
     hal::Status s = bus_->receive(f, deadline_in(Millis(10)));
     double now = clock_.now_s();
     if (s == hal::Status::ok) {
-      handle(f, now);
+      handle(f, now - bus_->last_receive_age_s());  // stamped when the kernel took the frame in
     } else if (s != hal::Status::timeout) {
       flag(now, describe_failure(config_.name, endpoint(), "", "bus lost: " + bus_->last_error()), hal::Status::not_connected);
       bus_->close();

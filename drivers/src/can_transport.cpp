@@ -3,6 +3,7 @@
 #include <arpa/inet.h>
 #include <cerrno>
 #include <cstring>
+#include <ctime>
 #include <linux/can.h>
 #include <linux/can/raw.h>
 #include <net/if.h>
@@ -44,12 +45,40 @@ hal::Status send_bytes(int fd, const co::CanFrame& f, Deadline deadline, std::st
   }
 }
 
-hal::Status receive_bytes(int fd, co::CanFrame& f, Deadline deadline, std::string& error) {
+// Kernel receive stamps (CLOCK_REALTIME) are turned into an age at the time of reading, so the
+// caller can subtract it from its own (monotonic) clock.
+void enable_kernel_timestamps(int fd) {
+  int one = 1;
+  ::setsockopt(fd, SOL_SOCKET, SO_TIMESTAMPNS, &one, sizeof one);  // best effort: age 0 without it
+}
+
+double age_from(msghdr& msg) {
+  for (cmsghdr* c = CMSG_FIRSTHDR(&msg); c; c = CMSG_NXTHDR(&msg, c)) {
+    if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SCM_TIMESTAMPNS) {
+      timespec rx{}, now{};
+      std::memcpy(&rx, CMSG_DATA(c), sizeof rx);
+      ::clock_gettime(CLOCK_REALTIME, &now);
+      const double age = static_cast<double>(now.tv_sec - rx.tv_sec) + 1e-9 * static_cast<double>(now.tv_nsec - rx.tv_nsec);
+      return age > 0.0 && age < 60.0 ? age : 0.0;  // a stepped wall clock must not move stamps
+    }
+  }
+  return 0.0;
+}
+
+hal::Status receive_bytes(int fd, co::CanFrame& f, Deadline deadline, std::string& error, double& age_s) {
   if (fd < 0) return hal::Status::not_connected;
   std::array<std::uint8_t, 64> buf{};
+  alignas(cmsghdr) std::array<char, CMSG_SPACE(sizeof(timespec)) + 64> control{};
   for (;;) {
-    ssize_t n = ::recv(fd, buf.data(), buf.size(), MSG_DONTWAIT);
+    iovec iov{buf.data(), buf.size()};
+    msghdr msg{};
+    msg.msg_iov = &iov;
+    msg.msg_iovlen = 1;
+    msg.msg_control = control.data();
+    msg.msg_controllen = control.size();
+    ssize_t n = ::recvmsg(fd, &msg, MSG_DONTWAIT);
     if (n >= 0) {
+      age_s = age_from(msg);
       auto parsed = co::from_wire({buf.data(), static_cast<std::size_t>(n)});
       if (parsed) {
         f = *parsed;
@@ -101,6 +130,7 @@ hal::Outcome SocketCanTransport::open() {
     ::close(fd);
     return hal::Outcome::failure(hal::Status::not_connected, error_);
   }
+  enable_kernel_timestamps(fd);
   fd_ = fd;
   return hal::Outcome::success();
 }
@@ -111,7 +141,7 @@ void SocketCanTransport::close() {
 }
 
 hal::Status SocketCanTransport::send(const co::CanFrame& f, Deadline d) { return send_bytes(fd_, f, d, error_); }
-hal::Status SocketCanTransport::receive(co::CanFrame& f, Deadline d) { return receive_bytes(fd_, f, d, error_); }
+hal::Status SocketCanTransport::receive(co::CanFrame& f, Deadline d) { return receive_bytes(fd_, f, d, error_, rx_age_s_); }
 
 hal::Outcome DatagramCanTransport::open() {
   close();
@@ -133,6 +163,7 @@ hal::Outcome DatagramCanTransport::open() {
     ::close(fd);
     return hal::Outcome::failure(hal::Status::not_connected, error_);
   }
+  enable_kernel_timestamps(fd);
   fd_ = fd;
   return hal::Outcome::success();
 }
@@ -143,7 +174,7 @@ void DatagramCanTransport::close() {
 }
 
 hal::Status DatagramCanTransport::send(const co::CanFrame& f, Deadline d) { return send_bytes(fd_, f, d, error_); }
-hal::Status DatagramCanTransport::receive(co::CanFrame& f, Deadline d) { return receive_bytes(fd_, f, d, error_); }
+hal::Status DatagramCanTransport::receive(co::CanFrame& f, Deadline d) { return receive_bytes(fd_, f, d, error_, rx_age_s_); }
 
 std::unique_ptr<CanTransport> make_can_transport(const std::string& address) {
   if (address.rfind("can://", 0) == 0 && address.size() > 6)

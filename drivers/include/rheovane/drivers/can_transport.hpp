@@ -21,6 +21,10 @@ class CanTransport {
   virtual hal::Status send(const protocols::canopen::CanFrame& f, Deadline deadline) = 0;
   // Waits for one frame until the deadline (timeout when none).
   virtual hal::Status receive(protocols::canopen::CanFrame& f, Deadline deadline) = 0;
+  // How long before the last successful receive() the kernel took that frame in (SO_TIMESTAMPNS),
+  // so a frame that waited in the socket buffer is stamped when it arrived, not when read. 0
+  // where the transport has no kernel stamp.
+  [[nodiscard]] virtual double last_receive_age_s() const { return 0.0; }
   [[nodiscard]] virtual std::string endpoint() const = 0;
   [[nodiscard]] virtual std::string last_error() const = 0;
 };
@@ -36,6 +40,7 @@ class SocketCanTransport final : public CanTransport {
   hal::Status receive(protocols::canopen::CanFrame& f, Deadline deadline) override;
   [[nodiscard]] std::string endpoint() const override { return "can://" + ifname_; }
   [[nodiscard]] std::string last_error() const override { return error_; }
+  [[nodiscard]] double last_receive_age_s() const override { return rx_age_s_; }
   // True when this kernel can open a PF_CAN socket at all (tests skip SocketCAN otherwise).
   static bool kernel_supports_can();
 
@@ -43,6 +48,7 @@ class SocketCanTransport final : public CanTransport {
   std::string ifname_;
   int fd_ = -1;
   std::string error_;
+  double rx_age_s_ = 0.0;
 };
 
 class DatagramCanTransport final : public CanTransport {
@@ -56,12 +62,14 @@ class DatagramCanTransport final : public CanTransport {
   hal::Status receive(protocols::canopen::CanFrame& f, Deadline deadline) override;
   [[nodiscard]] std::string endpoint() const override { return "canudp://" + host_ + ":" + std::to_string(port_); }
   [[nodiscard]] std::string last_error() const override { return error_; }
+  [[nodiscard]] double last_receive_age_s() const override { return rx_age_s_; }
 
  private:
   std::string host_;
   std::uint16_t port_;
   int fd_ = -1;
   std::string error_;
+  double rx_age_s_ = 0.0;
 };
 
 // "can://IFNAME" or "canudp://HOST:PORT"; throws std::invalid_argument naming the text.
