@@ -1,7 +1,8 @@
 # One folder per area; each adds its own tests with a label: unit, e2e, physics, slow.
 include(GoogleTest)
 function(rheovane_add_test name)
-  cmake_parse_arguments(ARG "" "LABEL;TIMEOUT" "SOURCES;DEPS" ${ARGN})
+  # SERIAL: the tests stream in real time (ptys, loopback sockets) and must not share the cores.
+  cmake_parse_arguments(ARG "SERIAL" "LABEL;TIMEOUT" "SOURCES;DEPS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE rheovane::settings GTest::gtest_main GTest::gmock ${ARG_DEPS})
   target_compile_definitions(${name} PRIVATE
@@ -9,7 +10,11 @@ function(rheovane_add_test name)
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 300)
   endif()
-  gtest_discover_tests(${name} PROPERTIES LABELS "${ARG_LABEL}" TIMEOUT ${ARG_TIMEOUT}
+  set(serial FALSE)
+  if(ARG_SERIAL)
+    set(serial TRUE)
+  endif()
+  gtest_discover_tests(${name} PROPERTIES LABELS "${ARG_LABEL}" TIMEOUT ${ARG_TIMEOUT} RUN_SERIAL ${serial}
                        DISCOVERY_TIMEOUT 60)
 endfunction()
 

@@ -8,12 +8,12 @@ rheovane_add_test(drivers_scpi_conformance_test LABEL unit TIMEOUT 60
 rheovane_add_test(drivers_scpi_fault_test LABEL unit TIMEOUT 60
   SOURCES scpi_fault_test.cpp DEPS ${RHEOVANE_DRIVER_TEST_DEPS})
 rheovane_add_test(protocols_optoncdt_test LABEL unit TIMEOUT 30 SOURCES optoncdt_codec_test.cpp DEPS rheovane::protocols)
-rheovane_add_test(drivers_laser_test LABEL unit TIMEOUT 60 SOURCES laser_test.cpp DEPS ${RHEOVANE_DRIVER_TEST_DEPS})
+rheovane_add_test(drivers_laser_test SERIAL LABEL unit TIMEOUT 60 SOURCES laser_test.cpp DEPS ${RHEOVANE_DRIVER_TEST_DEPS})
 rheovane_add_test(protocols_canopen_test LABEL unit TIMEOUT 30 SOURCES canopen_codec_test.cpp DEPS rheovane::protocols)
 rheovane_add_test(drivers_encoder_test LABEL unit TIMEOUT 60 SOURCES encoder_test.cpp DEPS ${RHEOVANE_DRIVER_TEST_DEPS})
 # The daemon's wire emulation (needs the daemon library, absent in partial builds).
 if(TARGET rheovane_daemon AND EXISTS ${PROJECT_SOURCE_DIR}/daemon/src/wire_rig.cpp)
-  rheovane_add_test(drivers_wire_rig_test LABEL e2e TIMEOUT 60 SOURCES wire_rig_test.cpp DEPS rheovane::daemon)
+  rheovane_add_test(drivers_wire_rig_test SERIAL LABEL e2e TIMEOUT 60 SOURCES wire_rig_test.cpp DEPS rheovane::daemon)
 endif()
 rheovane_add_test(drivers_usbtmc_test LABEL unit TIMEOUT 60 SOURCES usbtmc_test.cpp DEPS ${RHEOVANE_DRIVER_TEST_DEPS})
 rheovane_add_test(drivers_pyvisa_test LABEL unit TIMEOUT 60 SOURCES pyvisa_test.cpp DEPS ${RHEOVANE_DRIVER_TEST_DEPS})

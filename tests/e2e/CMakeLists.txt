@@ -8,4 +8,5 @@ add_test(NAME e2e_emulated_sweep
   COMMAND ${RHEOVANE_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/emulated_sweep_test.py
           --daemon $<TARGET_FILE:rheovaned> --cli $<TARGET_FILE:rheovane> --source-dir ${PROJECT_SOURCE_DIR}
   WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
-set_tests_properties(e2e_emulated_sweep PROPERTIES LABELS e2e TIMEOUT 600)
+# Real-time wire emulation inside: run alone, so parallel tests do not starve its streams.
+set_tests_properties(e2e_emulated_sweep PROPERTIES LABELS e2e TIMEOUT 600 RUN_SERIAL TRUE)
