@@ -1,5 +1,6 @@
 #include "rheovane/sim/instruments/scpi_pty_server.hpp"
 
+
 #include <cerrno>
 #include <cstring>
 #include <fcntl.h>
@@ -10,24 +11,15 @@
 
 #include "rheovane/protocols/scpi.hpp"
 
+#include "raw_pty.hpp"
+
 namespace rheovane::sim::instruments {
 
 ScpiPtyServer::ScpiPtyServer(ScpiDevice& device) : device_(device) {
-  master_ = ::posix_openpt(O_RDWR | O_NOCTTY | O_CLOEXEC);
-  if (master_ < 0 || ::grantpt(master_) != 0 || ::unlockpt(master_) != 0)
-    throw std::runtime_error(std::string("SCPI pty server: cannot create a pseudo-terminal: ") + std::strerror(errno));
-  char name[128] = {};
-  if (::ptsname_r(master_, name, sizeof name) != 0) throw std::runtime_error("SCPI pty server: ptsname failed");
-  slave_path_ = name;
-  // Raw mode on the slave before anyone writes: no echo of replies back into our input.
-  slave_keepalive_ = ::open(name, O_RDWR | O_NOCTTY | O_CLOEXEC);
-  if (slave_keepalive_ >= 0) {
-    termios t{};
-    ::tcgetattr(slave_keepalive_, &t);
-    ::cfmakeraw(&t);
-    ::tcsetattr(slave_keepalive_, TCSANOW, &t);
-  }
-  ::fcntl(master_, F_SETFL, ::fcntl(master_, F_GETFL) | O_NONBLOCK);
+  RawPty pty = open_raw_pty("SCPI pty server");
+  master_ = pty.master;
+  slave_keepalive_ = pty.slave_keepalive;
+  slave_path_ = pty.slave_path;
 }
 
 ScpiPtyServer::~ScpiPtyServer() {

@@ -1,5 +1,6 @@
 #include "rheovane/sim/instruments/virtual_laser.hpp"
 
+
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
@@ -10,6 +11,8 @@
 #include <termios.h>
 #include <unistd.h>
 
+#include "raw_pty.hpp"
+
 namespace rheovane::sim::instruments {
 
 namespace o = protocols::optoncdt;
@@ -17,22 +20,10 @@ namespace o = protocols::optoncdt;
 VirtualLaser::VirtualLaser(RigHost* rig, VirtualLaserConfig config)
     : rig_(rig), config_(std::move(config)),
       format_(config_.ild1401_protocol ? o::DataFormat::ild1401() : o::DataFormat::ild1402()) {
-  master_ = ::posix_openpt(O_RDWR | O_NOCTTY | O_CLOEXEC);
-  if (master_ < 0 || ::grantpt(master_) != 0 || ::unlockpt(master_) != 0)
-    throw std::runtime_error(std::string("virtual laser: cannot create a pseudo-terminal: ") + std::strerror(errno));
-  char name[128] = {};
-  if (::ptsname_r(master_, name, sizeof name) != 0) throw std::runtime_error("virtual laser: ptsname failed");
-  slave_path_ = name;
-  // Hold the slave open in raw mode: without it the line discipline would echo the stream
-  // back to us before the driver has set raw mode, and the master would see hang-ups.
-  slave_keepalive_ = ::open(name, O_RDWR | O_NOCTTY | O_CLOEXEC);
-  if (slave_keepalive_ >= 0) {
-    termios t{};
-    ::tcgetattr(slave_keepalive_, &t);
-    ::cfmakeraw(&t);
-    ::tcsetattr(slave_keepalive_, TCSANOW, &t);
-  }
-  ::fcntl(master_, F_SETFL, ::fcntl(master_, F_GETFL) | O_NONBLOCK);
+  RawPty pty = open_raw_pty("virtual laser");
+  master_ = pty.master;
+  slave_keepalive_ = pty.slave_keepalive;
+  slave_path_ = pty.slave_path;
 }
 
 VirtualLaser::~VirtualLaser() {
