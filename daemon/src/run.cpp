@@ -1,6 +1,7 @@
 #include "rheovane/daemon/run.hpp"
 
 #include <chrono>
+#include <cmath>
 #include <ctime>
 
 namespace rheovane::daemon {
@@ -34,6 +35,9 @@ json point_summary_json(const PointSummary& p) {
           {"stalled", p.stalled},
           {"regime", p.regime},
           {"period_doubling_index", p.period_doubling_index},
+          {"settle_taken_s", p.settle_taken_s},
+          {"dwell_taken_s", p.dwell_taken_s},
+          {"drive_phase_rad", std::isfinite(p.drive_phase_rad) ? json(p.drive_phase_rad) : json(nullptr)},
           {"theta_samples", p.theta_count},
           {"dz_samples", p.dz_count},
           {"invalid_theta", p.invalid_theta},

@@ -88,6 +88,10 @@ void RunWriter::add_point(const PointResult& point) {
   h5::write_attr(g.id(), "omega_err_rad_s", p.omega_ok ? p.omega_err : std::numeric_limits<double>::quiet_NaN());
   h5::write_attr(g.id(), "period_doubling_index", p.period_doubling_index);
   h5::write_attr(g.id(), "acquisition_start_s", p.acq_start_s);
+  h5::write_attr(g.id(), "settle_taken_s", p.settle_taken_s);
+  h5::write_attr(g.id(), "dwell_taken_s", p.dwell_taken_s);
+  h5::write_attr(g.id(), "drive_phase_rad", p.drive_phase_rad);  // of the f line in dz at acquisition_start_s
+  h5::write_attr(g.id(), "drive_amplitude_m", p.drive_amplitude_m);
   write_log(g.id(), "theta", point.theta, "rad", utc_now_iso8601());
   write_log(g.id(), "dz", point.dz, "m", utc_now_iso8601());
   {

@@ -185,6 +185,10 @@ bool SweepEngine::acquire_point(const RunRecord& run, int index, int repeat, dou
   if (!spectrum.frequency_hz.empty()) {
     sm.period_doubling_index = analysis::find_drive_peaks(spectrum, f_hz).period_doubling_index;
   }
+  sm.settle_taken_s = sm.acq_start_s - t_set;
+  sm.dwell_taken_s = a->t1 - a->t0;
+  sm.drive_phase_rad = a->drive_phase_rad;
+  sm.drive_amplitude_m = a->drive_amplitude_m;
   {
     std::lock_guard lock(state_mutex_);
     last_point_extra_ = {{"settle_s", sm.acq_start_s - t_set},

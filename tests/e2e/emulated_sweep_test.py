@@ -190,6 +190,10 @@ class EmulatedSweep(unittest.TestCase):
                 self.assertGreater(g["dz/value"].shape[0], 2500)
                 self.assertEqual(g["spectrum/power"].attrs["units"], "mm^2/Hz")
                 self.assertEqual(g.attrs["status"], "ok")
+                # The drive reference: the f line's amplitude in Delta Z is the plate's A.
+                self.assertAlmostEqual(g.attrs["drive_amplitude_m"], 0.026e-3, delta=0.004e-3)
+                self.assertTrue(math.isfinite(g.attrs["drive_phase_rad"]))
+                self.assertGreater(g.attrs["dwell_taken_s"], 1.9)
         listed = rpc(self.daemon.url, "run.list")["result"]["runs"]
         self.assertIn(run["id"], [r["id"] for r in listed])
 

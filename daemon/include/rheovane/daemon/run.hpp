@@ -1,6 +1,7 @@
 #pragma once
 // What a sweep is asked to do (SweepPlan), what each point yields (PointResult), and the
 // whole run (RunRecord) as the sweep engine, the store and the API see it.
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -41,6 +42,12 @@ struct PointSummary {
   std::string regime;  // frictional | fluidized | recovered (set once the sweep's transitions are known)
   double period_doubling_index = 0.0;
   double acq_start_s = 0.0;  // on the rig clock
+  double settle_taken_s = 0.0;  // setpoint change to acquisition start
+  double dwell_taken_s = 0.0;   // the acquisition window's length
+  // Drive reference: phase and amplitude of the f line in Delta Z at acq_start_s (lock-in), so
+  // theta and Delta Z can be aligned to the drive afterwards. NaN when it could not be measured.
+  double drive_phase_rad = std::numeric_limits<double>::quiet_NaN();
+  double drive_amplitude_m = 0.0;
   std::size_t theta_count = 0, dz_count = 0;
   std::size_t invalid_theta = 0, invalid_dz = 0;
 };
