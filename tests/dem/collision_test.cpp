@@ -1,9 +1,14 @@
 // Head-on collisions: the measured restitution against the analytic formula and against LAMMPS
 // (Debian 29Sep2021, gran/hooke/history and fix wall/gran, inputs in lammps/). The integrator uses
 // the half-step velocity in the dashpot, as LAMMPS does, so the dt-dependent values must agree to
-// round-off. (physics-dem.md quotes 0.9081 / 0.8863 for this case; the LAMMPS run we can repeat
-// gives 0.88543 / 0.88183, see lammps/README.md.)
+// round-off. At coarse dt the measured e also depends on where the first touch falls between two
+// steps (the contact time is quantised to dt): physics-dem.md's 0.9081 (dt = 5e-4) and 0.8863
+// (dt = 1e-4) are the top of that band, reached when the grains touch just after a step; the LAMMPS
+// inputs in lammps/ start 0.05 apart, a whole number of steps, and give 0.88543 / 0.88183
+// (lammps/README.md).
 #include <gtest/gtest.h>
+
+#include <algorithm>
 
 #include "rheovane/dem/system.hpp"
 #include "test_util.hpp"
@@ -12,14 +17,14 @@ using namespace rheovane::dem;
 
 namespace {
 
-double grain_grain_e(double kn, double dt, bool friction = true) {
+double grain_grain_e(double kn, double dt, bool friction = true, double gap = 0.05) {
   SystemConfig c = test::isolated_config(kn, 50.0, dt);
   c.effects.friction = friction;
   System s(c);
   s.add_grain({0.0, 0.0, 0.0}, {0.5, 0.0, 0.0}, 0.5, 1.0);
-  s.add_grain({1.05, 0.0, 0.0}, {-0.5, 0.0, 0.0}, 0.5, 1.0);
+  s.add_grain({1.0 + gap, 0.0, 0.0}, {-0.5, 0.0, 0.0}, 0.5, 1.0);
   s.finalize();
-  s.run(static_cast<std::uint64_t>(0.2 / dt));
+  s.run(static_cast<std::uint64_t>((gap + 0.15) / dt));
   const auto v = s.velocities();
   return (v[1].x - v[0].x) / 1.0;
 }
@@ -34,7 +39,44 @@ double grain_wall_e(double kn, double dt) {
   return s.velocities()[0].z;
 }
 
+struct Band {
+  double lo = 1.0, hi = 0.0;
+};
+
+// e over first touches spread across one step (relative speed 1: adding dt to the gap delays the
+// touch by one step). Phase 0+ (the touch just after a step) gives the top of the band.
+double touch_at_phase(double kn, double dt, double phase) { return grain_grain_e(kn, dt, true, 0.002 + dt * phase); }
+
+Band phase_band(double kn, double dt, int phases = 50) {
+  Band b;
+  for (int k = 0; k < phases; ++k) {
+    const double e = touch_at_phase(kn, dt, k == 0 ? 1e-6 : static_cast<double>(k) / phases);
+    b.lo = std::min(b.lo, e);
+    b.hi = std::max(b.hi, e);
+  }
+  return b;
+}
+
 }  // namespace
+
+TEST(Collision, GrainGrainBandOverTheTouchPhaseReachesTheReferenceValues) {
+  // physics-dem.md's dt-dependent oracle (LAMMPS and its emulation, 0.90811/0.90814 and 0.88626/0.88627).
+  const Band coarse = phase_band(2e5, 5e-4), fine = phase_band(2e5, 1e-4);
+  EXPECT_NEAR(coarse.hi, 0.9081, 1e-4);
+  EXPECT_NEAR(fine.hi, 0.8863, 1e-4);
+  EXPECT_NEAR(touch_at_phase(2e5, 5e-4, 1e-6), 0.90814, 2e-5);
+  EXPECT_NEAR(touch_at_phase(2e5, 1e-4, 1e-6), 0.88627, 2e-5);
+  // The analytic value lies inside the band, and the band narrows roughly as dt.
+  const double analytic = restitution_of(2e5, 50.0, 0.5);  // 0.88313
+  EXPECT_LT(coarse.lo, analytic);
+  EXPECT_GT(coarse.hi, analytic);
+  EXPECT_LT(fine.lo, analytic);
+  EXPECT_GT(fine.hi, analytic);
+  EXPECT_LT(fine.hi - fine.lo, 0.3 * (coarse.hi - coarse.lo));
+  // Softer contact (t_c/dt ~ 32): 0.68017 at dt = 5e-4, 0.67324 at 1e-4.
+  EXPECT_NEAR(phase_band(2e4, 5e-4).hi, 0.68017, 5e-5);
+  EXPECT_NEAR(phase_band(2e4, 1e-4).hi, 0.67324, 5e-5);
+}
 
 TEST(Collision, GrainGrainMatchesLammpsAtTheSeedTimestep) {
   EXPECT_NEAR(grain_grain_e(2e5, 5e-4), 0.885432436885242, 1e-9);

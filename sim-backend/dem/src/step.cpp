@@ -46,8 +46,9 @@ void System::compute_forces(int thread, int nthreads) {
   Vec3* const shear = nl_.shear.data();
   std::uint8_t* const held = nl_.held.data();
   double max_ov = 0.0, diss_b = 0.0, diss_g = 0.0;
-  std::size_t begin = 0, end = 0;
-  split(pos_.size(), thread, nthreads, begin, end);
+  const std::size_t begin = row_split_[static_cast<std::size_t>(thread)];
+  const std::size_t end = row_split_[static_cast<std::size_t>(thread) + 1];
+  (void)nthreads;
   // Two passes per row: a branch-free scan picks the slots that touch (or still hold history), then
   // the contact loop runs over those only, so the touching/not test never mispredicts in the hot loop.
   if (inner_stale_) build_inner(thread, begin, end);
@@ -172,6 +173,38 @@ void System::build_inner(int thread, std::size_t begin, std::size_t end) {
   }
 }
 
+// Per row, the cost of the force loop is about one unit per inner candidate (the scan) plus three per
+// touching pair (the contact law); the weights come from the list just built, so the split follows the
+// bed as it settles or dilates. Deterministic: the same state gives the same split.
+void System::balance_rows(int nthreads) {
+  const std::size_t n = pos_.size();
+  const auto T = static_cast<std::size_t>(nthreads);
+  row_split_.assign(T + 1, n);
+  row_split_[0] = 0;
+  if (T == 1) return;
+  const double reach_extra = 0.15 * cfg_.skin;
+  std::vector<double>& w = row_weight_;
+  w.resize(n + 1);
+  w[0] = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    double cost = 2.0;
+    for (std::uint32_t s = nl_.row_start[i]; s < nl_.row_start[i + 1]; ++s) {
+      const std::uint32_t j = nl_.partner[s];
+      const double dx = pos_[i].x - pos_[j].x + nl_.shift_x(s), dy = pos_[i].y - pos_[j].y + nl_.shift_y(s),
+                   dz = pos_[i].z - pos_[j].z;
+      const double rsq = dx * dx + dy * dy + dz * dz, rs = radius_[i] + radius_[j], rr = rs + reach_extra;
+      cost += 0.25 + (rsq < rr * rr ? 1.0 : 0.0) + (rsq < rs * rs ? 3.0 : 0.0);
+    }
+    w[i + 1] = w[i] + cost;
+  }
+  std::size_t i = 0;
+  for (std::size_t t = 1; t < T; ++t) {
+    const double target = w[n] * static_cast<double>(t) / static_cast<double>(T);
+    while (i < n && w[i + 1] <= target) ++i;
+    row_split_[t] = std::max(i, row_split_[t - 1]);
+  }
+}
+
 template <bool Friction, bool Rotation, bool Ledger>
 void System::wall_forces(int thread, int nthreads) {
   ThreadAcc& acc = acc_[thread];
@@ -243,6 +276,7 @@ void System::run_impl(std::uint64_t steps) {
   pos_at_inner_.resize(pos_.size());
   inner_stale_ = true;
   inner_travel_ = 0.0;
+  balance_rows(T);
 #pragma omp parallel num_threads(T) if (T > 1)
   {
     int thread = 0;
@@ -328,6 +362,7 @@ void System::run_impl(std::uint64_t steps) {
               stop_reason_ = os.str();
             } else if (!(d2 < half_skin2)) {
               rebuild_neighbors(true);
+              balance_rows(T);
               inner_stale_ = true;
             } else if (!(std::max(inner_travel_ * inner_travel_, i2) < half_inner2)) {
               inner_stale_ = true;  // NaN displacements reach the neighbour build above first

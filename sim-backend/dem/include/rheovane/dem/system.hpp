@@ -209,6 +209,12 @@ class System {
   double inner_skin_ = 0.0;
   double inner_travel_ = 0.0;  // sum of dt * max |v| of free grains since the inner list was built
   void build_inner(int thread, std::size_t begin, std::size_t end);
+  // Rows of the half list each thread owns in the force loop: [row_split_[t], row_split_[t + 1]).
+  // Split by estimated work (candidate and touching pairs), not by row count: the dense bottom of a
+  // bed holds three times the contacts per row of its top, and body rows hold few.
+  std::vector<std::size_t> row_split_;
+  std::vector<double> row_weight_;
+  void balance_rows(int nthreads);
 
   EnergyLedger ledger_{};
   double power_in_prev_ = 0.0;
