@@ -18,10 +18,16 @@ struct ContactOut {
   double dissipated = 0.0;  // energy lost this step (dashpot power * dt + Coulomb slip)
 };
 
+// The coefficients of one contact type, as plain values (lanes of the batched loop take them apart).
+struct Coeffs {
+  double kn, kt, gamma_n, mu;
+};
+inline Coeffs coeffs(const ContactParams& p) { return {p.kn, p.kt, p.gamma_n, p.mu}; }
+
 // d = x_i - x_j (minimum image), vr = v_i - v_j, ws = r_i w_i + r_j w_j.
 template <bool Friction, bool Rotation, bool Ledger>
-inline ContactOut contact_force(const Vec3& d, double rsq, double radsum, const Vec3& vr, const Vec3& ws,
-                                double meff, const ContactParams& p, double dt, Vec3* shear) {
+[[gnu::always_inline]] inline ContactOut contact_force(const Vec3& d, double rsq, double radsum, const Vec3& vr,
+                                                       const Vec3& ws, double meff, Coeffs p, double dt, Vec3& sh) {
   ContactOut out;
   const double r = std::sqrt(rsq);
   const double rinv = 1.0 / r;
@@ -40,7 +46,6 @@ inline ContactOut contact_force(const Vec3& d, double rsq, double radsum, const 
       vtr.y -= d.x * wr.z - d.z * wr.x;
       vtr.z -= d.y * wr.x - d.x * wr.y;
     }
-    Vec3& sh = *shear;
     Vec3 s_old{};
     if constexpr (Ledger) s_old = sh;
     sh.x += vtr.x * dt;
@@ -53,11 +58,11 @@ inline ContactOut contact_force(const Vec3& d, double rsq, double radsum, const 
     Vec3 fs{-p.kt * sh.x, -p.kt * sh.y, -p.kt * sh.z};
     const double fs2 = fs.x * fs.x + fs.y * fs.y + fs.z * fs.z;
     const double fn = p.mu * std::fabs(ccel * r);
-    if (fs2 > fn * fn) {
-      const double scale = fn / std::sqrt(fs2);
-      sh.x *= scale; sh.y *= scale; sh.z *= scale;
-      fs.x *= scale; fs.y *= scale; fs.z *= scale;
-    }
+    // A select, not a branch, so the batched loop vectorises; scaling by exactly 1.0 keeps every bit
+    // of a sticking contact (an unused lane's division by a zero fs2 is discarded).
+    const double scale = fs2 > fn * fn ? fn / std::sqrt(fs2) : 1.0;
+    sh.x *= scale; sh.y *= scale; sh.z *= scale;
+    fs.x *= scale; fs.y *= scale; fs.z *= scale;
     if constexpr (Ledger) {
       // Work the relative motion did against the tangential force, minus what the spring kept:
       // Coulomb slip (and the tangent-plane projection) shows up here.

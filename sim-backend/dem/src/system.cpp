@@ -10,6 +10,14 @@
 namespace rheovane::dem {
 namespace {
 
+bool cpu_has_avx2() {
+#if defined(__x86_64__) && defined(__GNUC__)
+  return __builtin_cpu_supports("avx2");
+#else
+  return false;
+#endif
+}
+
 // Reorders v[0, n) by new_to_old through a caller-kept scratch buffer (no allocation once grown).
 template <class T>
 void permute(std::vector<T>& v, const std::vector<std::uint32_t>& new_to_old, std::size_t n, std::vector<T>& tmp) {
@@ -195,8 +203,9 @@ void System::finalize() {
   for (ThreadAcc& a : acc_) a.wall_reaction.assign(walls_.size(), {});
   thread_force_.assign(static_cast<std::size_t>(T), {});
   thread_torque_.assign(static_cast<std::size_t>(T), {});
-  pick_.assign(static_cast<std::size_t>(T), std::vector<std::uint32_t>(64));
-  pick_d_.assign(static_cast<std::size_t>(T), std::vector<PairGeometry>(64));
+  batch_.assign(static_cast<std::size_t>(T), detail::ContactBatch{});
+  sel_.assign(static_cast<std::size_t>(T), std::vector<std::uint32_t>(64));
+  simd_wide_ = cfg_.wide_simd && cpu_has_avx2();
   for (int t = 1; t < T; ++t) {
     thread_force_[t].assign(n, {});
     thread_torque_[t].assign(n, {});

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "rheovane/dem/contact_batch.hpp"
 #include "rheovane/dem/contact_law.hpp"
 #include "rheovane/dem/geometry.hpp"
 #include "rheovane/dem/neighbor_list.hpp"
@@ -40,6 +41,9 @@ struct SystemConfig {
   double skin = 0.25;                   // neighbour skin (length units)
   int sort_every = 20;                  // spatial sort every this many rebuilds (0: never)
   int threads = 1;
+  // Evaluate contacts 4 lanes wide where the CPU has AVX2 (same bits as the 2-lane baseline path;
+  // false forces the baseline, for tests and benchmarks).
+  bool wide_simd = true;
   BoxSpec box{};
   ContactTable contacts{};
   Effects effects{};
@@ -185,23 +189,26 @@ class System {
   };
   std::vector<ThreadAcc> acc_;
   std::vector<std::vector<Vec3>> thread_force_, thread_torque_;
-  std::vector<std::vector<std::uint32_t>> pick_;  // per-thread touching-slot scratch of the force loop
+  std::vector<detail::ContactBatch> batch_;  // per-thread gathered contacts of the force loop
   struct PairGeometry {
     double dx, dy, dz, rsq, radsum;
-    std::uint32_t j;
+    std::uint32_t j, s;
   };
-  std::vector<std::vector<PairGeometry>> pick_d_;  // the scan's geometry, reused by the contact pass
+  std::vector<std::vector<std::uint32_t>> sel_;  // per-thread kept inner slots of one row
+  bool simd_wide_ = false;  // evaluate contacts 4 lanes wide (AVX2), chosen at finalize
   // Inner list: per thread, the slots of its rows whose pair was within radsum + inner skin (or held
   // history) when it was built, with the periodic shift premultiplied. Rebuilt when an atom has moved
   // more than half the inner skin since; slots outside it cannot touch, so the force loop skips them
   // without changing a bit of the result (the slot order inside a row is kept).
   struct InnerSlot {
-    std::uint32_t s, j;
+    std::uint32_t s, j, i;
     double sx, sy;
+    double rs;  // radius sum
   };
   struct InnerList {
     std::vector<std::uint32_t> row;  // [i - begin], size rows + 1
     std::vector<InnerSlot> slot;
+    std::size_t longest_row = 0;
   };
   std::vector<InnerList> inner_;
   std::vector<Vec3> pos_at_inner_;

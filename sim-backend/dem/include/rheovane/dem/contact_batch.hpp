@@ -1,0 +1,42 @@
+#pragma once
+// A thread's candidate contacts gathered into structure-of-arrays columns, so that the contact law
+// runs over many pairs at once in SIMD lanes instead of one dependent chain (sqrt, 1/r, the Coulomb
+// cap) per pair. The force loop gathers whole rows, evaluates, then scatters in the original order,
+// so every sum is formed exactly as before and results stay bitwise identical. Used by System only.
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+namespace rheovane::dem::detail {
+
+struct ContactBatch {
+  // Inputs: geometry, kinematics, parameters, the shear history (updated in place).
+  // Outputs: force on i, torque factor, dissipated energy, overlap.
+  enum Column : std::size_t {
+    dx, dy, dz, rsq, radsum, vx, vy, vz, wx, wy, wz, meff, kn, kt, gamma_n, mu, shx, shy, shz,
+    fx, fy, fz, tx, ty, tz, dissipated, overlap, column_count
+  };
+  static constexpr std::uint8_t kBroken = 1, kBoundary = 2;
+
+  std::size_t capacity = 0;
+  std::vector<double> data;            // column-major, stride = capacity
+  std::vector<std::uint32_t> j, slot;  // per entry
+  std::vector<std::uint8_t> flags;     // kBroken: the pair separated this step (history zeroed)
+  std::vector<double> broken_energy;   // spring energy a broken contact lost (ledger)
+  std::vector<std::uint32_t> row_atom, row_first;  // rows with at least one entry, in order
+
+  double* col(Column c) { return data.data() + c * capacity; }
+
+  // Only ever called with the batch empty (after a flush), so nothing needs copying.
+  void ensure(std::size_t n) {
+    if (n <= capacity) return;
+    capacity = n + n / 2 + 16;
+    data.assign(capacity * column_count, 0.0);
+    j.resize(capacity);
+    slot.resize(capacity);
+    flags.resize(capacity);
+    broken_energy.resize(capacity);
+  }
+};
+
+}  // namespace rheovane::dem::detail
