@@ -1,7 +1,8 @@
 // The fixed step sequence (no physics in it) and the force loops it calls, instantiated once per
-// combination of effects. Threads split rows of the half neighbour list statically; threads other
-// than 0 write into their own force buffers, summed in a fixed order, so a run is reproducible for a
-// given thread count and bitwise identical run to run on one thread.
+// combination of effects. Threads split rows of the half neighbour list by estimated work; each adds
+// straight into the sums of its own rows' atoms and into a ghost buffer for the others, collected in
+// a fixed order, so a run is reproducible for a given thread count and bitwise identical run to run
+// on one thread.
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -23,12 +24,6 @@ inline void split(std::size_t n, int t, int nt, std::size_t& begin, std::size_t&
   end = n * static_cast<std::size_t>(t + 1) / static_cast<std::size_t>(nt);
 }
 
-// One thread needs no barrier (and the runtime call is not free at ~10 per step).
-inline void barrier(int nthreads) {
-  if (nthreads > 1) {
-#pragma omp barrier
-  }
-}
 
 // The contact law over entries [0, n) of a batch; one lane per pair (see contact_batch.hpp).
 template <bool Friction, bool Rotation, bool Ledger>
@@ -104,8 +99,12 @@ template <bool Friction, bool Rotation, bool Ledger>
 template <bool Friction, bool Rotation, bool Ledger>
 void System::compute_forces(int thread, int nthreads) {
   using C = detail::ContactBatch;
-  Vec3* const f = thread == 0 ? force_.data() : thread_force_[thread].data();
-  Vec3* const tq = thread == 0 ? torque_.data() : thread_torque_[thread].data();
+  // A thread adds straight into the shared sums for the atoms of its own rows and into its ghost
+  // buffer for partners in other threads' rows (collected, and zeroed, by their owners).
+  Vec3* const f = force_.data();
+  Vec3* const tq = torque_.data();
+  Vec3* const gf = nthreads > 1 ? thread_force_[thread].data() : f;
+  Vec3* const gt = nthreads > 1 ? thread_torque_[thread].data() : tq;
   ThreadAcc& acc = acc_[thread];
   const double dt = cfg_.dt;
   const ContactTable& table = cfg_.contacts;
@@ -120,7 +119,7 @@ void System::compute_forces(int thread, int nthreads) {
   double max_ov = 0.0, diss_b = 0.0, diss_g = 0.0;
   const std::size_t begin = row_split_[static_cast<std::size_t>(thread)];
   const std::size_t end = row_split_[static_cast<std::size_t>(thread) + 1];
-  (void)nthreads;
+  const std::size_t own = end - begin;
   if (inner_stale_) build_inner(thread, begin, end);
   const std::uint32_t* const irow = inner_[thread].row.data();
   const InnerSlot* const isl = inner_[thread].slot.data();
@@ -163,12 +162,14 @@ void System::compute_forces(int thread, int nthreads) {
         if constexpr (Friction) shear[b.slot[e]] = {bsx[e], bsy[e], bsz[e]};
         max_ov = std::max(max_ov, bov[e]);
         const Vec3 fc{bfx[e], bfy[e], bfz[e]};
+        const bool mine = j - begin < own;
         fi += fc;
-        f[j] -= fc;
+        (mine ? f : gf)[j] -= fc;
         if constexpr (Rotation) {
           const double radj = brs[e] - radi;
           ti.x -= radi * btx[e]; ti.y -= radi * bty[e]; ti.z -= radi * btz[e];
-          tq[j].x -= radj * btx[e]; tq[j].y -= radj * bty[e]; tq[j].z -= radj * btz[e];
+          Vec3& tj = (mine ? tq : gt)[j];
+          tj.x -= radj * btx[e]; tj.y -= radj * bty[e]; tj.z -= radj * btz[e];
         }
       }
       f[i] += fi;
@@ -345,7 +346,7 @@ void System::balance_rows(int nthreads) {
 }
 
 template <bool Friction, bool Rotation, bool Ledger>
-void System::wall_forces(int thread, int nthreads) {
+void System::wall_forces(int thread, std::size_t begin, std::size_t end) {
   ThreadAcc& acc = acc_[thread];
   for (Vec3& r : acc.wall_reaction) r = {};
   acc.drive_power = 0.0;
@@ -354,8 +355,6 @@ void System::wall_forces(int thread, int nthreads) {
   const double dt = cfg_.dt;
   // Walls act on free grains and on body members (a glued block on an incline), not on the driven plate.
   const std::size_t n = pos_.size();
-  std::size_t begin = 0, end = 0;
-  split(n, thread, nthreads, begin, end);
   double max_ov = acc.max_overlap, diss = 0.0;
   for (std::size_t wi = 0; wi < walls_.size(); ++wi) {
     const Wall& wall = walls_[wi];
@@ -400,8 +399,9 @@ void System::wall_forces(int thread, int nthreads) {
 
 template <bool Friction, bool Rotation, bool Ledger>
 void System::run_impl(std::uint64_t steps) {
-  // Five barriers per step. Each thread owns the same ranges of free grains (drift, kicks) and of all
-  // atoms (buffer sums, walls) in every phase, so phases on the same range need no barrier between them.
+  // Four barriers per step (spinning ones: see spin_barrier.hpp). Each thread owns the same range of
+  // free grains (drift, kicks) in every phase and the atoms of its rows (forces, ghost sums, walls), so
+  // phases on the same range need no barrier between them.
   const int T = cfg_.threads;
   const double dt = cfg_.dt;
   const double half_skin2 = 0.25 * cfg_.skin * cfg_.skin;
@@ -417,6 +417,7 @@ void System::run_impl(std::uint64_t steps) {
   inner_stale_ = true;
   inner_travel_ = 0.0;
   balance_rows(T);
+  barrier_.reset(T);
 #pragma omp parallel num_threads(T) if (T > 1)
   {
     int thread = 0;
@@ -430,17 +431,13 @@ void System::run_impl(std::uint64_t steps) {
     split(n, thread, T, ab, ae);
     const std::uint64_t todo = first_forces ? 1 : steps;
     for (std::uint64_t step = 0; step < todo; ++step) {
-      if (thread > 0) {
-        std::fill(thread_force_[thread].begin(), thread_force_[thread].end(), Vec3{});
-        if constexpr (Rotation) std::fill(thread_torque_[thread].begin(), thread_torque_[thread].end(), Vec3{});
-      }
       if (first_forces) {
         const Vec3 g = cfg_.gravity;
         for (std::size_t i = ab; i < ae; ++i) {
           force_[i] = i < n_free_ ? mass_[i] * g : Vec3{};
           torque_[i] = {};
         }
-        barrier(T);
+        if (T > 1) barrier_.arrive_and_wait();
       } else {
         // 1. Half kick and drift of free grains (their force sum restarts from gravity here);
         //    displacement since the last build.
@@ -462,9 +459,10 @@ void System::run_impl(std::uint64_t steps) {
         }
         acc.max_disp2 = max_d2;
         acc.max_v2 = max_v2;
-        barrier(T);
-        // 2. Bodies, time, the neighbour list (one thread); body members' forces restart at zero.
-        if (thread == 0) {
+        if (T > 1) barrier_.arrive_and_wait();
+        // 2. Bodies, time, the neighbour list (one thread: the last, whose rows hold the body members,
+        //    so their data is already in its cache); body members' forces restart at zero.
+        if (thread == T - 1) {
           bodies_first_half();
           t_ += dt;
           ++step_;
@@ -513,30 +511,42 @@ void System::run_impl(std::uint64_t steps) {
           }
           stop = !stop_reason_.empty();
         }
-        barrier(T);
+        if (T > 1) barrier_.arrive_and_wait();
         if (stop) break;
       }
-      // 3. Contact forces; then this thread's atoms collect the other threads' buffers and wall forces.
+      // 3. Contact forces; then each thread's rows collect the other threads' ghost contributions
+      //    (zeroing them for the next step) and the wall forces.
       compute_forces<Friction, Rotation, Ledger>(thread, T);
-      barrier(T);
+      if (T > 1) barrier_.arrive_and_wait();
+      const std::size_t rb = row_split_[static_cast<std::size_t>(thread)];
+      const std::size_t re = row_split_[static_cast<std::size_t>(thread) + 1];
       if (T > 1) {
-        for (std::size_t i = ab; i < ae; ++i) {
-          for (int t = 1; t < T; ++t) {
-            force_[i] += thread_force_[t][i];
-            if constexpr (Rotation) torque_[i] += thread_torque_[t][i];
+        for (int t = 0; t < T; ++t) {
+          if (t == thread) continue;
+          Vec3* const gf = thread_force_[t].data();
+          Vec3* const gt = thread_torque_[t].data();
+          for (std::size_t i = rb; i < re; ++i) {
+            force_[i] += gf[i];
+            gf[i] = {};
+            if constexpr (Rotation) {
+              torque_[i] += gt[i];
+              gt[i] = {};
+            }
           }
         }
       }
-      wall_forces<Friction, Rotation, Ledger>(thread, T);
-      barrier(T);
-      // 4. Bodies' forces and second half kick, watchdogs, ledger (one thread).
-      if (thread == 0) {
+      wall_forces<Friction, Rotation, Ledger>(thread, rb, re);
+      if (T > 1) barrier_.arrive_and_wait();
+      // 4. Bodies' forces and second half kick, watchdogs, ledger (the last thread). Every thread reads the
+      //    overlap watchdog's verdict from the same maxima, so the others go on to the second half
+      //    kick of their grains without waiting for this bookkeeping (no barrier after it).
+      const bool overlap_stop = !(max_overlap_now() <= cfg_.watchdogs.overlap_stop * cfg_.watchdogs.reference_diameter);
+      if (thread == T - 1) {
         inner_stale_ = false;  // every thread rebuilt its rows in compute_forces if it was stale
         collect_body_forces();
         if (!first_forces) bodies_second_half();
         watchdog_after_forces();
-        stop = !stop_reason_.empty();
-        if (Ledger && !stop) {
+        if (Ledger && !overlap_stop) {
           // Power put in by the driven plate/container and by external forces, trapezoid in time.
           double p_in = 0.0;
           for (const ThreadAcc& a : acc_) p_in += a.drive_power;
@@ -558,8 +568,7 @@ void System::run_impl(std::uint64_t steps) {
           }
         }
       }
-      barrier(T);
-      if (stop) break;
+      if (overlap_stop) break;
       // 5. Second half kick of free grains (the next step's drift works on the same range).
       if (!first_forces) {
         for (std::size_t i = b; i < e; ++i) {
@@ -571,9 +580,14 @@ void System::run_impl(std::uint64_t steps) {
   }
 }
 
-void System::watchdog_after_forces() {
+double System::max_overlap_now() const {
   double ov = 0.0;
   for (const ThreadAcc& a : acc_) ov = std::max(ov, a.max_overlap);
+  return ov;
+}
+
+void System::watchdog_after_forces() {
+  const double ov = max_overlap_now();
   max_overlap_last_ = ov;
   const double dref = cfg_.watchdogs.reference_diameter;
   if (!(ov <= cfg_.watchdogs.overlap_stop * dref)) {

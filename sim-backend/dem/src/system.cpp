@@ -206,7 +206,7 @@ void System::finalize() {
   batch_.assign(static_cast<std::size_t>(T), detail::ContactBatch{});
   sel_.assign(static_cast<std::size_t>(T), std::vector<std::uint32_t>(64));
   simd_wide_ = cfg_.wide_simd && cpu_has_avx2();
-  for (int t = 1; t < T; ++t) {
+  for (int t = 0; t < T && T > 1; ++t) {
     thread_force_[t].assign(n, {});
     thread_torque_[t].assign(n, {});
   }

@@ -16,6 +16,7 @@
 #include "rheovane/dem/geometry.hpp"
 #include "rheovane/dem/neighbor_list.hpp"
 #include "rheovane/dem/refusal.hpp"
+#include "rheovane/dem/spin_barrier.hpp"
 #include "rheovane/dem/vec3.hpp"
 
 namespace rheovane::dem {
@@ -140,12 +141,13 @@ class System {
   template <bool Friction, bool Rotation, bool Ledger>
   void compute_forces(int thread, int nthreads);
   template <bool Friction, bool Rotation, bool Ledger>
-  void wall_forces(int thread, int nthreads);
+  void wall_forces(int thread, std::size_t begin, std::size_t end);
   void collect_body_forces();
   void bodies_first_half();
   void bodies_second_half();
   double current_energy() const;
   double elastic_energy() const;
+  double max_overlap_now() const;
   void watchdog_after_forces();
   void refuse_overlap();
   void warn(std::string message);
@@ -188,6 +190,8 @@ class System {
     std::vector<Vec3> wall_reaction;  // per wall
   };
   std::vector<ThreadAcc> acc_;
+  SpinBarrier barrier_;
+  // Per-thread ghost sums (threads > 1): force and torque on atoms of other threads' rows.
   std::vector<std::vector<Vec3>> thread_force_, thread_torque_;
   std::vector<detail::ContactBatch> batch_;  // per-thread gathered contacts of the force loop
   struct PairGeometry {
