@@ -10,9 +10,9 @@
 namespace rheovane::dem {
 namespace {
 
-// Forward half of the 27-cell stencil: each unordered pair of distinct cells is visited once.
-constexpr int kForward[13][3] = {{1, 0, 0},  {-1, 1, 0}, {0, 1, 0},  {1, 1, 0},  {-1, -1, 1}, {0, -1, 1}, {1, -1, 1},
-                                 {-1, 0, 1}, {0, 0, 1},  {1, 0, 1},  {-1, 1, 1}, {0, 1, 1},   {1, 1, 1}};
+// Forward half of the 27-cell stencil (each unordered pair of distinct cells visited once), in this
+// order: (1,0,0); (-1..1, 1, 0); (-1..1, -1, 1); (-1..1, 0, 1); (-1..1, 1, 1) as (dx, dy, dz). Built
+// as runs of consecutive cells below: at most 2 per (dy, dz) row when x wraps.
 
 }  // namespace
 
@@ -146,22 +146,49 @@ void NeighborList::build(std::span<const Vec3> pos, std::span<const double> radi
   // A non-periodic axis has inv = 0, so its image count comes out 0 without a branch.
   const double inv_lx = box.periodic_x ? 1.0 / box.lx : 0.0, inv_ly = box.periodic_y ? 1.0 / box.ly : 0.0;
   const double lx = box.periodic_x ? box.lx : 0.0, ly = box.periodic_y ? box.ly : 0.0;
-  // Forward stencil of every cell (-1 where it leaves a non-periodic side), in kForward order.
-  stencil_.resize(cell_count_ * 13);
+  // Forward stencil of every cell as runs of consecutive cells (cells are numbered x fastest, so the
+  // three cells of one (dy, dz) row are adjacent unless x wraps): the atoms of a run are contiguous in
+  // cell_atoms_, and one loop over them replaces three short ones whose trip counts the branch
+  // predictor cannot guess. Runs keep the stencil order above, so rows list partners as before. Per cell:
+  // kRuns pairs [first cell, last cell + 1), empty where the stencil leaves a non-periodic side.
+  stencil_.assign(cell_count_ * kRuns * 2, 0);
   std::size_t max_occ = 0;
   for (std::size_t c = 0; c < cell_count_; ++c) {
     max_occ = std::max<std::size_t>(max_occ, cell_start_[c + 1] - cell_start_[c]);
     const auto ix = static_cast<long long>(c % nx_), iy = static_cast<long long>((c / nx_) % ny_),
                iz = static_cast<long long>(c / (nx_ * ny_));
-    for (int k = 0; k < 13; ++k) {
-      const auto& o = kForward[k];
-      long long jx = ix + o[0], jy = iy + o[1], jz = iz + o[2];
-      std::int64_t cj = -1;
-      bool ok = jz >= 0 && jz < nz;
-      if (box.periodic_x) jx = (jx + nx) % nx; else ok = ok && jx >= 0 && jx < nx;
-      if (box.periodic_y) jy = (jy + ny) % ny; else ok = ok && jy >= 0 && jy < ny;
-      if (ok) cj = (jz * ny + jy) * nx + jx;
-      stencil_[c * 13 + k] = static_cast<std::int32_t>(cj);
+    std::int32_t* const out = stencil_.data() + c * kRuns * 2;
+    int r = 0;
+    // The five (dy, dz) rows of the forward half, and the x offsets each takes: (0, 0) only +1 (the
+    // cell itself is handled separately, atoms after i), the others -1..+1.
+    constexpr int kRows[5][2] = {{0, 0}, {1, 0}, {-1, 1}, {0, 1}, {1, 1}};
+    for (int row = 0; row < 5; ++row) {
+      long long jy = iy + kRows[row][0];
+      const long long jz = iz + kRows[row][1];
+      if (jz < 0 || jz >= nz) continue;
+      if (box.periodic_y) jy = (jy + ny) % ny; else if (jy < 0 || jy >= ny) continue;
+      const long long base = (jz * ny + jy) * nx;
+      // x offsets in order; consecutive in-range cells merge into one run.
+      long long run_first = -1, run_last = -1;
+      for (int dx = row == 0 ? 1 : -1; dx <= 1; ++dx) {
+        long long jx = ix + dx;
+        if (box.periodic_x) jx = (jx + nx) % nx; else if (jx < 0 || jx >= nx) continue;
+        if (run_first >= 0 && jx == run_last + 1) {
+          run_last = jx;
+          continue;
+        }
+        if (run_first >= 0) {
+          out[2 * r] = static_cast<std::int32_t>(base + run_first);
+          out[2 * r + 1] = static_cast<std::int32_t>(base + run_last + 1);
+          ++r;
+        }
+        run_first = run_last = jx;
+      }
+      if (run_first >= 0) {
+        out[2 * r] = static_cast<std::int32_t>(base + run_first);
+        out[2 * r + 1] = static_cast<std::int32_t>(base + run_last + 1);
+        ++r;
+      }
     }
   }
   // Rows are written branch-free into slots sized for the worst row (14 cells), then trimmed.
@@ -198,7 +225,7 @@ void NeighborList::build(std::span<const Vec3> pos, std::span<const double> radi
       dy += ky * ly;
       const double reach = ri + radius[j];
       // Glued grains of one body never interact.
-      const bool keep = (dx * dx + dy * dy + dz * dz < reach * reach) & !(bi >= 0 & bi == body[j]);
+      const bool keep = (dx * dx + dy * dy + dz * dz < reach * reach) & !((bi >= 0) & (bi == body[j]));
       far |= keep & ((std::fabs(kx) > 30000.0) | (std::fabs(ky) > 30000.0));
       pj[m] = j;
       pix[m] = static_cast<std::int16_t>(std::max(-32000.0, std::min(32000.0, kx)));
@@ -206,13 +233,12 @@ void NeighborList::build(std::span<const Vec3> pos, std::span<const double> radi
       m += keep ? 1u : 0u;
     };
     const std::uint32_t c = cell_of_[i];
-    // Same cell: the atoms after i in the cell's list.
+    // Same cell: the atoms after i in the cell's list; then the forward runs of cells.
     for (std::uint32_t k = pos_in_cell_[i] + 1; k < cell_start_[c + 1]; ++k) consider(cell_atoms_[k]);
-    const std::int32_t* const st = stencil_.data() + static_cast<std::size_t>(c) * 13;
-    for (int o = 0; o < 13; ++o) {
-      if (st[o] < 0) continue;
-      const auto cj = static_cast<std::uint32_t>(st[o]);
-      for (std::uint32_t k = cell_start_[cj]; k < cell_start_[cj + 1]; ++k) consider(cell_atoms_[k]);
+    const std::int32_t* const st = stencil_.data() + static_cast<std::size_t>(c) * kRuns * 2;
+    for (int r = 0; r < kRuns; ++r) {
+      const std::uint32_t k_end = cell_start_[static_cast<std::uint32_t>(st[2 * r + 1])];
+      for (std::uint32_t k = cell_start_[static_cast<std::uint32_t>(st[2 * r])]; k < k_end; ++k) consider(cell_atoms_[k]);
     }
     if (far) {
       throw DemRefusal("atom " + std::to_string(i) + " drifted more than 30000 periods from a neighbour" +

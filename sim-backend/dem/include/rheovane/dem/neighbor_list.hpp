@@ -60,7 +60,8 @@ class NeighborList {
   std::vector<std::uint32_t> hist_start_, hist_partner_;
   std::vector<Vec3> hist_shear_;
   std::vector<std::uint32_t> scratch_;
-  std::vector<std::int32_t> stencil_;  // 13 forward neighbour cells per cell, -1 outside
+  static constexpr int kRuns = 10;     // runs of consecutive cells in a forward stencil, at most
+  std::vector<std::int32_t> stencil_;  // per cell: kRuns [first, end) cell ranges (empty: 0, 0)
 };
 
 }  // namespace rheovane::dem
