@@ -4,7 +4,8 @@
 # interleaved, best of R runs each. Both wall time (LAMMPS "Loop time", rheovane-sim's own timer) and
 # user CPU time of the whole process (/usr/bin/time; the fairer figure on a shared, loaded machine)
 # are reported. The 2-thread run uses OMP_WAIT_POLICY=passive (spinning waits collapse when the
-# machine has no idle core).
+# machine has no idle core). Observables are sampled every 0.5 t0 (1000 steps), as the LAMMPS input
+# prints thermo every 1000 steps; the scene's default 0.05 t0 costs about 2 % more.
 # Usage: bench/dem/compare_lammps.sh BUILD_DIR [STEPS] [REPEATS] [extra rheovane-sim args]
 set -euo pipefail
 BUILD=${1:?build dir, e.g. build/dem}
@@ -14,6 +15,7 @@ shift $(( $# < 3 ? $# : 3 )) || true
 ROOT=$(cd "$(dirname "$0")/../.." && pwd)
 SIM=$(find "$BUILD" -name rheovane-sim -type f -perm -u+x | head -1)
 SCENE="$ROOT/scenes/dem-seed-box.toml"
+SAMPLE=(--set observables.every=0.5)
 TMP=$(mktemp -d)
 trap 'rm -rf "$TMP"' EXIT
 A=0.1; F=2.0
@@ -26,11 +28,11 @@ for r in $(seq "$REPEATS"); do
   t=$(grep -m1 "Loop time" "$TMP/lmp.log" | awk '{print $4}')
   best_lmp=$(python3 -c "print(min($best_lmp, $t))"); cpu_lmp=$(python3 -c "print(min($cpu_lmp, $(cat $TMP/cpu.txt)))")
   out=$(/usr/bin/time -o "$TMP/cpu.txt" -f %U "$SIM" "$SCENE" --steps "$STEPS" --no-settle --quiet --threads 1 \
-      --set drive.frequency=$F "$@" | tail -1)
+      --set drive.frequency=$F "${SAMPLE[@]}" "$@" | tail -1)
   t=$(echo "$out" | sed -E 's/.* in ([0-9.]+) s.*/\1/')
   best_sim=$(python3 -c "print(min($best_sim, $t))"); cpu_sim=$(python3 -c "print(min($cpu_sim, $(cat $TMP/cpu.txt)))")
   out=$(OMP_WAIT_POLICY=passive /usr/bin/time -o "$TMP/cpu.txt" -f %U "$SIM" "$SCENE" --steps "$STEPS" --no-settle \
-      --quiet --threads 2 --set drive.frequency=$F "$@" | tail -1)
+      --quiet --threads 2 --set drive.frequency=$F "${SAMPLE[@]}" "$@" | tail -1)
   t=$(echo "$out" | sed -E 's/.* in ([0-9.]+) s.*/\1/')
   best_sim2=$(python3 -c "print(min($best_sim2, $t))"); cpu_sim2=$(python3 -c "print(min($cpu_sim2, $(cat $TMP/cpu.txt)))")
 done

@@ -408,15 +408,18 @@ void System::run_impl(std::uint64_t steps) {
   const bool first_forces = steps == 0;
   bool stop = false;
   // Inner skin: 0.15 of the neighbour skin (0.1-0.2 measured alike under callgrind, 0.3+ worse);
-  // rebuilt at the start of every run (positions may have been set between runs) and after every
-  // neighbour build.
+  // rebuilt after every neighbour build and when grains may have moved half of it. It stays valid from
+  // one run() to the next: free grains only move inside a run, and body members' displacement is
+  // measured every step (select_effects marks it stale).
   inner_skin_ = 0.15 * cfg_.skin;
   const double half_inner2 = 0.2401 * inner_skin_ * inner_skin_;  // (0.49 inner skin)^2: a margin for rounding
-  inner_.resize(static_cast<std::size_t>(T));
-  pos_at_inner_.resize(pos_.size());
-  inner_stale_ = true;
-  inner_travel_ = 0.0;
-  balance_rows(T);
+  if (inner_.size() != static_cast<std::size_t>(T) || pos_at_inner_.size() != pos_.size()) {
+    inner_.resize(static_cast<std::size_t>(T));
+    pos_at_inner_.resize(pos_.size());
+    inner_stale_ = true;
+  }
+  if (inner_stale_) inner_travel_ = 0.0;
+  if (row_split_.size() != static_cast<std::size_t>(T) + 1) balance_rows(T);
   barrier_.reset(T);
 #pragma omp parallel num_threads(T) if (T > 1)
   {
@@ -657,8 +660,10 @@ double System::current_energy() const {
     for (std::uint32_t s = nl_.row_start[i]; s < nl_.row_start[i + 1]; ++s) {
       const std::uint32_t j = nl_.partner[s];
       const Vec3 d{pos_[i].x - pos_[j].x + nl_.shift_x(s), pos_[i].y - pos_[j].y + nl_.shift_y(s), pos_[i].z - pos_[j].z};
-      const double ov = radius_[i] + radius_[j] - std::sqrt(norm2(d));
-      if (ov <= 0.0) continue;
+      // Touching as the force loop defines it; the square root only for pairs that touch.
+      const double rs = radius_[i] + radius_[j], r2 = norm2(d);
+      if (r2 >= rs * rs) continue;
+      const double ov = rs - std::sqrt(r2);
       const ContactParams& p = ct.of(cls_[i], cls_[j]);
       e += 0.5 * p.kn * ov * ov;
       if (cfg_.effects.friction) e += 0.5 * p.kt * norm2(nl_.shear[s]);

@@ -236,6 +236,7 @@ void System::select_effects(Effects e) {
   if (!e.rotations) std::fill(omega_.begin(), omega_.begin() + static_cast<std::ptrdiff_t>(n_free_), Vec3{});
   cfg_.effects = e;
   run_fn_ = table[key];
+  inner_stale_ = true;  // which slots hold history decides what the inner list must keep
 }
 
 void System::run(std::uint64_t steps) {
