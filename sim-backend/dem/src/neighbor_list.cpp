@@ -132,20 +132,28 @@ Vec3 NeighborList::lookup_history(std::uint32_t i, std::uint32_t j) const {
 void NeighborList::build(std::span<const Vec3> pos, std::span<const double> radius,
                          std::span<const std::int32_t> body, const BoxSpec& box, double skin, bool keep_history,
                          std::span<const std::uint32_t> renumber) {
+  prepare(pos, radius, body, box, skin, keep_history, renumber);
+  build_rows(0, pos.size(), one_part_);
+  assemble(std::span<RowPart>(&one_part_, 1));
+}
+
+void NeighborList::prepare(std::span<const Vec3> pos, std::span<const double> radius,
+                           std::span<const std::int32_t> body, const BoxSpec& box, double skin, bool keep_history,
+                           std::span<const std::uint32_t> renumber) {
   const std::size_t n = pos.size();
   double rmax = 0.0;
   for (double r : radius) rmax = std::max(rmax, r);
   const double cutoff = 2.0 * rmax + skin;
+  keep_history_ = keep_history;
   if (keep_history) stash_history(n, renumber);
   bin(pos, box, cutoff);
-
-  row_start.assign(n + 1, 0);
+  pos_ = pos;
+  radius_ = radius;
+  body_ = body;
+  skin_ = skin;
   period_x = box.periodic_x ? box.lx : 0.0;
   period_y = box.periodic_y ? box.ly : 0.0;
   const auto nx = static_cast<long long>(nx_), ny = static_cast<long long>(ny_), nz = static_cast<long long>(nz_);
-  // A non-periodic axis has inv = 0, so its image count comes out 0 without a branch.
-  const double inv_lx = box.periodic_x ? 1.0 / box.lx : 0.0, inv_ly = box.periodic_y ? 1.0 / box.ly : 0.0;
-  const double lx = box.periodic_x ? box.lx : 0.0, ly = box.periodic_y ? box.ly : 0.0;
   // Forward stencil of every cell as runs of consecutive cells (cells are numbered x fastest, so the
   // three cells of one (dy, dz) row are adjacent unless x wraps): the atoms of a run are contiguous in
   // cell_atoms_, and one loop over them replaces three short ones whose trip counts the branch
@@ -191,28 +199,45 @@ void NeighborList::build(std::span<const Vec3> pos, std::span<const double> radi
       }
     }
   }
+  max_occ_ = max_occ;
+}
+
+void NeighborList::build_rows(std::size_t first, std::size_t last, RowPart& part) const {
+  const std::span<const Vec3> pos = pos_;
+  const std::span<const double> radius = radius_;
+  const std::span<const std::int32_t> body = body_;
+  const double skin = skin_;
+  // A non-periodic axis has inv = 0, so its image count comes out 0 without a branch.
+  const double lx = period_x, ly = period_y;
+  const double inv_lx = lx > 0.0 ? 1.0 / lx : 0.0, inv_ly = ly > 0.0 ? 1.0 / ly : 0.0;
+  part.first = first;
+  part.last = last;
+  part.error.clear();
+  part.row_len.resize(last - first);
   // Rows are written branch-free into slots sized for the worst row (14 cells), then trimmed.
-  const std::size_t row_max = 14 * max_occ;
-  std::size_t cap = std::max<std::size_t>(partner.size(), 8 * n + row_max);
-  partner.resize(cap);
-  image_x.resize(cap);
-  image_y.resize(cap);
+  const std::size_t row_max = 14 * max_occ_;
+  std::size_t cap = std::max<std::size_t>(part.partner.size(), 8 * (last - first) + row_max);
+  part.partner.resize(cap);
+  part.image_x.resize(cap);
+  part.image_y.resize(cap);
   // Nearest image by rounding with the 1.5 * 2^52 trick (no libm call). It rounds halves to even,
   // not away from zero, but a pair exactly half a period apart is far beyond the cutoff (the period
   // holds at least 3 cells), so every kept pair gets the same image as before.
   constexpr double kRound = 6755399441055744.0;
   std::size_t m = 0;
   bool far = false;
-  for (std::uint32_t i = 0; i < n; ++i) {
+  for (std::size_t ii = first; ii < last; ++ii) {
+    const auto i = static_cast<std::uint32_t>(ii);
     if (m + row_max > cap) {
       cap = 2 * cap + row_max;
-      partner.resize(cap);
-      image_x.resize(cap);
-      image_y.resize(cap);
+      part.partner.resize(cap);
+      part.image_x.resize(cap);
+      part.image_y.resize(cap);
     }
-    std::uint32_t* const pj = partner.data();
-    std::int16_t* const pix = image_x.data();
-    std::int16_t* const piy = image_y.data();
+    std::uint32_t* const pj = part.partner.data();
+    std::int16_t* const pix = part.image_x.data();
+    std::int16_t* const piy = part.image_y.data();
+    const std::size_t row_begin = m;
     const Vec3 xi = pos[i];
     const double ri = radius[i] + skin;
     const std::int32_t bi = body[i];
@@ -241,17 +266,46 @@ void NeighborList::build(std::span<const Vec3> pos, std::span<const double> radi
       for (std::uint32_t k = cell_start_[static_cast<std::uint32_t>(st[2 * r])]; k < k_end; ++k) consider(cell_atoms_[k]);
     }
     if (far) {
-      throw DemRefusal("atom " + std::to_string(i) + " drifted more than 30000 periods from a neighbour" +
-                       ": restart the run from wrapped positions");
+      part.error = "atom " + std::to_string(i) + " drifted more than 30000 periods from a neighbour" +
+                   ": restart the run from wrapped positions";
+      return;
     }
-    row_start[i + 1] = static_cast<std::uint32_t>(m);
+    part.row_len[ii - first] = static_cast<std::uint32_t>(m - row_begin);
   }
-  partner.resize(m);
-  image_x.resize(m);
-  image_y.resize(m);
+  part.partner.resize(m);
+  part.image_x.resize(m);
+  part.image_y.resize(m);
+}
+
+void NeighborList::assemble(std::span<RowPart> parts) {
+  for (const RowPart& part : parts) {
+    if (!part.error.empty()) throw DemRefusal(part.error);
+  }
+  const std::size_t n = pos_.size();
+  row_start.assign(n + 1, 0);
+  for (const RowPart& part : parts) {
+    for (std::size_t i = part.first; i < part.last; ++i) row_start[i + 1] = part.row_len[i - part.first];
+  }
+  for (std::size_t i = 0; i < n; ++i) row_start[i + 1] += row_start[i];
+  if (parts.size() == 1) {
+    // One part holds the whole list: swap, so each build reuses the other's storage.
+    partner.swap(parts[0].partner);
+    image_x.swap(parts[0].image_x);
+    image_y.swap(parts[0].image_y);
+  } else {
+    partner.resize(row_start[n]);
+    image_x.resize(row_start[n]);
+    image_y.resize(row_start[n]);
+    for (const RowPart& part : parts) {
+      const std::size_t at = row_start[part.first];
+      std::copy(part.partner.begin(), part.partner.end(), partner.begin() + static_cast<std::ptrdiff_t>(at));
+      std::copy(part.image_x.begin(), part.image_x.end(), image_x.begin() + static_cast<std::ptrdiff_t>(at));
+      std::copy(part.image_y.begin(), part.image_y.end(), image_y.begin() + static_cast<std::ptrdiff_t>(at));
+    }
+  }
   shear.assign(partner.size(), Vec3{});
   held.assign(partner.size(), 0);
-  if (keep_history && !hist_partner_.empty()) {
+  if (keep_history_ && !hist_partner_.empty()) {
     for (std::uint32_t i = 0; i < n; ++i) {
       for (std::uint32_t s = row_start[i]; s < row_start[i + 1]; ++s) {
         shear[s] = lookup_history(i, partner[s]);

@@ -406,7 +406,12 @@ void System::run_impl(std::uint64_t steps) {
   const double dt = cfg_.dt;
   const double half_skin2 = 0.25 * cfg_.skin * cfg_.skin;
   const bool first_forces = steps == 0;
-  bool stop = false;
+  // Shared by the threads, written by one: on a cache line of its own.
+  struct alignas(64) PaddedFlag {
+    bool value = false;
+  } stop_flag, rebuild_flag;
+  bool& stop = stop_flag.value;
+  bool& rebuild = rebuild_flag.value;  // a neighbour build is under way (begun by the serial thread)
   // Inner skin: 0.15 of the neighbour skin (0.1-0.2 measured alike under callgrind, 0.3+ worse);
   // rebuilt after every neighbour build and when grains may have moved half of it. It stays valid from
   // one run() to the next: free grains only move inside a run, and body members' displacement is
@@ -430,7 +435,13 @@ void System::run_impl(std::uint64_t steps) {
     ThreadAcc& acc = acc_[thread];
     const std::size_t n = pos_.size();
     std::size_t b = 0, e = 0, ab = 0, ae = 0;
-    split(n_free_, thread, T, b, e);
+    // Each thread integrates the free grains of its own rows, so a grain's data stays in one core's
+    // cache through the whole step; only row-boundary neighbours are read across (the split moves
+    // only at a neighbour build, between this step's drift and its second kick).
+    auto own_grains = [&] {
+      b = std::min(row_split_[static_cast<std::size_t>(thread)], n_free_);
+      e = std::min(row_split_[static_cast<std::size_t>(thread) + 1], n_free_);
+    };
     split(n, thread, T, ab, ae);
     const std::uint64_t todo = first_forces ? 1 : steps;
     for (std::uint64_t step = 0; step < todo; ++step) {
@@ -446,6 +457,7 @@ void System::run_impl(std::uint64_t steps) {
         //    displacement since the last build.
         double max_d2 = 0.0, max_v2 = 0.0;
         const Vec3 g = cfg_.gravity;
+        own_grains();
         for (std::size_t i = b; i < e; ++i) {
           const double s = 0.5 * dt * inv_mass_[i];
           vel_[i] += s * force_[i];
@@ -502,8 +514,8 @@ void System::run_impl(std::uint64_t steps) {
                  << "): contacts could be missed. Lower dt, the driving (F, A*f) or enlarge [dem] skin.";
               stop_reason_ = os.str();
             } else if (!(d2 < half_skin2)) {
-              rebuild_neighbors(true);
-              balance_rows(T);
+              begin_rebuild(true);
+              rebuild = true;
               inner_stale_ = true;
             } else if (!(std::max(inner_travel_ * inner_travel_, i2) < half_inner2)) {
               inner_stale_ = true;  // NaN displacements reach the neighbour build above first
@@ -516,6 +528,24 @@ void System::run_impl(std::uint64_t steps) {
         }
         if (T > 1) barrier_.arrive_and_wait();
         if (stop) break;
+        if (rebuild) {
+          // 2b. Every thread builds the neighbour rows of its atoms; the last one assembles the list.
+          nl_.build_rows(row_split_[static_cast<std::size_t>(thread)], row_split_[static_cast<std::size_t>(thread) + 1],
+                         parts_[static_cast<std::size_t>(thread)]);
+          if (T > 1) barrier_.arrive_and_wait();
+          if (thread == T - 1) {
+            try {
+              end_rebuild(parts_);
+              balance_rows(T);
+            } catch (const DemRefusal& ex) {
+              stop_reason_ = ex.what();
+              stop = true;
+            }
+            rebuild = false;
+          }
+          if (T > 1) barrier_.arrive_and_wait();
+          if (stop) break;
+        }
       }
       // 3. Contact forces; then each thread's rows collect the other threads' ghost contributions
       //    (zeroing them for the next step) and the wall forces.
@@ -572,8 +602,9 @@ void System::run_impl(std::uint64_t steps) {
         }
       }
       if (overlap_stop) break;
-      // 5. Second half kick of free grains (the next step's drift works on the same range).
+      // 5. Second half kick of this thread's free grains (their sums were collected by this thread in 3).
       if (!first_forces) {
+        own_grains();
         for (std::size_t i = b; i < e; ++i) {
           vel_[i] += (0.5 * dt * inv_mass_[i]) * force_[i];
           if constexpr (Rotation) omega_[i] += (0.5 * dt * inv_inertia_[i]) * torque_[i];

@@ -204,6 +204,7 @@ void System::finalize() {
   thread_force_.assign(static_cast<std::size_t>(T), {});
   thread_torque_.assign(static_cast<std::size_t>(T), {});
   batch_.assign(static_cast<std::size_t>(T), detail::ContactBatch{});
+  parts_.assign(static_cast<std::size_t>(T), NeighborList::RowPart{});
   sel_.assign(static_cast<std::size_t>(T), std::vector<std::uint32_t>(64));
   simd_wide_ = cfg_.wide_simd && cpu_has_avx2();
   for (int t = 0; t < T && T > 1; ++t) {
@@ -247,6 +248,12 @@ void System::run(std::uint64_t steps) {
 }
 
 void System::rebuild_neighbors(bool allow_sort) {
+  begin_rebuild(allow_sort);
+  nl_.build_rows(0, pos_.size(), parts_[0]);
+  end_rebuild(std::span<NeighborList::RowPart>(parts_.data(), 1));
+}
+
+void System::begin_rebuild(bool allow_sort) {
   for (std::size_t i = 0; i < pos_.size(); ++i) {
     if (!finite(pos_[i]) || !finite(vel_[i])) {
       std::ostringstream os;
@@ -261,8 +268,12 @@ void System::rebuild_neighbors(bool allow_sort) {
     rebuilds_since_sort_ = 0;
     sorted = true;
   }
-  nl_.build(pos_, radius_, body_of_, cfg_.box, cfg_.skin, cfg_.effects.friction,
-            sorted ? std::span<const std::uint32_t>(renumber_) : std::span<const std::uint32_t>());
+  nl_.prepare(pos_, radius_, body_of_, cfg_.box, cfg_.skin, cfg_.effects.friction,
+              sorted ? std::span<const std::uint32_t>(renumber_) : std::span<const std::uint32_t>());
+}
+
+void System::end_rebuild(std::span<NeighborList::RowPart> parts) {
+  nl_.assemble(parts);
   pos_at_build_ = pos_;
   ++rebuilds_;
 }

@@ -9,7 +9,8 @@
 
 namespace rheovane::dem::detail {
 
-struct ContactBatch {
+// One per thread, each on its own cache lines: the force loop appends to its row lists at every row.
+struct alignas(64) ContactBatch {
   // Inputs: geometry, kinematics, parameters, the shear history (updated in place).
   // Outputs: force on i, torque factor, dissipated energy, overlap.
   enum Column : std::size_t {

@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <span>
+#include <string>
 #include <vector>
 
 #include "rheovane/dem/vec3.hpp"
@@ -41,6 +42,21 @@ class NeighborList {
   void build(std::span<const Vec3> pos, std::span<const double> radius, std::span<const std::int32_t> body,
              const BoxSpec& box, double skin, bool keep_history, std::span<const std::uint32_t> renumber);
 
+  // The same build in three stages, so that threads can share the middle one: prepare (one thread:
+  // history stash, cells, stencil; the spans must stay valid until assemble), build_rows (any thread,
+  // rows [first, last) into its own part), assemble (one thread: parts covering all rows in order;
+  // throws what build would have thrown).
+  struct alignas(64) RowPart {
+    std::size_t first = 0, last = 0;
+    std::vector<std::uint32_t> partner, row_len;
+    std::vector<std::int16_t> image_x, image_y;
+    std::string error;
+  };
+  void prepare(std::span<const Vec3> pos, std::span<const double> radius, std::span<const std::int32_t> body,
+               const BoxSpec& box, double skin, bool keep_history, std::span<const std::uint32_t> renumber);
+  void build_rows(std::size_t first, std::size_t last, RowPart& part) const;
+  void assemble(std::span<RowPart> parts);
+
   // Cell of each atom at the last build, and the cell count: spatial sorting reuses them.
   std::span<const std::uint32_t> cell_of() const { return cell_of_; }
   std::size_t cell_count() const { return cell_count_; }
@@ -62,6 +78,14 @@ class NeighborList {
   std::vector<std::uint32_t> scratch_;
   static constexpr int kRuns = 10;     // runs of consecutive cells in a forward stencil, at most
   std::vector<std::int32_t> stencil_;  // per cell: kRuns [first, end) cell ranges (empty: 0, 0)
+  // What prepare() saw, for build_rows and assemble.
+  std::span<const Vec3> pos_;
+  std::span<const double> radius_;
+  std::span<const std::int32_t> body_;
+  double skin_ = 0.0;
+  bool keep_history_ = false;
+  std::size_t max_occ_ = 0;
+  RowPart one_part_;  // build()'s single part
 };
 
 }  // namespace rheovane::dem

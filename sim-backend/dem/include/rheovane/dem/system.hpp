@@ -137,6 +137,10 @@ class System {
  private:
   void place_body_members(double t);
   void rebuild_neighbors(bool allow_sort);
+  // rebuild_neighbors in stages, for the step's threads: checks, sort and cells (one thread), rows
+  // (NeighborList::build_rows, every thread into parts_), the list itself (one thread).
+  void begin_rebuild(bool allow_sort);
+  void end_rebuild(std::span<NeighborList::RowPart> parts);
   void spatial_sort();
   template <bool Friction, bool Rotation, bool Ledger>
   void compute_forces(int thread, int nthreads);
@@ -154,11 +158,14 @@ class System {
 
   SystemConfig cfg_;
   bool finalized_ = false;
-  double t_ = 0.0;
+  // Written every step by the thread doing the serial bookkeeping: kept off the cache lines of the
+  // read-mostly members around them, which every thread reads every step (false sharing costs
+  // ~0.25 us a line on a 2-vCPU VM).
+  alignas(64) double t_ = 0.0;
   std::uint64_t step_ = 0;
   std::uint64_t rebuilds_ = 0;
   std::uint64_t rebuilds_since_sort_ = 0;
-  Drive drive_{};
+  alignas(64) Drive drive_{};
 
   // Per-atom arrays; free grains occupy [0, n_free_), body members follow in body order.
   std::size_t n_free_ = 0;
@@ -173,6 +180,7 @@ class System {
   std::vector<Vec3> wall_shear_;  // [wall * atoms + atom]
 
   NeighborList nl_;
+  std::vector<NeighborList::RowPart> parts_;  // per thread, for parallel neighbour builds
   std::vector<std::uint32_t> renumber_, perm_;
   // Spatial-sort scratch, kept so that a sort allocates nothing once the buffers have grown.
   std::vector<std::uint32_t> sort_count_, sort_u32_;
@@ -209,25 +217,26 @@ class System {
     double sx, sy;
     double rs;  // radius sum
   };
-  struct InnerList {
+  struct alignas(64) InnerList {  // per thread; aligned so that threads never share its cache lines
     std::vector<std::uint32_t> row;  // [i - begin], size rows + 1
     std::vector<InnerSlot> slot;
     std::size_t longest_row = 0;
   };
   std::vector<InnerList> inner_;
   std::vector<Vec3> pos_at_inner_;
-  bool inner_stale_ = true;
+  alignas(64) bool inner_stale_ = true;  // serial bookkeeping writes these (see t_)
   double inner_skin_ = 0.0;
   double inner_travel_ = 0.0;  // sum of dt * max |v| of free grains since the inner list was built
   void build_inner(int thread, std::size_t begin, std::size_t end);
-  // Rows of the half list each thread owns in the force loop: [row_split_[t], row_split_[t + 1]).
+  // Rows of the half list each thread owns in the force loop: [row_split_[t], row_split_[t + 1])
+  // (aligned: the members above are written every step).
   // Split by estimated work (candidate and touching pairs), not by row count: the dense bottom of a
   // bed holds three times the contacts per row of its top, and body rows hold few.
-  std::vector<std::size_t> row_split_;
+  alignas(64) std::vector<std::size_t> row_split_;
   std::vector<double> row_weight_;
   void balance_rows(int nthreads);
 
-  EnergyLedger ledger_{};
+  alignas(64) EnergyLedger ledger_{};  // serial bookkeeping, as t_
   double power_in_prev_ = 0.0;
   double max_overlap_last_ = 0.0;
   std::uint64_t overlap_warnings_ = 0;
@@ -235,7 +244,7 @@ class System {
   std::string stop_reason_;
 
   using RunFn = void (System::*)(std::uint64_t);
-  RunFn run_fn_ = nullptr;
+  alignas(64) RunFn run_fn_ = nullptr;
 };
 
 }  // namespace rheovane::dem
