@@ -444,6 +444,7 @@ void System::run_impl(std::uint64_t steps) {
     };
     split(n, thread, T, ab, ae);
     const std::uint64_t todo = first_forces ? 1 : steps;
+    bool kick_pending = false;  // per thread: this thread's grains await their second half kick
     for (std::uint64_t step = 0; step < todo; ++step) {
       if (first_forces) {
         const Vec3 g = cfg_.gravity;
@@ -454,24 +455,50 @@ void System::run_impl(std::uint64_t steps) {
         if (T > 1) barrier_.arrive_and_wait();
       } else {
         // 1. Half kick and drift of free grains (their force sum restarts from gravity here);
-        //    displacement since the last build.
+        //    displacement since the last build. The previous step's second half kick, when it was
+        //    deferred, is applied first in the same pass (the same operations in the same order, one
+        //    trip through the arrays instead of two).
         double max_d2 = 0.0, max_v2 = 0.0;
         const Vec3 g = cfg_.gravity;
         own_grains();
-        for (std::size_t i = b; i < e; ++i) {
-          const double s = 0.5 * dt * inv_mass_[i];
-          vel_[i] += s * force_[i];
-          pos_[i] += dt * vel_[i];
-          force_[i] = mass_[i] * g;
-          if constexpr (Rotation) {
-            omega_[i] += (0.5 * dt * inv_inertia_[i]) * torque_[i];
-            torque_[i] = {};
+        auto kick_drift = [&]<bool SecondKickFirst>() {
+          Vec3* __restrict const xs = pos_.data();
+          Vec3* __restrict const vs = vel_.data();
+          Vec3* __restrict const fs = force_.data();
+          Vec3* __restrict const ws = omega_.data();
+          Vec3* __restrict const ts = torque_.data();
+          const Vec3* __restrict const x0 = pos_at_build_.data();
+          const double* __restrict const im = inv_mass_.data();
+          const double* __restrict const ii = inv_inertia_.data();
+          const double* __restrict const ms = mass_.data();
+          double md2 = 0.0, mv2 = 0.0;
+          for (std::size_t i = b; i < e; ++i) {
+            const double s = 0.5 * dt * im[i];
+            Vec3 vi = vs[i];
+            if constexpr (SecondKickFirst) vi += s * fs[i];
+            vi += s * fs[i];
+            vs[i] = vi;
+            xs[i] += dt * vi;
+            fs[i] = ms[i] * g;
+            if constexpr (Rotation) {
+              const double sr = 0.5 * dt * ii[i];
+              Vec3 wi = ws[i];
+              if constexpr (SecondKickFirst) wi += sr * ts[i];
+              wi += sr * ts[i];
+              ws[i] = wi;
+              ts[i] = {};
+            }
+            const double d2 = norm2(xs[i] - x0[i]);
+            const double v2 = norm2(vi);
+            if (d2 > md2 || std::isnan(d2)) md2 = d2;
+            if (v2 > mv2 || std::isnan(v2)) mv2 = v2;
           }
-          const double d2 = norm2(pos_[i] - pos_at_build_[i]);
-          const double v2 = norm2(vel_[i]);
-          if (d2 > max_d2 || std::isnan(d2)) max_d2 = d2;
-          if (v2 > max_v2 || std::isnan(v2)) max_v2 = v2;
-        }
+          max_d2 = md2;
+          max_v2 = mv2;
+        };
+        if (kick_pending) kick_drift.template operator()<true>();
+        else kick_drift.template operator()<false>();
+        kick_pending = false;
         acc.max_disp2 = max_d2;
         acc.max_v2 = max_v2;
         if (T > 1) barrier_.arrive_and_wait();
@@ -602,8 +629,11 @@ void System::run_impl(std::uint64_t steps) {
         }
       }
       if (overlap_stop) break;
-      // 5. Second half kick of this thread's free grains (their sums were collected by this thread in 3).
-      if (!first_forces) {
+      // 5. Second half kick of this thread's free grains (their sums were collected by this thread in 3);
+      //    deferred into the next step's first pass unless this is the run's last step.
+      if (!first_forces && step + 1 < todo) {
+        kick_pending = true;
+      } else if (!first_forces) {
         own_grains();
         for (std::size_t i = b; i < e; ++i) {
           vel_[i] += (0.5 * dt * inv_mass_[i]) * force_[i];
