@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdio>
 #include <ctime>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -150,14 +151,18 @@ void memory_table() {
 
 // The seed's numerical experiment in miniature: probe velocity against f/f1 at A = 0.1 d (f1 =
 // sqrt(g/A)/2 pi), each point settled 2 t0 and averaged over 10 t0 (the seed: 3e5 t0).
-void seed_sweep_table() {
-  std::printf("\n### Seed box: probe velocity against f/f1 (A = 0.1 d, F = 500, 10 t0 per point)\n\n");
+// ratios: f/f1 values; extra: scene overrides (e.g. contact.e_b=0.7).
+void seed_sweep_table(const std::vector<double>& ratios, const std::vector<std::string>& extra) {
+  std::printf("\n### Seed box: probe velocity against f/f1 (A = 0.1 d, F = 500, 10 t0 per point%s)\n\n",
+              extra.empty() ? "" : (", " + extra.front()).c_str());
   std::printf("| f/f1 | f (1/t0) | Gamma | probe v (d/t0) | coordination | E_rot/E_tra | bottom share of dissipation | CPU s |\n");
   std::printf("|---|---|---|---|---|---|---|---|\n");
   const double f1 = std::sqrt(10.0 / 0.1) / (2.0 * 3.141592653589793);
-  for (double r : {0.5, 1.0, 2.0, 4.0, 8.0}) {
+  for (double r : ratios) try {
     const double f = r * f1;
-    DemScene s = build_dem_scene(seed_box({"drive.frequency=" + std::to_string(f)}), 1);
+    std::vector<std::string> sets = extra;
+    sets.push_back("drive.frequency=" + std::to_string(f));
+    DemScene s = build_dem_scene(seed_box(sets), 1);
     settle_and_start_drive(s);
     System& sys = *s.system;
     Timer tm;
@@ -177,6 +182,8 @@ void seed_sweep_table() {
     const double gamma = 0.1 * std::pow(2.0 * 3.141592653589793 * f, 2) / 10.0;
     std::printf("| %.1f | %.3f | %.2f | %.4f | %.2f | %.3f | %.2f | %.2f |\n", r, f, gamma, v, coord,
                 etra > 0 ? erot / etra : 0.0, db / std::max(db + dg, 1e-300), tm.cpu());
+  } catch (const DemRefusal& e) {
+    std::printf("| %.1f | %.3f | - | refused: %s | | | | |\n", r, r * f1, e.what());
   }
 }
 
@@ -189,6 +196,17 @@ int main(int argc, char** argv) {
   if (what == "probe" || what == "all") probe_table();
   if (what == "rig" || what == "all") rig_table();
   if (what == "memory" || what == "all") memory_table();
-  if (what == "seedsweep" || what == "all") seed_sweep_table();
+  if (what == "seedsweep" || what == "all") {
+    // seedsweep [f/f1,f/f1,...] [key=value ...]
+    std::vector<double> ratios{0.5, 1.0, 2.0, 4.0, 8.0};
+    if (argc > 2) {
+      ratios.clear();
+      std::stringstream list(argv[2]);
+      for (std::string item; std::getline(list, item, ',');) ratios.push_back(std::stod(item));
+    }
+    std::vector<std::string> extra;
+    for (int a = 3; a < argc; ++a) extra.emplace_back(argv[a]);
+    seed_sweep_table(ratios, extra);
+  }
   return 0;
 }
