@@ -262,7 +262,15 @@ bool AcquisitionLoop::end_run(std::size_t points, std::chrono::milliseconds time
   const bool ok = store_cv_.wait_for(lock, timeout, [&] { return points_stored_.load() >= points || !running_; });
   sink_ = nullptr;
   summaries_.clear();
+  // A write already under way still holds the sink: give it the same time again to return, so the
+  // caller does not close the file under it (sink_in_use() tells when it did not).
+  store_cv_.wait_for(lock, timeout, [&] { return !sink_busy_; });
   return ok && points_stored_.load() >= points;
+}
+
+bool AcquisitionLoop::sink_in_use() const {
+  std::lock_guard lock(store_mutex_);
+  return sink_busy_;
 }
 
 std::string AcquisitionLoop::storage_error() const {
@@ -427,6 +435,7 @@ void AcquisitionLoop::storage_main() {
       }
       it = summaries_.erase(it);
       PointSink* sink = sink_;
+      sink_busy_ = sink != nullptr;  // end_run waits for this before the sink may go
       lock.unlock();
       std::string error;
       try {
@@ -435,6 +444,7 @@ void AcquisitionLoop::storage_main() {
         error = e.what();
       }
       lock.lock();
+      sink_busy_ = false;
       if (!error.empty()) storage_error_ = error;
       points_stored_.fetch_add(1);
       store_cv_.notify_all();

@@ -236,7 +236,7 @@ void SweepEngine::publish(const RunRecord& run) {
   snapshot_.points = run.points;
 }
 
-void SweepEngine::finish_run(RunRecord& run, RunWriter* writer) {
+bool SweepEngine::finish_run(RunRecord& run, RunWriter* writer) {
   // The rig first: nothing below (waiting for storage, the file) may delay making it safe.
   {
     std::lock_guard lock(rig_mutex_);
@@ -268,6 +268,17 @@ void SweepEngine::finish_run(RunRecord& run, RunWriter* writer) {
     run.state = "failed";
     run.message += std::string(run.message.empty() ? "" : "; ") + "storage: " + e;
   }
+  if (writer && loop_->sink_in_use()) {
+    // The storage thread is still inside a write: closing the file now would close it under that
+    // write. Leave it as .part, report, and keep the writer alive (see run_sweep).
+    run.state = "failed";
+    run.message += std::string(run.message.empty() ? "" : "; ") + "storage: a write was still under way after " +
+                   std::to_string(2 * storage_wait.count()) + " s; the file is left as " +
+                   writer->partial_path().string();
+    spdlog::error("run {}: storage write stuck; {} left open", run.id, writer->partial_path().string());
+    publish(run);
+    return false;
+  }
   if (writer) {
     try {
       run.file = writer->finish(run).string();
@@ -277,6 +288,7 @@ void SweepEngine::finish_run(RunRecord& run, RunWriter* writer) {
     }
   }
   publish(run);
+  return true;
 }
 
 void SweepEngine::run_sweep(RunRecord run) {
@@ -327,7 +339,12 @@ void SweepEngine::run_sweep(RunRecord run) {
     run.message = e.what();
     spdlog::error("run {} failed: {}", run.id, e.what());
   }
-  finish_run(run, writer.get());
+  if (!finish_run(run, writer.get())) {
+    // A write stuck in the storage thread still uses them: freeing them would pull them from under
+    // it. Leaking one writer is the safe side of that choice.
+    (void)writer.release();
+    (void)sink.release();
+  }
   loop_->set_idle(true);
   spdlog::info("run {} {}: {}", run.id, run.state, run.file);
   notify_("sweep.finished", run_summary_json(run, true));

@@ -7,6 +7,8 @@
 #include <cmath>
 #include <condition_variable>
 #include <filesystem>
+#include <mutex>
+#include <thread>
 
 #include "harness.hpp"
 #include "rheovane/analysis/omega.hpp"
@@ -251,6 +253,56 @@ TEST(AcquisitionLoop, AThrottledStorageWriterNeverBlocksAcquisition) {
     EXPECT_EQ(p.theta.size(), p.summary.theta_count) << "storage and analysis cut the same window";
     EXPECT_EQ(p.dz.size(), p.summary.dz_count);
   }
+}
+
+// A sink whose write blocks until released: a storage device that hangs.
+class StuckSink final : public acq::PointSink {
+ public:
+  void write_point(const daemon::PointResult&) override {
+    std::unique_lock lock(m_);
+    entered_ = true;
+    cv_.notify_all();
+    cv_.wait(lock, [&] { return released_; });
+  }
+  bool wait_entered(std::chrono::milliseconds timeout) {
+    std::unique_lock lock(m_);
+    return cv_.wait_for(lock, timeout, [&] { return entered_; });
+  }
+  void release() {
+    std::lock_guard lock(m_);
+    released_ = true;
+    cv_.notify_all();
+  }
+
+ private:
+  std::mutex m_;
+  std::condition_variable cv_;
+  bool entered_ = false, released_ = false;
+};
+
+TEST(AcquisitionLoop, EndRunReportsAWriteStillUnderWaySoTheFileIsNotClosedUnderIt) {
+  auto rig = surrogate();
+  acq::LoopOptions o;
+  acq::AcquisitionLoop loop(rig->clock(), rig->angle(), rig->displacement(), o);
+  loop.start();
+  StuckSink sink;
+  loop.begin_run(&sink, 1024, o.settle);
+  daemon::PointSummary sm;
+  sm.index = 0;
+  loop.store_point(sm, {}, /*has_window=*/false);  // written alone, straight away
+  ASSERT_TRUE(sink.wait_entered(std::chrono::seconds(5)));
+  const auto t0 = Clock::now();
+  EXPECT_FALSE(loop.end_run(1, std::chrono::milliseconds(200)));
+  EXPECT_LT(Clock::now() - t0, std::chrono::seconds(2)) << "bounded: never hangs on a stuck disk";
+  EXPECT_TRUE(loop.sink_in_use()) << "the caller must keep the sink and leave the file open";
+  sink.release();
+  const auto t1 = Clock::now();
+  while (loop.sink_in_use() && Clock::now() - t1 < std::chrono::seconds(5)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  EXPECT_FALSE(loop.sink_in_use());
+  EXPECT_EQ(loop.points_stored(), 1u);
+  loop.stop();
 }
 
 TEST(AcquisitionLoop, AStorageRingTooSmallForTheStallBackpressuresButNeverDrops) {

@@ -137,8 +137,11 @@ class AcquisitionLoop {
   // The sweep's summary for a point, written with the stored samples by the storage thread.
   // has_window = false: the point never opened a window (a refused setpoint), write it alone.
   void store_point(const PointSummary& summary, const analysis::Spectrum& spectrum, bool has_window = true);
-  // Waits until `points` points are written (or timeout); false on timeout. Then the sink may go.
+  // Waits until `points` points are written (or timeout; false then), detaches the sink, and waits
+  // (again up to timeout) for a write still under way. Then the sink may go unless sink_in_use().
   bool end_run(std::size_t points, std::chrono::milliseconds timeout);
+  // True while the storage thread is inside the sink's write_point: the sink must stay alive.
+  [[nodiscard]] bool sink_in_use() const;
   // An exception the sink threw (storage failure), empty when none.
   [[nodiscard]] std::string storage_error() const;
   // Pushes a sweep-level live frame (progress, running f1/f2) through the lossy live ring.
@@ -203,6 +206,7 @@ class AcquisitionLoop {
   };
   std::map<int, Summary> summaries_;
   PointSink* sink_ = nullptr;
+  bool sink_busy_ = false;  // guarded by store_mutex_
   std::string storage_error_;
   std::atomic<std::uint64_t> points_stored_{0};
 

@@ -57,7 +57,9 @@ class SweepEngine {
   bool acquire_point(const RunRecord& run, int index, int repeat, double f_hz, PointSummary& sm,
                      analysis::Spectrum& spectrum);
   void publish_live_point(const RunRecord& run, const PointSummary& done);
-  void finish_run(RunRecord& run, RunWriter* writer);
+  // Safe-off, transitions, the file; false when a storage write is still under way (the writer
+  // must then stay alive and the file stays .part).
+  bool finish_run(RunRecord& run, RunWriter* writer);
   void publish(const RunRecord& run);
   bool check(hal::Status s, const std::string& instrument, const std::string& what, std::string& error);
 
