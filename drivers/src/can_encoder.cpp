@@ -70,15 +70,30 @@ hal::Status CanEncoder::sdo_write(std::uint16_t index, std::uint8_t sub, std::ui
 }
 
 hal::Status CanEncoder::sdo_read_once(std::uint16_t index, std::uint8_t sub, std::uint32_t& value) {
-  std::string what = "SDO read " + object_name(index, sub);
-  if (hal::Status s = send(co::make_sdo_upload_request(config_.node, {index, sub}), what); s != hal::Status::ok) return s;
+  return sdo_exchange(co::make_sdo_upload_request(config_.node, {index, sub}), co::ObjectAddress{index, sub},
+                      co::SdoResponse::Kind::upload, "SDO read " + object_name(index, sub),
+                      " (node id, bitrate, power?)", &value);
+}
+
+hal::Status CanEncoder::sdo_write_once(std::uint16_t index, std::uint8_t sub, std::uint32_t value, std::uint8_t size) {
+  return sdo_exchange(co::make_sdo_download_request(config_.node, {index, sub}, value, size), co::ObjectAddress{index, sub},
+                      co::SdoResponse::Kind::download_ack,
+                      "SDO write " + object_name(index, sub) + " = " + std::to_string(value), "", nullptr);
+}
+
+hal::Status CanEncoder::sdo_exchange(const co::CanFrame& request, co::ObjectAddress address,
+                                     co::SdoResponse::Kind expected, const std::string& what,
+                                     const std::string& timeout_hint, std::uint32_t* value) {
+  if (hal::Status s = send(request, what); s != hal::Status::ok) return s;
   Deadline deadline = deadline_in(config_.sdo_timeout);
   for (;;) {
     co::CanFrame f;
     hal::Status s = bus_->receive(f, deadline);
     if (s != hal::Status::ok) {
       set_error(describe_failure(config_.name, endpoint(), what,
-                                 s == hal::Status::timeout ? "no SDO response within " + std::to_string(config_.sdo_timeout.count()) + " ms (node id, bitrate, power?)"
+                                 s == hal::Status::timeout ? "no SDO response within " +
+                                                                 std::to_string(config_.sdo_timeout.count()) + " ms" +
+                                                                 timeout_hint
                                                            : bus_->last_error()));
       return s;
     }
@@ -87,49 +102,19 @@ hal::Status CanEncoder::sdo_read_once(std::uint16_t index, std::uint8_t sub, std
       handle(f, clock_.now_s());  // heartbeats and PDOs keep flowing during SDO traffic
       continue;
     }
-    if (!(r->address == co::ObjectAddress{index, sub})) continue;
+    if (!(r->address == address)) continue;
     if (r->kind == co::SdoResponse::Kind::abort) {
       set_error(describe_failure(config_.name, endpoint(), what, "aborted: " + co::describe_abort(r->value)));
       return hal::Status::error;
     }
-    if (r->kind != co::SdoResponse::Kind::upload) {
-      set_error(describe_failure(config_.name, endpoint(), what, "unexpected SDO response (segmented transfer?)"));
-      return hal::Status::error;
-    }
-    value = r->value;
-    return hal::Status::ok;
-  }
-}
-
-hal::Status CanEncoder::sdo_write_once(std::uint16_t index, std::uint8_t sub, std::uint32_t value, std::uint8_t size) {
-  std::string what = "SDO write " + object_name(index, sub) + " = " + std::to_string(value);
-  if (hal::Status s = send(co::make_sdo_download_request(config_.node, {index, sub}, value, size), what);
-      s != hal::Status::ok)
-    return s;
-  Deadline deadline = deadline_in(config_.sdo_timeout);
-  for (;;) {
-    co::CanFrame f;
-    hal::Status s = bus_->receive(f, deadline);
-    if (s != hal::Status::ok) {
+    if (r->kind != expected) {
       set_error(describe_failure(config_.name, endpoint(), what,
-                                 s == hal::Status::timeout ? "no SDO response within " + std::to_string(config_.sdo_timeout.count()) + " ms"
-                                                           : bus_->last_error()));
-      return s;
-    }
-    auto r = co::parse_sdo_response(f, config_.node);
-    if (!r) {
-      handle(f, clock_.now_s());
-      continue;
-    }
-    if (!(r->address == co::ObjectAddress{index, sub})) continue;
-    if (r->kind == co::SdoResponse::Kind::abort) {
-      set_error(describe_failure(config_.name, endpoint(), what, "aborted: " + co::describe_abort(r->value)));
+                                 expected == co::SdoResponse::Kind::upload
+                                     ? "unexpected SDO response (segmented transfer?)"
+                                     : "unexpected SDO response"));
       return hal::Status::error;
     }
-    if (r->kind != co::SdoResponse::Kind::download_ack) {
-      set_error(describe_failure(config_.name, endpoint(), what, "unexpected SDO response"));
-      return hal::Status::error;
-    }
+    if (value) *value = r->value;
     return hal::Status::ok;
   }
 }

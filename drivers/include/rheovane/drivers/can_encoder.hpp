@@ -60,6 +60,10 @@ class CanEncoder final : public hal::AngleSensor {
   hal::Outcome setup();
   hal::Status sdo_read_once(std::uint16_t index, std::uint8_t sub, std::uint32_t& value);
   hal::Status sdo_write_once(std::uint16_t index, std::uint8_t sub, std::uint32_t value, std::uint8_t size);
+  // One expedited SDO request and its response (other frames meanwhile are handled as usual).
+  hal::Status sdo_exchange(const protocols::canopen::CanFrame& request, protocols::canopen::ObjectAddress address,
+                           protocols::canopen::SdoResponse::Kind expected,
+                           const std::string& what, const std::string& timeout_hint, std::uint32_t* value);
   void reader();
   void handle(const protocols::canopen::CanFrame& f, double now);
   void flag(double now, const std::string& why, hal::Status s);
