@@ -45,8 +45,11 @@ int main(int argc, char** argv) {
       return 2;
     }
     for (const std::string& s : sets) apply_override(table, s);
+    SceneKeyRecorder keys;
     const auto seed = static_cast<std::uint64_t>(scene_value(table, "scene.seed", 1, 0, 9e15));
     DemScene scene = build_dem_scene(table, seed, threads);
+    keys.accept("rig.torque_at_3v_nm");  // the daemon's motor drives the vane; rheovane-sim does not
+    keys.refuse_unread(table, kDemSceneTables);
     if (!lammps_path.empty()) tools::write_lammps_data(lammps_path, scene);
     for (const std::string& n : scene.notes) std::cerr << "rheovane-sim: " << n << "\n";
     if (no_settle) scene.settle_time = 0.0;

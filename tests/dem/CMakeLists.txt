@@ -18,4 +18,9 @@ if(TARGET rheovane-sim)
            COMMAND rheovane-sim ${PROJECT_SOURCE_DIR}/scenes/dem-seed-box.toml --steps 10 --set contact.e_g=0.99)
   set_tests_properties(dem_rheovane_sim_refuses_a_stiff_contact PROPERTIES LABELS physics TIMEOUT 60
                        PASS_REGULAR_EXPRESSION "refused: timestep dt = 0.0005 refused: grain-grain contact")
+  # A misspelt key (here in the wrong table) is refused, with the right one suggested, not ignored.
+  add_test(NAME dem_rheovane_sim_refuses_an_unknown_key
+           COMMAND rheovane-sim ${PROJECT_SOURCE_DIR}/scenes/dem-seed-box.toml --steps 10 --set dem.e_g=0.9)
+  set_tests_properties(dem_rheovane_sim_refuses_an_unknown_key PROPERTIES LABELS physics TIMEOUT 60
+                       PASS_REGULAR_EXPRESSION "'dem.e_g' \\(did you mean 'contact.e_g'\\?\\) not used by this scene")
 endif()

@@ -5,6 +5,8 @@
 
 #include <array>
 #include <cmath>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "rheovane/dem/dem_rig.hpp"
@@ -34,6 +36,17 @@ std::vector<hal::Sample> drain(hal::SampleStream& s) {
 }
 
 }  // namespace
+
+TEST(DemRig, ASceneKeyNothingReadsIsRefusedWithTheKeyNamed) {
+  toml::table t = small_rig();
+  dem::apply_override(t, "sensors.angle_rate=400");  // the key is angle_rate_hz
+  try {
+    (void)dem::make_dem_rig(t, 1, 0.0);
+    FAIL() << "a misspelt key must not be ignored";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("'sensors.angle_rate'"), std::string::npos) << e.what();
+  }
+}
 
 TEST(DemRig, ClockAdvancesTheModelAndSensorsSampleAtTheirRates) {
   auto rig = dem::make_dem_rig(small_rig(), 1, 0.0);

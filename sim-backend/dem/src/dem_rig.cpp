@@ -299,7 +299,10 @@ Status DemMotor::measure(MotorReadback& out) {
 }  // namespace
 
 std::unique_ptr<hal::Rig> make_dem_rig(const toml::table& scene, std::uint64_t seed, double pace) {
-  return std::make_unique<DemRig>(scene, seed, pace);
+  SceneKeyRecorder keys;
+  auto rig = std::make_unique<DemRig>(scene, seed, pace);
+  keys.refuse_unread(scene, kDemRigSceneTables);
+  return rig;
 }
 
 }  // namespace rheovane::dem

@@ -83,6 +83,7 @@ SystemConfig read_config(const toml::table& t, const ContactChoice& c, bool has_
   cfg.watchdogs.overlap_warn = scene_value(t, "dem.overlap_warn", 0.02, 0.0, 1.0);
   cfg.watchdogs.overlap_stop = scene_value(t, "dem.overlap_stop", 0.10, 0.0, 1.0);
   // dt: a number, or "auto" = the largest dt meeting both stability rules for the stiffest contact.
+  (void)scene_has(t, "dem.dt");  // read below as a number or "auto"
   auto dt_view = t.at_path("dem.dt");
   if (dt_view && dt_view.is_string()) {
     if (*dt_view.value<std::string>() != "auto") throw std::invalid_argument("dem.dt must be a number or \"auto\"");
@@ -109,6 +110,7 @@ void read_run(const toml::table& t, DemScene& s, double dt, double time_scale) {
   s.settle_time = scene_value(t, "run.settle_time", 0.0, 0.0, 1e12) / time_scale;
   s.sample_every = scene_value(t, "observables.every", 0.05 * time_scale, 1e-12, 1e12) / time_scale;
   s.observables.clear();
+  (void)scene_has(t, "observables.record");
   if (auto arr = t.at_path("observables.record").as_array()) {
     for (const auto& el : *arr) {
       auto name = el.value<std::string>();

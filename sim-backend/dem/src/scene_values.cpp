@@ -3,12 +3,61 @@
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
+#include <vector>
 
 namespace rheovane::dem {
+namespace {
 
-bool scene_has(const toml::table& t, std::string_view key) { return static_cast<bool>(t.at_path(key)); }
+thread_local SceneKeyRecorder* active_recorder = nullptr;
+
+void note_read(std::string_view key) {
+  if (active_recorder) active_recorder->note(key);
+}
+
+void collect_leaves(const toml::table& t, const std::string& prefix, std::vector<std::string>& out) {
+  for (const auto& [k, node] : t) {
+    const std::string path = prefix + "." + std::string(k.str());
+    if (const toml::table* sub = node.as_table()) collect_leaves(*sub, path, out);
+    else out.push_back(path);
+  }
+}
+
+std::string last_part(const std::string& key) { return key.substr(key.rfind('.') + 1); }
+
+}  // namespace
+
+SceneKeyRecorder::SceneKeyRecorder() : outer_(active_recorder) { active_recorder = this; }
+SceneKeyRecorder::~SceneKeyRecorder() { active_recorder = outer_; }
+
+void SceneKeyRecorder::refuse_unread(const toml::table& t, std::span<const std::string_view> tables) const {
+  std::vector<std::string> leaves;
+  for (std::string_view name : tables) {
+    if (const toml::table* sub = t[name].as_table()) collect_leaves(*sub, std::string(name), leaves);
+  }
+  std::string unread;
+  for (const std::string& key : leaves) {
+    if (read_.count(key)) continue;
+    unread += (unread.empty() ? "'" : ", '") + key + "'";
+    for (const std::string& known : read_) {
+      if (last_part(known) == last_part(key)) {
+        unread += " (did you mean '" + known + "'?)";
+        break;
+      }
+    }
+  }
+  if (!unread.empty()) {
+    throw std::invalid_argument("scene key(s) " + unread +
+                                " not used by this scene: check the spelling and the table (docs/DEM.md lists the keys)");
+  }
+}
+
+bool scene_has(const toml::table& t, std::string_view key) {
+  note_read(key);
+  return static_cast<bool>(t.at_path(key));
+}
 
 double scene_value(const toml::table& t, std::string_view key, double fallback, double min, double max) {
+  note_read(key);
   auto view = t.at_path(key);
   if (!view) return fallback;
   std::optional<double> v = view.value<double>();
@@ -24,6 +73,7 @@ double scene_value(const toml::table& t, std::string_view key, double fallback, 
 }
 
 bool scene_bool(const toml::table& t, std::string_view key, bool fallback) {
+  note_read(key);
   auto view = t.at_path(key);
   if (!view) return fallback;
   std::optional<bool> v = view.value<bool>();
@@ -32,6 +82,7 @@ bool scene_bool(const toml::table& t, std::string_view key, bool fallback) {
 }
 
 std::string scene_string(const toml::table& t, std::string_view key, std::string fallback) {
+  note_read(key);
   auto view = t.at_path(key);
   if (!view) return fallback;
   std::optional<std::string> v = view.value<std::string>();
