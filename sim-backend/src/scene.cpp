@@ -4,6 +4,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "rheovane/dem/scene_values.hpp"
+
 namespace rheovane::sim {
 namespace {
 
@@ -27,6 +29,7 @@ Material material_by_name(const std::string& name) {
 }
 
 double scene_number(const toml::table& t, std::string_view key, double fallback, double min, double max) {
+  dem::note_scene_key(key);
   auto view = t.at_path(key);
   if (!view) return fallback;
   std::optional<double> v = view.value<double>();
@@ -42,6 +45,7 @@ double scene_number(const toml::table& t, std::string_view key, double fallback,
 }
 
 bool scene_flag(const toml::table& t, std::string_view key, bool fallback) {
+  dem::note_scene_key(key);
   auto view = t.at_path(key);
   if (!view) return fallback;
   std::optional<bool> v = view.value<bool>();

@@ -1,10 +1,15 @@
 #include "rheovane/sim/surrogate_rig.hpp"
 
+#include <array>
 #include <cmath>
 #include <deque>
 #include <mutex>
 #include <numbers>
 #include <random>
+#include <stdexcept>
+#include <string_view>
+
+#include "rheovane/dem/scene_values.hpp"
 
 namespace rheovane::sim {
 namespace {
@@ -288,6 +293,17 @@ class SurrogateRig final : public hal::Rig {
 
 }  // namespace
 
-std::unique_ptr<hal::Rig> make_surrogate_rig(const Scene& scene) { return std::make_unique<SurrogateRig>(scene); }
+std::unique_ptr<hal::Rig> make_surrogate_rig(const Scene& scene) {
+  // The surrogate's own tables: a key in them that nothing reads is a typo, refused with its file.
+  static constexpr std::array<std::string_view, 4> kTables = {"surrogate", "effects", "shaker", "sensors"};
+  dem::SceneKeyRecorder keys;
+  auto rig = std::make_unique<SurrogateRig>(scene);
+  try {
+    keys.refuse_unread(scene.table, kTables);
+  } catch (const std::invalid_argument& e) {
+    throw SceneError(scene.path.string() + ": " + e.what());
+  }
+  return rig;
+}
 
 }  // namespace rheovane::sim

@@ -58,6 +58,21 @@ TEST(Scene, OutOfRangeValueNamesKeyAndRange) {
   }
 }
 
+TEST(Scene, AKeyTheSurrogateDoesNotReadIsRefusedNotIgnored) {
+  // f2_over_f1 misspelt: silently running the default f2 would give a wrong recovery frequency.
+  const Scene s = parse_scene("[scene]\nmodel='surrogate'\n[surrogate]\nf2_over_f = 5.0\n", "typo.toml");
+  try {
+    make_virtual_rig(s);
+    FAIL() << "expected SceneError";
+  } catch (const SceneError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("typo.toml"), std::string::npos) << what;
+    EXPECT_NE(what.find("'surrogate.f2_over_f'"), std::string::npos) << what;
+  }
+  // The shipped spelling builds.
+  EXPECT_NO_THROW(make_virtual_rig(parse_scene("[scene]\nmodel='surrogate'\n[surrogate]\nf2_over_f1 = 5.0\n", "ok.toml")));
+}
+
 TEST(Scene, UnknownMaterialIsRefused) {
   EXPECT_THROW(parse_scene("[scene]\nmodel='surrogate'\n[material]\nname='sand'\n", "m.toml"), SceneError);
 }

@@ -26,6 +26,8 @@ std::string last_part(const std::string& key) { return key.substr(key.rfind('.')
 
 }  // namespace
 
+void note_scene_key(std::string_view key) { note_read(key); }
+
 SceneKeyRecorder::SceneKeyRecorder() : outer_(active_recorder) { active_recorder = this; }
 SceneKeyRecorder::~SceneKeyRecorder() { active_recorder = outer_; }
 

@@ -21,6 +21,10 @@ bool scene_has(const toml::table& t, std::string_view key);
 // as a string). Creates missing tables. Throws std::invalid_argument with the reason.
 void apply_override(toml::table& t, std::string_view assignment);
 
+// Records `key` as read in the SceneKeyRecorder active on this thread, if any (for other layers'
+// lookups, such as the surrogate model's).
+void note_scene_key(std::string_view key);
+
 // While alive, records every key the lookups above read on this thread, so that a scene key nothing
 // reads (a typo in the file or in --set above all) can be refused instead of silently ignored.
 class SceneKeyRecorder {
