@@ -18,6 +18,12 @@ if(TARGET rheovane-sim)
            COMMAND rheovane-sim ${PROJECT_SOURCE_DIR}/scenes/dem-seed-box.toml --steps 10 --set contact.e_g=0.99)
   set_tests_properties(dem_rheovane_sim_refuses_a_stiff_contact PROPERTIES LABELS physics TIMEOUT 60
                        PASS_REGULAR_EXPRESSION "refused: timestep dt = 0.0005 refused: grain-grain contact")
+  # --threads overrides the scene's [dem] threads (which is still checked, not reported unread).
+  add_test(NAME dem_rheovane_sim_threads_flag_overrides_the_scene
+           COMMAND rheovane-sim ${PROJECT_SOURCE_DIR}/scenes/dem-seed-box.toml --steps 50 --no-settle --quiet
+                   --set box.grains=100 --threads 2)
+  set_tests_properties(dem_rheovane_sim_threads_flag_overrides_the_scene PROPERTIES LABELS physics TIMEOUT 60
+                       PASS_REGULAR_EXPRESSION "throughput: [0-9.e+]+ atom-steps/s .*, 2 threads\\)")
   # A misspelt key (here in the wrong table) is refused, with the right one suggested, not ignored.
   add_test(NAME dem_rheovane_sim_refuses_an_unknown_key
            COMMAND rheovane-sim ${PROJECT_SOURCE_DIR}/scenes/dem-seed-box.toml --steps 10 --set dem.e_g=0.9)

@@ -73,7 +73,8 @@ SystemConfig read_config(const toml::table& t, const ContactChoice& c, bool has_
   cfg.min_steps_per_contact = scene_value(t, "dem.min_steps_per_contact", 8.0, 1.0, 1e4);
   cfg.skin = scene_value(t, "dem.skin", 0.25, 1e-3, 2.0);
   cfg.sort_every = static_cast<int>(scene_value(t, "dem.sort_every", 20, 0, 1e6));
-  cfg.threads = threads > 0 ? threads : static_cast<int>(scene_value(t, "dem.threads", 1, 1, 256));
+  const auto scene_threads = static_cast<int>(scene_value(t, "dem.threads", 1, 1, 256));  // checked even when overridden
+  cfg.threads = threads > 0 ? threads : scene_threads;
   cfg.wide_simd = scene_bool(t, "dem.wide_simd", true);
   cfg.effects.friction = scene_bool(t, "effects.friction", true);
   cfg.effects.rotations = scene_bool(t, "effects.rotations", true);
