@@ -11,7 +11,7 @@ cmake --build --preset release --target rheovaned rheovane
 SCENE="${SCENE:-scenes/surrogate-steel.toml}"
 RUNS_DIR="${RUNS_DIR:-runs}"
 BIN=build/release
-LOG="$(mktemp -t rheovaned-demo.XXXXXX.log)"
+LOG="$(mktemp --suffix=.log)"  # rheovaned's log for this demo
 
 "$BIN/daemon/rheovaned" --emulate "$SCENE" --port 0 --runs-dir "$RUNS_DIR" >"$LOG.out" 2>"$LOG" &
 DAEMON=$!

@@ -5,7 +5,7 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 BUILD="${1:-build/release}"
 REPEATS="${2:-5}"
-RUNS="$(mktemp -d -t rheovane-bench.XXXXXX)"
+RUNS="$(mktemp -d)"  # run files of this benchmark
 OUT="$RUNS/daemon.out"
 
 "$BUILD/daemon/rheovaned" --emulate scenes/surrogate-steel.toml --port 0 --runs-dir "$RUNS" --log-level warn >"$OUT" 2>&1 &

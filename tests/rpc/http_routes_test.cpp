@@ -67,7 +67,7 @@ TEST(HttpRoutes, PlainGetOnTheWebSocketPathIs426) {
   EXPECT_EQ(route_of({"GET", "/ws", "", ""}).status, 426U);
 }
 
-TEST(HttpRoutes, RejectionTextsSayWhatToDo) {
+TEST(HttpRoutes, RejectionTextsSayHowToFixTheRequest) {
   EXPECT_EQ(daemon::http_routes::payload_too_large(1024).status, 413U);
   EXPECT_THAT(daemon::http_routes::payload_too_large(1024).body, HasSubstr("1024 bytes"));
   EXPECT_EQ(daemon::http_routes::bad_http_request("bad method").status, 400U);

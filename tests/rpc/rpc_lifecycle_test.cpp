@@ -18,7 +18,7 @@ TEST(RpcLifecycle, PortZeroBindsAnEphemeralPort) {
   EXPECT_NE(s.port(), 7410);
 }
 
-TEST(RpcLifecycle, PortInUseThrowsNamingTheAddressAndWhatToDo) {
+TEST(RpcLifecycle, PortInUseThrowsNamingTheAddressAndTheFix) {
   TestServer first;
   const auto dispatcher = make_dispatcher();
   daemon::ServerOptions options;
