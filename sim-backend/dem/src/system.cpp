@@ -1,5 +1,5 @@
-// Set-up, neighbour maintenance, bodies, energy and observables of a DEM system. The per-step
-// sequence and the force kernels are in step.cpp.
+// Set-up, neighbour maintenance and bodies of a DEM system. The per-step
+// sequence is in step.cpp, the force loop in force_loop.cpp, the energy and snapshots in energy.cpp.
 #include "rheovane/dem/system.hpp"
 
 #include <algorithm>

@@ -130,7 +130,7 @@ class System {
   // Wall height right now (driven and body-attached walls move).
   double wall_z(std::size_t w) const;
 
-  // Step pieces; public only for the template instantiations in step.cpp.
+  // Step pieces; public only for the template instantiations in step.cpp and force_loop.cpp.
   template <bool Friction, bool Rotation, bool Ledger>
   void run_impl(std::uint64_t steps);
 
