@@ -20,7 +20,12 @@ std::size_t NeighborList::bytes() const {
   return row_start.capacity() * 4 + partner.capacity() * 4 + image_x.capacity() * 2 + image_y.capacity() * 2 +
          shear.capacity() * sizeof(Vec3) + held.capacity() + cell_of_.capacity() * 4 + cell_start_.capacity() * 4 +
          cell_atoms_.capacity() * 4 + pos_in_cell_.capacity() * 4 + hist_start_.capacity() * 4 +
-         hist_partner_.capacity() * 4 + hist_shear_.capacity() * sizeof(Vec3) + scratch_.capacity() * 4 + stencil_.capacity() * 4;
+         hist_partner_.capacity() * 4 + hist_shear_.capacity() * sizeof(Vec3) + scratch_.capacity() * 4 + stencil_.capacity() * 4 +
+         bytes(one_part_);
+}
+
+std::size_t NeighborList::bytes(const RowPart& p) {
+  return (p.partner.capacity() + p.row_len.capacity()) * 4 + (p.image_x.capacity() + p.image_y.capacity()) * 2;
 }
 
 void NeighborList::bin(std::span<const Vec3> pos, const BoxSpec& box, double cutoff) {

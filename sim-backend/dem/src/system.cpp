@@ -382,6 +382,17 @@ std::size_t System::memory_bytes() const {
   for (const auto& v : thread_force_) b += v.capacity() * sizeof(Vec3);
   for (const auto& v : thread_torque_) b += v.capacity() * sizeof(Vec3);
   b += nl_.bytes();
+  // The force loop's per-thread lists and scratch.
+  b += pos_at_inner_.capacity() * sizeof(Vec3) + row_weight_.capacity() * sizeof(double);
+  for (const InnerList& in : inner_) b += in.slot.capacity() * sizeof(InnerSlot) + in.row.capacity() * 4;
+  for (const auto& v : sel_) b += v.capacity() * 4;
+  for (const detail::ContactBatch& cb : batch_) {
+    b += cb.data.capacity() * sizeof(double) + (cb.j.capacity() + cb.slot.capacity()) * 4 + cb.flags.capacity() +
+         cb.broken_energy.capacity() * sizeof(double) + (cb.row_atom.capacity() + cb.row_first.capacity()) * 4;
+  }
+  for (const NeighborList::RowPart& p : parts_) b += NeighborList::bytes(p);
+  b += (sort_count_.capacity() + sort_u32_.capacity() + perm_.capacity() + renumber_.capacity()) * 4 +
+       sort_vec_.capacity() * sizeof(Vec3) + sort_dbl_.capacity() * sizeof(double);
   return b;
 }
 

@@ -62,6 +62,7 @@ class NeighborList {
   std::size_t cell_count() const { return cell_count_; }
   std::size_t slots() const { return partner.size(); }
   std::size_t bytes() const;
+  static std::size_t bytes(const RowPart& part);
 
  private:
   void bin(std::span<const Vec3> pos, const BoxSpec& box, double cutoff);
