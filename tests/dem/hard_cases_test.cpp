@@ -136,6 +136,8 @@ TEST(HardCases, SingleGrainAndEmptyBoxRun) {
     s.system->run(10);
     const Snapshot snap = s.system->snapshot();
     expect_finite(snap);
-    if (n == 0) EXPECT_EQ(snap.coordination, 0.0);
+    if (n == 0) {
+      EXPECT_EQ(snap.coordination, 0.0);
+    }
   }
 }

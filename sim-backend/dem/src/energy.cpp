@@ -2,8 +2,8 @@
 // springs), the ledger with it, and the snapshot of observables (coordination, energies per grain).
 #include <cmath>
 
-#include "contact_kernel.hpp"
 #include "rheovane/dem/system.hpp"
+#include "system_walk.hpp"
 
 namespace rheovane::dem {
 
@@ -21,29 +21,19 @@ double System::current_energy() const {
   }
   // Elastic energy of pair and wall springs.
   const ContactTable& ct = cfg_.contacts;
-  for (std::size_t i = 0; i < pos_.size(); ++i) {
-    for (std::uint32_t s = nl_.row_start[i]; s < nl_.row_start[i + 1]; ++s) {
-      const std::uint32_t j = nl_.partner[s];
-      const Vec3 d{pos_[i].x - pos_[j].x + nl_.shift_x(s), pos_[i].y - pos_[j].y + nl_.shift_y(s), pos_[i].z - pos_[j].z};
-      // Touching as the force loop defines it; the square root only for pairs that touch.
-      const double rs = radius_[i] + radius_[j], r2 = norm2(d);
-      if (r2 >= rs * rs) continue;
-      const double ov = rs - std::sqrt(r2);
-      const ContactParams& p = ct.of(cls_[i], cls_[j]);
-      e += 0.5 * p.kn * ov * ov;
-      if (cfg_.effects.friction) e += 0.5 * p.kt * norm2(nl_.shear[s]);
-    }
-  }
-  for (std::size_t w = 0; w < walls_.size(); ++w) {
-    for (std::size_t i = 0; i < pos_.size(); ++i) {
-      if (cls_[i] == static_cast<std::uint8_t>(AtomClass::bottom)) continue;
-      Vec3 d;
-      double h = 0.0;
-      if (!detail::wall_contact_vector(walls_[w], wall_z(w), pos_[i], radius_[i], d, h)) continue;
-      e += 0.5 * ct.wall.kn * (radius_[i] - h) * (radius_[i] - h);
-      if (cfg_.effects.friction) e += 0.5 * ct.wall.kt * norm2(wall_shear_[w * pos_.size() + i]);
-    }
-  }
+  for_each_listed_pair([&](std::size_t i, std::uint32_t j, std::uint32_t s, const Vec3& d) {
+    // Touching as the force loop defines it; the square root only for pairs that touch.
+    const double rs = radius_[i] + radius_[j], r2 = norm2(d);
+    if (r2 >= rs * rs) return;
+    const double ov = rs - std::sqrt(r2);
+    const ContactParams& p = ct.of(cls_[i], cls_[j]);
+    e += 0.5 * p.kn * ov * ov;
+    if (cfg_.effects.friction) e += 0.5 * p.kt * norm2(nl_.shear[s]);
+  });
+  for_each_wall_contact([&](std::size_t w, std::size_t i, double h) {
+    e += 0.5 * ct.wall.kn * (radius_[i] - h) * (radius_[i] - h);
+    if (cfg_.effects.friction) e += 0.5 * ct.wall.kt * norm2(wall_shear_[w * pos_.size() + i]);
+  });
   return e;
 }
 
@@ -65,15 +55,11 @@ Snapshot System::snapshot() const {
     erot += 0.5 / inv_inertia_[i] * norm2(omega_[i]);
   }
   std::size_t contacts = 0;
-  for (std::size_t i = 0; i < pos_.size(); ++i) {
-    for (std::uint32_t k = nl_.row_start[i]; k < nl_.row_start[i + 1]; ++k) {
-      const std::uint32_t j = nl_.partner[k];
-      const Vec3 d{pos_[i].x - pos_[j].x + nl_.shift_x(k), pos_[i].y - pos_[j].y + nl_.shift_y(k), pos_[i].z - pos_[j].z};
-      const double rs = radius_[i] + radius_[j];
-      if (norm2(d) >= rs * rs) continue;
-      contacts += (i < n_free_ ? 1u : 0u) + (j < n_free_ ? 1u : 0u);
-    }
-  }
+  for_each_listed_pair([&](std::size_t i, std::uint32_t j, std::uint32_t, const Vec3& d) {
+    const double rs = radius_[i] + radius_[j];
+    if (norm2(d) >= rs * rs) return;
+    contacts += (i < n_free_ ? 1u : 0u) + (j < n_free_ ? 1u : 0u);
+  });
   if (n_free_ > 0) {
     const auto n = static_cast<double>(n_free_);
     s.e_tra_per_grain = etra / n;

@@ -7,8 +7,8 @@
 #include <limits>
 #include <sstream>
 
-#include "contact_kernel.hpp"
 #include "rheovane/dem/system.hpp"
+#include "system_walk.hpp"
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -299,29 +299,19 @@ void System::refuse_overlap() {
   // Find the worst contact to name it (rare path).
   double worst = -1.0;
   std::string who;
-  for (std::size_t i = 0; i < pos_.size(); ++i) {
-    for (std::uint32_t s = nl_.row_start[i]; s < nl_.row_start[i + 1]; ++s) {
-      const std::uint32_t j = nl_.partner[s];
-      const Vec3 d{pos_[i].x - pos_[j].x + nl_.shift_x(s), pos_[i].y - pos_[j].y + nl_.shift_y(s), pos_[i].z - pos_[j].z};
-      const double ov = radius_[i] + radius_[j] - std::sqrt(norm2(d));
-      if (ov > worst || std::isnan(ov)) {
-        worst = ov;
-        who = "atoms " + std::to_string(tag_[i]) + " and " + std::to_string(tag_[j]);
-      }
+  for_each_listed_pair([&](std::size_t i, std::uint32_t j, std::uint32_t, const Vec3& d) {
+    const double ov = radius_[i] + radius_[j] - std::sqrt(norm2(d));
+    if (ov > worst || std::isnan(ov)) {
+      worst = ov;
+      who = "atoms " + std::to_string(tag_[i]) + " and " + std::to_string(tag_[j]);
     }
-  }
-  for (std::size_t w = 0; w < walls_.size(); ++w) {
-    for (std::size_t i = 0; i < pos_.size(); ++i) {
-      if (cls_[i] == static_cast<std::uint8_t>(AtomClass::bottom)) continue;
-      Vec3 d;
-      double h = 0.0;
-      if (!detail::wall_contact_vector(walls_[w], wall_z(w), pos_[i], radius_[i], d, h)) continue;
-      if (radius_[i] - h > worst) {
-        worst = radius_[i] - h;
-        who = "grain " + std::to_string(tag_[i]) + " and wall '" + walls_[w].name + "'";
-      }
+  });
+  for_each_wall_contact([&](std::size_t w, std::size_t i, double h) {
+    if (radius_[i] - h > worst) {
+      worst = radius_[i] - h;
+      who = "grain " + std::to_string(tag_[i]) + " and wall '" + walls_[w].name + "'";
     }
-  }
+  });
   std::ostringstream os;
   os << "overlap of " << who << " is " << worst / cfg_.watchdogs.reference_diameter << " d at step " << step_
      << " (t = " << t_ << "), above the stop threshold " << cfg_.watchdogs.overlap_stop

@@ -150,6 +150,12 @@ class System {
   void bodies_first_half();
   void bodies_second_half();
   double current_energy() const;
+  // fn(i, j, slot, d) for every listed pair, d = x_i - x_j at the minimum image (src/system_walk.hpp).
+  template <class Fn>
+  void for_each_listed_pair(Fn&& fn) const;
+  // fn(wall, i, h) for every atom but the bottom plate's touching a wall, h its distance to it.
+  template <class Fn>
+  void for_each_wall_contact(Fn&& fn) const;
   double elastic_energy() const;
   double max_overlap_now() const;
   void watchdog_after_forces();
