@@ -311,7 +311,7 @@ void System::balance_rows(int nthreads) {
   row_split_.assign(T + 1, n);
   row_split_[0] = 0;
   if (T == 1) return;
-  const double reach_extra = 0.15 * cfg_.skin;
+  const double reach_extra = kInnerSkinFraction * cfg_.skin;
   std::vector<double>& w = row_weight_;
   w.resize(n + 1);
   w[0] = 0.0;

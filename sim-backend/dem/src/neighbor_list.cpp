@@ -20,8 +20,7 @@ std::size_t NeighborList::bytes() const {
   return row_start.capacity() * 4 + partner.capacity() * 4 + image_x.capacity() * 2 + image_y.capacity() * 2 +
          shear.capacity() * sizeof(Vec3) + held.capacity() + cell_of_.capacity() * 4 + cell_start_.capacity() * 4 +
          cell_atoms_.capacity() * 4 + pos_in_cell_.capacity() * 4 + hist_start_.capacity() * 4 +
-         hist_partner_.capacity() * 4 + hist_shear_.capacity() * sizeof(Vec3) + scratch_.capacity() * 4 + stencil_.capacity() * 4 +
-         bytes(one_part_);
+         hist_partner_.capacity() * 4 + hist_shear_.capacity() * sizeof(Vec3) + scratch_.capacity() * 4 + stencil_.capacity() * 4;
 }
 
 std::size_t NeighborList::bytes(const RowPart& p) {
@@ -132,14 +131,6 @@ Vec3 NeighborList::lookup_history(std::uint32_t i, std::uint32_t j) const {
     }
   }
   return {};
-}
-
-void NeighborList::build(std::span<const Vec3> pos, std::span<const double> radius,
-                         std::span<const std::int32_t> body, const BoxSpec& box, double skin, bool keep_history,
-                         std::span<const std::uint32_t> renumber) {
-  prepare(pos, radius, body, box, skin, keep_history, renumber);
-  build_rows(0, pos.size(), one_part_);
-  assemble(std::span<RowPart>(&one_part_, 1));
 }
 
 void NeighborList::prepare(std::span<const Vec3> pos, std::span<const double> radius,

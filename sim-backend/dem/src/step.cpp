@@ -39,11 +39,11 @@ void System::run_impl(std::uint64_t steps) {
   } stop_flag, rebuild_flag;
   bool& stop = stop_flag.value;
   bool& rebuild = rebuild_flag.value;  // a neighbour build is under way (begun by the serial thread)
-  // Inner skin: 0.15 of the neighbour skin (0.1-0.2 measured alike under callgrind, 0.3+ worse);
-  // rebuilt after every neighbour build and when grains may have moved half of it. It stays valid from
-  // one run() to the next: free grains only move inside a run, and body members' displacement is
-  // measured every step (select_effects marks it stale).
-  inner_skin_ = 0.15 * cfg_.skin;
+  // The inner list (see kInnerSkinFraction) is rebuilt after every neighbour build and when grains
+  // may have moved half of its skin. It stays valid from one run() to the next: free grains only
+  // move inside a run, and body members' displacement is measured every step (select_effects marks
+  // it stale).
+  inner_skin_ = kInnerSkinFraction * cfg_.skin;
   const double half_inner2 = 0.2401 * inner_skin_ * inner_skin_;  // (0.49 inner skin)^2: a margin for rounding
   if (inner_.size() != static_cast<std::size_t>(T) || pos_at_inner_.size() != pos_.size()) {
     inner_.resize(static_cast<std::size_t>(T));

@@ -35,17 +35,14 @@ class NeighborList {
   std::vector<Vec3> shear;      // tangential displacement, oriented i -> j (friction only)
   std::vector<std::uint8_t> held;  // 1 while the slot carries history (a byte to scan, not 24)
 
-  // Builds the list for pairs closer than r_i + r_j + skin. Pairs of atoms with the same body id >= 0
+  // The list holds pairs closer than r_i + r_j + skin. Pairs of atoms with the same body id >= 0
   // (glued grains) are left out. With keep_history, shear values of pairs still present are carried
   // over; `renumber` (old index -> new index, may be empty) says how atoms were permuted since the
-  // last build. Throws DemRefusal if a periodic length holds fewer than 3 cells (pairs would repeat).
-  void build(std::span<const Vec3> pos, std::span<const double> radius, std::span<const std::int32_t> body,
-             const BoxSpec& box, double skin, bool keep_history, std::span<const std::uint32_t> renumber);
-
-  // The same build in three stages, so that threads can share the middle one: prepare (one thread:
-  // history stash, cells, stencil; the spans must stay valid until assemble), build_rows (any thread,
-  // rows [first, last) into its own part), assemble (one thread: parts covering all rows in order;
-  // throws what build would have thrown).
+  // last build. A build has three stages, so that threads can share the middle one: prepare (one
+  // thread: history stash, cells, stencil; throws DemRefusal if a periodic length holds fewer than 3
+  // cells; the spans must stay valid until assemble), build_rows (any thread, rows [first, last) into
+  // its own part), assemble (one thread: parts covering all rows in order; throws DemRefusal for an
+  // atom that drifted too far).
   struct alignas(64) RowPart {
     std::size_t first = 0, last = 0;
     std::vector<std::uint32_t> partner, row_len;
@@ -86,7 +83,6 @@ class NeighborList {
   double skin_ = 0.0;
   bool keep_history_ = false;
   std::size_t max_occ_ = 0;
-  RowPart one_part_;  // build()'s single part
 };
 
 }  // namespace rheovane::dem

@@ -232,6 +232,9 @@ class System {
   std::vector<Vec3> pos_at_inner_;
   alignas(64) bool inner_stale_ = true;  // serial bookkeeping writes these (see t_)
   double inner_skin_ = 0.0;
+  // Inner skin as a fraction of the neighbour skin: 0.1-0.2 measured alike under callgrind and in
+  // wall time, 0.3+ worse. balance_rows uses the same reach to count a row's candidates.
+  static constexpr double kInnerSkinFraction = 0.15;
   double inner_travel_ = 0.0;  // sum of dt * max |v| of free grains since the inner list was built
   void build_inner(int thread, std::size_t begin, std::size_t end);
   // Rows of the half list each thread owns in the force loop: [row_split_[t], row_split_[t + 1])
