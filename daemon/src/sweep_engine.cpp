@@ -84,9 +84,14 @@ void SweepEngine::join() {
   if (worker_.joinable() && worker_.get_id() != std::this_thread::get_id()) worker_.join();
 }
 
-bool SweepEngine::check(hal::Status s, const std::string& instrument, const std::string& what, std::string& error) {
-  if (s == hal::Status::ok) return true;
-  error = instrument + ": " + what + " failed (" + std::string(hal::to_string(s)) + ")";
+bool SweepEngine::check(const hal::Outcome& o, const std::string& instrument, const std::string& what,
+                        std::string& error) {
+  if (o.ok()) return true;
+  // The driver's message already names the instrument, its endpoint and what the device said:
+  // it goes to the point, the run and the client unchanged. Only a driver that gave no detail
+  // gets the generic line.
+  error = o.message.empty() ? instrument + ": " + what + " failed (" + std::string(hal::to_string(o.status)) + ")"
+                            : o.message;
   return false;
 }
 
@@ -371,21 +376,23 @@ json SweepEngine::rig_status() {
   std::lock_guard lock(rig_mutex_);
   hal::ShakerReadback sh;
   hal::MotorReadback mo;
-  const hal::Status ss = rig_.shaker().readback(sh);
-  const hal::Status ms = rig_.motor().measure(mo);
+  const hal::Outcome ss = rig_.shaker().readback(sh);
+  const hal::Outcome ms = rig_.motor().measure(mo);
   return {{"description", rig_.description()},
           {"clock", {{"now_s", rig_.clock().now_s()}, {"simulated", rig_.clock().is_simulated()}}},
           {"shaker",
            {{"name", rig_.shaker().name()},
             {"endpoint", rig_.shaker().endpoint()},
-            {"status", std::string(hal::to_string(ss))},
+            {"status", std::string(hal::to_string(ss.status))},
+            {"message", ss.message},
             {"output_on", sh.output_on},
             {"frequency_hz", sh.frequency_hz},
             {"amplitude_mm", sh.amplitude_m * 1e3}}},
           {"motor",
            {{"name", rig_.motor().name()},
             {"endpoint", rig_.motor().endpoint()},
-            {"status", std::string(hal::to_string(ms))},
+            {"status", std::string(hal::to_string(ms.status))},
+            {"message", ms.message},
             {"output_on", mo.output_on},
             {"voltage_v", mo.voltage_v},
             {"current_a", mo.current_a}}},

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include <fmt/format.h>
+
 #include "rheovane/drivers/driver_error.hpp"
 
 namespace rheovane::drivers {
@@ -58,14 +60,40 @@ DcSupply::DcSupply(DcSupplyConfig config, std::unique_ptr<ScpiLink> link)
 }
 
 hal::Status DcSupply::remember(hal::Status s) {
-  if (s != hal::Status::ok) last_error_ = session_.last_error();
+  if (s != hal::Status::ok) {
+    last_error_ = session_.last_error();
+    detail_ = session_.last_detail();
+  }
   return s;
 }
 
 hal::Status DcSupply::refuse(hal::Status s, const std::string& what) {
   last_error_ = describe_failure(config_.name, session_.endpoint(), "", what);
+  detail_ = what;
   return s;
 }
+
+hal::Outcome DcSupply::outcome(hal::Status s, std::string_view asked) {
+  if (s == hal::Status::ok) return hal::Outcome::success();
+  last_error_ = fmt::format("{} at {}: {}: {}", config_.name, session_.endpoint(), asked, detail_);
+  return hal::Outcome::failure(s, last_error_);
+}
+
+hal::Outcome DcSupply::set_voltage(double volts) {
+  const hal::Status s = apply_voltage(volts);
+  return s == hal::Status::ok ? hal::Outcome::success() : outcome(s, fmt::format("set voltage {:g} V", volts));
+}
+
+hal::Outcome DcSupply::set_current_limit(double amps) {
+  const hal::Status s = apply_current_limit(amps);
+  return s == hal::Status::ok ? hal::Outcome::success() : outcome(s, fmt::format("set current limit {:g} A", amps));
+}
+
+hal::Outcome DcSupply::set_output(bool on) {
+  return outcome(switch_output(on), on ? "switch the output on" : "switch the output off");
+}
+
+hal::Outcome DcSupply::measure(hal::MotorReadback& out) { return outcome(read_measurement(out), "measure"); }
 
 hal::Status DcSupply::run(const std::string& tmpl, const std::string& value) {
   return remember(session_.command(expand_template(tmpl, config_.channel, value)));
@@ -109,24 +137,26 @@ hal::Status DcSupply::ensure_armed() {
   return session_.reconnects() == armed_at_reconnects_ ? hal::Status::ok : arm_protection();
 }
 
-hal::Status DcSupply::set_voltage(double volts) {
+hal::Status DcSupply::apply_voltage(double volts) {
   if (!std::isfinite(volts) || volts < 0.0 || volts > config_.max_voltage_v || volts >= config_.ovp_v)
-    return refuse(hal::Status::out_of_range, "voltage " + std::to_string(volts) + " V is outside 0.." +
-                                                 scpi::format_number(std::min(config_.max_voltage_v, config_.ovp_v)) +
-                                                 " V (software limit / OVP)");
+    return refuse(hal::Status::out_of_range,
+                  fmt::format("refused, outside 0..{:g} V (software limit max_voltage_v {:g} V; OVP {:g} V, "
+                              "which the setpoint must stay below)",
+                              std::min(config_.max_voltage_v, config_.ovp_v), config_.max_voltage_v,
+                              config_.ovp_v));
   if (hal::Status s = ensure_armed(); s != hal::Status::ok) return s;
   return run(dialect_.set_voltage, scpi::format_number(volts));
 }
 
-hal::Status DcSupply::set_current_limit(double amps) {
+hal::Status DcSupply::apply_current_limit(double amps) {
   if (!std::isfinite(amps) || amps < 0.0 || amps > config_.ocp_a)
-    return refuse(hal::Status::out_of_range, "current limit " + std::to_string(amps) + " A is outside 0.." +
-                                                 scpi::format_number(config_.ocp_a) + " A (OCP)");
+    return refuse(hal::Status::out_of_range,
+                  fmt::format("refused, outside 0..{:g} A (the OCP armed at init)", config_.ocp_a));
   if (hal::Status s = ensure_armed(); s != hal::Status::ok) return s;
   return run(dialect_.set_current, scpi::format_number(amps));
 }
 
-hal::Status DcSupply::set_output(bool on) {
+hal::Status DcSupply::switch_output(bool on) {
   if (on) {
     if (hal::Status s = ensure_armed(); s != hal::Status::ok) return s;
   }
@@ -138,12 +168,12 @@ hal::Status DcSupply::query_state(bool& on) {
   std::string reply;
   if (hal::Status s = session_.query(cmd, reply); s != hal::Status::ok) return remember(s);
   auto b = scpi::parse_bool(reply);
-  if (!b) return refuse(hal::Status::error, cmd + " reply '" + reply + "' is not ON/OFF");
+  if (!b) return refuse(hal::Status::error, fmt::format("{} reply '{}' is not ON/OFF", cmd, reply));
   on = *b;
   return hal::Status::ok;
 }
 
-hal::Status DcSupply::measure(hal::MotorReadback& out) {
+hal::Status DcSupply::read_measurement(hal::MotorReadback& out) {
   double v = 0.0, i = 0.0;
   bool on = false;
   if (hal::Status s = session_.query_number(expand_template(dialect_.measure_voltage, config_.channel), v,
@@ -163,7 +193,7 @@ hal::Outcome DcSupply::safe_off() {
   std::string report;
   for (int attempt = 0; attempt < 2; ++attempt) {
     bool on = true;
-    hal::Status s = set_output(false);
+    hal::Status s = switch_output(false);
     if (s == hal::Status::ok) s = query_state(on);
     if (s == hal::Status::ok && !on) return hal::Outcome::success();
     report = s != hal::Status::ok ? last_error_

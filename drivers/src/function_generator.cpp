@@ -3,6 +3,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include <fmt/format.h>
+
 #include "rheovane/drivers/driver_error.hpp"
 
 namespace rheovane::drivers {
@@ -35,14 +37,34 @@ FunctionGenerator::FunctionGenerator(FunctionGeneratorConfig config, std::unique
 }
 
 hal::Status FunctionGenerator::remember(hal::Status s) {
-  if (s != hal::Status::ok) last_error_ = session_.last_error();
+  if (s != hal::Status::ok) {
+    last_error_ = session_.last_error();
+    detail_ = session_.last_detail();
+  }
   return s;
 }
 
 hal::Status FunctionGenerator::refuse(hal::Status s, const std::string& what) {
   last_error_ = describe_failure(config_.name, session_.endpoint(), "", what);
+  detail_ = what;
   return s;
 }
+
+hal::Outcome FunctionGenerator::outcome(hal::Status s, std::string_view asked) {
+  if (s == hal::Status::ok) return hal::Outcome::success();
+  last_error_ = fmt::format("{} at {}: {}: {}", config_.name, session_.endpoint(), asked, detail_);
+  return hal::Outcome::failure(s, last_error_);
+}
+
+hal::Outcome FunctionGenerator::set_sine(double frequency_hz, double amplitude_m) {
+  const hal::Status s = apply_sine(frequency_hz, amplitude_m);
+  if (s == hal::Status::ok) return hal::Outcome::success();
+  return outcome(s, fmt::format("set sine {:g} Hz, {:g} mm", frequency_hz, amplitude_m * 1e3));
+}
+
+hal::Outcome FunctionGenerator::off() { return outcome(switch_off(), "switch the output off"); }
+
+hal::Outcome FunctionGenerator::readback(hal::ShakerReadback& out) { return outcome(read_state(out), "read back"); }
 
 hal::Status FunctionGenerator::configure_output() {
   const std::string& src = dialect_.source;
@@ -76,23 +98,22 @@ hal::Outcome FunctionGenerator::init() {
   return hal::Outcome::success();
 }
 
-hal::Status FunctionGenerator::set_sine(double frequency_hz, double amplitude_m) {
+hal::Status FunctionGenerator::apply_sine(double frequency_hz, double amplitude_m) {
   if (!std::isfinite(frequency_hz) || !std::isfinite(amplitude_m) || amplitude_m < 0.0)
-    return refuse(hal::Status::out_of_range, "setpoint f=" + std::to_string(frequency_hz) +
-                                                 " Hz, A=" + std::to_string(amplitude_m) + " m is not valid");
-  if (amplitude_m == 0.0) return off();
+    return refuse(hal::Status::out_of_range, "refused, the frequency and amplitude must be finite and the amplitude >= 0");
+  if (amplitude_m == 0.0) return switch_off();
   auto vpp = config_.calibration.vpp_for(frequency_hz, amplitude_m * 1e3);
   if (!vpp)
     return refuse(hal::Status::out_of_range,
-                  "no calibration at " + scpi::format_number(frequency_hz) + " Hz (table covers " +
-                      scpi::format_number(config_.calibration.min_hz()) + ".." +
-                      scpi::format_number(config_.calibration.max_hz()) + " Hz)");
+                  fmt::format("no calibration at {:g} Hz (table covers {:g}-{:g} Hz); add a [[shaker.calibration]] "
+                              "row or sweep inside the table",
+                              frequency_hz, config_.calibration.min_hz(), config_.calibration.max_hz()));
   double limit = std::min(config_.max_vpp, dialect_.max_vpp_hiz);
   if (*vpp > limit)
-    return refuse(hal::Status::out_of_range, "A=" + scpi::format_number(amplitude_m * 1e3) + " mm at " +
-                                                 scpi::format_number(frequency_hz) + " Hz needs " +
-                                                 scpi::format_number(*vpp) + " Vpp, above the limit " +
-                                                 scpi::format_number(limit) + " Vpp");
+    return refuse(hal::Status::out_of_range,
+                  fmt::format("A = {:g} mm at {:g} Hz needs {:.4g} Vpp, above the limit {:g} Vpp (max_vpp {:g}, "
+                              "the generator's {:g} into high impedance)",
+                              amplitude_m * 1e3, frequency_hz, *vpp, limit, config_.max_vpp, dialect_.max_vpp_hiz));
   const std::string& src = dialect_.source;
   // After a reconnect the generator may have been power-cycled (LOAD back to 50 ohm would
   // double the plate amplitude): configure it again before any setpoint. Connect first, so a
@@ -110,32 +131,42 @@ hal::Status FunctionGenerator::set_sine(double frequency_hz, double amplitude_m)
   output_on_ = true;
   std::string reply;
   if (hal::Status s = session_.query(src + ":APPL?", reply); s != hal::Status::ok) return remember(s);
-  auto a = scpi::parse_apply(reply);
-  if (!a) return refuse(hal::Status::error, "APPL? reply '" + reply + "' is not 'FUNC f,ampl,offs'");
-  double tol = config_.readback_rel_tolerance;
-  auto close = [tol](double got, double want) { return std::fabs(got - want) <= tol * std::max(std::fabs(want), 1e-12); };
-  if (a->function != "SIN" || !close(a->frequency_hz, frequency_hz) || !close(a->amplitude, *vpp))
-    return refuse(hal::Status::error, "readback " + reply + " differs from the setpoint SIN " +
-                                          scpi::format_number(frequency_hz) + " Hz, " + scpi::format_number(*vpp) +
-                                          " Vpp; output left as is, call off()");
-  return hal::Status::ok;
+  return check_applied(reply, frequency_hz, *vpp);
 }
 
-hal::Status FunctionGenerator::off() {
+// APPL? must read back the setpoint; a difference is named with its size, so a technician can
+// tell a rounding instrument from a wrong one.
+hal::Status FunctionGenerator::check_applied(const std::string& reply, double frequency_hz, double vpp) {
+  auto a = scpi::parse_apply(reply);
+  if (!a) return refuse(hal::Status::error, fmt::format("APPL? reply '{}' is not 'FUNC f,ampl,offs'", reply));
+  const double tol = config_.readback_rel_tolerance;
+  auto off_by = [](double got, double want) { return (got - want) / std::max(std::fabs(want), 1e-12); };
+  const double df = off_by(a->frequency_hz, frequency_hz), dv = off_by(a->amplitude, vpp);
+  if (a->function == "SIN" && std::fabs(df) <= tol && std::fabs(dv) <= tol) return hal::Status::ok;
+  std::string what = fmt::format("APPL? reads back {} ('{}') for the setpoint SIN {:g} Hz, {:.6g} Vpp:", a->function,
+                                 reply, frequency_hz, vpp);
+  if (a->function != "SIN") what += fmt::format(" the function is {}, not SIN;", a->function);
+  if (std::fabs(df) > tol) what += fmt::format(" frequency off by {:+.4g} Hz ({:+.3g} %);", a->frequency_hz - frequency_hz, 100 * df);
+  if (std::fabs(dv) > tol) what += fmt::format(" amplitude off by {:+.4g} Vpp ({:+.3g} %);", a->amplitude - vpp, 100 * dv);
+  what += fmt::format(" tolerance {:g} %; output left as is, call off()", 100 * tol);
+  return refuse(hal::Status::error, what);
+}
+
+hal::Status FunctionGenerator::switch_off() {
   hal::Status s = session_.command(dialect_.output + " OFF");
   if (s == hal::Status::ok) output_on_ = false;
   return remember(s);
 }
 
-hal::Status FunctionGenerator::readback(hal::ShakerReadback& out) {
+hal::Status FunctionGenerator::read_state(hal::ShakerReadback& out) {
   std::string reply;
   if (hal::Status s = session_.query(dialect_.source + ":APPL?", reply); s != hal::Status::ok) return remember(s);
   auto a = scpi::parse_apply(reply);
-  if (!a) return refuse(hal::Status::error, "APPL? reply '" + reply + "' is not 'FUNC f,ampl,offs'");
+  if (!a) return refuse(hal::Status::error, fmt::format("APPL? reply '{}' is not 'FUNC f,ampl,offs'", reply));
   std::string state;
   if (hal::Status s = session_.query(dialect_.output + "?", state); s != hal::Status::ok) return remember(s);
   auto on = scpi::parse_bool(state);
-  if (!on) return refuse(hal::Status::error, "OUTP? reply '" + state + "' is not 0/1");
+  if (!on) return refuse(hal::Status::error, fmt::format("{}? reply '{}' is not 0/1", dialect_.output, state));
   out.frequency_hz = a->frequency_hz;
   auto mm = config_.calibration.amplitude_mm(a->frequency_hz, a->amplitude);
   out.amplitude_m = mm ? *mm * 1e-3 : std::nan("");

@@ -50,6 +50,7 @@ ScpiSession::ScpiSession(std::string instrument, std::unique_ptr<ScpiLink> link,
 
 hal::Status ScpiSession::fail(hal::Status s, const std::string& cmd, const std::string& what) {
   last_error_ = describe_failure(instrument_, link_->endpoint(), cmd, what);
+  last_detail_ = cmd.empty() ? what : "command '" + cmd + "': " + what;
   return s;
 }
 

@@ -6,6 +6,7 @@
 #include <mutex>
 #include <numbers>
 #include <random>
+#include <sstream>
 #include <stdexcept>
 #include <string_view>
 
@@ -168,11 +169,15 @@ class VirtualShaker final : public hal::ShakerDrive {
     off();
     return Outcome::success();
   }
-  Status set_sine(double f, double a) override {
+  Outcome set_sine(double f, double a) override {
     std::lock_guard lock(plant_.mutex);
     const auto& p = plant_.p;
     if (!(f >= p.min_frequency_hz && f <= p.max_frequency_hz) || !(a > 0.0 && a <= p.max_amplitude_m)) {
-      return Status::out_of_range;
+      std::ostringstream os;
+      os << name() << " at " << endpoint() << ": set sine f = " << f << " Hz, A = " << a * 1e3
+         << " mm is outside the shaker's range (" << p.min_frequency_hz << ".." << p.max_frequency_hz
+         << " Hz, 0 < A <= " << p.max_amplitude_m * 1e3 << " mm)";
+      return Outcome::failure(Status::out_of_range, os.str());
     }
     // Keep the drive phase continuous across setpoint changes, as a real generator does.
     const double phase_now = plant_.shaker_on ? plant_.drive_phase(plant_.t) : 0.0;
@@ -181,17 +186,17 @@ class VirtualShaker final : public hal::ShakerDrive {
     plant_.f_hz = f;
     plant_.amplitude_m = a;
     plant_.shaker_on = true;
-    return Status::ok;
+    return Outcome::success();
   }
-  Status off() override {
+  Outcome off() override {
     std::lock_guard lock(plant_.mutex);
     plant_.shaker_on = false;
-    return Status::ok;
+    return Outcome::success();
   }
-  Status readback(hal::ShakerReadback& out) override {
+  Outcome readback(hal::ShakerReadback& out) override {
     std::lock_guard lock(plant_.mutex);
     out = {plant_.f_hz, plant_.amplitude_m, plant_.shaker_on};
-    return Status::ok;
+    return Outcome::success();
   }
 
  private:
@@ -208,31 +213,38 @@ class VirtualMotor final : public hal::MotorSupply {
     set_output(false);
     return Outcome::success();
   }
-  Status set_voltage(double v) override {
-    if (!(v >= 0.0 && v <= 30.0)) return Status::out_of_range;
+  Outcome set_voltage(double v) override {
+    if (!(v >= 0.0 && v <= 30.0)) return refuse("voltage", v, "V", "0..30 V");
     std::lock_guard lock(plant_.mutex);
     plant_.motor_v_set = v;
-    return Status::ok;
+    return Outcome::success();
   }
-  Status set_current_limit(double a) override {
-    if (!(a > 0.0 && a <= 3.0)) return Status::out_of_range;
+  Outcome set_current_limit(double a) override {
+    if (!(a > 0.0 && a <= 3.0)) return refuse("current limit", a, "A", "0 < I <= 3 A");
     std::lock_guard lock(plant_.mutex);
     plant_.motor_i_limit = a;
-    return Status::ok;
+    return Outcome::success();
   }
-  Status set_output(bool on) override {
+  Outcome set_output(bool on) override {
     std::lock_guard lock(plant_.mutex);
     plant_.motor_on = on;
-    return Status::ok;
+    return Outcome::success();
   }
-  Status measure(hal::MotorReadback& out) override {
+  Outcome measure(hal::MotorReadback& out) override {
     std::lock_guard lock(plant_.mutex);
     const double v = plant_.applied_motor_v();
     out = {v, v / plant_.p.motor_resistance_ohm, plant_.motor_on};
-    return Status::ok;
+    return Outcome::success();
   }
 
  private:
+  Outcome refuse(std::string_view what, double value, std::string_view unit, std::string_view range) const {
+    std::ostringstream os;
+    os << name() << " at " << endpoint() << ": " << what << ' ' << value << ' ' << unit << " is outside "
+       << range;
+    return Outcome::failure(Status::out_of_range, os.str());
+  }
+
   Plant& plant_;
 };
 

@@ -24,22 +24,22 @@ class FakeRig final : public hal::Rig {
     std::string endpoint() const override { return "memory"; }
     hal::Outcome init() override { return {}; }
     hal::Outcome safe_off() override { off(); return {}; }
-    hal::Status set_sine(double f, double a) override {
+    hal::Outcome set_sine(double f, double a) override {
       std::lock_guard l(rig->m_);
       rig->sb_ = {f, a, true};
       ++rig->shaker_calls_;
-      return hal::Status::ok;
+      return {};
     }
-    hal::Status off() override {
+    hal::Outcome off() override {
       std::lock_guard l(rig->m_);
       rig->sb_.output_on = false;
       ++rig->shaker_calls_;
-      return hal::Status::ok;
+      return {};
     }
-    hal::Status readback(hal::ShakerReadback& o) override {
+    hal::Outcome readback(hal::ShakerReadback& o) override {
       std::lock_guard l(rig->m_);
       o = rig->sb_;
-      return hal::Status::ok;
+      return {};
     }
   };
   struct Motor final : hal::MotorSupply {
@@ -49,15 +49,15 @@ class FakeRig final : public hal::Rig {
     std::string endpoint() const override { return "memory"; }
     hal::Outcome init() override { return {}; }
     hal::Outcome safe_off() override { set_output(false); return {}; }
-    hal::Status set_voltage(double v) override { std::lock_guard l(rig->m_); rig->mb_.voltage_v = v; return hal::Status::ok; }
-    hal::Status set_current_limit(double a) override { std::lock_guard l(rig->m_); rig->limit_a_ = a; return hal::Status::ok; }
-    hal::Status set_output(bool on) override { std::lock_guard l(rig->m_); rig->mb_.output_on = on; return hal::Status::ok; }
-    hal::Status measure(hal::MotorReadback& o) override {
+    hal::Outcome set_voltage(double v) override { std::lock_guard l(rig->m_); rig->mb_.voltage_v = v; return {}; }
+    hal::Outcome set_current_limit(double a) override { std::lock_guard l(rig->m_); rig->limit_a_ = a; return {}; }
+    hal::Outcome set_output(bool on) override { std::lock_guard l(rig->m_); rig->mb_.output_on = on; return {}; }
+    hal::Outcome measure(hal::MotorReadback& o) override {
       std::lock_guard l(rig->m_);
       o = rig->mb_;
       o.current_a = o.output_on ? 0.1 * o.voltage_v : 0.0;  // a 10-ohm winding
       if (!o.output_on) o.voltage_v = 0.0;
-      return hal::Status::ok;
+      return {};
     }
   };
   struct Stream final : hal::AngleSensor {

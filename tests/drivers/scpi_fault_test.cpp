@@ -60,7 +60,7 @@ TEST_F(FgFault, DisconnectMidSessionReconnects) {
   bench.fg_server->set_faults(f);
   int before = bench.fg_server->connections_accepted();
   hal::ShakerReadback rb;
-  hal::Status first = fg->readback(rb);  // APPL? answered, then the link drops before OUTP1?
+  hal::Outcome first = fg->readback(rb);  // APPL? answered, then the link drops before OUTP1?
   EXPECT_NE(first, hal::Status::ok);
   EXPECT_EQ(fg->readback(rb), hal::Status::ok) << fg->last_error();
   EXPECT_GT(bench.fg_server->connections_accepted(), before);
@@ -119,7 +119,7 @@ TEST_F(FgFault, UnpluggedInstrumentBacksOffAndSafeOffReportsQuickly) {
   EXPECT_LT(seconds_since(t1), 2.0);
   bench.fg_server->set_faults({});
   auto deadline = Clock::now() + std::chrono::seconds(2);
-  hal::Status s = hal::Status::error;
+  hal::Outcome s = hal::Outcome::failure(hal::Status::error, "not tried");
   while (Clock::now() < deadline && (s = fg->readback(rb)) != hal::Status::ok)
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   EXPECT_EQ(s, hal::Status::ok) << fg->last_error();

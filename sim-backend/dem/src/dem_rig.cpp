@@ -59,9 +59,9 @@ class DemShaker final : public hal::ShakerDrive {
   std::string endpoint() const override { return "dem://container"; }
   Outcome init() override { return Outcome::success(); }
   Outcome safe_off() override { off(); return Outcome::success(); }
-  Status set_sine(double frequency_hz, double amplitude_m) override;
-  Status off() override;
-  Status readback(ShakerReadback& out) override;
+  Outcome set_sine(double frequency_hz, double amplitude_m) override;
+  Outcome off() override;
+  Outcome readback(ShakerReadback& out) override;
 
  private:
   DemRig& rig_;
@@ -74,10 +74,10 @@ class DemMotor final : public hal::MotorSupply {
   std::string endpoint() const override { return "dem://motor"; }
   Outcome init() override { return Outcome::success(); }
   Outcome safe_off() override { set_output(false); return Outcome::success(); }
-  Status set_voltage(double volts) override;
-  Status set_current_limit(double amps) override;
-  Status set_output(bool on) override;
-  Status measure(MotorReadback& out) override;
+  Outcome set_voltage(double volts) override;
+  Outcome set_current_limit(double amps) override;
+  Outcome set_output(bool on) override;
+  Outcome measure(MotorReadback& out) override;
 
  private:
   DemRig& rig_;
@@ -150,43 +150,59 @@ class DemRig final : public hal::Rig {
   hal::DisplacementSensor& displacement() override { return disp_; }
 
   // Setpoints, applied at the next step boundary.
-  Status set_drive(double f_hz, double a_m) {
-    if (!std::isfinite(f_hz) || !std::isfinite(a_m) || f_hz < 0.0 || a_m < 0.0) return Status::out_of_range;
+  Outcome set_drive(double f_hz, double a_m) {
+    if (!std::isfinite(f_hz) || !std::isfinite(a_m) || f_hz < 0.0 || a_m < 0.0) {
+      std::ostringstream os;
+      os << "shaker (DEM container drive) at dem://container: set sine f = " << f_hz << " Hz, A = " << a_m
+         << " m refused (both must be finite and >= 0)";
+      return Outcome::failure(Status::out_of_range, os.str());
+    }
     std::lock_guard lock(set_mutex_);
     freq_hz_ = f_hz;
     amp_m_ = a_m;
     drive_on_ = true;
     dirty_ = true;
-    return failure_.empty() ? Status::ok : Status::error;
+    if (failure_.empty()) return Outcome::success();
+    // The setpoint is kept (the readback shows it) but the model no longer advances.
+    return Outcome::failure(Status::error, "shaker (DEM container drive) at dem://container: the DEM model has "
+                                           "stopped (" + failure_ + "); start a new run with a gentler drive");
   }
-  Status drive_off() {
+  Outcome drive_off() {
     std::lock_guard lock(set_mutex_);
     drive_on_ = false;
     dirty_ = true;
-    return Status::ok;
+    return Outcome::success();
   }
   void readback(ShakerReadback& out) {
     std::lock_guard lock(set_mutex_);
     out = {freq_hz_, amp_m_, drive_on_};
   }
-  Status set_motor(double volts, bool on) {
-    if (!std::isfinite(volts) || std::fabs(volts) > 50.0) return Status::out_of_range;
+  Outcome set_motor(double volts, bool on) {
+    if (!std::isfinite(volts) || std::fabs(volts) > 50.0) {
+      std::ostringstream os;
+      os << "motor supply (DEM vane torque) at dem://motor: voltage " << volts << " V is outside -50..50 V";
+      return Outcome::failure(Status::out_of_range, os.str());
+    }
     std::lock_guard lock(set_mutex_);
     volts_ = volts;
     motor_on_ = on;
     dirty_ = true;
-    return Status::ok;
+    return Outcome::success();
   }
   void motor_state(double& volts, bool& on) {
     std::lock_guard lock(set_mutex_);
     volts = volts_;
     on = motor_on_;
   }
-  Status limit(double amps) {
-    if (!(amps >= 0.0)) return Status::out_of_range;
+  Outcome limit(double amps) {
+    if (!(amps >= 0.0)) {
+      std::ostringstream os;
+      os << "motor supply (DEM vane torque) at dem://motor: current limit " << amps << " A must be >= 0";
+      return Outcome::failure(Status::out_of_range, os.str());
+    }
     std::lock_guard lock(set_mutex_);
     current_limit_ = amps;
-    return Status::ok;
+    return Outcome::success();
   }
   double torque_si() {
     std::lock_guard lock(set_mutex_);
@@ -270,30 +286,30 @@ class DemRig final : public hal::Rig {
   friend class DemMotor;
 };
 
-Status DemShaker::set_sine(double f, double a) { return rig_.set_drive(f, a); }
-Status DemShaker::off() { return rig_.drive_off(); }
-Status DemShaker::readback(ShakerReadback& out) { rig_.readback(out); return Status::ok; }
+Outcome DemShaker::set_sine(double f, double a) { return rig_.set_drive(f, a); }
+Outcome DemShaker::off() { return rig_.drive_off(); }
+Outcome DemShaker::readback(ShakerReadback& out) { rig_.readback(out); return Outcome::success(); }
 
-Status DemMotor::set_voltage(double volts) {
+Outcome DemMotor::set_voltage(double volts) {
   double v = 0.0;
   bool on = false;
   rig_.motor_state(v, on);
   return rig_.set_motor(volts, on);
 }
-Status DemMotor::set_current_limit(double amps) { return rig_.limit(amps); }
-Status DemMotor::set_output(bool on_now) {
+Outcome DemMotor::set_current_limit(double amps) { return rig_.limit(amps); }
+Outcome DemMotor::set_output(bool on_now) {
   double v = 0.0;
   bool on = false;
   rig_.motor_state(v, on);
   return rig_.set_motor(v, on_now);
 }
-Status DemMotor::measure(MotorReadback& out) {
+Outcome DemMotor::measure(MotorReadback& out) {
   double v = 0.0;
   bool on = false;
   rig_.motor_state(v, on);
   // A dc motor's current follows its torque: I = tau / K_t, K_t = 0.02 N m/A (an emulated figure).
   out = {v, on ? std::fabs(rig_.torque_si()) / 0.02 : 0.0, on};
-  return Status::ok;
+  return Outcome::success();
 }
 
 }  // namespace

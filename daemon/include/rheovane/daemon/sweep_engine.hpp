@@ -61,7 +61,7 @@ class SweepEngine {
   // must then stay alive and the file stays .part).
   bool finish_run(RunRecord& run, RunWriter* writer);
   void publish(const RunRecord& run);
-  bool check(hal::Status s, const std::string& instrument, const std::string& what, std::string& error);
+  bool check(const hal::Outcome& o, const std::string& instrument, const std::string& what, std::string& error);
 
   hal::Rig& rig_;
   RunStore& store_;

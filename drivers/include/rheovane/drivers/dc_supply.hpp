@@ -4,6 +4,7 @@
 // Aim-TTi supplies are added by data, not code. OVP/OCP are armed at init.
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "rheovane/drivers/scpi_session.hpp"
@@ -45,15 +46,22 @@ class DcSupply final : public hal::MotorSupply {
   [[nodiscard]] std::string endpoint() const override { return session_.endpoint(); }
   hal::Outcome init() override;
   hal::Outcome safe_off() override;
-  hal::Status set_voltage(double volts) override;
-  hal::Status set_current_limit(double amps) override;
-  hal::Status set_output(bool on) override;
-  hal::Status measure(hal::MotorReadback& out) override;
+  hal::Outcome set_voltage(double volts) override;
+  hal::Outcome set_current_limit(double amps) override;
+  hal::Outcome set_output(bool on) override;
+  hal::Outcome measure(hal::MotorReadback& out) override;
 
   [[nodiscard]] const std::string& last_error() const { return last_error_; }
   ScpiSession& session() { return session_; }
 
  private:
+  hal::Status apply_voltage(double volts);
+  hal::Status apply_current_limit(double amps);
+  hal::Status switch_output(bool on);
+  hal::Status read_measurement(hal::MotorReadback& out);
+  // Ok, or the failure worded around what was asked ("set voltage 3 V"), with the endpoint
+  // and the device's detail; also kept as last_error().
+  hal::Outcome outcome(hal::Status s, std::string_view asked);
   hal::Status run(const std::string& tmpl, const std::string& value = {});
   hal::Status remember(hal::Status s);
   hal::Status refuse(hal::Status s, const std::string& what);
@@ -65,6 +73,7 @@ class DcSupply final : public hal::MotorSupply {
   const SupplyDialect& dialect_;
   ScpiSession session_;
   std::string last_error_;
+  std::string detail_;  // what failed, without the instrument and endpoint (they are added once)
   int armed_at_reconnects_ = -1;  // session reconnect count when OVP/OCP were last armed
 };
 

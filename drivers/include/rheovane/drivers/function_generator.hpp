@@ -5,6 +5,7 @@
 // is checked against the setpoint. OUTP:LOAD INF: the amplifier input is high impedance.
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "rheovane/drivers/calibration_table.hpp"
@@ -42,15 +43,22 @@ class FunctionGenerator final : public hal::ShakerDrive {
   [[nodiscard]] std::string endpoint() const override { return session_.endpoint(); }
   hal::Outcome init() override;
   hal::Outcome safe_off() override;
-  hal::Status set_sine(double frequency_hz, double amplitude_m) override;
-  hal::Status off() override;
-  hal::Status readback(hal::ShakerReadback& out) override;
+  hal::Outcome set_sine(double frequency_hz, double amplitude_m) override;
+  hal::Outcome off() override;
+  hal::Outcome readback(hal::ShakerReadback& out) override;
 
   [[nodiscard]] const std::string& last_error() const { return last_error_; }
   [[nodiscard]] const protocols::scpi::Identity& identity() const { return identity_; }
   ScpiSession& session() { return session_; }
 
  private:
+  hal::Status apply_sine(double frequency_hz, double amplitude_m);
+  hal::Status switch_off();
+  hal::Status read_state(hal::ShakerReadback& out);
+  // Ok, or the failure worded around what was asked ("set sine 100 Hz, 0.02 mm"), with the
+  // endpoint and the device's detail; also kept as last_error().
+  hal::Outcome outcome(hal::Status s, std::string_view asked);
+  hal::Status check_applied(const std::string& reply, double frequency_hz, double vpp);
   hal::Status configure_output();
   hal::Status remember(hal::Status s);
   hal::Status refuse(hal::Status s, const std::string& what);
@@ -60,6 +68,7 @@ class FunctionGenerator final : public hal::ShakerDrive {
   ScpiSession session_;
   protocols::scpi::Identity identity_;
   std::string last_error_;
+  std::string detail_;  // what failed, without the instrument and endpoint (they are added once)
   bool output_on_ = false;
   int configured_at_reconnects_ = -1;  // session reconnect count when configure_output() last ran
 };

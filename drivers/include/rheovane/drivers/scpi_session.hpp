@@ -73,6 +73,9 @@ class ScpiSession {
   hal::Status drain_errors(std::vector<protocols::scpi::ErrorEntry>& found);
 
   [[nodiscard]] const std::string& last_error() const { return last_error_; }
+  // last_error() without its "instrument at endpoint" prefix: "command 'X': what", for a
+  // driver that words the failure around what it was asked to do.
+  [[nodiscard]] const std::string& last_detail() const { return last_detail_; }
   [[nodiscard]] std::string endpoint() const { return link_->endpoint(); }
   [[nodiscard]] const std::string& instrument() const { return instrument_; }
   [[nodiscard]] bool connected() const { return link_->connected(); }
@@ -91,7 +94,7 @@ class ScpiSession {
   ScpiTiming timing_;
   bool has_error_queue_;
   Backoff backoff_;
-  std::string last_error_;
+  std::string last_error_, last_detail_;
   bool ever_connected_ = false;
   int reconnects_ = 0;
 };

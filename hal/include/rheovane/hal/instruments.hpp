@@ -2,7 +2,9 @@
 // The instrument interfaces the daemon drives. One class per instrument implements one of
 // these (a wire-protocol driver, or a virtual instrument of the emulated rig). Lifecycle:
 // init() once, configure() with settings, then set/read calls; safe_off() always tries to
-// leave the hardware safe (shaker off, motor off) and reports what it could not do.
+// leave the hardware safe (shaker off, motor off) and reports what it could not do. Every
+// call returns an Outcome whose message, on failure, is the driver's full account (the
+// instrument, its endpoint, what was asked, what the device said); callers pass it on as is.
 #include <span>
 #include <string>
 
@@ -29,9 +31,9 @@ struct ShakerReadback {
 // Signal generator + amplifier + shaker, seen as one sine displacement source.
 class ShakerDrive : public Instrument {
  public:
-  virtual Status set_sine(double frequency_hz, double amplitude_m) = 0;
-  virtual Status off() = 0;
-  virtual Status readback(ShakerReadback& out) = 0;
+  virtual Outcome set_sine(double frequency_hz, double amplitude_m) = 0;
+  virtual Outcome off() = 0;
+  virtual Outcome readback(ShakerReadback& out) = 0;
 };
 
 struct MotorReadback {
@@ -43,10 +45,10 @@ struct MotorReadback {
 // The dc supply of the vane's motor.
 class MotorSupply : public Instrument {
  public:
-  virtual Status set_voltage(double volts) = 0;
-  virtual Status set_current_limit(double amps) = 0;
-  virtual Status set_output(bool on) = 0;
-  virtual Status measure(MotorReadback& out) = 0;
+  virtual Outcome set_voltage(double volts) = 0;
+  virtual Outcome set_current_limit(double amps) = 0;
+  virtual Outcome set_output(bool on) = 0;
+  virtual Outcome measure(MotorReadback& out) = 0;
 };
 
 // A stream of timestamped samples. read() drains what has arrived since the last call into
