@@ -151,7 +151,7 @@ std::size_t drive_points(acq::AcquisitionLoop& loop, hal::Clock& clock, double s
 }
 
 int throughput(const std::vector<double>& rates, double seconds) {
-  std::printf("| offered (samples/s) | taken (samples/s) | stored | source overflow (drops) | reader waits | loop drops |\n");
+  std::printf("| offered (samples/s) | taken (samples/s) | stored | source overflow (drops) | reader waits | late samples |\n");
   std::printf("|---:|---:|---:|---:|---:|---:|\n");
   for (double rate : rates) {
     BenchClock clock;
@@ -170,7 +170,7 @@ int throughput(const std::vector<double>& rates, double seconds) {
     const auto& ct = loop.counters(acq::StreamId::theta);
     const auto& cd = loop.counters(acq::StreamId::dz);
     const std::uint64_t taken = ct.read + cd.read;
-    const std::uint64_t loop_drops = ct.storage_dropped + ct.analysis_dropped + cd.storage_dropped + cd.analysis_dropped;
+    const std::uint64_t loop_drops = ct.late + cd.late;  // the loop never drops; late = after the window closed
     std::printf("| %.0f | %.0f | %llu%s | %llu | %llu | %llu |\n", rate, static_cast<double>(taken) / elapsed,
                 static_cast<unsigned long long>(sink.stored.load()), complete ? "" : " (incomplete)",
                 static_cast<unsigned long long>(theta.overflow() + dz.overflow()),
@@ -268,9 +268,9 @@ int latency(double theta_rate, double dz_rate, double seconds, const std::string
   std::printf("| sample -> WebSocket subscriber (live.omega) | %zu | %.3f | %.3f | %.3f |\n", l.n, l.p50, l.p99, l.max);
   const auto& ct = loop.counters(acq::StreamId::theta);
   const auto& cd = loop.counters(acq::StreamId::dz);
-  std::printf("source overflow %llu, loop drops %llu, live frames dropped %llu\n",
+  std::printf("source overflow %llu, late samples %llu, live frames dropped %llu\n",
               static_cast<unsigned long long>(theta.overflow() + dz.overflow()),
-              static_cast<unsigned long long>(ct.storage_dropped + ct.analysis_dropped + cd.storage_dropped + cd.analysis_dropped),
+              static_cast<unsigned long long>(ct.late + cd.late),
               static_cast<unsigned long long>(loop.live_dropped()));
   return 0;
 }

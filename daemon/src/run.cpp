@@ -41,7 +41,9 @@ json point_summary_json(const PointSummary& p) {
           {"theta_samples", p.theta_count},
           {"dz_samples", p.dz_count},
           {"invalid_theta", p.invalid_theta},
-          {"invalid_dz", p.invalid_dz}};
+          {"invalid_dz", p.invalid_dz},
+          {"lost_theta", p.lost_theta},
+          {"lost_dz", p.lost_dz}};
 }
 
 json transitions_json(const RunRecord& r) {

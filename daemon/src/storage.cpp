@@ -92,6 +92,9 @@ void RunWriter::add_point(const PointResult& point) {
   h5::write_attr(g.id(), "dwell_taken_s", p.dwell_taken_s);
   h5::write_attr(g.id(), "drive_phase_rad", p.drive_phase_rad);  // of the f line in dz at acquisition_start_s
   h5::write_attr(g.id(), "drive_amplitude_m", p.drive_amplitude_m);
+  // Samples the drivers reported lost in the window (frame gaps): the records hold only what came.
+  h5::write_attr(g.id(), "lost_theta", static_cast<std::int64_t>(p.lost_theta));
+  h5::write_attr(g.id(), "lost_dz", static_cast<std::int64_t>(p.lost_dz));
   write_log(g.id(), "theta", point.theta, "rad", utc_now_iso8601());
   write_log(g.id(), "dz", point.dz, "m", utc_now_iso8601());
   {

@@ -22,6 +22,10 @@ constexpr double acquisition_chunk_s = 0.05;
 constexpr auto live_wait = std::chrono::milliseconds(250);
 constexpr auto point_wait = std::chrono::seconds(10);
 constexpr auto storage_wait = std::chrono::seconds(60);
+// After an abort the run must end within 1 s: the aborted point's window gets this long to be
+// analysed (else it is stored without its samples), the completed points this long to be written.
+constexpr auto abort_point_wait = std::chrono::milliseconds(250);
+constexpr auto abort_storage_wait = std::chrono::milliseconds(300);
 
 // The run file's writer as the acquisition loop's sink: the storage thread calls it.
 class WriterSink final : public acq::PointSink {
@@ -156,11 +160,17 @@ bool SweepEngine::acquire_point(const RunRecord& run, int index, int repeat, dou
   // moves only when the sweep moves it, so move it on a little (at the old setpoints, outside
   // any window) until those samples exist.
   std::optional<acq::PointAnalysis> a;
-  const auto deadline = std::chrono::steady_clock::now() + point_wait;
+  auto deadline = std::chrono::steady_clock::now() + point_wait;
   const double min_rate = std::max(1e-3, std::min(rig_.angle().nominal_rate_hz(), rig_.displacement().nominal_rate_hz()));
   if (clock.is_simulated()) t = advance(t + 2.0 / min_rate);
   while (!(a = loop.wait_point(index, std::chrono::milliseconds(20))) && std::chrono::steady_clock::now() < deadline) {
+    if (abort_) deadline = std::min(deadline, std::chrono::steady_clock::now() + abort_point_wait);
     if (clock.is_simulated()) t = advance(t + acquisition_chunk_s);
+  }
+  if (!a && abort_) {
+    sm.status = "aborted";
+    sm.message = "sweep aborted before this point's samples were analysed; they are not stored";
+    return false;
   }
   if (!a) {
     sm.status = "failed";
@@ -172,6 +182,8 @@ bool SweepEngine::acquire_point(const RunRecord& run, int index, int repeat, dou
   sm.dz_count = a->dz_count;
   sm.invalid_theta = a->invalid_theta;
   sm.invalid_dz = a->invalid_dz;
+  sm.lost_theta = a->lost_theta;
+  sm.lost_dz = a->lost_dz;
   const analysis::OmegaEstimate& w = a->omega;
   sm.omega_ok = w.ok;
   sm.omega = w.omega_rad_s;
@@ -258,11 +270,11 @@ bool SweepEngine::finish_run(RunRecord& run, RunWriter* writer) {
   }
   run.end_time = utc_now_iso8601();
   // Storage never drops: every point handed to it is written before the file is closed.
-  if (!loop_->end_run(points_sent_to_storage_, storage_wait)) {
+  if (!loop_->end_run(points_sent_to_storage_, abort_ ? abort_storage_wait : storage_wait)) {
     run.state = "failed";
     run.message += std::string(run.message.empty() ? "" : "; ") + "storage: only " +
                    std::to_string(loop_->points_stored()) + " of " + std::to_string(points_sent_to_storage_) +
-                   " points written within " + std::to_string(storage_wait.count()) + " s";
+                   " points written in time";
   }
   if (const std::string e = loop_->storage_error(); !e.empty()) {
     run.state = "failed";

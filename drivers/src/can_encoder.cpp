@@ -24,7 +24,8 @@ CanEncoder::CanEncoder(CanEncoderConfig config, std::unique_ptr<CanTransport> bu
       bus_(std::move(bus)),
       clock_(clock),
       ring_(config_.buffer_capacity),
-      backoff_(config_.backoff_initial, config_.backoff_max) {}
+      backoff_(config_.backoff_initial, config_.backoff_max),
+      gaps_(config_.event_timer_ms / 1000.0) {}
 
 CanEncoder::~CanEncoder() {
   running_ = false;
@@ -48,7 +49,7 @@ std::string CanEncoder::last_error() const {
 CanEncoder::Stats CanEncoder::stats() const {
   std::lock_guard lock(mutex_);
   Stats s = stats_;
-  s.lost = ring_.lost();
+  s.lost = ring_.lost() + stats_.missed;
   return s;
 }
 
@@ -169,6 +170,7 @@ hal::Outcome CanEncoder::setup() {
   }
   units_ = units;
   unwrap_ = co::PositionUnwrapper(wrap);
+  gaps_.reset();  // a new stream: no gap across the setup
   if (hal::Status s = send(co::make_nmt(co::NmtCommand::start, n), "NMT start"); s != hal::Status::ok) return fail(s);
   operational_ = true;
   heartbeat_ok_ = true;
@@ -223,9 +225,13 @@ void CanEncoder::handle(const co::CanFrame& f, double now) {
     if (!operational_) return;
     std::int64_t counts = unwrap_.update(*pos);
     double theta = config_.direction * 2 * std::numbers::pi * static_cast<double>(counts) / units_;
-    ring_.push({now, theta, heartbeat_ok_.load()});
+    // Frames missing from the event timer's grid are reported on the next sample, as lost,
+    // never filled in (the point's count says how many the window lacks).
+    const std::uint32_t missed = gaps_.on_frame(now);
+    ring_.push({now, theta, heartbeat_ok_.load(), missed});
     std::lock_guard lock(mutex_);
     ++stats_.pdos;
+    stats_.missed += missed;
     return;
   }
   if (auto st = co::parse_heartbeat(f, n)) {
@@ -299,6 +305,8 @@ hal::ReadResult CanEncoder::read(std::span<hal::Sample> out) {
   hal::ReadResult r;
   std::uint64_t lost = 0;
   r.count = static_cast<std::uint32_t>(ring_.drain(out, r.more, lost));
+  // Samples the ring overwrote (a reader that did not drain) are lost too: on the first one out.
+  if (lost > 0 && r.count > 0) out[0].lost_before += static_cast<std::uint32_t>(lost);
   hal::Status s = static_cast<hal::Status>(link_status_.load());
   if (!running_) s = hal::Status::not_connected;
   if (lost > 0 && s == hal::Status::ok) s = hal::Status::error;

@@ -2,6 +2,13 @@
 # subscriber, throttled storage (unit: each runs an emulated sweep in well under a minute).
 rheovane_add_test(acquisition_test LABEL unit TIMEOUT 240
   SOURCES ring_test.cpp settle_test.cpp loop_test.cpp live_hub_test.cpp config_test.cpp dwell_test.cpp
+          monitor_test.cpp lost_and_pace_test.cpp
+  DEPS rheovane::daemon)
+
+# Abort at 100 moments of a paced sweep under a CPU load the test makes (reliability, ~1.5 min;
+# serial: it measures wall-clock latency and loads the cores itself).
+rheovane_add_test(acquisition_reliability_test LABEL reliability TIMEOUT 400 SERIAL
+  SOURCES abort_test.cpp
   DEPS rheovane::daemon)
 
 # rheovane watch against the real daemon (e2e): live notifications, sequence numbers, stored omega.

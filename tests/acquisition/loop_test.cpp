@@ -76,8 +76,7 @@ SweepPlan plan_of(std::vector<double> f, double dwell, double settle) {
 void expect_no_drops(const acq::AcquisitionLoop& loop) {
   for (auto s : {acq::StreamId::theta, acq::StreamId::dz}) {
     const auto& c = loop.counters(s);
-    EXPECT_EQ(c.storage_dropped.load(), 0u);
-    EXPECT_EQ(c.analysis_dropped.load(), 0u);
+    EXPECT_EQ(c.lost.load(), 0u);
     EXPECT_EQ(c.out_of_order.load(), 0u);
     EXPECT_EQ(c.late.load(), 0u);
     EXPECT_GT(c.read.load(), 0u);

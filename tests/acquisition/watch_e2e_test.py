@@ -67,7 +67,7 @@ def main():
             assert sum(n["params"]["decimated"] for n in live if n["method"] == "live.omega") > 0
             status = rpc(url, "live.status")["result"]["acquisition"]
             for s in ("theta", "dz"):
-                assert status[s]["storage_dropped"] == 0 and status[s]["analysis_dropped"] == 0, status
+                assert status[s]["lost"] == 0, status
                 assert status[s]["out_of_order"] == 0 and status[s]["late"] == 0, status
             files = [f for f in __import__("os").listdir(runs) if f.endswith(".h5")]
             assert len(files) == 1, files

@@ -19,7 +19,6 @@
 #include <condition_variable>
 #include <cstdint>
 #include <functional>
-#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -29,6 +28,8 @@
 
 #include "rheovane/analysis/omega.hpp"
 #include "rheovane/analysis/welch.hpp"
+#include "rheovane/daemon/acq_events.hpp"
+#include "rheovane/daemon/acq_monitor.hpp"
 #include "rheovane/daemon/acq_ring.hpp"
 #include "rheovane/daemon/acq_rt.hpp"
 #include "rheovane/daemon/acq_settle.hpp"
@@ -39,7 +40,6 @@
 namespace rheovane::daemon::acq {
 
 enum class StreamId : std::uint8_t { theta = 0, dz = 1 };
-inline constexpr std::size_t stream_count = 2;
 inline constexpr std::array<const char*, stream_count> stream_names{"theta", "dz"};
 
 struct LoopOptions {
@@ -47,12 +47,17 @@ struct LoopOptions {
   std::size_t analysis_ring_samples = std::size_t{1} << 16;  // per stream
   std::size_t live_ring_frames = 256;
   std::size_t read_batch = 2048;                              // samples per driver read
-  std::chrono::microseconds idle_poll{250};                   // reader sleep when a read was empty
+  // A thread that found nothing to do sleeps idle_poll, doubling on each empty turn up to
+  // busy_poll_max while a sweep runs (its latency) or idle_poll_max between sweeps (its cost).
+  std::chrono::microseconds idle_poll{250};
+  std::chrono::microseconds busy_poll_max{2000};
+  std::chrono::microseconds idle_poll_max{20000};
   // A stream counts as complete up to (drained mark - this) even before a later sample shows
   // it: the fallback for a stream that stopped. Events are normally passed by the first sample
   // stamped after them, so this only needs to exceed the longest delivery delay (bursts).
   double delivery_latency_s = 1.0;
   double live_interval_s = 0.05;  // sample time between rolling-omega frames (before decimation)
+  double monitor_block_s = 0.05;  // the live monitor's rolling estimates move every block (4 blocks)
   std::size_t psd_nperseg = 1024;
   SettleOptions settle;
   RtOptions rt;
@@ -62,15 +67,18 @@ struct LoopOptions {
 };
 
 // Per-stream counters, written by one thread each and read by anyone (relaxed atomics).
+// Storage and analysis never drop a sample (a full ring makes the reader wait, counted in
+// backpressure_waits), so there is no drop counter; what the device lost is `lost`.
 struct StreamCounters {
   std::atomic<std::uint64_t> read{0};               // samples taken from the driver
   std::atomic<std::uint64_t> invalid{0};            // flagged by the driver (kept)
+  std::atomic<std::uint64_t> lost{0};               // reported lost by the driver (gaps, dropped frames)
   std::atomic<std::uint64_t> out_of_order{0};       // stamp older than its predecessor (kept)
   std::atomic<std::uint64_t> backpressure_waits{0}; // reader waited for storage/analysis space
-  std::atomic<std::uint64_t> storage_dropped{0};    // must stay 0: storage never drops
-  std::atomic<std::uint64_t> analysis_dropped{0};   // must stay 0: analysis never drops
   std::atomic<std::uint64_t> late{0};               // arrived after its window was closed
   std::atomic<std::uint64_t> read_errors{0};        // read() returned a non-ok status
+  std::atomic<double> newest_s{0.0};                // stamp of the newest sample read (read > 0)
+  std::atomic<double> newest_valid_s{0.0};          // of the newest valid one (read > invalid)
 };
 
 // What the analysis thread concluded about one point's acquisition window.
@@ -80,13 +88,14 @@ struct PointAnalysis {
   analysis::OmegaEstimate omega;
   analysis::Spectrum spectrum;  // mm^2/Hz, fs from the window's own timestamps
   std::size_t theta_count = 0, dz_count = 0, invalid_theta = 0, invalid_dz = 0;
+  std::size_t lost_theta = 0, lost_dz = 0;  // samples the drivers reported lost during the window
   double drive_phase_rad = 0.0;  // phase of the f line in Delta Z at t0 (lock-in), NaN if none
   double drive_amplitude_m = 0.0;
 };
 
-// Live state for the sweep thread's decisions (settling, early end), as of `processed_s`.
+// Live state for the sweep thread's decisions (settling, early end).
 struct LiveState {
-  double theta_processed_s = -1.0;  // newest theta stamp the analysis thread has taken
+  std::optional<double> theta_processed_s;  // newest theta stamp the analysis thread has covered
   bool stationary = false;
   double settle_omega = 0.0;
   analysis::OmegaEstimate window_omega;
@@ -105,6 +114,11 @@ struct LiveFrame {
   json params;
 };
 using LivePublish = std::function<void(LiveFrame&&)>;
+
+class AnalysisBoard;
+class AnalysisConsumer;
+class StorageBoard;
+class StorageConsumer;
 
 class AcquisitionLoop {
  public:
@@ -127,15 +141,17 @@ class AcquisitionLoop {
   // Consumers take samples stamped <= horizon only: the sweep thread promises no event earlier.
   void set_horizon(double t_s);
   // Between sweeps no event can come: idle(true) lets the consumers take (and discard) every
-  // sample as it arrives, so a stream that keeps running fills no ring; idle(false), before a
-  // sweep's first event, brings the horizon back to now.
+  // sample as it arrives, so a stream that keeps running fills no ring, and lets every thread
+  // sleep longer when there is nothing to do; idle(false), before a sweep's first event,
+  // brings the horizon back to now.
   void set_idle(bool idle);
   // The analysis of a closed window, or nullopt after `timeout`.
   std::optional<PointAnalysis> wait_point(int index, std::chrono::milliseconds timeout);
   // Blocks until the analysis thread has taken theta up to t_s (or timeout); returns the state.
   LiveState wait_live(double t_s, std::chrono::milliseconds timeout);
   // The sweep's summary for a point, written with the stored samples by the storage thread.
-  // has_window = false: the point never opened a window (a refused setpoint), write it alone.
+  // has_window = false: the point never opened a window (a refused setpoint), or its window is
+  // given up (an abort that could not wait for it): write the summary alone.
   void store_point(const PointSummary& summary, const analysis::Spectrum& spectrum, bool has_window = true);
   // Waits until `points` points are written (or timeout; false then), detaches the sink, and waits
   // (again up to timeout) for a write still under way. Then the sink may go unless sink_in_use().
@@ -149,28 +165,26 @@ class AcquisitionLoop {
   // Replaces the publisher (the daemon wires it to the live hub once the server exists).
   void set_publisher(LivePublish publish);
 
+  // What the loop knows now about the live streams (a thread-safe copy; any thread).
+  [[nodiscard]] LiveMonitor monitor() const;
+
   [[nodiscard]] const StreamCounters& counters(StreamId s) const { return counters_[static_cast<int>(s)]; }
   [[nodiscard]] std::uint64_t live_dropped() const { return live_dropped_.load(std::memory_order_relaxed); }
-  [[nodiscard]] std::uint64_t points_stored() const { return points_stored_.load(); }
-  [[nodiscard]] const RtReport& rt_report() const { return rt_report_; }
+  [[nodiscard]] std::uint64_t points_stored() const;
+  [[nodiscard]] RtReport rt_report() const;
   [[nodiscard]] json counters_json() const;
 
  private:
-  struct Event {
-    enum Kind : std::uint8_t { point, open, close } kind = point;
-    int index = 0;
-    double t = 0.0;
-    double f_hz = 0.0;
-  };
-  struct Consumer;  // per-consumer event cursor and window state
-  class Analysis;   // the analysis thread's streaming state
-
-  void reader_main(int s);
+  void reader_main(std::size_t s);
   void storage_main();
   void analysis_main();
   void publisher_main();
-  void post(const Event& e);
+  void post(const PhaseEvent& e);
   bool push_lossless(SpscRing<hal::Sample>& ring, std::span<const hal::Sample> batch, StreamCounters& c);
+  void count_batch(std::span<const hal::Sample> batch, const hal::ReadResult& r, StreamCounters& c, double& last_t);
+  // Sleeps after a turn with nothing to do; `empties` counts such turns in a row.
+  void idle_wait(int& empties) const;
+  [[nodiscard]] StreamFeed feed(std::size_t s, bool to_storage);
 
   hal::Clock& clock_;
   std::array<hal::SampleStream*, stream_count> streams_;
@@ -180,41 +194,28 @@ class AcquisitionLoop {
 
   std::array<StreamCounters, stream_count> counters_;
   std::array<std::unique_ptr<SpscRing<hal::Sample>>, stream_count> storage_rings_, analysis_rings_;
-  // Newest time each reader had drained its device to (all samples stamped <= it are pushed).
+  // Newest time each reader had drained its device to (all samples stamped <= it are pushed);
+  // -inf before its first drain: a lower bound, nothing is known complete.
   std::array<std::atomic<double>, stream_count> drained_s_{};
-  std::atomic<double> horizon_s_{-1e300};
-  SpscRing<Event> storage_events_{1024}, analysis_events_{1024};
-  std::mutex post_mutex_;  // sweep thread vs. API threads posting: not on the acquisition path
+  std::atomic<double> horizon_s_;
+  std::atomic<bool> idle_{false};
+  EventQueue storage_events_, analysis_events_;
+  std::uint32_t run_ = 0;  // runs begun (sweep thread only); stamped on every phase event
 
   // Analysis -> publisher, lossy. Two producers (analysis thread, sweep thread) -> two rings.
   SpscRing<LiveFrame> live_ring_{256}, sweep_frame_ring_{64};
+  std::mutex sweep_frame_mutex_;  // sweep thread vs. API threads pushing sweep frames
   std::atomic<std::uint64_t> live_dropped_{0};
 
-  // Analysis -> sweep thread.
-  mutable std::mutex result_mutex_;
-  std::condition_variable result_cv_;
-  std::map<int, PointAnalysis> results_;
-  LiveState live_state_;
-
-  // Sweep thread -> storage thread.
-  mutable std::mutex store_mutex_;
-  std::condition_variable store_cv_;
-  struct Summary {
-    PointSummary summary;
-    analysis::Spectrum spectrum;
-    bool has_window = true;
-  };
-  std::map<int, Summary> summaries_;
-  PointSink* sink_ = nullptr;
-  bool sink_busy_ = false;  // guarded by store_mutex_
-  std::string storage_error_;
-  std::atomic<std::uint64_t> points_stored_{0};
+  std::unique_ptr<AnalysisBoard> analysis_board_;  // analysis -> sweep thread, monitor
+  std::unique_ptr<StorageBoard> storage_board_;    // sweep thread <-> storage thread
 
   std::atomic<bool> running_{false};
   std::vector<std::thread> threads_;
-  std::unique_ptr<Analysis> analysis_;
-  std::size_t psd_nperseg_ = 1024;
-  SettleOptions settle_;
+  // The readers' RT report: written by the first reader, read by start() and rt_report().
+  mutable std::mutex rt_mutex_;
+  std::condition_variable rt_cv_;
+  bool rt_reported_ = false;
   RtReport rt_report_;
 };
 

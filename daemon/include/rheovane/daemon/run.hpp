@@ -50,6 +50,7 @@ struct PointSummary {
   double drive_amplitude_m = 0.0;
   std::size_t theta_count = 0, dz_count = 0;
   std::size_t invalid_theta = 0, invalid_dz = 0;
+  std::size_t lost_theta = 0, lost_dz = 0;  // reported lost by the drivers (frame gaps), not in the records
 };
 
 // A point with its records: held only until it is written to the run file.

@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "rheovane/drivers/can_transport.hpp"
+#include "rheovane/drivers/pdo_gaps.hpp"
 #include "rheovane/drivers/sample_ring.hpp"
 #include "rheovane/hal/clock.hpp"
 #include "rheovane/hal/instruments.hpp"
@@ -51,6 +52,7 @@ class CanEncoder final : public hal::AngleSensor {
 
   struct Stats {
     std::uint64_t pdos = 0, heartbeats = 0, flagged = 0, emcy = 0, setups = 0, lost = 0;
+    std::uint64_t missed = 0;  // TPDOs that never came (gaps in the event timer's grid)
   };
   [[nodiscard]] Stats stats() const;
   [[nodiscard]] std::string last_error() const;
@@ -81,6 +83,7 @@ class CanEncoder final : public hal::AngleSensor {
   std::atomic<std::uint8_t> link_status_{0};
   std::atomic<bool> needs_setup_{false};
   double last_heartbeat_ = 0.0;
+  PdoGapCounter gaps_;  // used by setup() and the reader thread, never both at once
   std::thread thread_;
   mutable std::mutex mutex_;
   std::string last_error_;

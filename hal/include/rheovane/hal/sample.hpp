@@ -9,6 +9,9 @@ struct Sample {
   double t_s = 0.0;    // on the clock's timebase (monotonic or simulation), seconds
   double value = 0.0;  // SI: rad for angles, m for displacements
   bool valid = true;
+  // Samples the device lost just before this one (a gap in its frames, an overflowing buffer):
+  // counted by the acquisition loop per stream and per point, never invented as values.
+  std::uint32_t lost_before = 0;
 };
 
 // Result of draining a stream into a caller-owned buffer: no allocation on the RT path.
