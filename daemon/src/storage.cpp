@@ -231,6 +231,15 @@ json read_run_file(const std::filesystem::path& path, bool with_points) {
       const auto regime = h5::read_strings(data.id(), "regime");
       const auto status = h5::read_strings(data.id(), "status");
       json pts = json::array();
+      const bool has_groups = h5::exists(entry.id(), "points");
+      h5::Handle groups = has_groups ? h5::open_group(entry.id(), "points") : h5::Handle();
+      // A point's message (why it failed, in the driver's words) lives on its own group.
+      auto message_of = [&](std::size_t i) {
+        const std::string name = point_name(static_cast<int>(i));
+        if (!has_groups || !h5::exists(groups.id(), name)) return std::string();
+        h5::Handle g = h5::open_group(groups.id(), name);
+        return h5::read_attr_string(g.id(), "message").value_or("");
+      };
       for (std::size_t i = 0; i < f.size(); ++i) {
         auto nn = [](double v) { return std::isnan(v) ? json(nullptr) : json(v); };
         pts.push_back({{"index", i},
@@ -239,7 +248,8 @@ json read_run_file(const std::filesystem::path& path, bool with_points) {
                        {"omega_err_rad_s", nn(e.at(i))},
                        {"repeat", static_cast<int>(rep.at(i))},
                        {"regime", i < regime.size() ? regime[i] : ""},
-                       {"status", i < status.size() ? status[i] : ""}});
+                       {"status", i < status.size() ? status[i] : ""},
+                       {"message", message_of(i)}});
       }
       j["points"] = std::move(pts);
     }
