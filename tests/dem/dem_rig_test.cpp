@@ -112,5 +112,12 @@ TEST(DemRig, AStoppedModelKeepsTimeAndFlagsItsSamplesInvalid) {
   ASSERT_FALSE(theta.empty());
   EXPECT_FALSE(theta.back().valid);
   EXPECT_NE(rig->description().find("STOPPED"), std::string::npos) << rig->description();
-  EXPECT_EQ(rig->shaker().set_sine(100.0, 1e-5), hal::Status::error);
+  const hal::Outcome o = rig->shaker().set_sine(100.0, 1e-5);
+  EXPECT_EQ(o, hal::Status::error);
+  // The refusal says which instrument, that the model stopped, and the model's own reason.
+  EXPECT_NE(o.message.find("shaker (DEM container drive) at dem://container"), std::string::npos) << o;
+  EXPECT_NE(o.message.find("the DEM model has stopped ("), std::string::npos) << o;
+  const std::string d = rig->description();
+  const std::string reason = d.substr(d.find("STOPPED: ") + 9);
+  EXPECT_NE(o.message.find(reason), std::string::npos) << o << "\nreason: " << reason;
 }

@@ -7,6 +7,8 @@ rheovane_add_test(drivers_scpi_conformance_test LABEL unit TIMEOUT 60
   SOURCES scpi_conformance_test.cpp DEPS ${RHEOVANE_DRIVER_TEST_DEPS})
 rheovane_add_test(drivers_scpi_fault_test LABEL unit TIMEOUT 60
   SOURCES scpi_fault_test.cpp DEPS ${RHEOVANE_DRIVER_TEST_DEPS})
+rheovane_add_test(drivers_outcome_detail_test LABEL unit TIMEOUT 60
+  SOURCES outcome_detail_test.cpp DEPS ${RHEOVANE_DRIVER_TEST_DEPS})
 rheovane_add_test(protocols_optoncdt_test LABEL unit TIMEOUT 30 SOURCES optoncdt_codec_test.cpp DEPS rheovane::protocols)
 rheovane_add_test(drivers_laser_test SERIAL LABEL unit TIMEOUT 60 SOURCES laser_test.cpp DEPS ${RHEOVANE_DRIVER_TEST_DEPS})
 rheovane_add_test(protocols_canopen_test LABEL unit TIMEOUT 30 SOURCES canopen_codec_test.cpp DEPS rheovane::protocols)

@@ -125,6 +125,23 @@ TEST(UsbtmcDriver, FunctionGeneratorOverTheBulkSeam) {
   EXPECT_TRUE(fg.safe_off().ok()) << fg.last_error();
 }
 
+TEST(UsbtmcDriver, InstrumentErrorReachesTheOutcomeWithTheUsbEndpoint) {
+  rheovane::testing::VirtualScpiBench bench;
+  sim::instruments::VirtualUsbtmcDevice usb(*bench.fg);
+  drivers::FunctionGeneratorConfig c;
+  c.calibration = rheovane::testing::test_calibration();
+  c.timing = rheovane::testing::fast_timing();
+  drivers::FunctionGenerator fg(c, std::make_unique<drivers::UsbtmcLink>(std::make_unique<VirtualSeam>(usb)));
+  ASSERT_TRUE(fg.init().ok()) << fg.last_error();
+  bench.fg->inject_error("[SOURce#]:FREQuency", -221, "Settings conflict");
+  const hal::Outcome o = fg.set_sine(100.0, 0.02e-3);
+  EXPECT_EQ(o, hal::Status::error);
+  for (const char* part : {"shaker generator (Keysight 33500B) at usbtmc://0957:2807", "set sine 100 Hz, 0.02 mm",
+                           "command ':SOUR1:FREQ 100'", "[-221,\"Settings conflict\"]"})
+    EXPECT_NE(o.message.find(part), std::string::npos) << "wanted: " << part << "\ngot: " << o;
+  EXPECT_FALSE(bench.rig->shaker_state().output_on);
+}
+
 TEST(UsbtmcDriver, LateReplyIsAbortedAndNeverAnswersTheNextQuery) {
   rheovane::testing::VirtualScpiBench bench;
   sim::instruments::VirtualUsbtmcDevice usb(*bench.fg);
