@@ -100,7 +100,8 @@ hal::Outcome FunctionGenerator::init() {
 
 hal::Status FunctionGenerator::apply_sine(double frequency_hz, double amplitude_m) {
   if (!std::isfinite(frequency_hz) || !std::isfinite(amplitude_m) || amplitude_m < 0.0)
-    return refuse(hal::Status::out_of_range, "refused, the frequency and amplitude must be finite and the amplitude >= 0");
+    return refuse(hal::Status::out_of_range,
+                  "refused, the frequency and amplitude must be finite and the amplitude >= 0");
   if (amplitude_m == 0.0) return switch_off();
   auto vpp = config_.calibration.vpp_for(frequency_hz, amplitude_m * 1e3);
   if (!vpp)
@@ -146,8 +147,10 @@ hal::Status FunctionGenerator::check_applied(const std::string& reply, double fr
   std::string what = fmt::format("APPL? reads back {} ('{}') for the setpoint SIN {:g} Hz, {:.6g} Vpp:", a->function,
                                  reply, frequency_hz, vpp);
   if (a->function != "SIN") what += fmt::format(" the function is {}, not SIN;", a->function);
-  if (std::fabs(df) > tol) what += fmt::format(" frequency off by {:+.4g} Hz ({:+.3g} %);", a->frequency_hz - frequency_hz, 100 * df);
-  if (std::fabs(dv) > tol) what += fmt::format(" amplitude off by {:+.4g} Vpp ({:+.3g} %);", a->amplitude - vpp, 100 * dv);
+  if (std::fabs(df) > tol)
+    what += fmt::format(" frequency off by {:+.4g} Hz ({:+.3g} %);", a->frequency_hz - frequency_hz, 100 * df);
+  if (std::fabs(dv) > tol)
+    what += fmt::format(" amplitude off by {:+.4g} Vpp ({:+.3g} %);", a->amplitude - vpp, 100 * dv);
   what += fmt::format(" tolerance {:g} %; output left as is, call off()", 100 * tol);
   return refuse(hal::Status::error, what);
 }
