@@ -165,7 +165,7 @@ class DemRig final : public hal::Rig {
     if (failure_.empty()) return Outcome::success();
     // The setpoint is kept (the readback shows it) but the model no longer advances.
     return Outcome::failure(Status::error, "shaker (DEM container drive) at dem://container: the DEM model has "
-                                           "stopped (" + failure_ + "); start a new run with a gentler drive");
+                                           "stopped (" + failure_ + "); it no longer advances and its samples are flagged invalid");
   }
   Outcome drive_off() {
     std::lock_guard lock(set_mutex_);
