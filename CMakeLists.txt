@@ -9,6 +9,7 @@ enable_testing()
 
 # Layers, lowest first; each folder is one library target and may only use those above it.
 add_subdirectory(hal)
+add_subdirectory(keys)
 add_subdirectory(protocols)
 add_subdirectory(analysis)
 add_subdirectory(drivers)

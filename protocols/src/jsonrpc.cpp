@@ -93,8 +93,8 @@ json make_request(const std::string& method, json params, json id) {
   return message;
 }
 
-Dispatcher::Dispatcher(std::string service_title, std::string service_version)
-    : title_(std::move(service_title)), version_(std::move(service_version)) {
+Dispatcher::Dispatcher(std::string service_title, std::string service_version, DispatcherLimits limits)
+    : title_(std::move(service_title)), version_(std::move(service_version)), limits_(limits) {
   // rpc.discover is answered by handle_one() itself, so copies and moves of the dispatcher never
   // hold a handler pointing at another instance. The entry documents it and reserves the name.
   methods_.emplace(discover_method,
@@ -119,22 +119,57 @@ void Dispatcher::add(const std::string& method, Handler handler, MethodDoc doc) 
 }
 
 std::optional<std::string> Dispatcher::handle(std::string_view request_text, const CallContext& ctx) const {
+  // Whatever happens below, the transport gets a reply, never an exception (it would close the
+  // connection with no answer, or worse).
+  try {
+    return handle_text(request_text, ctx);
+  } catch (const std::exception& e) {
+    return dump_safely(make_error_response(code::internal_error, std::string("internal error: ") + e.what()));
+  } catch (...) {
+    return dump_safely(make_error_response(code::internal_error, "internal error: an exception of unknown type"));
+  }
+}
+
+std::optional<std::string> Dispatcher::handle_text(std::string_view request_text, const CallContext& ctx) const {
+  if (auto problem = nesting_problem(request_text, limits_.max_depth)) {
+    return dump_safely(make_error_response(code::invalid_request, *problem,
+                                           nullptr, json{{"limit", "rpc_max_depth"}, {"value", limits_.max_depth}}));
+  }
   json request;
   try {
     request = json::parse(request_text);
   } catch (const json::parse_error& e) {
     return dump_safely(make_error_response(code::parse_error, std::string("parse error: the request is not valid JSON (") +
                                                                   e.what() + ")"));
+  } catch (const json::exception& e) {
+    // out_of_range.406: a number such as 1e400 that no double holds.
+    return dump_safely(make_error_response(code::parse_error, std::string("parse error: the request holds a value this server "
+                                                                          "cannot represent (") + e.what() + ")"));
   }
   auto response = handle_json(request, ctx);
   if (!response) return std::nullopt;
-  return dump_safely(*response);
+  std::string text = dump_safely(*response);
+  if (text.size() > limits_.max_reply_bytes) {
+    const json id = response->is_object() && response->contains("id") ? response->at("id") : json(nullptr);
+    return dump_safely(make_error_response(
+        code::invalid_request,
+        "the reply would be " + std::to_string(text.size()) + " bytes, above the limit of " +
+            std::to_string(limits_.max_reply_bytes) + " ([server] rpc_max_reply_bytes): ask for less, or split the batch",
+        id, json{{"limit", "rpc_max_reply_bytes"}, {"value", limits_.max_reply_bytes}}));
+  }
+  return text;
 }
 
 std::optional<json> Dispatcher::handle_json(const json& request, const CallContext& ctx) const {
   if (!request.is_array()) return handle_one(request, ctx);
   if (request.empty()) {
     return make_error_response(code::invalid_request, "invalid request: an empty batch (the array must hold at least one request)");
+  }
+  if (request.size() > limits_.max_batch) {
+    return make_error_response(code::invalid_request,
+                               "invalid request: a batch of " + std::to_string(request.size()) + " requests, above the limit of " +
+                                   std::to_string(limits_.max_batch) + " ([server] rpc_max_batch): split it into smaller batches",
+                               nullptr, json{{"limit", "rpc_max_batch"}, {"value", limits_.max_batch}});
   }
   json responses = json::array();
   for (const auto& entry : request) {
@@ -165,6 +200,7 @@ std::optional<json> Dispatcher::handle_one(const json& request, const CallContex
   const json params = request.contains("params") ? request.at("params") : json::object();
   json result;
   try {
+    check_parameter_names(method, entry->second.doc, params);
     result = entry->second.handler ? entry->second.handler(params, ctx) : openrpc_document();
   } catch (const RpcError& e) {
     return reply_error(e.code(), e.what(), e.data());

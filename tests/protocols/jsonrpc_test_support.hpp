@@ -14,10 +14,10 @@ inline Dispatcher make_test_dispatcher() {
   Dispatcher d("rheovaned", "9.8.7");
   d.add("echo", [](const json& params, const CallContext&) { return params; },
         MethodDoc{"Returns its params", json::array({{{"name", "anything"}, {"schema", json::object()}}}),
-                  json{{"name", "params"}, {"schema", json::object()}}});
+                  json{{"name", "params"}, {"schema", json::object()}}, /*open_params=*/true});
   d.add("shake", [](const json& params, const CallContext&) {
     return json{{"amplitude_mm", require_number(params, "amplitude_mm", 0.001, 0.2)}};
-  });
+  }, MethodDoc{"Checks an amplitude", json::array({{{"name", "amplitude_mm"}, {"schema", {{"type", "number"}}}}})});
   d.add("who", [](const json&, const CallContext& ctx) { return json{{"transport", ctx.transport}, {"peer", ctx.peer}}; });
   d.add("busy", [](const json&, const CallContext&) -> json {
     throw RpcError(code::busy, "a sweep is already running (run 17)", json{{"run", 17}});

@@ -46,23 +46,42 @@ struct CallContext {
   std::string peer;                      // "127.0.0.1:53012"
 };
 
-// An OpenRPC description of one method, for rpc.discover.
+// An OpenRPC description of one method, for rpc.discover. The names in `params` are also the
+// only parameters the dispatcher lets through: any other is refused with -32602 before the handler
+// runs (a typo such as 'dwel_s' must not silently run with a default).
 struct MethodDoc {
   std::string summary;
   json params = json::array();  // OpenRPC ContentDescriptor objects
   json result = json::object();
+  bool open_params = false;     // true: free-form params, passed to the handler unchecked
+};
+
+// What one request body may cost the dispatcher. Each limit refuses with a JSON-RPC error that
+// names it and its config key ([server] rpc_max_depth, rpc_max_batch, rpc_max_reply_bytes).
+struct DispatcherLimits {
+  // Nesting of arrays and objects, counted before parsing: deep nesting cannot reach a recursion
+  // (parse, copy, dump, destroy) that would exhaust the stack. The API needs about 4.
+  std::size_t max_depth = 64;
+  // Requests in one batch: each is answered, so this bounds the work and the reply of one body.
+  std::size_t max_batch = 10000;
+  // Bytes of one reply (a batch's replies together); above it the whole reply is one error.
+  std::size_t max_reply_bytes = 32u << 20;
 };
 
 using Handler = std::function<json(const json& params, const CallContext& ctx)>;
 
 class Dispatcher {
  public:
-  Dispatcher(std::string service_title, std::string service_version);
+  Dispatcher(std::string service_title, std::string service_version, DispatcherLimits limits = {});
+
+  void set_limits(DispatcherLimits limits) { limits_ = limits; }
+  [[nodiscard]] const DispatcherLimits& limits() const { return limits_; }
 
   void add(const std::string& method, Handler handler, MethodDoc doc = {});
 
   // One request, notification or batch. Returns the response text, or nullopt when the spec
-  // says no reply is sent (a notification, or a batch of notifications only).
+  // says no reply is sent (a notification, or a batch of notifications only). Never throws:
+  // text that is not JSON, too deep, out of range (1e400) or over a limit gets an error reply.
   std::optional<std::string> handle(std::string_view request_text, const CallContext& ctx = {}) const;
   std::optional<json> handle_json(const json& request, const CallContext& ctx = {}) const;
 
@@ -75,9 +94,11 @@ class Dispatcher {
     MethodDoc doc;
   };
   std::optional<json> handle_one(const json& request, const CallContext& ctx) const;
+  std::optional<std::string> handle_text(std::string_view request_text, const CallContext& ctx) const;
 
   std::string title_;
   std::string version_;
+  DispatcherLimits limits_;
   std::map<std::string, Entry> methods_;
 };
 
@@ -101,6 +122,14 @@ bool optional_bool(const json& params, const std::string& name, bool fallback);
 // The unit the parameter helpers print after a range, taken from the name's suffix
 // ("amplitude_mm" -> "mm", "frequency_hz" -> "Hz"); empty when the suffix names no unit.
 std::string unit_from_parameter_name(std::string_view name);
+
+// The first nesting level above `max_depth` in JSON text (arrays and objects, outside strings),
+// as a message naming the limit; nullopt when the text stays within it. Linear, no recursion.
+std::optional<std::string> nesting_problem(std::string_view text, std::size_t max_depth);
+
+// Refuses (RpcError -32602) a parameter not named in `doc.params`, naming it and the closest
+// documented name; positional (array) params are refused for methods documented by name.
+void check_parameter_names(const std::string& method, const MethodDoc& doc, const json& params);
 
 // A complete error response, for transports that must answer without a dispatcher
 // (e.g. an oversize WebSocket message). id null when the request's id is unknown.
