@@ -2,7 +2,8 @@
 include(GoogleTest)
 function(rheovane_add_test name)
   # SERIAL: the tests stream in real time (ptys, loopback sockets) and must not share the cores.
-  cmake_parse_arguments(ARG "SERIAL" "LABEL;TIMEOUT" "SOURCES;DEPS" ${ARGN})
+  # LABEL takes one or more labels (unit security).
+  cmake_parse_arguments(ARG "SERIAL" "TIMEOUT" "LABEL;SOURCES;DEPS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE rheovane::settings GTest::gtest_main GTest::gmock ${ARG_DEPS})
   target_compile_definitions(${name} PRIVATE

@@ -1,4 +1,5 @@
 #include "rheovane/daemon/acq_config.hpp"
+#include "rheovane/daemon/config_keys.hpp"
 
 #include <toml++/toml.h>
 
@@ -87,6 +88,18 @@ acq::LoopOptions load_acquisition_options(const std::filesystem::path& path) {
   std::stringstream ss;
   ss << in.rdbuf();
   return parse_acquisition_options(ss.str(), path.string());
+}
+
+}  // namespace rheovane::daemon
+
+namespace rheovane::daemon {
+
+// Next to the reader above, so a new [acquisition] key is declared where it is read.
+void declare_acquisition_config_keys(keys::KnownKeys& known) {
+  known.declare("acquisition", {"settle_test", "settle_min_s", "settle_block_s", "settle_blocks", "settle_z", "settle_rel_tol",
+                                "settle_abs_tol_rad_s", "target_stderr_rad_s", "min_dwell_s", "early_end_needs_converged",
+                                "storage_ring_samples", "analysis_ring_samples", "live_interval_s", "sched_fifo", "priority",
+                                "lock_memory", "cpus"});
 }
 
 }  // namespace rheovane::daemon

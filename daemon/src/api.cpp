@@ -23,6 +23,11 @@ std::vector<double> parse_frequencies(const json& params, const RigLimits& l) {
     if (!list.is_array() || list.empty()) {
       throw RpcError(code::invalid_params, "invalid parameter 'frequencies_hz': expected a non-empty array of numbers in Hz");
     }
+    if (list.size() > l.max_points) {
+      // Refused before anything is copied: the list alone may be the body's megabyte.
+      throw RpcError(code::invalid_params, "invalid parameter 'frequencies_hz': " + std::to_string(list.size()) +
+                                               " frequencies, above [limits] max_points = " + std::to_string(l.max_points));
+    }
     std::vector<double> f;
     for (const auto& x : list) {
       if (!x.is_number()) throw RpcError(code::invalid_params, "invalid parameter 'frequencies_hz': every entry must be a number (Hz)");
@@ -41,9 +46,9 @@ std::vector<double> parse_frequencies(const json& params, const RigLimits& l) {
     throw RpcError(code::invalid_params, os.str());
   }
   if (stop < start) throw RpcError(code::invalid_params, "invalid parameter 'stop_hz': must be >= start_hz");
-  if ((stop - start) / step > static_cast<double>(l.max_points)) {
+  if ((stop - start) / step >= static_cast<double>(l.max_points)) {
     throw RpcError(code::invalid_params, "invalid parameter 'step_hz': the range would give more than " +
-                                             std::to_string(l.max_points) + " points");
+                                             std::to_string(l.max_points) + " points ([limits] max_points)");
   }
   return expand_range(start, stop, step);
 }
@@ -75,13 +80,13 @@ SweepPlan parse_sweep_params(const json& params, const DaemonConfig& config) {
   p.frequencies_hz = parse_frequencies(params, l);
   p.dwell_s = jsonrpc::optional_number(params, "dwell_s", config.sweep.dwell_s, -1e12, 1e12);
   p.settle_s = jsonrpc::optional_number(params, "settle_s", config.sweep.settle_s, -1e12, 1e12);
-  p.repeats = static_cast<int>(jsonrpc::optional_number(params, "repeats", 1, -1e9, 1e9));
+  p.repeats = static_cast<int>(jsonrpc::optional_integer(params, "repeats", 1, 1, l.max_repeats));
   p.motor_voltage_v = jsonrpc::optional_number(params, "motor_voltage_v", config.sweep.motor_voltage_v, -1e9, 1e9);
   p.motor_current_limit_a =
       jsonrpc::optional_number(params, "motor_current_limit_a", config.sweep.motor_current_limit_a, -1e9, 1e9);
   p.recovery_fraction = jsonrpc::optional_number(params, "recovery_fraction", 0.5, -1e9, 1e9);
-  p.psd_nperseg = static_cast<std::size_t>(
-      jsonrpc::optional_number(params, "psd_nperseg", static_cast<double>(config.sweep.psd_nperseg), 0, 1e9));
+  p.psd_nperseg = static_cast<std::size_t>(jsonrpc::optional_integer(
+      params, "psd_nperseg", static_cast<long long>(config.sweep.psd_nperseg), 16, 1 << 20));
   const auto violations = check_plan(p, l);
   if (!violations.empty()) {
     throw RpcError(code::invalid_params, "invalid parameter '" + violations.front().parameter + "': " + violations.front().message,

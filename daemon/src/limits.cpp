@@ -1,5 +1,6 @@
 #include "rheovane/daemon/limits.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <sstream>
@@ -11,6 +12,26 @@ std::string range(double lo, double hi, const char* unit) {
   std::ostringstream os;
   os << "[" << lo << ", " << hi << "] " << unit;
   return os.str();
+}
+
+// Size (points x repeats) and duration ((settle + dwell) x points x repeats), from [limits].
+template <typename Add>
+void check_plan_size(const SweepPlan& p, const RigLimits& l, Add&& add) {
+  const double points = static_cast<double>(p.frequencies_hz.size()) * std::max(p.repeats, 1);
+  if (points > static_cast<double>(l.max_points)) {
+    std::ostringstream os;
+    os << "the plan has " << points << " points (" << p.frequencies_hz.size() << " frequencies x " << p.repeats
+       << " repeats), above [limits] max_points = " << l.max_points << ": use fewer frequencies or repeats";
+    add(p.repeats > 1 ? "repeats" : "frequencies_hz", os.str());
+  }
+  const double hours = points * (std::max(p.settle_s, 0.0) + std::max(p.dwell_s, 0.0)) / 3600.0;
+  if (hours > l.max_run_hours) {
+    std::ostringstream os;
+    os << "the plan would take at least " << hours << " h ((settle " << p.settle_s << " s + dwell " << p.dwell_s
+       << " s) x " << points << " points), above [limits] max_run_hours = " << l.max_run_hours
+       << " h: shorten the dwell or use fewer points";
+    add("dwell_s", os.str());
+  }
 }
 
 }  // namespace
@@ -27,10 +48,7 @@ std::vector<LimitViolation> check_plan(const SweepPlan& p, const RigLimits& l) {
     add("amplitude_mm", os.str());
   }
   if (p.frequencies_hz.empty()) add("frequencies_hz", "the sweep has no frequencies: give start:stop:step or a list");
-  if (p.frequencies_hz.size() > l.max_points) {
-    add("frequencies_hz", "too many points (" + std::to_string(p.frequencies_hz.size()) + "); at most " +
-                              std::to_string(l.max_points));
-  }
+  check_plan_size(p, l, add);
   for (double f : p.frequencies_hz) {
     if (!(f > 0.0)) {
       os.str("");

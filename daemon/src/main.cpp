@@ -91,7 +91,7 @@ int main(int argc, char** argv) {
     spdlog::info("rig: {}", rig->description());
 
     daemon::RunStore store(config.runs_dir);
-    jsonrpc::Dispatcher dispatcher("rheovane", RHEOVANE_VERSION);
+    jsonrpc::Dispatcher dispatcher("rheovane", RHEOVANE_VERSION, config.rpc);
     std::unique_ptr<daemon::RpcServer> server;
     // Live results go to the sessions that asked (live.subscribe), each at its own rate. Declared
     // before the engine, so the engine's publisher thread is gone before the hub is.

@@ -12,6 +12,14 @@ rheovane_add_test(fuzz_replay_test LABEL unit TIMEOUT 120
   SOURCES replay_test.cpp ${RHEOVANE_FUZZ_BODY_SOURCES}
   DEPS rheovane::protocols rheovane::virtual_instruments)
 
+# The whole way in (HTTP bytes -> router -> dispatcher -> the daemon's handlers on the surrogate
+# rig), replayed over its corpus under g++. build_rpc_entry_fuzzer.sh builds its libFuzzer
+# executable with clang++ against a g++ build's libraries (docs/SECURITY.md has the long run).
+rheovane_add_test(fuzz_rpc_entry_replay_test LABEL unit security TIMEOUT 300
+  SOURCES rpc_entry_replay_test.cpp fuzz_rpc_entry.cpp
+  DEPS rheovane::daemon)
+target_include_directories(fuzz_rpc_entry_replay_test PRIVATE ${PROJECT_SOURCE_DIR}/daemon/src)
+
 option(RHEOVANE_FUZZ "Build libFuzzer targets (needs clang++ and libclang-rt-14-dev)" OFF)
 if(RHEOVANE_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
@@ -37,4 +45,12 @@ if(RHEOVANE_FUZZ)
     target_compile_options(fuzz_${b} PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
     target_link_options(fuzz_${b} PRIVATE -fsanitize=fuzzer,address,undefined)
   endforeach()
+  # In an all-clang build the whole entry links the daemon like any other target.
+  add_executable(fuzz_rpc_entry libfuzzer_entry.cpp fuzz_rpc_entry.cpp)
+  target_include_directories(fuzz_rpc_entry PRIVATE ${RHEOVANE_ROOT}/daemon/src)
+  target_link_libraries(fuzz_rpc_entry PRIVATE rheovane::daemon)
+  target_compile_definitions(fuzz_rpc_entry PRIVATE RHEOVANE_FUZZ_BODY=rheovane::fuzz::rpc_entry
+                             RHEOVANE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  target_compile_options(fuzz_rpc_entry PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  target_link_options(fuzz_rpc_entry PRIVATE -fsanitize=fuzzer,address,undefined)
 endif()

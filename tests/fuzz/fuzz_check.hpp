@@ -20,4 +20,6 @@ int scpi(const std::uint8_t* data, std::size_t size);
 int optoncdt(const std::uint8_t* data, std::size_t size);
 int canopen(const std::uint8_t* data, std::size_t size);
 int usbtmc(const std::uint8_t* data, std::size_t size);
+// HTTP request bytes through the daemon's router, dispatcher and handlers (fuzz_rpc_entry.cpp).
+int rpc_entry(const std::uint8_t* data, std::size_t size);
 }  // namespace rheovane::fuzz

@@ -5,6 +5,8 @@
 #include <stdexcept>
 #include <vector>
 
+#include "rheovane/keys/toml_keys.hpp"
+
 namespace rheovane::dem {
 namespace {
 
@@ -14,16 +16,6 @@ void note_read(std::string_view key) {
   if (active_recorder) active_recorder->note(key);
 }
 
-void collect_leaves(const toml::table& t, const std::string& prefix, std::vector<std::string>& out) {
-  for (const auto& [k, node] : t) {
-    const std::string path = prefix + "." + std::string(k.str());
-    if (const toml::table* sub = node.as_table()) collect_leaves(*sub, path, out);
-    else out.push_back(path);
-  }
-}
-
-std::string last_part(const std::string& key) { return key.substr(key.rfind('.') + 1); }
-
 }  // namespace
 
 void note_scene_key(std::string_view key) { note_read(key); }
@@ -32,23 +24,15 @@ SceneKeyRecorder::SceneKeyRecorder() : outer_(active_recorder) { active_recorder
 SceneKeyRecorder::~SceneKeyRecorder() { active_recorder = outer_; }
 
 void SceneKeyRecorder::refuse_unread(const toml::table& t, std::span<const std::string_view> tables) const {
-  std::vector<std::string> leaves;
-  for (std::string_view name : tables) {
-    if (const toml::table* sub = t[name].as_table()) collect_leaves(*sub, std::string(name), leaves);
+  // The walk over the leaves and the suggestions are shared with the daemon's config check.
+  const auto unread = keys::unread_keys(t, {tables.begin(), tables.end()}, read_);
+  std::string text;
+  for (const auto& u : unread) {
+    text += (text.empty() ? "'" : ", '") + u.key + "'";
+    if (!u.suggestion.empty()) text += " (did you mean '" + u.suggestion + "'?)";
   }
-  std::string unread;
-  for (const std::string& key : leaves) {
-    if (read_.count(key)) continue;
-    unread += (unread.empty() ? "'" : ", '") + key + "'";
-    for (const std::string& known : read_) {
-      if (last_part(known) == last_part(key)) {
-        unread += " (did you mean '" + known + "'?)";
-        break;
-      }
-    }
-  }
-  if (!unread.empty()) {
-    throw std::invalid_argument("scene key(s) " + unread +
+  if (!text.empty()) {
+    throw std::invalid_argument("scene key(s) " + text +
                                 " not used by this scene: check the spelling and the table (docs/DEM.md lists the keys)");
   }
 }

@@ -1,9 +1,14 @@
 #pragma once
 // rheovaned's configuration: a TOML file (config/rheovaned.toml) overridden by command-line
-// options. Errors name the file, the key and the expected value.
+// options. Errors name the file, the key and the expected value; a key or table nothing reads is
+// refused with its line and the name it probably meant (config_keys.hpp).
 #include <filesystem>
+#include <initializer_list>
 #include <stdexcept>
 #include <string>
+#include <string_view>
+
+#include "rheovane/protocols/jsonrpc.hpp"
 
 #include "rheovane/daemon/limits.hpp"
 #include "rheovane/daemon/rpc_server.hpp"
@@ -25,6 +30,7 @@ struct SweepDefaults {
 
 struct DaemonConfig {
   ServerOptions server;
+  jsonrpc::DispatcherLimits rpc;  // [server] rpc_max_depth, rpc_max_batch, rpc_max_reply_bytes
   std::filesystem::path runs_dir = "runs";
   std::string log_level = "info";
   std::filesystem::path log_file;  // empty: console only
@@ -33,6 +39,17 @@ struct DaemonConfig {
 };
 
 DaemonConfig load_config(const std::filesystem::path& path);
+// Parses and checks every key of the file against known_config_keys() (ConfigError naming file,
+// line, key and the close match for the first keys nothing reads).
 DaemonConfig parse_config(std::string_view toml_text, const std::string& origin);
+
+// Declares keys of a config table (a new table, or additions to an existing one such as
+// [server]) so the start-up check accepts them. Call it from a namespace-scope initialiser in the
+// file that reads those keys, so the declaration lives next to its reader:
+//   const bool guard_keys_declared = rheovane::daemon::declare_config_keys("guard", {"heartbeat_s"});
+// Returns true (for that initialiser). Thread-safe; declarations only add.
+bool declare_config_keys(const std::string& table, std::initializer_list<std::string_view> keys);
+// A table whose reader refuses its own unknown keys (e.g. [rig], checked by the drivers).
+bool declare_open_config_table(const std::string& table);
 
 }  // namespace rheovane::daemon

@@ -20,7 +20,10 @@ struct RigLimits {
   double max_dwell_s = 3600.0;
   double max_settle_s = 600.0;
   int max_repeats = 100;
-  std::size_t max_points = 5000;
+  // A plan's size (frequencies x repeats) and its shortest duration ((settle + dwell) x that), so
+  // a typo cannot book the rig for weeks ([limits] max_points, max_run_hours).
+  std::size_t max_points = 2000;
+  double max_run_hours = 24.0;
 };
 
 // One entry per violated limit: the parameter name, and a message naming the allowed range.
