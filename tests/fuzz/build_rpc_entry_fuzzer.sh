@@ -19,7 +19,7 @@ mkdir -p "$out/obj" "$out/corpus"
 ninja -C "$build" "$replay" >/dev/null  # the g++ libraries the fuzzer links
 commands=$(ninja -C "$build" -t commands "$replay")
 compile=$(grep -F 'fuzz_rpc_entry.cpp.o -c' <<<"$commands" | tail -1)
-link=$(tail -1 <<<"$commands" | sed 's/ && .*//')
+link=$(tail -1 <<<"$commands" | sed 's/ && /\n/g' | grep -F -- " -o tests/fuzz/$replay")
 
 # The g++ compile line's definitions and include directories (in order), for clang++.
 read -r -a words <<<"$compile"
@@ -48,8 +48,10 @@ objects=()
 for s in "${sources[@]}"; do
   o=$out/obj/$(basename "$s" .cpp).o
   objects+=("$o")
+  [[ $o -nt $root/$s ]] && continue  # an object newer than its source (headers: rerun after rm -r BUILD/fuzz/obj)
   echo "clang++ $s"
   clang++ "${flags[@]}" -I"$root/tests/fuzz" -DRHEOVANE_FUZZ_BODY=rheovane::fuzz::rpc_entry -c "$root/$s" -o "$o"
 done
+[[ ${#libs[@]} -gt 5 ]] || { echo "could not read the libraries from the g++ link line of $replay" >&2; exit 1; }
 clang++ -fsanitize=fuzzer,address,undefined "${objects[@]}" "${libs[@]}" -o "$out/fuzz_rpc_entry"
 echo "built $out/fuzz_rpc_entry"

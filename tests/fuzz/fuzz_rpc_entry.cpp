@@ -26,6 +26,15 @@ namespace {
 namespace http = boost::beast::http;
 using jsonrpc::json;
 
+// No SCHED_FIFO and no mlockall: the fuzzer runs for an hour under nice on shared cores, and
+// real-time readers would ignore the nice.
+daemon::acq::LoopOptions plain_threads() {
+  daemon::acq::LoopOptions o;
+  o.rt.sched_fifo = false;
+  o.rt.lock_memory = false;
+  return o;
+}
+
 // One daemon for the whole run: building a rig per input would make the fuzzer measure that.
 struct Daemon {
   std::filesystem::path dir = std::filesystem::temp_directory_path() / ("rheovane-fuzz-entry-" + std::to_string(::getpid()));
@@ -34,12 +43,14 @@ struct Daemon {
       sim::make_virtual_rig(sim::load_scene(std::string(RHEOVANE_SOURCE_DIR) + "/scenes/surrogate-steel.toml"));
   daemon::RunStore store{dir};
   daemon::LiveHub live{[](const std::string&, const json&) { return true; }};
-  daemon::SweepEngine engine{*rig, store, "fuzz", [](const std::string&, const json&) {}};
+  daemon::SweepEngine engine{*rig, store, "fuzz", [](const std::string&, const json&) {}, plain_threads()};
   jsonrpc::Dispatcher dispatcher{"rheovane", "fuzz"};
   Daemon() {
-    // Short sweeps, so a seed that starts one does not hold the fuzzer for seconds.
+    // Small, short plans only, so the rig is free again within seconds of a sweep.start.
     config.sweep.dwell_s = 0.05;
     config.sweep.settle_s = 0.0;
+    config.limits.max_points = 20;
+    config.limits.max_run_hours = 0.005;
     daemon::register_api(dispatcher, {engine, store, config});
     daemon::register_live_api(dispatcher, live, engine);
   }
@@ -94,14 +105,15 @@ bool parse_http(std::string_view bytes, daemon::http_routes::Request& out) {
   return true;
 }
 
-// Back to an idle daemon: no sweep, no subscription, no run files piling up (run.list would
-// get slower with every input that started a sweep).
-void settle(Daemon& d) {
+// No subscription carried to the next input, and no pile of run files (run.list would get slower
+// with every sweep an input started): they are cleared whenever the rig is idle.
+void tidy(Daemon& d) {
   d.live.unsubscribe("127.0.0.1:40001");
-  if (!d.engine.running()) return;
-  d.engine.abort();
-  d.engine.join();
+  if (d.engine.running()) return;
   std::error_code ec;
+  std::size_t files = 0;
+  for (auto it = std::filesystem::directory_iterator(d.dir, ec); !ec && it != std::filesystem::directory_iterator(); ++it) ++files;
+  if (files < 20) return;
   for (const auto& e : std::filesystem::directory_iterator(d.dir, ec)) std::filesystem::remove_all(e.path(), ec);
 }
 
@@ -119,7 +131,7 @@ int rpc_entry(const std::uint8_t* data, std::size_t size) {
     const auto reply = d.dispatcher.handle(bytes, {"websocket", "127.0.0.1:40001"});
     if (reply) check_rpc_reply(*reply);
   }
-  settle(d);
+  tidy(d);
   return 0;
 }
 
