@@ -63,7 +63,7 @@ void check_parameter_names(const std::string& method, const MethodDoc& doc, cons
   if (params.is_array()) {
     if (params.empty()) return;
     const std::string known = names.empty() ? "it takes no parameters" : "its parameters are " + quoted_list(names);
-    throw RpcError(code::invalid_params, "invalid params: '" + method + "' takes parameters by name (an object); " + known,
+    throw RpcError(code::invalid_params, "invalid params: '" + method + "' takes named parameters (an object); " + known,
                    json{{"known", names}});
   }
   if (!params.is_object()) return;  // the envelope check has already refused other types

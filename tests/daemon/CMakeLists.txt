@@ -1,6 +1,6 @@
 rheovane_add_test(daemon_test LABEL unit
   SOURCES limits_test.cpp storage_test.cpp sweep_engine_test.cpp api_test.cpp config_test.cpp
   DEPS rheovane::daemon)
-rheovane_add_test(daemon_hostile_input_test LABEL unit security
+rheovane_add_test(daemon_hostile_input_test LABEL security
   SOURCES hostile_input_test.cpp
   DEPS rheovane::daemon)

@@ -15,7 +15,7 @@ rheovane_add_test(fuzz_replay_test LABEL unit TIMEOUT 120
 # The whole way in (HTTP bytes -> router -> dispatcher -> the daemon's handlers on the surrogate
 # rig), replayed over its corpus under g++. build_rpc_entry_fuzzer.sh builds its libFuzzer
 # executable with clang++ against a g++ build's libraries (docs/SECURITY.md has the long run).
-rheovane_add_test(fuzz_rpc_entry_replay_test LABEL unit security TIMEOUT 300
+rheovane_add_test(fuzz_rpc_entry_replay_test LABEL security TIMEOUT 300
   SOURCES rpc_entry_replay_test.cpp fuzz_rpc_entry.cpp
   DEPS rheovane::daemon)
 target_include_directories(fuzz_rpc_entry_replay_test PRIVATE ${PROJECT_SOURCE_DIR}/daemon/src)

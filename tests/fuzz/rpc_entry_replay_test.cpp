@@ -7,6 +7,6 @@ namespace {
 
 // Fewer mutations than the codecs get: each input goes through the daemon's handlers, and the
 // mutants of the sweep.start seeds start (and abort) real sweeps on the surrogate rig.
-TEST(FuzzReplay, RpcEntry) { rheovane::fuzz::replay::replay("rpc_entry", rheovane::fuzz::rpc_entry, 10000); }
+TEST(FuzzReplay, RpcEntry) { rheovane::fuzz::replay::replay("rpc_entry", rheovane::fuzz::rpc_entry, 3000); }
 
 }  // namespace

@@ -134,7 +134,7 @@ TEST(JsonRpcStrictParams, MethodsWithoutParametersSaySoAndPositionalParamsAreRef
   expect_error(discover, code::invalid_params, 1);
   const json positional = reply_to(d, R"({"jsonrpc":"2.0","id":1,"method":"shake","params":[0.05]})");
   expect_error(positional, code::invalid_params, 1);
-  EXPECT_THAT(message_of(positional), HasSubstr("by name"));
+  EXPECT_THAT(message_of(positional), HasSubstr("named parameters"));
   // Empty params of either kind are no parameters at all.
   EXPECT_TRUE(reply_to(d, R"({"jsonrpc":"2.0","id":1,"method":"who","params":[]})").contains("result"));
   EXPECT_TRUE(reply_to(d, R"({"jsonrpc":"2.0","id":1,"method":"who","params":{}})").contains("result"));

@@ -5,6 +5,6 @@ rheovane_add_test(rpc_http_routes_test LABEL unit SOURCES http_routes_test.cpp r
 rheovane_add_test(rpc_server_test LABEL unit TIMEOUT 120
   SOURCES rpc_test_support.cpp rpc_test_dispatcher.cpp rpc_http_test.cpp rpc_websocket_test.cpp rpc_lifecycle_test.cpp rpc_client_test.cpp
   DEPS rheovane_rpc_transport)
-rheovane_add_test(rpc_hostile_input_test LABEL unit security TIMEOUT 60
+rheovane_add_test(rpc_hostile_input_test LABEL security TIMEOUT 60
   SOURCES rpc_test_support.cpp rpc_test_dispatcher.cpp rpc_hostile_input_test.cpp
   DEPS rheovane_rpc_transport)
