@@ -4,3 +4,6 @@ rheovane_add_test(daemon_test LABEL unit
 # A driver's failure detail through the sweep engine to the run file (real drivers on the wire rig).
 rheovane_add_test(daemon_driver_detail_test SERIAL LABEL e2e TIMEOUT 120 SOURCES driver_detail_test.cpp
   DEPS rheovane::daemon)
+rheovane_add_test(daemon_hostile_input_test LABEL security
+  SOURCES hostile_input_test.cpp
+  DEPS rheovane::daemon)
