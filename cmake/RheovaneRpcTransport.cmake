@@ -5,6 +5,7 @@
 add_library(rheovane_rpc_transport STATIC
   ${PROJECT_SOURCE_DIR}/daemon/src/rpc_server.cpp
   ${PROJECT_SOURCE_DIR}/daemon/src/http_routes.cpp
+  ${PROJECT_SOURCE_DIR}/daemon/src/rpc_workers.cpp
   ${PROJECT_SOURCE_DIR}/cli/src/rpc_client.cpp
   ${PROJECT_SOURCE_DIR}/cli/src/ws_client.cpp)
 target_include_directories(rheovane_rpc_transport PUBLIC

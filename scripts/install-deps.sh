@@ -12,6 +12,7 @@ PACKAGES=(
   libspdlog-dev libfmt-dev
   nlohmann-json3-dev
   libcli11-dev
+  libssl-dev
   libtomlplusplus-dev
   libgtest-dev libgmock-dev googletest
   libbenchmark-dev

@@ -86,6 +86,8 @@ int main(int argc, char** argv) {
     rheovane::daemon::ServerOptions options;
     options.port = 0;
     options.threads = s.server_threads;
+    options.rate_per_s = 1e9;  // the transport's throughput, not the per-connection rate limit
+    options.rate_burst = 1e9;
     server.emplace(dispatcher, options);
     server->start();
     s.url = "http://127.0.0.1:" + std::to_string(server->port());

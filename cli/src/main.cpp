@@ -1,6 +1,9 @@
 // rheovane: the technician's command-line client of rheovaned.
 #include <CLI/CLI.hpp>
 
+#include <cstdlib>
+
+#include "audit_command.hpp"
 #include "commands.hpp"
 #include "exit_codes.hpp"
 #include "watch_command.hpp"
@@ -17,8 +20,13 @@ int main(int argc, char** argv) {
   app.add_option("--url", global.url, "rheovaned address")->envname("RHEOVANE_URL");
   app.add_option("--timeout-ms", global.timeout_ms, "deadline for each request, ms")->check(CLI::Range(1, 600000));
   app.add_flag("--json", global.json_output, "print results as JSON instead of tables");
+  // The clients read RHEOVANE_TOKEN (rpc_client.hpp's find_token), so --token reaches them all.
+  app.add_option_function<std::string>(
+      "--token", [](const std::string& token) { ::setenv("RHEOVANE_TOKEN", token.c_str(), 1); },
+      "bearer token for a remote daemon (or set RHEOVANE_TOKEN); default: the local daemon's own");
   rheovane::cli::add_daemon_commands(app, global, exit_code);
   rheovane::cli::add_watch_command(app, global, exit_code);
+  rheovane::cli::add_audit_command(app, global, exit_code);
 #ifdef RHEOVANE_HAVE_ANALYZE
   rheovane::cli::add_analyze_command(app, exit_code);
 #endif

@@ -8,6 +8,10 @@
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 #include <charconv>
+#include <cstdlib>
+#include <fstream>
+
+#include "rheovane/protocols/token_paths.hpp"
 
 namespace rheovane::cli {
 namespace {
@@ -118,6 +122,18 @@ struct RpcClient::Connection {
 RpcClient::RpcClient(std::string url, std::chrono::milliseconds timeout)
     : url_(std::move(url)), endpoint_(parse_daemon_url(url_)), timeout_(timeout), connection_(std::make_unique<Connection>()) {
   if (endpoint_.path.empty() || endpoint_.path == "/") endpoint_.path = "/rpc";
+  token_ = find_token(endpoint_);
+}
+
+std::string find_token(const DaemonUrl& url) {
+  if (const char* given = std::getenv("RHEOVANE_TOKEN"); given && *given) return given;
+  const bool local = url.host.rfind("127.", 0) == 0 || url.host == "localhost" || url.host == "::1" || url.host == "[::1]";
+  if (!local) return "";
+  std::ifstream in(token_paths::local_token_file(url.port));
+  std::string token;
+  std::getline(in, token);
+  while (!token.empty() && (token.back() == '\r' || token.back() == ' ')) token.pop_back();
+  return token;
 }
 
 RpcClient::~RpcClient() = default;
@@ -149,6 +165,7 @@ RpcClient::Reply RpcClient::post_json(const std::string& body, const std::string
     request.set(http::field::host, endpoint.host + ":" + std::to_string(endpoint.port));
     request.set(http::field::user_agent, "rheovane-cli");
     request.set(http::field::content_type, "application/json");
+    if (!token_.empty()) request.set(http::field::authorization, "Bearer " + token_);
     request.keep_alive(true);
     request.body() = body;
     request.prepare_payload();
@@ -178,6 +195,9 @@ json RpcClient::call(const std::string& method, json params) {
   const auto id = next_id_++;
   const auto body = json{{"jsonrpc", "2.0"}, {"method", method}, {"params", std::move(params)}, {"id", id}}.dump();
   const auto exchange = post_json(body, method);
+  if (exchange.status == 401) {
+    throw ProtocolError("rheovaned at " + url_ + " refused '" + method + "': " + trimmed(exchange.body, 600));
+  }
   if (exchange.status != 200) {
     throw ProtocolError("rheovaned at " + url_ + " answered '" + method + "' with HTTP " + std::to_string(exchange.status) +
                         (exchange.body.empty() ? std::string() : ": " + trimmed(exchange.body)));

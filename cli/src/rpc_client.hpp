@@ -52,8 +52,14 @@ struct DaemonUrl {
 // Throws std::invalid_argument naming the URL and the expected form.
 DaemonUrl parse_daemon_url(const std::string& url);
 
+// The bearer token to present to the daemon at `url`: $RHEOVANE_TOKEN (set by --token) when
+// given, else, for a daemon on this machine (127.x, localhost, ::1), the local operator token
+// it wrote at start (token_paths::local_token_file(port)); "" when there is none.
+std::string find_token(const DaemonUrl& url);
+
 class RpcClient {
  public:
+  // Presents find_token(url) unless set_token() says otherwise.
   RpcClient(std::string url, std::chrono::milliseconds timeout);
   ~RpcClient();
   RpcClient(const RpcClient&) = delete;
@@ -66,6 +72,8 @@ class RpcClient {
 
   [[nodiscard]] const std::string& url() const { return url_; }
   void set_timeout(std::chrono::milliseconds timeout) { timeout_ = timeout; }
+  // The bearer token sent with each request ("" sends none).
+  void set_token(std::string token) { token_ = std::move(token); }
 
  private:
   struct Connection;
@@ -78,6 +86,7 @@ class RpcClient {
   std::string url_;
   DaemonUrl endpoint_;
   std::chrono::milliseconds timeout_;
+  std::string token_;
   std::int64_t next_id_ = 1;
   std::unique_ptr<Connection> connection_;
 };

@@ -54,6 +54,11 @@ struct WsClient::Impl {
                             "): is the daemon running? start it with 'rheovaned --emulate scenes/surrogate-steel.toml'");
     }
     done = false;
+    if (auto token = find_token(endpoint); !token.empty()) {
+      ws.set_option(websocket::stream_base::decorator([token](websocket::request_type& request) {
+        request.set(beast::http::field::authorization, "Bearer " + token);
+      }));
+    }
     ws.async_handshake(endpoint.host + ":" + std::to_string(endpoint.port), endpoint.path, [&](error_code e) {
       ec = e;
       done = true;

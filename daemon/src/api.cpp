@@ -100,7 +100,7 @@ void register_api(jsonrpc::Dispatcher& d, ApiContext ctx) {
       "sweep.start",
       [ctx](const json& params, const jsonrpc::CallContext& call) {
         const SweepPlan plan = parse_sweep_params(params, ctx.config);
-        const auto id = ctx.engine.start(plan, {call.peer, call.transport});
+        const auto id = ctx.engine.start(plan, {call.peer, call.transport, call.principal});
         if (!id) throw RpcError(code::busy, "a sweep is already running: wait for it or call sweep.abort");
         return json{{"run_id", *id}, {"points", plan.frequencies_hz.size() * static_cast<std::size_t>(plan.repeats)}};
       },

@@ -6,6 +6,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "auth_config.hpp"
+
 namespace rheovane::daemon {
 namespace {
 
@@ -45,6 +47,7 @@ DaemonConfig parse_config(std::string_view toml_text, const std::string& origin)
   c.server.port = static_cast<std::uint16_t>(number(t, "server.port", c.server.port, 0, 65535, origin));
   c.server.threads = static_cast<int>(number(t, "server.threads", c.server.threads, 1, 64, origin));
   c.server.timeout_s = static_cast<int>(number(t, "server.timeout_s", c.server.timeout_s, 1, 3600, origin));
+  parse_access_config(t, c, origin);
   c.runs_dir = text(t, "storage.runs_dir", c.runs_dir.string(), origin);
   c.log_level = text(t, "log.level", c.log_level, origin);
   c.log_file = text(t, "log.file", "", origin);

@@ -89,4 +89,93 @@ Reply payload_too_large(std::size_t body_limit) {
 
 Reply bad_http_request(const std::string& what) { return text(400, "400 Bad Request: " + what); }
 
+namespace {
+
+std::string lowered(std::string_view text) {
+  std::string out;
+  for (char c : text) out += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return out;
+}
+
+std::string without_trailing_slash(std::string text) {
+  while (!text.empty() && text.back() == '/') text.pop_back();
+  return text;
+}
+
+}  // namespace
+
+bool origin_allowed(std::string_view origin, std::uint16_t port, const std::vector<std::string>& allowed) {
+  if (origin.empty()) return true;
+  const std::string presented = without_trailing_slash(lowered(origin));
+  const std::string suffix = ":" + std::to_string(port);
+  for (const char* scheme : {"http://", "https://"}) {
+    for (const char* host : {"127.0.0.1", "localhost", "[::1]"}) {
+      if (presented == std::string(scheme) + host + suffix) return true;
+    }
+  }
+  return std::any_of(allowed.begin(), allowed.end(),
+                     [&](const std::string& a) { return without_trailing_slash(lowered(a)) == presented; });
+}
+
+std::string bearer_token(std::string_view authorization) {
+  constexpr std::string_view scheme = "bearer ";
+  if (authorization.size() <= scheme.size() || lowered(authorization.substr(0, scheme.size())) != scheme) return "";
+  auto token = authorization.substr(scheme.size());
+  while (!token.empty() && (token.front() == ' ' || token.front() == '\t')) token.remove_prefix(1);
+  while (!token.empty() && (token.back() == ' ' || token.back() == '\t')) token.remove_suffix(1);
+  return std::string(token);
+}
+
+bool is_safety_request(std::string_view body) {
+  constexpr std::size_t small = 4096;
+  if (body.size() > small) return false;
+  for (std::string_view method : {"\"sweep.abort\"", "\"sweep.pause\"", "\"rig.reset\""}) {
+    if (body.find(method) != std::string_view::npos) return true;
+  }
+  return false;
+}
+
+bool is_api_target(std::string_view target) {
+  const auto path = path_of(std::string(target));
+  return path == rpc_path || path == websocket_path;
+}
+
+std::string too_many_connections_response(const std::string& limit) {
+  const std::string body = "503 Service Unavailable: too many open connections ([server] " + limit +
+                           "); close idle connections and retry\n";
+  return "HTTP/1.1 503 Service Unavailable\r\nServer: rheovaned\r\nRetry-After: 1\r\n"
+         "Content-Type: text/plain; charset=utf-8\r\nConnection: close\r\nContent-Length: " +
+         std::to_string(body.size()) + "\r\n\r\n" + body;
+}
+
+Reply forbidden_origin(std::string_view origin) {
+  return text(403, "403 Forbidden: requests from the web page at Origin '" + std::string(origin) +
+                       "' are refused (a page in a browser must not drive the rig); if that page is yours, add its "
+                       "origin to [server] allowed_origins");
+}
+
+Reply unauthorized(bool token_given) {
+  auto reply = text(401, std::string("401 Unauthorized: ") +
+                             (token_given ? "the token is not one this daemon accepts (revoked, or mistyped); "
+                                          : "this daemon needs a token; ") +
+                             "send 'Authorization: Bearer TOKEN'. The local operator token is in the file rheovaned "
+                             "printed at start (rheovane reads it by itself); elsewhere use rheovane --token or "
+                             "RHEOVANE_TOKEN, and ask an admin for one with 'rheovaned token add NAME --role ROLE'");
+  reply.www_authenticate = "Bearer realm=\"rheovaned\"";
+  return reply;
+}
+
+Reply too_many_requests(double rate_per_s) {
+  auto reply = text(429, "429 Too Many Requests: this connection sent more than " + std::to_string(static_cast<long>(rate_per_s)) +
+                             " requests per second ([server] rate_per_s); slow down, or send calls as a batch");
+  reply.retry_after = "1";
+  return reply;
+}
+
+Reply overloaded(const std::string& what) {
+  auto reply = text(503, "503 Service Unavailable: " + what + "; retry in a moment");
+  reply.retry_after = "1";
+  return reply;
+}
+
 }  // namespace rheovane::daemon::http_routes

@@ -2,8 +2,11 @@
 // What the daemon's HTTP side answers, as a pure function of the request (method, path, content
 // type, body): no Beast types, no sockets, so the routing is testable without a server and the
 // Beast session only moves bytes.
+#include <cstdint>
 #include <optional>
 #include <string>
+#include <string_view>
+#include <vector>
 
 #include "rheovane/protocols/jsonrpc.hpp"
 
@@ -21,6 +24,8 @@ struct Reply {
   std::string content_type = "text/plain; charset=utf-8";
   std::string body;
   std::string allow;  // for 405: the Allow header
+  std::string www_authenticate;  // for 401: the WWW-Authenticate header
+  std::string retry_after;       // for 429 and 503: the Retry-After header, seconds
 };
 
 // Paths, in one place, so the server, the clients and the text page agree.
@@ -32,5 +37,29 @@ Reply route(const Request& request, const jsonrpc::Dispatcher& dispatcher, const
 // For requests rejected before routing (the Beast parser's limits): a text reply with a hint.
 Reply payload_too_large(std::size_t body_limit);
 Reply bad_http_request(const std::string& what);
+
+// --- access decisions, before routing (pure, so the tests need no server) ---
+
+// True when a browser's Origin may talk to the daemon: no Origin at all (not a browser: judged
+// by the token alone), the daemon's own (http(s)://127.0.0.1:PORT, localhost, [::1]), or one
+// of `allowed` (compared exactly, case-insensitively, without a trailing slash).
+bool origin_allowed(std::string_view origin, std::uint16_t port, const std::vector<std::string>& allowed);
+// The token of "Authorization: Bearer TOKEN" (scheme case-insensitive); "" when absent or other.
+std::string bearer_token(std::string_view authorization);
+// True for a small request naming a safety method (sweep.abort, sweep.pause, rig.reset): it goes
+// to the priority lane. A textual test, so it costs no parse; a false positive only puts one
+// small request on the short lane, a batch (over 4 KiB) never goes there.
+bool is_safety_request(std::string_view body);
+
+// /rpc and /ws (query ignored): the paths that need an allowed Origin and a token.
+bool is_api_target(std::string_view target);
+
+Reply forbidden_origin(std::string_view origin);
+// The whole HTTP/1.1 503 response (status line to body) for a connection over a limit, written
+// raw by the listener before it closes the socket; `limit` names the config key and its value.
+std::string too_many_connections_response(const std::string& limit);
+Reply unauthorized(bool token_given);
+Reply too_many_requests(double rate_per_s);
+Reply overloaded(const std::string& what);
 
 }  // namespace rheovane::daemon::http_routes

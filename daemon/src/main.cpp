@@ -9,6 +9,7 @@
 #include <iostream>
 #include <pthread.h>
 
+#include "rheovane/daemon/access.hpp"
 #include "rheovane/daemon/acq_config.hpp"
 #include "rheovane/daemon/api.hpp"
 #include "rheovane/daemon/config.hpp"
@@ -18,6 +19,7 @@
 #include "rheovane/daemon/storage.hpp"
 #include "rheovane/daemon/sweep_engine.hpp"
 #include "rheovane/sim/scene.hpp"
+#include "token_command.hpp"
 
 namespace {
 
@@ -48,7 +50,7 @@ void setup_logging(const daemon::DaemonConfig& config) {
 
 int main(int argc, char** argv) {
   CLI::App app{"rheovaned: experiment control and data acquisition for the vibrated-granular vane rheometer"};
-  std::string config_path, scene_path, transport, address, log_level, runs_dir;
+  std::string config_path, scene_path, transport, address, log_level, runs_dir, token_file;
   int port = -1;
   app.add_option("--config", config_path, "TOML configuration file (see config/rheovaned.toml)")->check(CLI::ExistingFile);
   app.add_option("--emulate", scene_path, "run on the emulated rig described by this scene file (scenes/*.toml)")
@@ -61,7 +63,12 @@ int main(int argc, char** argv) {
   app.add_option("--runs-dir", runs_dir, "directory for the run files (default runs/)");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
+  app.add_option("--token-file", token_file, "where to write the local operator token (default: keyed by port, "
+                                            "under $XDG_RUNTIME_DIR/rheovane)");
+  daemon::TokenCommand token_command;
+  const auto* token = daemon::add_token_command(app, token_command);
   CLI11_PARSE(app, argc, argv);
+  if (token->parsed()) return daemon::run_token_command(token_command, config_path);
 
   const sigset_t signals = block_termination_signals();
   try {
@@ -107,9 +114,11 @@ int main(int argc, char** argv) {
     daemon::register_api(dispatcher, {engine, store, config});
     engine.acquisition().set_publisher([&live](daemon::acq::LiveFrame&& f) { live.deliver(std::move(f)); });
     daemon::register_live_api(dispatcher, live, engine);
+    daemon::AccessControl access(dispatcher, config, token_file, config_path);
 
     server = std::make_unique<daemon::RpcServer>(dispatcher, config.server);
     server->start();
+    access.announce(server->port(), rig->description());
     // One line on stdout that scripts can wait for (the bound port matters with --port 0).
     std::printf("rheovaned listening on http://%s:%u (POST /rpc, WebSocket /ws)\n", config.server.address.c_str(),
                 static_cast<unsigned>(server->port()));

@@ -10,6 +10,7 @@
 #include <boost/asio/post.hpp>
 #include <boost/asio/steady_timer.hpp>
 #include <boost/asio/strand.hpp>
+#include <boost/asio/write.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
@@ -24,248 +25,13 @@
 
 #include <spdlog/spdlog.h>
 
-#include "http_routes.hpp"
+#include "rpc_session.hpp"
+#include "rpc_websocket_session.hpp"
 
 namespace rheovane::daemon {
 namespace {
 
-namespace beast = boost::beast;
-namespace http = beast::http;
-namespace websocket = beast::websocket;
-namespace net = boost::asio;
-using tcp = net::ip::tcp;
-using error_code = beast::error_code;
-
-std::string endpoint_text(const tcp::endpoint& endpoint) {
-  const auto address = endpoint.address();
-  const auto host = address.is_v6() ? "[" + address.to_string() + "]" : address.to_string();
-  return host + ":" + std::to_string(endpoint.port());
-}
-
-std::string peer_of(const tcp::socket& socket) {
-  error_code ec;
-  const auto endpoint = socket.remote_endpoint(ec);
-  return ec ? std::string("unknown peer") : endpoint_text(endpoint);
-}
-
-// ---------------------------------------------------------------------------------------------
-// Shared state: what sessions need from the server, and the registry that lets broadcast() and
-// stop() reach live sessions without keeping them alive (weak_ptrs).
-
-class Session : public std::enable_shared_from_this<Session> {
- public:
-  virtual ~Session() = default;
-  // Thread-safe: ask the session to close politely (posted to its strand).
-  virtual void shutdown() = 0;
-  // Only when no I/O thread runs: cut the socket so pending operations complete.
-  virtual void force_close() = 0;
-
- protected:
-  template <class Derived>
-  std::shared_ptr<Derived> self() {
-    return std::static_pointer_cast<Derived>(shared_from_this());
-  }
-};
-
-class WebSocketSession;
-
-struct ServerState {
-  ServerState(const jsonrpc::Dispatcher& d, ServerOptions o) : dispatcher(d), options(std::move(o)) {}
-
-  const jsonrpc::Dispatcher& dispatcher;
-  const ServerOptions options;
-  std::atomic<bool> stopping{false};
-  std::atomic<std::size_t> dropped{0};
-
-  // Returns false (and the caller closes) when the server is already stopping.
-  bool track(const std::shared_ptr<Session>& session) {
-    const std::lock_guard lock(mutex_);
-    prune();
-    sessions_.push_back(session);
-    return !stopping;
-  }
-  bool track_websocket(const std::shared_ptr<WebSocketSession>& session, const std::shared_ptr<Session>& as_session) {
-    const std::lock_guard lock(mutex_);
-    prune();
-    sessions_.push_back(as_session);
-    websockets_.push_back(session);
-    return !stopping;
-  }
-  template <class T>
-  static std::vector<std::shared_ptr<T>> lock_all(const std::vector<std::weak_ptr<T>>& weak) {
-    std::vector<std::shared_ptr<T>> live;
-    for (const auto& w : weak) {
-      if (auto s = w.lock()) live.push_back(std::move(s));
-    }
-    return live;
-  }
-  std::vector<std::shared_ptr<Session>> live_sessions() const {
-    const std::lock_guard lock(mutex_);
-    return lock_all(sessions_);
-  }
-  std::vector<std::shared_ptr<WebSocketSession>> live_websockets() const {
-    const std::lock_guard lock(mutex_);
-    return lock_all(websockets_);
-  }
-
- private:
-  void prune() {
-    std::erase_if(sessions_, [](const auto& w) { return w.expired(); });
-    std::erase_if(websockets_, [](const auto& w) { return w.expired(); });
-  }
-  mutable std::mutex mutex_;
-  std::vector<std::weak_ptr<Session>> sessions_;
-  std::vector<std::weak_ptr<WebSocketSession>> websockets_;
-};
-
-// ---------------------------------------------------------------------------------------------
-// websocket_session: each message is a JSON-RPC request; replies and broadcast notifications
-// share one write queue. Notifications beyond queue_limit are dropped (and counted) so that a
-// client that stops reading never blocks the broadcaster; replies are never dropped, instead
-// reading pauses while the queue is full.
-
-class WebSocketSession final : public Session {
- public:
-  WebSocketSession(tcp::socket&& socket, ServerState& state, std::string peer)
-      : ws_(std::move(socket)), state_(state), peer_(std::move(peer)) {}
-
-  void run(http::request<http::string_body> upgrade) {
-    upgrade_ = std::move(upgrade);
-    // Registered before the handshake reply goes out, so a client that has seen the handshake
-    // complete is guaranteed to receive the next broadcast.
-    if (!state_.track_websocket(self<WebSocketSession>(), shared_from_this())) return;
-    net::dispatch(ws_.get_executor(), beast::bind_front_handler(&WebSocketSession::on_run, self<WebSocketSession>()));
-  }
-
-  // The CallContext.peer of this session's requests (set at construction, never changed).
-  [[nodiscard]] const std::string& peer() const { return peer_; }
-
-  // Thread-safe, never blocks.
-  void send_notification(const std::shared_ptr<const std::string>& text) {
-    if (pending_notifications_.fetch_add(1) >= state_.options.queue_limit) {
-      pending_notifications_.fetch_sub(1);
-      state_.dropped.fetch_add(1);
-      return;
-    }
-    net::post(ws_.get_executor(), [session = self<WebSocketSession>(), text] { session->enqueue(text, true); });
-  }
-
-  void shutdown() override {
-    net::post(ws_.get_executor(), [session = self<WebSocketSession>()] { session->close_politely(); });
-  }
-
-  void force_close() override { beast::get_lowest_layer(ws_).close(); }
-
- private:
-  struct Outgoing {
-    std::shared_ptr<const std::string> text;
-    bool is_notification;
-  };
-
-  void on_run() {
-    // Beast's websocket has its own timeouts; the tcp_stream's must be off.
-    beast::get_lowest_layer(ws_).expires_never();
-    auto timeouts = websocket::stream_base::timeout::suggested(beast::role_type::server);
-    timeouts.handshake_timeout = std::chrono::seconds(state_.options.timeout_s);
-    ws_.set_option(timeouts);
-    ws_.set_option(websocket::stream_base::decorator(
-        [](websocket::response_type& res) { res.set(http::field::server, "rheovaned"); }));
-    ws_.read_message_max(state_.options.body_limit);
-    ws_.async_accept(upgrade_, beast::bind_front_handler(&WebSocketSession::on_accept, self<WebSocketSession>()));
-  }
-
-  void on_accept(error_code ec) {
-    if (ec) return;
-    accepted_ = true;
-    if (closing_) return close_politely();
-    do_read();
-    if (!queue_.empty() && !writing_) do_write();
-  }
-
-  void do_read() {
-    ws_.async_read(buffer_, beast::bind_front_handler(&WebSocketSession::on_read, self<WebSocketSession>()));
-  }
-
-  void on_read(error_code ec, std::size_t /*bytes*/) {
-    if (ec) {
-      // closed by the peer, message_too_big (Beast already sent close 1009), or cut by stop()
-      closing_ = true;
-      return;
-    }
-    const auto request = beast::buffers_to_string(buffer_.data());
-    buffer_.consume(buffer_.size());
-    if (auto reply = state_.dispatcher.handle(request, jsonrpc::CallContext{"websocket", peer_})) {
-      enqueue(std::make_shared<const std::string>(std::move(*reply)), false);
-    }
-    if (closing_) return;
-    if (queue_.size() >= state_.options.queue_limit) {
-      read_paused_ = true;  // back-pressure: resume when the client has read its replies
-      return;
-    }
-    do_read();
-  }
-
-  void enqueue(std::shared_ptr<const std::string> text, bool is_notification) {
-    if (closing_) {
-      if (is_notification) pending_notifications_.fetch_sub(1);
-      return;
-    }
-    queue_.push_back({std::move(text), is_notification});
-    if (accepted_ && !writing_) do_write();
-  }
-
-  void do_write() {
-    writing_ = true;
-    ws_.text(true);
-    ws_.async_write(net::buffer(*queue_.front().text),
-                    beast::bind_front_handler(&WebSocketSession::on_write, self<WebSocketSession>()));
-  }
-
-  void on_write(error_code ec, std::size_t /*bytes*/) {
-    if (queue_.front().is_notification) pending_notifications_.fetch_sub(1);
-    queue_.pop_front();
-    writing_ = false;
-    if (ec) return drop_queue();
-    if (!queue_.empty()) return do_write();
-    if (read_paused_ && !closing_) {
-      read_paused_ = false;
-      do_read();
-    }
-  }
-
-  void drop_queue() {
-    closing_ = true;
-    // A message being written stays at the front: its on_write still has to pop it.
-    const std::size_t in_flight = writing_ ? 1 : 0;
-    while (queue_.size() > in_flight) {
-      if (queue_.back().is_notification) pending_notifications_.fetch_sub(1);
-      queue_.pop_back();
-    }
-  }
-
-  void close_politely() {
-    closing_ = true;
-    if (!accepted_ || close_sent_) return;  // before the handshake, on_accept sees closing_ and comes back
-    close_sent_ = true;
-    ws_.async_close(websocket::close_code::going_away,
-                    beast::bind_front_handler(&WebSocketSession::on_close, self<WebSocketSession>()));
-  }
-
-  void on_close(error_code /*ec*/) { drop_queue(); }
-
-  websocket::stream<beast::tcp_stream> ws_;
-  ServerState& state_;
-  std::string peer_;
-  http::request<http::string_body> upgrade_;
-  beast::flat_buffer buffer_;
-  std::deque<Outgoing> queue_;
-  std::atomic<std::size_t> pending_notifications_{0};  // posted or queued, not yet written
-  bool accepted_ = false;
-  bool writing_ = false;
-  bool read_paused_ = false;
-  bool closing_ = false;
-  bool close_sent_ = false;
-};
+using namespace rpc_detail;
 
 // ---------------------------------------------------------------------------------------------
 // http_session: one request at a time (no pipelining), each read under the idle timeout and the
@@ -273,8 +39,12 @@ class WebSocketSession final : public Session {
 
 class HttpSession final : public Session {
  public:
-  HttpSession(tcp::socket&& socket, ServerState& state)
-      : peer_(peer_of(socket)), stream_(std::move(socket)), state_(state) {}
+  HttpSession(tcp::socket&& socket, ServerState& state, ConnectionLimiter::Slot slot)
+      : peer_(peer_of(socket)),
+        stream_(std::move(socket)),
+        state_(state),
+        slot_(std::move(slot)),
+        bucket_(state.options.rate_per_s, state.options.rate_burst) {}
 
   void run() {
     if (!state_.track(shared_from_this())) return;
@@ -295,11 +65,24 @@ class HttpSession final : public Session {
   void force_close() override { stream_.close(); }
 
  private:
+  // Two clocks: the idle timeout until a request's first byte, then the header timeout until
+  // its headers are complete (a slowloris client trickling header bytes is cut at that).
   void do_read() {
     if (closing_) return;
     parser_.emplace();
     parser_->body_limit(state_.options.body_limit);
+    if (buffer_.size() > 0) return read_header();
     stream_.expires_after(std::chrono::seconds(state_.options.timeout_s));
+    stream_.async_read_some(buffer_.prepare(4096), [session = self<HttpSession>()](error_code ec, std::size_t bytes) {
+      if (ec == net::error::eof) ec = http::error::end_of_stream;
+      if (ec) return session->on_read(ec, 0);
+      session->buffer_.commit(bytes);
+      session->read_header();
+    });
+  }
+
+  void read_header() {
+    stream_.expires_after(std::chrono::seconds(state_.options.header_timeout_s));
     http::async_read_header(stream_, buffer_, *parser_,
                             beast::bind_front_handler(&HttpSession::on_header, self<HttpSession>()));
   }
@@ -320,6 +103,7 @@ class HttpSession final : public Session {
   }
 
   void read_body() {
+    stream_.expires_after(std::chrono::seconds(state_.options.timeout_s));
     http::async_read(stream_, buffer_, *parser_, beast::bind_front_handler(&HttpSession::on_read, self<HttpSession>()));
   }
 
@@ -333,14 +117,60 @@ class HttpSession final : public Session {
     if (ec) return;  // reset by peer, etc.
 
     auto request = parser_->release();
+    jsonrpc::CallContext ctx{"http", peer_, "", ""};
+    std::string token;
+    if (auto refusal = admit(request, ctx, token)) return send(*refusal, request.version(), request.keep_alive());
     if (websocket::is_upgrade(request) && request.target() == http_routes::websocket_path) {
-      std::make_shared<WebSocketSession>(stream_.release_socket(), state_, peer_)->run(std::move(request));
+      std::make_shared<WebSocketSession>(stream_.release_socket(), state_, peer_, std::move(token), std::move(slot_))
+          ->run(std::move(request));
       return;
     }
-    const http_routes::Request view{std::string(request.method_string()), std::string(request.target()),
-                                    std::string(request[http::field::content_type]), std::move(request.body())};
-    const auto reply = http_routes::route(view, state_.dispatcher, jsonrpc::CallContext{"http", peer_});
-    send(reply, request.version(), request.keep_alive());
+    dispatch(request, std::move(ctx));
+  }
+
+  // Origin, token and rate, before anything is routed: a refusal to send, or nullopt and the
+  // caller's identity in `ctx`. Only the API paths (/rpc, /ws) need a token.
+  std::optional<http_routes::Reply> admit(const http::request<http::string_body>& request, jsonrpc::CallContext& ctx,
+                                          std::string& token) {
+    if (!bucket_.take()) {
+      state_.refused("rate.limited", peer_, "HTTP requests faster than [server] rate_per_s");
+      return http_routes::too_many_requests(state_.options.rate_per_s);
+    }
+    const std::string target(request.target());
+    if (!http_routes::is_api_target(target)) return std::nullopt;
+    const std::string origin(request[http::field::origin]);
+    if (!http_routes::origin_allowed(origin, state_.port, state_.options.allowed_origins)) {
+      state_.refused("origin.refused", peer_, "Origin '" + origin + "' on " + target);
+      return http_routes::forbidden_origin(origin);
+    }
+    token = http_routes::bearer_token(std::string(request[http::field::authorization]));
+    if (!state_.identify(token, ctx)) {
+      state_.refused("auth.refused", peer_, (token.empty() ? "no token" : "unknown token") + std::string(" on ") + target);
+      return http_routes::unauthorized(!token.empty());
+    }
+    return std::nullopt;
+  }
+
+  // Routes on a worker (never on this I/O thread); the reply comes back to the strand.
+  void dispatch(http::request<http::string_body>& request, jsonrpc::CallContext ctx) {
+    const unsigned version = request.version();
+    const bool keep_alive = request.keep_alive();
+    const Lane lane = http_routes::is_safety_request(request.body()) ? Lane::priority : Lane::normal;
+    http_routes::Request view{std::string(request.method_string()), std::string(request.target()),
+                              std::string(request[http::field::content_type]), std::move(request.body())};
+    stream_.expires_never();  // a long handler is not an idle client; send() sets the write's timeout
+    const bool queued = state_.workers.submit(lane, [session = self<HttpSession>(), view = std::move(view),
+                                                     ctx = std::move(ctx), version, keep_alive] {
+      auto reply = http_routes::route(view, session->state_.dispatcher, ctx);
+      net::post(session->stream_.get_executor(), [session, reply = std::move(reply), version, keep_alive] {
+        session->send(reply, version, keep_alive);
+      });
+    });
+    if (!queued) {
+      send(http_routes::overloaded("every request worker is busy and the queue is full ([server] workers, "
+                                   "worker_queue_limit)"),
+           version, keep_alive);
+    }
   }
 
   void send(const http_routes::Reply& reply, unsigned version, bool keep_alive) {
@@ -348,6 +178,8 @@ class HttpSession final : public Session {
     response->set(http::field::server, "rheovaned");
     if (!reply.content_type.empty()) response->set(http::field::content_type, reply.content_type);
     if (!reply.allow.empty()) response->set(http::field::allow, reply.allow);
+    if (!reply.www_authenticate.empty()) response->set(http::field::www_authenticate, reply.www_authenticate);
+    if (!reply.retry_after.empty()) response->set(http::field::retry_after, reply.retry_after);
     response->keep_alive(keep_alive && !state_.stopping);
     response->body() = reply.body;
     response->prepare_payload();
@@ -400,6 +232,8 @@ class HttpSession final : public Session {
   std::string peer_;
   beast::tcp_stream stream_;
   ServerState& state_;
+  ConnectionLimiter::Slot slot_;
+  TokenBucket bucket_;
   beast::flat_buffer buffer_;
   std::optional<http::request_parser<http::string_body>> parser_;
   std::shared_ptr<void> response_;
@@ -469,8 +303,29 @@ class Listener : public std::enable_shared_from_this<Listener> {
       timer->async_wait([timer, listener = shared_from_this()](error_code) { listener->do_accept(); });
       return;
     }
-    std::make_shared<HttpSession>(std::move(socket), state_)->run();
+    Admission why = Admission::admitted;
+    if (auto slot = state_.limiter.admit(address_of(socket), why)) {
+      std::make_shared<HttpSession>(std::move(socket), state_, std::move(slot))->run();
+    } else {
+      refuse_connection(socket, why);
+    }
     do_accept();
+  }
+
+  // Over a connection limit: a short 503 (it fits the socket's send buffer, so writing it never
+  // blocks this thread), then the connection is closed.
+  void refuse_connection(tcp::socket& socket, Admission why) {
+    const bool total = why == Admission::over_total;
+    const std::string limit = total ? "max_connections = " + std::to_string(state_.options.max_connections)
+                                    : "max_connections_per_address = " +
+                                          std::to_string(state_.options.max_connections_per_address);
+    log_throttled(state_.last_flood_log_ms, "connection from " + peer_of(socket) + " refused: [server] " + limit);
+    const std::string response = http_routes::too_many_connections_response(limit);
+    error_code ignored;
+    socket.non_blocking(true, ignored);
+    net::write(socket, net::buffer(response), ignored);
+    socket.shutdown(tcp::socket::shutdown_send, ignored);
+    socket.close(ignored);
   }
 
   net::io_context& ioc_;
@@ -527,11 +382,15 @@ void RpcServer::start() {
   const std::lock_guard lock(impl_->lifecycle_mutex);
   if (impl_->started) throw std::logic_error("RpcServer::start: already started (a server starts once)");
   const auto& options = impl_->state.options;
-  if (options.threads < 1 || options.queue_limit < 1 || options.body_limit < 1 || options.timeout_s < 1) {
-    throw std::invalid_argument("RpcServer: threads, queue_limit, body_limit and timeout_s must all be at least 1");
+  if (options.threads < 1 || options.queue_limit < 1 || options.body_limit < 1 || options.timeout_s < 1 ||
+      options.header_timeout_s < 1 || options.ws_idle_timeout_s < 1 || options.workers < 1 ||
+      options.max_connections < 1 || options.max_connections_per_address < 1 || !(options.rate_per_s > 0)) {
+    throw std::invalid_argument("RpcServer: threads, workers, queue_limit, body_limit, the timeouts, the connection "
+                                "limits and rate_per_s must all be at least 1");
   }
   impl_->listener = std::make_shared<Listener>(impl_->ioc, impl_->state);
   impl_->bound_port = impl_->listener->listen(options.address, options.port);
+  impl_->state.port = impl_->bound_port;
   impl_->started = true;
   impl_->listener->run();
   impl_->running_threads = options.threads;
@@ -539,9 +398,11 @@ void RpcServer::start() {
 }
 
 void RpcServer::stop() {
+  const bool on_worker = impl_->state.workers.is_worker_thread();
   for (const auto& thread : impl_->threads) {
-    if (thread.get_id() == std::this_thread::get_id()) {
-      throw std::logic_error("RpcServer::stop() called from one of its own I/O threads (a JSON-RPC handler?): "
+    if (on_worker || thread.get_id() == std::this_thread::get_id()) {
+      throw std::logic_error("RpcServer::stop() called from one of its own I/O threads or handler workers (a JSON-RPC "
+                             "handler?): "
                              "it would wait for itself; ask the main thread to stop the server instead");
     }
   }
@@ -561,6 +422,7 @@ void RpcServer::stop() {
   }
   for (auto& thread : impl_->threads) thread.join();
   impl_->threads.clear();
+  impl_->state.workers.stop();  // a handler still running finishes; its reply meets a closed session
   // No thread runs now: cut what is left and let the aborted operations release their sessions.
   for (const auto& session : impl_->state.live_sessions()) session->force_close();
   impl_->ioc.restart();

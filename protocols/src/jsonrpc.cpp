@@ -165,16 +165,36 @@ std::optional<json> Dispatcher::handle_one(const json& request, const CallContex
   const json params = request.contains("params") ? request.at("params") : json::object();
   json result;
   try {
-    result = entry->second.handler ? entry->second.handler(params, ctx) : openrpc_document();
+    result = invoke(method, entry->second, params, ctx);
   } catch (const RpcError& e) {
     return reply_error(e.code(), e.what(), e.data());
-  } catch (const std::exception& e) {
-    return reply_error(code::internal_error, std::string("internal error in '") + method + "': " + e.what());
-  } catch (...) {
-    return reply_error(code::internal_error, "internal error in '" + method + "': an exception of unknown type");
   }
   if (is_notification) return std::nullopt;
   return success_response(std::move(result), id);
+}
+
+// The authorizer, the handler and the observer around one call; every failure leaves as RpcError.
+json Dispatcher::invoke(const std::string& method, const Entry& entry, const json& params, const CallContext& ctx) const {
+  const auto observe = [&](const CallOutcome& outcome) {
+    if (observer_) observer_(method, params, ctx, outcome);
+  };
+  try {
+    if (authorizer_) authorizer_(method, ctx);
+    json result = entry.handler ? entry.handler(params, ctx) : openrpc_document();
+    observe({});
+    return result;
+  } catch (const RpcError& e) {
+    observe({false, e.code(), e.what()});
+    throw;
+  } catch (const std::exception& e) {
+    const std::string message = std::string("internal error in '") + method + "': " + e.what();
+    observe({false, code::internal_error, message});
+    throw RpcError(code::internal_error, message);
+  } catch (...) {
+    const std::string message = "internal error in '" + method + "': an exception of unknown type";
+    observe({false, code::internal_error, message});
+    throw RpcError(code::internal_error, message);
+  }
 }
 
 json Dispatcher::openrpc_document() const {

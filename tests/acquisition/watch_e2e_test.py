@@ -7,6 +7,7 @@ counters report no drop. Loopback only; every wait is bounded.
 """
 import argparse
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -16,9 +17,21 @@ import urllib.request
 import h5py
 
 
+def local_token(url):
+    """The operator token rheovaned wrote for local use (where the rheovane CLI finds it too)."""
+    port = url.rsplit(":", 1)[1].split("/")[0]
+    if os.environ.get("XDG_RUNTIME_DIR"):
+        base = os.environ["XDG_RUNTIME_DIR"]
+    else:
+        base = os.environ.get("XDG_STATE_HOME") or os.path.join(os.environ.get("HOME", "/tmp"), ".local", "state")
+    with open(os.path.join(base, "rheovane", "token-" + port)) as f:
+        return f.readline().strip()
+
+
 def rpc(url, method, params=None):
     body = json.dumps({"jsonrpc": "2.0", "id": 1, "method": method, "params": params or {}}).encode()
-    req = urllib.request.Request(url + "/rpc", data=body, headers={"Content-Type": "application/json"})
+    req = urllib.request.Request(url + "/rpc", data=body, headers={"Content-Type": "application/json",
+                                                            "Authorization": "Bearer " + local_token(url)})
     with urllib.request.urlopen(req, timeout=10) as r:
         return json.loads(r.read())
 

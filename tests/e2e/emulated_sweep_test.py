@@ -23,6 +23,17 @@ import h5py
 ARGS = None
 
 
+def local_token(url):
+    """The operator token rheovaned wrote for local use (where the rheovane CLI finds it too)."""
+    port = url.rsplit(":", 1)[1].split("/")[0]
+    if os.environ.get("XDG_RUNTIME_DIR"):
+        base = os.environ["XDG_RUNTIME_DIR"]
+    else:
+        base = os.environ.get("XDG_STATE_HOME") or os.path.join(os.environ.get("HOME", "/tmp"), ".local", "state")
+    with open(os.path.join(base, "rheovane", "token-" + port)) as f:
+        return f.readline().strip()
+
+
 def theory_f1(a_mm):
     return math.sqrt(9.81 / (a_mm * 1e-3)) / (2 * math.pi)
 
@@ -57,6 +68,7 @@ class WebSocket:
         self.sock = socket.create_connection((host, int(port)), timeout=timeout)
         key = base64.b64encode(os.urandom(16)).decode()
         self.sock.sendall((f"GET /ws HTTP/1.1\r\nHost: {host}:{port}\r\nUpgrade: websocket\r\n"
+                           f"Authorization: Bearer {local_token(url)}\r\n"
                            f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\n"
                            "Sec-WebSocket-Version: 13\r\n\r\n").encode())
         head = b""
@@ -99,7 +111,7 @@ class WebSocket:
 
 def post(url, body, content_type="application/json"):
     req = urllib.request.Request(url + "/rpc", data=body.encode(), method="POST",
-                                 headers={"Content-Type": content_type})
+                                 headers={"Content-Type": content_type, "Authorization": "Bearer " + local_token(url)})
     try:
         with urllib.request.urlopen(req, timeout=10) as r:
             return r.status, r.read().decode()

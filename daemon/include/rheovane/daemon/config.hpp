@@ -23,8 +23,16 @@ struct SweepDefaults {
   std::size_t psd_nperseg = 1024;
 };
 
+// [auth]: who may call the daemon (auth.hpp, docs/SECURITY.md).
+struct AuthOptions {
+  std::string mode = "token";         // "token" | "none" ("none" only on a loopback address)
+  std::filesystem::path tokens_file;  // hashes; empty: token_paths::tokens_file() if it exists
+  std::filesystem::path audit_file;   // empty: <runs_dir>/audit.jsonl
+};
+
 struct DaemonConfig {
   ServerOptions server;
+  AuthOptions auth;
   std::filesystem::path runs_dir = "runs";
   std::string log_level = "info";
   std::filesystem::path log_file;  // empty: console only

@@ -2,20 +2,46 @@
 // The JSON-RPC transport: HTTP (POST /rpc) and WebSocket (/ws) on Boost.Beast, one strand
 // per connection, bounded write queues, timeouts. All method logic lives in the Dispatcher.
 #include <cstdint>
+#include <functional>
 #include <memory>
+#include <optional>
 #include <string>
+#include <string_view>
+#include <vector>
 
 #include "rheovane/protocols/jsonrpc.hpp"
 
 namespace rheovane::daemon {
 
+// Who a bearer token belongs to, as the transport puts it in the CallContext.
+struct Caller {
+  std::string principal;  // the token's name
+  std::string role;       // "observer" | "operator" | "admin"
+};
+// Maps a presented bearer token ("" when none was sent) to its caller, or nullopt to refuse it.
+using Authenticate = std::function<std::optional<Caller>(std::string_view token)>;
+// Told about every connection or request refused before the dispatcher saw it (the audit
+// trail): what ("auth.refused", "origin.refused", "rate.limited", "connections.limited"), who, why.
+using OnRefused = std::function<void(const std::string& what, const std::string& peer, const std::string& detail)>;
+
 struct ServerOptions {
   std::string address = "127.0.0.1";
   std::uint16_t port = 7410;          // 0: pick a free port (tests); see RpcServer::port()
-  std::size_t body_limit = 1 << 20;   // bytes per HTTP request / WebSocket message
+  std::size_t body_limit = 1 << 20;   // bytes per HTTP request / WebSocket message (and frame)
   std::size_t queue_limit = 64;       // pending WebSocket writes per session before dropping
-  int timeout_s = 30;                 // idle HTTP connection timeout
-  int threads = 1;
+  int timeout_s = 30;                 // idle timeout: an HTTP connection waiting for its next request
+  int header_timeout_s = 10;          // from a request's first byte to the end of its headers (slowloris)
+  int ws_idle_timeout_s = 300;        // a WebSocket with no traffic (pings answered count) is closed
+  int threads = 1;                    // I/O threads (accept, read, write; never a handler)
+  int workers = 4;                    // handler threads; one more serves the safety methods only
+  std::size_t worker_queue_limit = 256;       // requests waiting for a worker before 503 / -32007
+  std::size_t max_connections = 512;          // open connections in total (HTTP and WebSocket)
+  std::size_t max_connections_per_address = 64;  // from one client address
+  double rate_per_s = 500;            // requests per second per connection (token bucket)...
+  double rate_burst = 1000;           // ...with bursts up to this many
+  std::vector<std::string> allowed_origins;  // browser Origins accepted besides the daemon's own
+  Authenticate authenticate;          // empty: no authentication (the CallContext has no identity)
+  OnRefused on_refused;               // empty: refusals are only logged
   int stop_grace_ms = 1000;           // stop(): how long sessions may close politely before being cut
 };
 

@@ -25,6 +25,7 @@ namespace rheovane::daemon {
 struct Requester {
   std::string peer;
   std::string transport;
+  std::string principal;   // from CallContext::principal
 };
 
 class SweepEngine {

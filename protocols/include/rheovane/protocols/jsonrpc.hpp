@@ -25,6 +25,10 @@ constexpr int busy = -32000;          // e.g. a sweep is already running
 constexpr int not_found = -32001;     // e.g. unknown run id
 constexpr int hardware = -32002;      // an instrument failed; the rig was made safe
 constexpr int not_running = -32003;   // e.g. abort with no sweep running
+constexpr int unauthenticated = -32004;  // no token, or a token the daemon does not know
+constexpr int forbidden = -32005;        // the token's role may not call this method
+constexpr int rate_limited = -32006;     // the connection sent requests faster than allowed
+constexpr int overloaded = -32007;       // the daemon's request queue is full: retry later
 }  // namespace code
 
 // Thrown by handlers; the dispatcher turns it into an error response.
@@ -44,6 +48,15 @@ class RpcError : public std::runtime_error {
 struct CallContext {
   std::string transport = "in-process";  // "http", "websocket", "in-process"
   std::string peer;                      // "127.0.0.1:53012"
+  std::string principal;                 // token name that authenticated the call; "" when none
+  std::string role;                      // "observer" | "operator" | "admin" | "" (none)
+};
+
+// How one call ended, for the observer (the audit trail): ok, or the error it was answered with.
+struct CallOutcome {
+  bool ok = true;
+  int code = 0;          // the JSON-RPC error code when !ok
+  std::string message;   // the error message when !ok
 };
 
 // An OpenRPC description of one method, for rpc.discover.
@@ -66,6 +79,16 @@ class Dispatcher {
   std::optional<std::string> handle(std::string_view request_text, const CallContext& ctx = {}) const;
   std::optional<json> handle_json(const json& request, const CallContext& ctx = {}) const;
 
+  // Called before every handler (rpc.discover included) with the method and the caller; throws
+  // RpcError (code::unauthenticated, code::forbidden) to refuse the call. None by default.
+  using Authorizer = std::function<void(const std::string& method, const CallContext& ctx)>;
+  void set_authorizer(Authorizer authorizer) { authorizer_ = std::move(authorizer); }
+  // Called once per call to a registered method after it was refused or handled, with its
+  // params and how it ended (the audit trail). Must not throw. None by default.
+  using Observer = std::function<void(const std::string& method, const json& params, const CallContext& ctx,
+                                      const CallOutcome& outcome)>;
+  void set_observer(Observer observer) { observer_ = std::move(observer); }
+
   // The OpenRPC document served by rpc.discover (registered by the constructor).
   [[nodiscard]] json openrpc_document() const;
 
@@ -75,10 +98,13 @@ class Dispatcher {
     MethodDoc doc;
   };
   std::optional<json> handle_one(const json& request, const CallContext& ctx) const;
+  json invoke(const std::string& method, const Entry& entry, const json& params, const CallContext& ctx) const;
 
   std::string title_;
   std::string version_;
   std::map<std::string, Entry> methods_;
+  Authorizer authorizer_;
+  Observer observer_;
 };
 
 // Builders for messages the server pushes and clients send.

@@ -1,0 +1,160 @@
+#pragma once
+// The RPC server's private pieces shared by its sessions (rpc_server.cpp and
+// rpc_websocket_session.hpp): endpoint helpers, the Session base and the ServerState every
+// session reads (options, limits, workers, the registry broadcast() and stop() walk).
+#include <algorithm>
+#include <atomic>
+#include <boost/asio/dispatch.hpp>
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/post.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <boost/asio/strand.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <boost/beast/websocket.hpp>
+#include <chrono>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include <spdlog/spdlog.h>
+
+#include "http_routes.hpp"
+#include "rheovane/daemon/rpc_server.hpp"
+#include "rpc_limits.hpp"
+#include "rpc_workers.hpp"
+
+namespace rheovane::daemon::rpc_detail {
+
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace websocket = beast::websocket;
+namespace net = boost::asio;
+using tcp = net::ip::tcp;
+using error_code = beast::error_code;
+
+inline std::string endpoint_text(const tcp::endpoint& endpoint) {
+  const auto address = endpoint.address();
+  const auto host = address.is_v6() ? "[" + address.to_string() + "]" : address.to_string();
+  return host + ":" + std::to_string(endpoint.port());
+}
+
+inline std::string peer_of(const tcp::socket& socket) {
+  error_code ec;
+  const auto endpoint = socket.remote_endpoint(ec);
+  return ec ? std::string("unknown peer") : endpoint_text(endpoint);
+}
+
+inline std::string address_of(const tcp::socket& socket) {
+  error_code ec;
+  const auto endpoint = socket.remote_endpoint(ec);
+  return ec ? std::string("unknown") : endpoint.address().to_string();
+}
+
+// A refusal that can come thousands of times a second (a flood) is logged at most once a second.
+inline void log_throttled(std::atomic<std::int64_t>& last_ms, const std::string& text) {
+  const auto now = std::chrono::duration_cast<std::chrono::milliseconds>(
+                       std::chrono::steady_clock::now().time_since_epoch())
+                       .count();
+  auto previous = last_ms.load();
+  if (now - previous < 1000 || !last_ms.compare_exchange_strong(previous, now)) return;
+  spdlog::warn("rpc server: {}", text);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Shared state: what sessions need from the server, and the registry that lets broadcast() and
+// stop() reach live sessions without keeping them alive (weak_ptrs).
+
+class Session : public std::enable_shared_from_this<Session> {
+ public:
+  virtual ~Session() = default;
+  // Thread-safe: ask the session to close politely (posted to its strand).
+  virtual void shutdown() = 0;
+  // Only when no I/O thread runs: cut the socket so pending operations complete.
+  virtual void force_close() = 0;
+
+ protected:
+  template <class Derived>
+  std::shared_ptr<Derived> self() {
+    return std::static_pointer_cast<Derived>(shared_from_this());
+  }
+};
+
+class WebSocketSession;
+
+struct ServerState {
+  ServerState(const jsonrpc::Dispatcher& d, ServerOptions o)
+      : dispatcher(d),
+        options(std::move(o)),
+        limiter(options.max_connections, options.max_connections_per_address),
+        workers(std::max(1, options.workers), std::max<std::size_t>(1, options.worker_queue_limit)) {}
+
+  const jsonrpc::Dispatcher& dispatcher;
+  const ServerOptions options;
+  ConnectionLimiter limiter;
+  WorkerPool workers;
+  std::uint16_t port = 0;  // the bound port: the daemon's own Origin
+  std::atomic<bool> stopping{false};
+  std::atomic<std::size_t> dropped{0};
+  std::atomic<std::int64_t> last_flood_log_ms{0};
+
+  // The identity a presented token gives, into `ctx`; false when the token is refused.
+  bool identify(std::string_view token, jsonrpc::CallContext& ctx) const {
+    ctx.principal.clear();
+    ctx.role.clear();
+    if (!options.authenticate) return true;
+    const auto caller = options.authenticate(token);
+    if (!caller) return false;
+    ctx.principal = caller->principal;
+    ctx.role = caller->role;
+    return true;
+  }
+  void refused(const std::string& what, const std::string& peer, const std::string& detail) {
+    log_throttled(last_flood_log_ms, what + " from " + peer + ": " + detail);
+    if (options.on_refused) options.on_refused(what, peer, detail);
+  }
+
+  // Returns false (and the caller closes) when the server is already stopping.
+  bool track(const std::shared_ptr<Session>& session) {
+    const std::lock_guard lock(mutex_);
+    prune();
+    sessions_.push_back(session);
+    return !stopping;
+  }
+  bool track_websocket(const std::shared_ptr<WebSocketSession>& session, const std::shared_ptr<Session>& as_session) {
+    const std::lock_guard lock(mutex_);
+    prune();
+    sessions_.push_back(as_session);
+    websockets_.push_back(session);
+    return !stopping;
+  }
+  template <class T>
+  static std::vector<std::shared_ptr<T>> lock_all(const std::vector<std::weak_ptr<T>>& weak) {
+    std::vector<std::shared_ptr<T>> live;
+    for (const auto& w : weak) {
+      if (auto s = w.lock()) live.push_back(std::move(s));
+    }
+    return live;
+  }
+  std::vector<std::shared_ptr<Session>> live_sessions() const {
+    const std::lock_guard lock(mutex_);
+    return lock_all(sessions_);
+  }
+  std::vector<std::shared_ptr<WebSocketSession>> live_websockets() const {
+    const std::lock_guard lock(mutex_);
+    return lock_all(websockets_);
+  }
+
+ private:
+  void prune() {
+    std::erase_if(sessions_, [](const auto& w) { return w.expired(); });
+    std::erase_if(websockets_, [](const auto& w) { return w.expired(); });
+  }
+  mutable std::mutex mutex_;
+  std::vector<std::weak_ptr<Session>> sessions_;
+  std::vector<std::weak_ptr<WebSocketSession>> websockets_;
+};
+
+
+}  // namespace rheovane::daemon::rpc_detail

@@ -1,0 +1,53 @@
+#pragma once
+// Where JSON-RPC handlers run: never on an I/O thread (a handler may wait on an instrument, the
+// disk or a 10 000-call batch, and the I/O threads must keep accepting, reading and writing).
+// A bounded pool of workers takes the ordinary requests; one thread of its own takes only the
+// safety requests (sweep.abort, sweep.pause, rig.reset), so no queue of other requests can
+// delay them.
+#include <condition_variable>
+#include <cstddef>
+#include <deque>
+#include <functional>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+namespace rheovane::daemon {
+
+enum class Lane { normal, priority };
+
+class WorkerPool {
+ public:
+  using Job = std::function<void()>;
+  // workers >= 1 threads for the normal lane, one more for the priority lane; at most
+  // queue_limit normal jobs wait (the priority lane is bounded by the connections instead: a
+  // connection has at most one request in flight).
+  WorkerPool(int workers, std::size_t queue_limit);
+  ~WorkerPool();
+  WorkerPool(const WorkerPool&) = delete;
+  WorkerPool& operator=(const WorkerPool&) = delete;
+
+  // False (the job is not run) when the normal queue is full or the pool is stopping.
+  bool submit(Lane lane, Job job);
+  // Discards waiting jobs, lets running ones finish, joins. Idempotent.
+  void stop();
+  [[nodiscard]] std::size_t queued() const;
+  // True when called from one of the pool's threads (a handler).
+  [[nodiscard]] bool is_worker_thread() const;
+
+ private:
+  struct Queue {
+    std::deque<Job> jobs;
+    std::condition_variable ready;
+  };
+  void run(Queue& queue);
+
+  const std::size_t queue_limit_;
+  mutable std::mutex mutex_;
+  Queue normal_;
+  Queue priority_;
+  bool stopping_ = false;
+  std::vector<std::thread> threads_;
+};
+
+}  // namespace rheovane::daemon
