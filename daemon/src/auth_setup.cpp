@@ -64,7 +64,8 @@ AccessControl::AccessControl(jsonrpc::Dispatcher& dispatcher, DaemonConfig& conf
 
 std::filesystem::path AccessControl::announce(std::uint16_t port, const std::string& rig) {
   if (auth_on_) {
-    written_token_file_ = token_file_option_.empty() ? token_paths::local_token_file(port) : token_file_option_;
+    written_token_file_ = token_file_option_.empty() ? token_paths::local_token_file(port)
+                                                     : std::filesystem::path(token_file_option_);
     write_private_token_file(written_token_file_, local_token_);
     spdlog::info("access: operator token for local use in {} (rheovane reads it by itself)", written_token_file_.string());
     if (!tokens_->file().empty()) spdlog::info("access: tokens file {}", tokens_->file().string());

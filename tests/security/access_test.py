@@ -259,7 +259,7 @@ class Access(unittest.TestCase):
         self.assertEqual(aborted.get("result"), {"aborting": True}, aborted)
         self.wait_idle()
         self.call("sweep.abort", {}, self.tokens["observer-tok"])  # refused: journaled too
-        _, audit = self.call("audit.list", {"limit": 200}, self.tokens["operator-tok"])
+        _, audit = self.call("audit.list", {"limit": 10000}, self.tokens["operator-tok"])
         entries = audit["result"]["entries"]
         start = [e for e in entries if e["action"] == "sweep.start" and e["outcome"] == "ok"]
         self.assertTrue(start and start[-1]["principal"] == "operator-tok" and start[-1]["role"] == "operator")
@@ -335,8 +335,10 @@ class Access(unittest.TestCase):
                     data = s.recv(512)
                     if data == b"" or data.startswith(b"HTTP/1.1 503"):
                         refused += 1
-                except (socket.timeout, ConnectionResetError):
-                    pass
+                except ConnectionResetError:
+                    refused += 1
+                except socket.timeout:
+                    pass  # admitted: an idle connection the daemon keeps until its idle timeout
         finally:
             for s in socks:
                 s.close()
