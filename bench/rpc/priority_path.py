@@ -44,6 +44,8 @@ def main():
     ap.add_argument("--trials", type=int, default=100)
     ap.add_argument("--flooders", type=int, default=2)
     ap.add_argument("--batch", type=int, default=10000)
+    ap.add_argument("--config-extra", default="",
+                    help='TOML appended to the config, e.g. "[acquisition]\\nsched_fifo = false"')
     ap.add_argument("--method", default="sweep.status",
                     help="the flood's method (run.list costs one file open per stored run per call)")
     a = ap.parse_args()
@@ -56,7 +58,7 @@ def main():
             token[name] = out.strip().splitlines()[-1]
         config = os.path.join(tmp, "rheovaned.toml")
         with open(config, "w") as f:
-            f.write(f'[auth]\ntokens_file = "{tokens}"\n')
+            f.write(f'[auth]\ntokens_file = "{tokens}"\n' + a.config_extra.replace("\\n", "\n") + "\n")
         d = subprocess.Popen([a.daemon, "--emulate", a.scene, "--config", config, "--port", "0", "--runs-dir",
                               os.path.join(tmp, "runs"), "--log-level", "warn", "--token-file",
                               os.path.join(tmp, "local-token")], stdout=subprocess.PIPE, text=True)

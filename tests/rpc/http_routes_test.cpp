@@ -15,7 +15,7 @@ using ::testing::HasSubstr;
 
 Reply route_of(const Request& request) {
   static const auto dispatcher = make_dispatcher();
-  return route(request, dispatcher, jsonrpc::CallContext{"http", "127.0.0.1:1"});
+  return route(request, dispatcher, jsonrpc::CallContext{"http", "127.0.0.1:1", "", ""});
 }
 
 TEST(HttpRoutes, PostRpcWithJsonGoesToTheDispatcher) {
