@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "rheovane/daemon/config_keys.hpp"
+#include "auth_config.hpp"
 
 namespace rheovane::daemon {
 namespace {
@@ -130,6 +131,10 @@ keys::KnownKeys known_config_keys() {
   }
   declare_own_keys(k);
   declare_acquisition_config_keys(k);
+  for (const std::string& dotted : access_config_keys()) {
+    const auto dot = dotted.find('.');
+    k.declare(dotted.substr(0, dot), {std::string_view(dotted).substr(dot + 1)});
+  }
   k.declare_open("rig");  // drivers::parse_rig_config refuses its own unknown keys
   return k;
 }
@@ -153,6 +158,7 @@ DaemonConfig parse_config(std::string_view toml_text, const std::string& origin)
   refuse_unknown_config_keys(t, origin);
   DaemonConfig c;
   parse_server(t, c, origin);
+  parse_access_config(t, c, origin);
   c.runs_dir = text(t, "storage.runs_dir", c.runs_dir.string(), origin);
   c.log_level = text(t, "log.level", c.log_level, origin);
   c.log_file = text(t, "log.file", "", origin);
