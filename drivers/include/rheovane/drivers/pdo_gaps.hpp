@@ -9,7 +9,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <optional>
 
 namespace rheovane::drivers {
 
@@ -19,18 +18,18 @@ class PdoGapCounter {
 
   // Forget the grid (after a setup or a lost link: the stream starts again).
   void reset() {
-    anchor_s_.reset();
-    pending_since_s_.reset();
+    anchored_ = false;
+    pending_ = false;
   }
 
   // A frame received at t_s; returns the frames confirmed lost before it (usually 0).
   std::uint32_t on_frame(double t_s) {
-    if (!anchor_s_ || !(period_s_ > 0.0)) {
+    if (!anchored_ || !(period_s_ > 0.0)) {
       anchor(t_s);
       return 0;
     }
     ++seen_;
-    const double phase = (t_s - *anchor_s_) / period_s_;
+    const double phase = (t_s - anchor_s_) / period_s_;
     const auto due = static_cast<std::int64_t>(std::llround(phase));
     const std::int64_t deficit = due - seen_ - confirmed_;
     if (deficit < 0) {  // ahead of the grid: the grid was late
@@ -38,34 +37,38 @@ class PdoGapCounter {
       return 0;
     }
     if (deficit == 0) {
-      pending_since_s_.reset();
-      if (t_s - *anchor_s_ > regrid_s && std::abs(phase - static_cast<double>(due)) < 0.25) anchor(t_s);
+      pending_ = false;
+      if (t_s - anchor_s_ > regrid_s && std::abs(phase - static_cast<double>(due)) < 0.25) anchor(t_s);
       return 0;
     }
-    if (!pending_since_s_) {
+    if (!pending_) {
+      pending_ = true;
       pending_since_s_ = t_s;
       pending_min_ = deficit;
     }
     pending_min_ = std::min(pending_min_, deficit);
-    if (t_s - *pending_since_s_ < confirm_s_) return 0;
+    if (t_s - pending_since_s_ < confirm_s_) return 0;
     const auto lost = static_cast<std::uint32_t>(pending_min_);
     confirmed_ += pending_min_;
-    pending_since_s_.reset();
+    pending_ = false;
     return lost;
   }
 
  private:
   static constexpr double regrid_s = 1.0;
   void anchor(double t_s) {
+    anchored_ = true;
     anchor_s_ = t_s;
     seen_ = confirmed_ = 0;
-    pending_since_s_.reset();
+    pending_ = false;
   }
 
   double period_s_, confirm_s_;
-  std::optional<double> anchor_s_;
+  bool anchored_ = false;  // a grid exists (its anchor frame was seen)
+  double anchor_s_ = 0.0;
   std::int64_t seen_ = 0, confirmed_ = 0;
-  std::optional<double> pending_since_s_;
+  bool pending_ = false;  // a deficit is waiting to be confirmed
+  double pending_since_s_ = 0.0;
   std::int64_t pending_min_ = 0;
 };
 
