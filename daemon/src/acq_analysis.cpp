@@ -288,6 +288,7 @@ void AnalysisConsumer::update_drive(std::size_t s, const hal::Sample& v) {
   if (v.t_s < next_drive_post_t_) return;
   next_drive_post_t_ = v.t_s + options_.monitor_block_s;
   DriveEstimate d;
+  d.at_s = v.t_s;
   d.omega_rad_s = omega_slope_.slope();
   if (drive_f_hz_) {
     d.frequency_hz = drive_f_hz_;

@@ -236,6 +236,7 @@ LiveMonitor AcquisitionLoop::monitor() const {
   m.drive_amplitude_m = d.amplitude_m;
   m.plate_acceleration_m_s2 = d.acceleration_m_s2;
   m.omega_rad_s = d.omega_rad_s;
+  m.estimates_at_s = d.at_s;
   return m;
 }
 

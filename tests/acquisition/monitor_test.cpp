@@ -63,6 +63,7 @@ TEST(LiveMonitor, ReportsTheDriveLineOmegaAndStreamStampsOfTheSurrogateRig) {
   }
   EXPECT_FALSE(before.drive_amplitude_m);
   EXPECT_FALSE(before.omega_rad_s);
+  EXPECT_FALSE(before.estimates_at_s);
 
   loop.start();
   // Read the monitor from another thread throughout, as the supervisor does.
@@ -102,6 +103,9 @@ TEST(LiveMonitor, ReportsTheDriveLineOmegaAndStreamStampsOfTheSurrogateRig) {
   // drive line is the scene's amplitude.
   EXPECT_NEAR(*m.drive_amplitude_m, amplitude, 0.1 * amplitude);
   EXPECT_NEAR(*m.plate_acceleration_m_s2, std::pow(two_pi * f, 2) * *m.drive_amplitude_m, 1e-12);
+  ASSERT_TRUE(m.estimates_at_s);
+  EXPECT_LE(*m.estimates_at_s, m.updated_at_s);
+  EXPECT_GT(*m.estimates_at_s, m.updated_at_s - 0.2) << "the estimates follow the newest samples";
   ASSERT_TRUE(m.omega_rad_s);
   ASSERT_TRUE(points[0].omega.ok);
   EXPECT_NEAR(*m.omega_rad_s, points[0].omega.omega_rad_s, 0.3 * std::abs(points[0].omega.omega_rad_s) + 0.05);

@@ -24,6 +24,7 @@ namespace rheovane::daemon::acq {
 // The rolling estimates of the live monitor, as of the newest sample the analysis took.
 struct DriveEstimate {
   std::optional<double> frequency_hz, amplitude_m, acceleration_m_s2, omega_rad_s;
+  std::optional<double> at_s;  // stamp of the newest sample in them
 };
 
 // Analysis thread -> sweep thread (and any reader of the monitor). One short lock each way.

@@ -51,7 +51,7 @@ struct LoopOptions {
   // busy_poll_max while a sweep runs (its latency) or idle_poll_max between sweeps (its cost).
   std::chrono::microseconds idle_poll{250};
   std::chrono::microseconds busy_poll_max{2000};
-  std::chrono::microseconds idle_poll_max{20000};
+  std::chrono::microseconds idle_poll_max{50000};
   // A stream counts as complete up to (drained mark - this) even before a later sample shows
   // it: the fallback for a stream that stopped. Events are normally passed by the first sample
   // stamped after them, so this only needs to exceed the longest delivery delay (bursts).

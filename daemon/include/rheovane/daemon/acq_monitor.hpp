@@ -29,6 +29,9 @@ struct LiveMonitor {
   std::optional<double> plate_acceleration_m_s2;
   // The vane's rolling angular velocity over the last ~0.2 s of theta, rad/s.
   std::optional<double> omega_rad_s;
+  // Stamp of the newest sample in the drive and omega estimates above: they describe the ~0.2 s
+  // before it (compare with updated_at_s: between sweeps in emulation no sample comes).
+  std::optional<double> estimates_at_s;
 };
 
 }  // namespace rheovane::daemon::acq
