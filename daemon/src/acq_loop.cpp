@@ -14,6 +14,7 @@ namespace {
 
 constexpr double minus_infinity = -std::numeric_limits<double>::infinity();
 constexpr auto rt_report_wait = std::chrono::seconds(5);
+constexpr auto sweep_frames_wait = std::chrono::milliseconds(200);
 // Samples a consumer takes from one stream per turn before it looks at the other.
 constexpr std::size_t storage_turn_samples = 65536, analysis_turn_samples = 16384;
 
@@ -179,6 +180,13 @@ void AcquisitionLoop::set_horizon(double t_s) {
 }
 
 void AcquisitionLoop::set_idle(bool idle) {
+  if (idle) {
+    const auto until = std::chrono::steady_clock::now() + sweep_frames_wait;
+    while (sweep_frames_published_.load() < sweep_frames_pushed_.load() && running_.load() &&
+           std::chrono::steady_clock::now() < until) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+  }
   idle_.store(idle, std::memory_order_relaxed);
   horizon_s_.store(idle ? std::numeric_limits<double>::infinity() : clock_.now_s(), std::memory_order_release);
 }
@@ -210,7 +218,11 @@ RtReport AcquisitionLoop::rt_report() const {
 
 void AcquisitionLoop::publish_sweep_frame(LiveFrame&& frame) {
   std::lock_guard lock(sweep_frame_mutex_);  // one producer at a time for this ring
-  if (!sweep_frame_ring_.push_one(std::move(frame))) live_dropped_.fetch_add(1, std::memory_order_relaxed);
+  if (sweep_frame_ring_.push_one(std::move(frame))) {
+    sweep_frames_pushed_.fetch_add(1);
+  } else {
+    live_dropped_.fetch_add(1, std::memory_order_relaxed);
+  }
 }
 
 void AcquisitionLoop::set_publisher(LivePublish publish) {
@@ -323,12 +335,23 @@ void AcquisitionLoop::analysis_main() {
 void AcquisitionLoop::publisher_main() {
   LiveFrame f;
   int empties = 0;
+  auto deliver = [&] {
+    std::lock_guard lock(publish_mutex_);
+    if (publish_) publish_(std::move(f));
+  };
   while (running_.load(std::memory_order_relaxed)) {
     bool any = false;
-    while (live_ring_.pop_one(f) || sweep_frame_ring_.pop_one(f)) {
-      any = true;
-      std::lock_guard lock(publish_mutex_);
-      if (publish_) publish_(std::move(f));
+    for (bool more = true; more;) {
+      more = false;
+      if (live_ring_.pop_one(f)) {
+        deliver();
+        more = any = true;
+      }
+      if (sweep_frame_ring_.pop_one(f)) {
+        deliver();
+        sweep_frames_published_.fetch_add(1);
+        more = any = true;
+      }
     }
     if (any) {
       empties = 0;

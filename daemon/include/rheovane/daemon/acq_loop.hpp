@@ -142,8 +142,10 @@ class AcquisitionLoop {
   void set_horizon(double t_s);
   // Between sweeps no event can come: idle(true) lets the consumers take (and discard) every
   // sample as it arrives, so a stream that keeps running fills no ring, and lets every thread
-  // sleep longer when there is nothing to do; idle(false), before a sweep's first event,
-  // brings the horizon back to now.
+  // sleep longer when there is nothing to do; it first waits (200 ms at most) until the sweep
+  // frames already pushed have been published, so the run's last live.point goes out before
+  // the sweep's end is announced. idle(false), before a sweep's first event, brings the
+  // horizon back to now.
   void set_idle(bool idle);
   // The analysis of a closed window, or nullopt after `timeout`.
   std::optional<PointAnalysis> wait_point(int index, std::chrono::milliseconds timeout);
@@ -206,6 +208,7 @@ class AcquisitionLoop {
   SpscRing<LiveFrame> live_ring_{256}, sweep_frame_ring_{64};
   std::mutex sweep_frame_mutex_;  // sweep thread vs. API threads pushing sweep frames
   std::atomic<std::uint64_t> live_dropped_{0};
+  std::atomic<std::uint64_t> sweep_frames_pushed_{0}, sweep_frames_published_{0};
 
   std::unique_ptr<AnalysisBoard> analysis_board_;  // analysis -> sweep thread, monitor
   std::unique_ptr<StorageBoard> storage_board_;    // sweep thread <-> storage thread
