@@ -58,6 +58,55 @@ json param(const char* name, const char* type, const char* description, bool req
   return {{"name", name}, {"required", required}, {"description", description}, {"schema", {{"type", type}}}};
 }
 
+// Who asked, for the run record and the rig.state reasons.
+std::string caller(const jsonrpc::CallContext& call) { return call.peer; }
+
+// Runs a supervisor request, answering its refusal as the JSON-RPC error it names.
+template <class F>
+json supervised(F&& body) {
+  try {
+    return body();
+  } catch (const RigRefusal& e) {
+    throw RpcError(e.code(), e.what());
+  }
+}
+
+void register_supervision(jsonrpc::Dispatcher& d, const ApiContext& ctx) {
+  d.add(
+      "sweep.pause",
+      [ctx](const json& params, const jsonrpc::CallContext& call) {
+        const bool now = params.is_object() && params.value("now", false);
+        return supervised([&] {
+          ctx.supervisor.pause(now, caller(call));
+          return json{{"state", std::string(to_string(ctx.supervisor.state()))}, {"now", now}};
+        });
+      },
+      {"Pause the sweep at the end of the current point, or with now=true at once (shaker and motor off, the point "
+       "discarded and redone on resume)",
+       json::array({param("now", "boolean", "switch off at once instead of at the end of the point (default false)")}),
+       {{"name", "result"}, {"schema", {{"type", "object"}}}}});
+  d.add(
+      "sweep.resume",
+      [ctx](const json&, const jsonrpc::CallContext& call) {
+        return supervised([&] {
+          ctx.supervisor.resume(caller(call));
+          return json{{"state", std::string(to_string(ctx.supervisor.state()))}};
+        });
+      },
+      {"Resume a paused sweep with the next (or the interrupted) point", json::array(),
+       {{"name", "result"}, {"schema", {{"type", "object"}}}}});
+  d.add(
+      "rig.reset",
+      [ctx](const json&, const jsonrpc::CallContext& call) {
+        return supervised([&] {
+          ctx.supervisor.reset(caller(call));
+          return json{{"state", std::string(to_string(ctx.supervisor.state()))}};
+        });
+      },
+      {"Clear a latched fault (an interlock trip) once the rig has been checked; the next sweep may then start",
+       json::array(), {{"name", "result"}, {"schema", {{"type", "object"}}}}});
+}
+
 }  // namespace
 
 SweepPlan parse_sweep_params(const json& params, const DaemonConfig& config) {
@@ -92,17 +141,18 @@ SweepPlan parse_sweep_params(const json& params, const DaemonConfig& config) {
 
 void register_api(jsonrpc::Dispatcher& d, ApiContext ctx) {
   d.add(
-      "rig.status", [ctx](const json&, const jsonrpc::CallContext&) { return ctx.engine.rig_status(); },
-      {"Instrument readbacks (shaker, motor supply) and the sensors' rates and resolutions", json::array(),
+      "rig.status", [ctx](const json&, const jsonrpc::CallContext&) { return ctx.supervisor.status(); },
+      {"The rig's state and why, its interlocks, and the instruments' cached readbacks with their ages", json::array(),
        {{"name", "status"}, {"schema", {{"type", "object"}}}}});
 
   d.add(
       "sweep.start",
       [ctx](const json& params, const jsonrpc::CallContext& call) {
         const SweepPlan plan = parse_sweep_params(params, ctx.config);
-        const auto id = ctx.engine.start(plan, {call.peer, call.transport});
-        if (!id) throw RpcError(code::busy, "a sweep is already running: wait for it or call sweep.abort");
-        return json{{"run_id", *id}, {"points", plan.frequencies_hz.size() * static_cast<std::size_t>(plan.repeats)}};
+        return supervised([&] {
+          const std::string id = ctx.supervisor.start_sweep(plan, {call.peer, call.transport, ""});
+          return json{{"run_id", id}, {"points", plan.frequencies_hz.size() * static_cast<std::size_t>(plan.repeats)}};
+        });
       },
       {"Start a frequency sweep at fixed amplitude; progress comes as sweep.progress notifications on /ws",
        json::array({param("amplitude_mm", "number", "shaker displacement amplitude A, mm", true),
@@ -127,9 +177,11 @@ void register_api(jsonrpc::Dispatcher& d, ApiContext ctx) {
 
   d.add(
       "sweep.abort",
-      [ctx](const json&, const jsonrpc::CallContext&) {
-        if (!ctx.engine.abort()) throw RpcError(code::not_running, "no sweep is running");
-        return json{{"aborting", true}};
+      [ctx](const json&, const jsonrpc::CallContext& call) {
+        return supervised([&] {
+          ctx.supervisor.abort(caller(call), "sweep.abort");
+          return json{{"aborting", true}};
+        });
       },
       {"Abort the running sweep: the shaker and the motor are switched off, the run file is closed as aborted",
        json::array(), {{"name", "result"}, {"schema", {{"type", "object"}}}}});
@@ -143,6 +195,7 @@ void register_api(jsonrpc::Dispatcher& d, ApiContext ctx) {
       },
       {"Finished runs in the runs directory, newest first", json::array(),
        {{"name", "runs"}, {"schema", {{"type", "object"}}}}});
+  register_supervision(d, ctx);
 
   d.add(
       "run.get",

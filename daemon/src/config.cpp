@@ -29,6 +29,22 @@ std::string text(const toml::table& t, std::string_view key, const std::string& 
   return *v;
 }
 
+// [interlocks]: what the supervisor trips or suspends on during a run (docs/SAFETY.md).
+void parse_interlocks(const toml::table& t, DaemonConfig& c, const std::string& origin) {
+  InterlockLimits& i = c.interlocks;
+  i.max_acceleration_m_s2 = c.limits.max_acceleration_m_s2;
+  i.max_motor_current_a = c.limits.max_motor_current_a;
+  i.acceleration_margin = number(t, "interlocks.acceleration_margin", i.acceleration_margin, 0.0, 1.0, origin);
+  i.max_vane_speed_rad_s = number(t, "interlocks.max_vane_speed_rad_s", i.max_vane_speed_rad_s, 0.01, 1e4, origin);
+  i.setpoint_tolerance = number(t, "interlocks.setpoint_tolerance", i.setpoint_tolerance, 1e-6, 1.0, origin);
+  i.sensor_silent_s = number(t, "interlocks.sensor_silent_s", i.sensor_silent_s, 0.01, 600.0, origin);
+  i.live_stalled_s = number(t, "interlocks.live_stalled_s", i.live_stalled_s, 0.05, 600.0, origin);
+  i.instrument_silent_s = number(t, "interlocks.instrument_silent_s", i.instrument_silent_s, 0.05, 600.0, origin);
+  i.suspend_invalid_s = number(t, "interlocks.suspend_invalid_s", i.suspend_invalid_s, 0.01, i.sensor_silent_s, origin);
+  i.suspend_clear_s = number(t, "interlocks.suspend_clear_s", i.suspend_clear_s, 0.0, 3600.0, origin);
+  c.supervisor_rate_hz = number(t, "interlocks.rate_hz", c.supervisor_rate_hz, 20.0, 1000.0, origin);
+}
+
 }  // namespace
 
 DaemonConfig parse_config(std::string_view toml_text, const std::string& origin) {
@@ -65,6 +81,7 @@ DaemonConfig parse_config(std::string_view toml_text, const std::string& origin)
   s.motor_voltage_v = number(t, "sweep.motor_voltage_v", s.motor_voltage_v, 0.0, l.max_motor_voltage_v, origin);
   s.motor_current_limit_a = number(t, "sweep.motor_current_limit_a", s.motor_current_limit_a, 0.0, l.max_motor_current_a, origin);
   s.psd_nperseg = static_cast<std::size_t>(number(t, "sweep.psd_nperseg", static_cast<double>(s.psd_nperseg), 16, 1 << 20, origin));
+  parse_interlocks(t, c, origin);
   return c;
 }
 

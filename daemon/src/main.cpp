@@ -16,6 +16,7 @@
 #include "rheovane/daemon/rig_builder.hpp"
 #include "rheovane/daemon/rpc_server.hpp"
 #include "rheovane/daemon/storage.hpp"
+#include "rheovane/daemon/supervisor.hpp"
 #include "rheovane/daemon/sweep_engine.hpp"
 #include "rheovane/sim/scene.hpp"
 
@@ -104,7 +105,12 @@ int main(int argc, char** argv) {
           if (server) server->broadcast(jsonrpc::make_notification(method, params));
         },
         acquisition);
-    daemon::register_api(dispatcher, {engine, store, config});
+    auto broadcast = [&server](const std::string& method, const jsonrpc::json& params) {
+      if (server) server->broadcast(jsonrpc::make_notification(method, params));
+    };
+    daemon::Supervisor supervisor(*rig, engine, broadcast, daemon::supervisor_options(config));
+    supervisor.start();
+    daemon::register_api(dispatcher, {engine, store, config, supervisor});
     engine.acquisition().set_publisher([&live](daemon::acq::LiveFrame&& f) { live.deliver(std::move(f)); });
     daemon::register_live_api(dispatcher, live, engine);
 
@@ -118,8 +124,7 @@ int main(int argc, char** argv) {
     int received = 0;
     sigwait(&signals, &received);
     spdlog::info("signal {}: shutting down", received == SIGINT ? "SIGINT" : "SIGTERM");
-    engine.abort();
-    engine.join();
+    supervisor.shutdown(received == SIGINT ? "SIGINT" : "SIGTERM");
     engine.acquisition().set_publisher({});  // no frame may reach the hub or the server below
     server->stop();
     const hal::Outcome off = rig->safe_off_all();

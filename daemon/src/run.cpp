@@ -30,6 +30,7 @@ json point_summary_json(const PointSummary& p) {
           {"frequency_hz", p.frequency_hz},
           {"status", p.status},
           {"message", p.message},
+          {"retries", p.retries},
           {"omega_rad_s", p.omega_ok ? json(p.omega) : json(nullptr)},
           {"omega_err_rad_s", p.omega_ok ? json(p.omega_err) : json(nullptr)},
           {"stalled", p.stalled},
@@ -67,10 +68,13 @@ json run_summary_json(const RunRecord& r, bool with_points) {
             {"rig", r.rig},
             {"requested_by", r.requested_by},
             {"requested_via", r.requested_via},
+            {"started_by", r.started_by},
+            {"ended_by", r.ended_by},
             {"start_time", r.start_time},
             {"end_time", r.end_time},
             {"points_done", r.points.size()},
             {"file", r.file}};
+  if (!r.fault.is_null()) j["fault"] = r.fault;
   if (r.state != "running") j["transitions"] = transitions_json(r);
   if (with_points) {
     json pts = json::array();

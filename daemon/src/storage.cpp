@@ -52,6 +52,7 @@ RunWriter::RunWriter(const std::filesystem::path& directory, const RunRecord& ru
   h5::write_attr(entry_.id(), "software_version", std::string(RHEOVANE_VERSION));
   h5::write_attr(entry_.id(), "requested_by", run.requested_by);
   h5::write_attr(entry_.id(), "requested_via", run.requested_via);
+  h5::write_attr(entry_.id(), "started_by", run.started_by);
   h5::write_string(entry_.id(), "title", "frequency sweep, " + run.plan.material + ", A = " +
                                              std::to_string(run.plan.amplitude_m * 1e3) + " mm");
   h5::write_string(entry_.id(), "start_time", run.start_time);
@@ -84,6 +85,7 @@ void RunWriter::add_point(const PointResult& point) {
   h5::write_attr(g.id(), "repeat", static_cast<std::int64_t>(p.repeat));
   h5::write_attr(g.id(), "status", p.status);
   h5::write_attr(g.id(), "message", p.message);
+  h5::write_attr(g.id(), "retries", static_cast<std::int64_t>(p.retries));
   h5::write_attr(g.id(), "omega_rad_s", p.omega_ok ? p.omega : std::numeric_limits<double>::quiet_NaN());
   h5::write_attr(g.id(), "omega_err_rad_s", p.omega_ok ? p.omega_err : std::numeric_limits<double>::quiet_NaN());
   h5::write_attr(g.id(), "period_doubling_index", p.period_doubling_index);
@@ -143,6 +145,8 @@ std::filesystem::path RunWriter::finish(const RunRecord& run) {
   h5::write_string(entry_.id(), "end_time", run.end_time);
   h5::write_string(entry_.id(), "status", run.state);
   h5::write_string(entry_.id(), "status_message", run.message);
+  h5::write_string(entry_.id(), "ended_by", run.ended_by);
+  if (!run.fault.is_null()) h5::write_string(entry_.id(), "fault", run.fault.dump());
   points_.reset();
   entry_.reset();
   H5Fflush(file_.id(), H5F_SCOPE_GLOBAL);
@@ -205,6 +209,9 @@ json read_run_file(const std::filesystem::path& path, bool with_points) {
   j["scene"] = h5::read_attr_string(entry.id(), "scene").value_or("");
   j["requested_by"] = h5::read_attr_string(entry.id(), "requested_by").value_or("");
   j["requested_via"] = h5::read_attr_string(entry.id(), "requested_via").value_or("");
+  j["started_by"] = h5::read_attr_string(entry.id(), "started_by").value_or("");
+  j["ended_by"] = h5::read_string(entry.id(), "ended_by").value_or("");
+  if (auto fault = h5::read_string(entry.id(), "fault")) j["fault"] = json::parse(*fault, nullptr, false);
   j["start_time"] = h5::read_string(entry.id(), "start_time").value_or("");
   j["end_time"] = h5::read_string(entry.id(), "end_time").value_or("");
   j["file"] = path.string();

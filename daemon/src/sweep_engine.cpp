@@ -1,5 +1,6 @@
 #include "rheovane/daemon/sweep_engine.hpp"
 
+#include <spdlog/fmt/fmt.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -22,6 +23,30 @@ constexpr double acquisition_chunk_s = 0.05;
 constexpr auto live_wait = std::chrono::milliseconds(250);
 constexpr auto point_wait = std::chrono::seconds(10);
 constexpr auto storage_wait = std::chrono::seconds(60);
+// Transient instrument faults (a late or lost reply, a dropped connection that the driver
+// re-opens) get this many attempts, `retry_backoff` times the attempt apart; a refusal
+// (out_of_range) is final at once.
+constexpr int setpoint_attempts = 3;
+constexpr auto retry_backoff = std::chrono::milliseconds(150);
+// While held (paused, suspended) the sweep looks at the supervisor this often.
+constexpr auto hold_poll = std::chrono::milliseconds(20);
+
+// A point's omega belongs on the sweep's curve unless it failed or was discarded (and redone).
+bool on_curve(const PointSummary& p) { return p.omega_ok && p.status != "failed" && p.status != "discarded"; }
+
+std::size_t points_done(const RunRecord& r) {
+  return static_cast<std::size_t>(
+      std::count_if(r.points.begin(), r.points.end(), [](const PointSummary& p) { return p.status != "discarded"; }));
+}
+
+bool transient(hal::Status s) {
+  return s == hal::Status::timeout || s == hal::Status::not_connected || s == hal::Status::error;
+}
+
+bool same_setpoint(const hal::ShakerReadback& r, double f_hz, double a_m) {
+  return std::abs(r.frequency_hz - f_hz) <= 1e-6 * std::max(1.0, f_hz) && std::abs(r.amplitude_m - a_m) <= 0.02 * a_m &&
+         r.output_on;
+}
 
 // The run file's writer as the acquisition loop's sink: the storage thread calls it.
 class WriterSink final : public acq::PointSink {
@@ -54,6 +79,12 @@ std::optional<std::string> SweepEngine::start(const SweepPlan& plan, const Reque
   if (!running_.compare_exchange_strong(expected, true)) return std::nullopt;
   join();  // reap the previous worker
   abort_ = false;
+  interrupt_ = false;
+  {
+    std::lock_guard lock(end_mutex_);
+    ended_by_.clear();
+    fault_ = nullptr;
+  }
   RunRecord run;
   run.id = store_.new_run_id();
   run.plan = plan;
@@ -61,6 +92,7 @@ std::optional<std::string> SweepEngine::start(const SweepPlan& plan, const Reque
   run.rig = rig_.description();
   run.requested_by = who.peer;
   run.requested_via = who.transport;
+  run.started_by = who.principal;
   run.start_time = utc_now_iso8601();
   run.f1_theory_hz = analysis::theory_f1_hz(plan.amplitude_m);
   {
@@ -74,10 +106,44 @@ std::optional<std::string> SweepEngine::start(const SweepPlan& plan, const Reque
   return id;
 }
 
-bool SweepEngine::abort() {
+bool SweepEngine::abort(const std::string& by) {
   if (!running_) return false;
+  {
+    std::lock_guard lock(end_mutex_);
+    if (!abort_) ended_by_ = by;
+  }
   abort_ = true;
   return true;
+}
+
+bool SweepEngine::fault(const json& fault) {
+  if (!running_) return false;
+  {
+    std::lock_guard lock(end_mutex_);
+    if (fault_.is_null()) fault_ = fault;
+  }
+  abort_ = true;
+  return true;
+}
+
+void SweepEngine::interrupt_point(const std::string& why) {
+  {
+    std::lock_guard lock(end_mutex_);
+    interrupt_why_ = why;
+  }
+  interrupt_ = true;
+}
+
+hal::Outcome SweepEngine::safe_off_locked() {
+  const hal::Outcome off = rig_.safe_off_all();
+  setpoint_ = Setpoint{};
+  setpoint_.settled = off.ok();
+  return off;
+}
+
+hal::Outcome SweepEngine::safe_off_now() {
+  std::lock_guard lock(rig_mutex_);
+  return safe_off_locked();
 }
 
 void SweepEngine::join() {
@@ -90,6 +156,83 @@ bool SweepEngine::check(hal::Status s, const std::string& instrument, const std:
   return false;
 }
 
+bool SweepEngine::try_setpoints(const SweepPlan& plan, double f_hz, bool verify, hal::Status& status, std::string& error) {
+  std::lock_guard lock(rig_mutex_);
+  auto step = [&](hal::Status s, const std::string& who, const char* what) {
+    status = s;
+    return check(s, who, what, error);
+  };
+  // The intent is recorded first; a failed command leaves it unsettled (the instrument may or may
+  // not have applied it), so the supervisor does not hold the readback against it meanwhile.
+  setpoint_ = {true, f_hz, plan.amplitude_m, true, false};
+  if (!step(rig_.shaker().set_sine(f_hz, plan.amplitude_m), rig_.shaker().name(), "set sine") ||
+      !step(rig_.motor().set_voltage(plan.motor_voltage_v), rig_.motor().name(), "set voltage") ||
+      !step(rig_.motor().set_output(true), rig_.motor().name(), "output on")) {
+    return false;
+  }
+  // After a retry (a reconnect, perhaps to a power-cycled generator) read back what it now does.
+  hal::ShakerReadback rb;
+  if (verify && !step(rig_.shaker().readback(rb), rig_.shaker().name(), "read back")) return false;
+  if (verify && !same_setpoint(rb, f_hz, plan.amplitude_m)) {
+    status = hal::Status::error;
+    error = fmt::format("{}: read back {} Hz, {} mm, output {} after setting {} Hz, {} mm", rig_.shaker().name(),
+                        rb.frequency_hz, rb.amplitude_m * 1e3, rb.output_on ? "on" : "off", f_hz, plan.amplitude_m * 1e3);
+    return false;
+  }
+  setpoint_.settled = true;
+  return true;
+}
+
+bool SweepEngine::apply_setpoints(const RunRecord& run, double f_hz, PointSummary& sm) {
+  std::string retried;
+  for (int attempt = 1;; ++attempt) {
+    hal::Status status = hal::Status::ok;
+    std::string error;
+    if (try_setpoints(run.plan, f_hz, attempt > 1, status, error)) {
+      sm.message = retried;
+      return true;
+    }
+    if (!transient(status) || attempt >= setpoint_attempts || abort_) {
+      sm.status = "failed";
+      sm.message = retried.empty() ? error : error + " (" + retried + ")";
+      return false;
+    }
+    ++sm.retries;
+    retried += fmt::format("{}{}", retried.empty() ? "retried: " : "; ", error);
+    spdlog::warn("run {} point {}: {}; retrying ({} of {})", run.id, sm.index, error, attempt, setpoint_attempts - 1);
+    notify_("sweep.retry", {{"run_id", run.id}, {"point", sm.index}, {"frequency_hz", f_hz}, {"attempt", attempt},
+                            {"of", setpoint_attempts - 1}, {"error", error}});
+    const auto until = std::chrono::steady_clock::now() + retry_backoff * attempt;
+    while (!abort_ && std::chrono::steady_clock::now() < until) std::this_thread::sleep_for(hold_poll);
+  }
+}
+
+void SweepEngine::mark_interrupted(PointSummary& sm) {
+  std::lock_guard lock(end_mutex_);
+  sm.status = "discarded";
+  sm.message = "interrupted (" + interrupt_why_ + "): discarded, redone when the sweep goes on";
+}
+
+bool SweepEngine::hold_between_points() {
+  if (!supervision_ || !supervision_->holding()) return !abort_;
+  {
+    std::lock_guard lock(rig_mutex_);
+    if (const hal::Outcome off = safe_off_locked(); !off.ok()) spdlog::error("safe-off while held: {}", off.message);
+  }
+  hal::Clock& clock = rig_.clock();
+  while (!abort_ && supervision_->holding()) {
+    // In emulation time moves only when the sweep moves it: let it pass (outputs off), so the
+    // sensors keep streaming and a suspender's condition can clear.
+    if (clock.is_simulated()) {
+      const double t = clock.now_s() + acquisition_chunk_s;
+      clock.wait_until(t);
+      loop_->set_horizon(t);
+    }
+    std::this_thread::sleep_for(hold_poll);
+  }
+  return !abort_;
+}
+
 bool SweepEngine::acquire_point(const RunRecord& run, int index, int repeat, double f_hz, PointSummary& sm,
                                 analysis::Spectrum& spectrum) {
   const SweepPlan& plan = run.plan;
@@ -97,17 +240,7 @@ bool SweepEngine::acquire_point(const RunRecord& run, int index, int repeat, dou
   sm.repeat = repeat;
   sm.frequency_hz = f_hz;
   hal::Clock& clock = rig_.clock();
-  {
-    std::lock_guard lock(rig_mutex_);
-    std::string error;
-    if (!check(rig_.shaker().set_sine(f_hz, plan.amplitude_m), rig_.shaker().name(), "set sine", error) ||
-        !check(rig_.motor().set_voltage(plan.motor_voltage_v), rig_.motor().name(), "set voltage", error) ||
-        !check(rig_.motor().set_output(true), rig_.motor().name(), "output on", error)) {
-      sm.status = "failed";
-      sm.message = error;
-      return false;
-    }
-  }
+  if (!apply_setpoints(run, f_hz, sm)) return false;
   acq::AcquisitionLoop& loop = *loop_;
   const acq::SettleOptions& so = acq_options_.settle;
   // A theta sample is due every period; the analysis has caught up with time t once it has
@@ -126,7 +259,7 @@ bool SweepEngine::acquire_point(const RunRecord& run, int index, int repeat, dou
   loop.set_horizon(t);
   const double t_set = t, t_max = t_set + std::max(0.0, plan.settle_s);
   const double t_min = t_set + std::min(so.min_s, std::max(0.0, plan.settle_s));
-  while (!abort_ && t < t_max) {
+  while (!stop_point() && t < t_max) {
     t = advance(std::min(t_max, t + acquisition_chunk_s));
     if (so.stationary_test && t >= t_min && t < t_max && loop.wait_live(t - theta_lag, live_wait).stationary) break;
   }
@@ -140,7 +273,7 @@ bool SweepEngine::acquire_point(const RunRecord& run, int index, int repeat, dou
   // An abort closes the window at once; in emulation no sample past it exists yet, on hardware
   // an aborted point may keep the few samples taken after the abort.
   if (so.target_stderr_rad_s <= 0.0) loop.set_horizon(end);
-  while (!abort_ && t < end) {
+  while (!stop_point() && t < end) {
     t = advance(std::min(end, t + acquisition_chunk_s));
     if (so.target_stderr_rad_s > 0.0 && t < end && t - sm.acq_start_s >= so.min_dwell_s) {
       const analysis::OmegaEstimate w = loop.wait_live(t - theta_lag, live_wait).window_omega;
@@ -151,6 +284,8 @@ bool SweepEngine::acquire_point(const RunRecord& run, int index, int repeat, dou
   if (abort_) {
     sm.status = "aborted";
     sm.message = "sweep aborted during this point";
+  } else if (interrupt_) {
+    mark_interrupted(sm);
   }
   // Each consumer closes the window once it sees a sample stamped after it; in emulation time
   // moves only when the sweep moves it, so move it on a little (at the old setpoints, outside
@@ -203,7 +338,7 @@ bool SweepEngine::acquire_point(const RunRecord& run, int index, int repeat, dou
 void SweepEngine::publish_live_point(const RunRecord& run, const PointSummary& done) {
   std::vector<analysis::SweepPoint> curve;
   for (const auto& p : run.points) {
-    if (p.omega_ok && p.status != "failed") curve.push_back({p.frequency_hz, p.omega, p.omega_err});
+    if (on_curve(p)) curve.push_back({p.frequency_hz, p.omega, p.omega_err});
   }
   analysis::TransitionOptions topt;
   topt.recovery_fraction = run.plan.recovery_fraction;
@@ -220,7 +355,7 @@ void SweepEngine::publish_live_point(const RunRecord& run, const PointSummary& d
   partial.f1_theory_hz = run.f1_theory_hz;
   loop_->publish_sweep_frame({"live.sweep",
                               {{"run_id", run.id},
-                               {"done", run.points.size()},
+                               {"done", points_done(run)},
                                {"total", total_points_},
                                {"transitions", transitions_json(partial)}}});
 }
@@ -240,7 +375,7 @@ bool SweepEngine::finish_run(RunRecord& run, RunWriter* writer) {
   // The rig first: nothing below (waiting for storage, the file) may delay making it safe.
   {
     std::lock_guard lock(rig_mutex_);
-    const hal::Outcome off = rig_.safe_off_all();
+    const hal::Outcome off = safe_off_locked();
     if (!off.ok()) {
       spdlog::error("safe-off incomplete: {}", off.message);
       run.message += (run.message.empty() ? "" : "; ") + ("safe-off incomplete: " + off.message);
@@ -248,7 +383,7 @@ bool SweepEngine::finish_run(RunRecord& run, RunWriter* writer) {
   }
   std::vector<analysis::SweepPoint> curve;
   for (const auto& p : run.points) {
-    if (p.omega_ok && p.status != "failed") curve.push_back({p.frequency_hz, p.omega, p.omega_err});
+    if (on_curve(p)) curve.push_back({p.frequency_hz, p.omega, p.omega_err});
   }
   analysis::TransitionOptions topt;
   topt.recovery_fraction = run.plan.recovery_fraction;
@@ -311,27 +446,8 @@ void SweepEngine::run_sweep(RunRecord run) {
         throw std::runtime_error(error);
       }
     }
-    int index = 0;
-    for (int repeat = 0; repeat < run.plan.repeats && !abort_; ++repeat) {
-      for (double f : run.plan.frequencies_hz) {
-        if (abort_) break;
-        PointSummary sm;
-        analysis::Spectrum spectrum;
-        const bool has_window = acquire_point(run, index++, repeat, f, sm, spectrum);
-        loop_->store_point(sm, spectrum, has_window);
-        ++points_sent_to_storage_;
-        run.points.push_back(sm);
-        const PointSummary& done = run.points.back();
-        publish(run);
-        notify_("sweep.progress", {{"run_id", run.id},
-                                   {"done", run.points.size()},
-                                   {"total", total_points_},
-                                   {"point", point_summary_json(done)}});
-        publish_live_point(run, done);
-        if (done.status == "failed") throw std::runtime_error(done.message);
-        if (const std::string e = loop_->storage_error(); !e.empty()) throw std::runtime_error("storage: " + e);
-      }
-    }
+    if (supervision_) supervision_->on_armed(run.id);
+    run_points(run);
     run.state = abort_ ? "aborted" : "complete";
     if (abort_) run.message = "aborted on request";
   } catch (const std::exception& e) {
@@ -339,6 +455,8 @@ void SweepEngine::run_sweep(RunRecord run) {
     run.message = e.what();
     spdlog::error("run {} failed: {}", run.id, e.what());
   }
+  close_as_requested(run);
+  if (supervision_) supervision_->on_finishing(run);
   if (!finish_run(run, writer.get())) {
     // A write stuck in the storage thread still uses them: freeing them would pull them from under
     // it. Leaking one writer is the safe side of that choice.
@@ -349,6 +467,53 @@ void SweepEngine::run_sweep(RunRecord run) {
   spdlog::info("run {} {}: {}", run.id, run.state, run.file);
   notify_("sweep.finished", run_summary_json(run, true));
   running_ = false;
+  if (supervision_) supervision_->on_ended(run);
+}
+
+// Who ended the run and why: a fault outranks whatever the sweep concluded on its own.
+void SweepEngine::close_as_requested(RunRecord& run) {
+  std::lock_guard lock(end_mutex_);
+  run.ended_by = ended_by_;
+  if (fault_.is_null()) return;
+  run.state = "faulted";
+  run.fault = fault_;
+  run.message = "interlock " + fault_.value("interlock", std::string()) + " tripped: " + fault_.value("detail", std::string()) +
+                "; the rig was switched off; call rig.reset before the next run";
+  for (auto& p : run.points) {
+    if (p.status == "aborted") {
+      p.status = "faulted";
+      p.message = run.message;
+    }
+  }
+}
+
+void SweepEngine::run_points(RunRecord& run) {
+  std::vector<std::pair<int, double>> todo;
+  for (int repeat = 0; repeat < run.plan.repeats; ++repeat) {
+    for (double f : run.plan.frequencies_hz) todo.emplace_back(repeat, f);
+  }
+  int index = 0;
+  for (std::size_t k = 0; k < todo.size() && !abort_;) {
+    if (!hold_between_points()) break;
+    interrupt_ = false;
+    // The supervisor sets its state before it interrupts: one that came between the hold and the
+    // reset above is seen here, one after it is seen by the point.
+    if (supervision_ && supervision_->holding()) continue;
+    PointSummary sm;
+    analysis::Spectrum spectrum;
+    const bool has_window = acquire_point(run, index++, todo[k].first, todo[k].second, sm, spectrum);
+    loop_->store_point(sm, spectrum, has_window);
+    ++points_sent_to_storage_;
+    run.points.push_back(sm);
+    const PointSummary& done = run.points.back();
+    publish(run);
+    notify_("sweep.progress",
+            {{"run_id", run.id}, {"done", points_done(run)}, {"total", total_points_}, {"point", point_summary_json(done)}});
+    publish_live_point(run, done);
+    if (done.status == "failed") throw std::runtime_error(done.message);
+    if (const std::string e = loop_->storage_error(); !e.empty()) throw std::runtime_error("storage: " + e);
+    if (done.status != "discarded") ++k;
+  }
 }
 
 json SweepEngine::status() const {
@@ -356,7 +521,7 @@ json SweepEngine::status() const {
   json j = {{"state", running_ ? "running" : "idle"}, {"acquisition", loop_->counters_json()}};
   if (has_snapshot_) {
     j["run"] = run_summary_json(snapshot_, true);
-    j["progress"] = {{"done", snapshot_.points.size()}, {"total", total_points_}};
+    j["progress"] = {{"done", points_done(snapshot_)}, {"total", total_points_}};
   }
   return j;
 }
@@ -365,41 +530,6 @@ std::optional<json> SweepEngine::current_run(const std::string& id) const {
   std::lock_guard lock(state_mutex_);
   if (!has_snapshot_ || snapshot_.id != id) return std::nullopt;
   return run_summary_json(snapshot_, true);
-}
-
-json SweepEngine::rig_status() {
-  std::lock_guard lock(rig_mutex_);
-  hal::ShakerReadback sh;
-  hal::MotorReadback mo;
-  const hal::Status ss = rig_.shaker().readback(sh);
-  const hal::Status ms = rig_.motor().measure(mo);
-  return {{"description", rig_.description()},
-          {"clock", {{"now_s", rig_.clock().now_s()}, {"simulated", rig_.clock().is_simulated()}}},
-          {"shaker",
-           {{"name", rig_.shaker().name()},
-            {"endpoint", rig_.shaker().endpoint()},
-            {"status", std::string(hal::to_string(ss))},
-            {"output_on", sh.output_on},
-            {"frequency_hz", sh.frequency_hz},
-            {"amplitude_mm", sh.amplitude_m * 1e3}}},
-          {"motor",
-           {{"name", rig_.motor().name()},
-            {"endpoint", rig_.motor().endpoint()},
-            {"status", std::string(hal::to_string(ms))},
-            {"output_on", mo.output_on},
-            {"voltage_v", mo.voltage_v},
-            {"current_a", mo.current_a}}},
-          {"encoder",
-           {{"name", rig_.angle().name()},
-            {"endpoint", rig_.angle().endpoint()},
-            {"rate_hz", rig_.angle().nominal_rate_hz()},
-            {"resolution_rad", rig_.angle().resolution_rad()}}},
-          {"laser",
-           {{"name", rig_.displacement().name()},
-            {"endpoint", rig_.displacement().endpoint()},
-            {"rate_hz", rig_.displacement().nominal_rate_hz()},
-            {"resolution_m", rig_.displacement().resolution_m()}}},
-          {"sweep_running", running_.load()}};
 }
 
 }  // namespace rheovane::daemon

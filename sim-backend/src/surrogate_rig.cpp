@@ -10,6 +10,7 @@
 #include <string_view>
 
 #include "rheovane/dem/scene_values.hpp"
+#include "rheovane/sim/surrogate_faults.hpp"
 
 namespace rheovane::sim {
 namespace {
@@ -26,6 +27,7 @@ constexpr std::size_t max_buffered_samples = 1'000'000;
 // Everything the instruments share: the plant state, advanced in simulation time.
 struct Plant {
   SurrogateParams p;
+  SurrogateFaults faults;
   std::mt19937_64 rng;
   std::mutex mutex;
 
@@ -47,9 +49,36 @@ struct Plant {
   std::deque<Sample> angle_out, dz_out;
   std::size_t angle_dropped = 0, dz_dropped = 0;
 
-  explicit Plant(const SurrogateParams& params, std::uint64_t seed) : p(params), rng(seed) {}
+  Plant(const SurrogateParams& params, const SurrogateFaults& f, std::uint64_t seed) : p(params), faults(f), rng(seed) {}
 
-  double drive_phase(double at) const { return drive_phase0 + two_pi * f_hz * (at - drive_t0); }
+  // The generator's real output frequency: the setpoint, unless the drift fault runs.
+  double real_f_hz(double at) const {
+    return f_hz + (at > faults.generator_drift_from_s ? faults.generator_drift_hz_per_s * (at - faults.generator_drift_from_s) : 0.0);
+  }
+  double drive_phase(double at) const {
+    double cycles = f_hz * (at - drive_t0);
+    const double td = faults.generator_drift_from_s;
+    if (at > td) {
+      // The integral of the ramp f + r (t - td) over [max(t0, td), at].
+      const double a = std::max(drive_t0, td);
+      cycles += 0.5 * faults.generator_drift_hz_per_s * ((at - td) * (at - td) - (a - td) * (a - td));
+    }
+    return drive_phase0 + two_pi * cycles;
+  }
+  double measured_current_a(double at) const {
+    const double i = applied_motor_v() / p.motor_resistance_ohm;
+    if (!motor_on || at <= faults.current_climb_from_s) return i;
+    return i + faults.current_climb_a_per_s * (at - faults.current_climb_from_s);
+  }
+  // A shaker command or readback that gets no answer (timeout): unresponsive, or a lost reply.
+  bool shaker_silent_now() {
+    if (t >= faults.shaker_unresponsive_from_s && t < faults.shaker_unresponsive_until_s) return true;
+    if (faults.shaker_lost_replies > 0) {
+      --faults.shaker_lost_replies;
+      return true;
+    }
+    return false;
+  }
   double applied_motor_v() const {
     if (!motor_on) return 0.0;
     const double i = motor_v_set / p.motor_resistance_ohm;
@@ -110,7 +139,8 @@ struct Plant {
 
   Sample laser_sample(double at) {
     double reading = plate_height(at) + p.laser_offset_m;
-    bool valid = reading >= 0.0 && reading <= p.laser_range_m && !chance(p.invalid_laser_probability);
+    const bool forced_out = at >= faults.laser_out_of_range_from_s && at < faults.laser_out_of_range_until_s;
+    bool valid = !forced_out && reading >= 0.0 && reading <= p.laser_range_m && !chance(p.invalid_laser_probability);
     if (p.quantisation) {
       const double step = p.laser_range_m / std::pow(2.0, p.laser_bits);
       reading = std::round(reading / step) * step;
@@ -135,7 +165,7 @@ struct Plant {
         push(angle_out, angle_dropped, {te, encoder_reading(), !chance(p.invalid_angle_probability)});
         ++next_encoder;
       } else {
-        push(dz_out, dz_dropped, laser_sample(tl));
+        if (tl < faults.laser_silent_from_s) push(dz_out, dz_dropped, laser_sample(tl));
         ++next_laser;
       }
     }
@@ -170,6 +200,7 @@ class VirtualShaker final : public hal::ShakerDrive {
   }
   Status set_sine(double f, double a) override {
     std::lock_guard lock(plant_.mutex);
+    if (plant_.shaker_silent_now()) return Status::timeout;
     const auto& p = plant_.p;
     if (!(f >= p.min_frequency_hz && f <= p.max_frequency_hz) || !(a > 0.0 && a <= p.max_amplitude_m)) {
       return Status::out_of_range;
@@ -184,13 +215,16 @@ class VirtualShaker final : public hal::ShakerDrive {
     return Status::ok;
   }
   Status off() override {
+    // Even an unresponsive generator is switched off here: the fault is in its answers, and the
+    // tests need the plant safe after a safe-off whatever they injected.
     std::lock_guard lock(plant_.mutex);
     plant_.shaker_on = false;
     return Status::ok;
   }
   Status readback(hal::ShakerReadback& out) override {
     std::lock_guard lock(plant_.mutex);
-    out = {plant_.f_hz, plant_.amplitude_m, plant_.shaker_on};
+    if (plant_.shaker_silent_now()) return Status::timeout;
+    out = {plant_.shaker_on ? plant_.real_f_hz(plant_.t) : plant_.f_hz, plant_.amplitude_m, plant_.shaker_on};
     return Status::ok;
   }
 
@@ -228,7 +262,7 @@ class VirtualMotor final : public hal::MotorSupply {
   Status measure(hal::MotorReadback& out) override {
     std::lock_guard lock(plant_.mutex);
     const double v = plant_.applied_motor_v();
-    out = {v, v / plant_.p.motor_resistance_ohm, plant_.motor_on};
+    out = {v, plant_.measured_current_a(plant_.t), plant_.motor_on};
     return Status::ok;
   }
 
@@ -269,7 +303,7 @@ class VirtualLaser final : public hal::DisplacementSensor {
 class SurrogateRig final : public hal::Rig {
  public:
   SurrogateRig(const Scene& scene)
-      : plant_(surrogate_params_from(scene), scene.seed),
+      : plant_(surrogate_params_from(scene), surrogate_faults_from(scene), scene.seed),
         clock_([this](double t) { plant_.advance_to(t); }, scene.pace),
         shaker_(plant_), motor_(plant_), encoder_(plant_), laser_(plant_),
         description_("surrogate rig, scene '" + scene.name + "', material " + scene.material.name) {}
@@ -280,6 +314,15 @@ class SurrogateRig final : public hal::Rig {
   hal::MotorSupply& motor() override { return motor_; }
   hal::AngleSensor& angle() override { return encoder_; }
   hal::DisplacementSensor& displacement() override { return laser_; }
+
+  SurrogateFaults faults() {
+    std::lock_guard lock(plant_.mutex);
+    return plant_.faults;
+  }
+  void set_faults(const SurrogateFaults& f) {
+    std::lock_guard lock(plant_.mutex);
+    plant_.faults = f;
+  }
 
  private:
   Plant plant_;
@@ -292,6 +335,34 @@ class SurrogateRig final : public hal::Rig {
 };
 
 }  // namespace
+
+SurrogateFaults surrogate_faults_from(const Scene& scene) {
+  const toml::table& t = scene.table;
+  SurrogateFaults f;
+  auto time = [&](const char* key) { return scene_number(t, std::string("faults.") + key, SurrogateFaults::never, 0.0, 1e9); };
+  f.generator_drift_from_s = time("generator_drift_from_s");
+  f.generator_drift_hz_per_s = scene_number(t, "faults.generator_drift_hz_per_s", 0.0, -1e4, 1e4);
+  f.current_climb_from_s = time("current_climb_from_s");
+  f.current_climb_a_per_s = scene_number(t, "faults.current_climb_a_per_s", 0.0, 0.0, 1e3);
+  f.laser_silent_from_s = time("laser_silent_from_s");
+  f.laser_out_of_range_from_s = time("laser_out_of_range_from_s");
+  f.laser_out_of_range_until_s = time("laser_out_of_range_until_s");
+  f.shaker_unresponsive_from_s = time("shaker_unresponsive_from_s");
+  f.shaker_unresponsive_until_s = time("shaker_unresponsive_until_s");
+  f.shaker_lost_replies = static_cast<int>(scene_number(t, "faults.shaker_lost_replies", 0, 0, 1e6));
+  return f;
+}
+
+std::optional<SurrogateFaults> surrogate_faults(hal::Rig& rig) {
+  if (auto* s = dynamic_cast<SurrogateRig*>(&rig)) return s->faults();
+  return std::nullopt;
+}
+
+bool set_surrogate_faults(hal::Rig& rig, const SurrogateFaults& faults) {
+  auto* s = dynamic_cast<SurrogateRig*>(&rig);
+  if (s) s->set_faults(faults);
+  return s != nullptr;
+}
 
 std::unique_ptr<hal::Rig> make_surrogate_rig(const Scene& scene) {
   // The surrogate's own tables: a key in them that nothing reads is a typo, refused with its file.

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <filesystem>
 
 #include "rheovane/daemon/api.hpp"
@@ -18,8 +19,12 @@ struct ApiFixture {
   std::unique_ptr<hal::Rig> rig = sim::make_virtual_rig(sim::load_scene(std::string(RHEOVANE_SOURCE_DIR) + "/scenes/surrogate-steel.toml"));
   RunStore store{dir};
   SweepEngine engine{*rig, store, "scene", [](const std::string&, const json&) {}};
+  Supervisor supervisor{*rig, engine, {}, {}};
   jsonrpc::Dispatcher d{"rheovane", "test"};
-  ApiFixture() { register_api(d, {engine, store, config}); }
+  ApiFixture() {
+    supervisor.start();
+    register_api(d, {engine, store, config, supervisor});
+  }
   ~ApiFixture() {
     engine.abort();
     engine.join();
@@ -81,8 +86,15 @@ TEST(Api, StartThenBusyThenStatus) {
   ASSERT_TRUE(got.contains("result")) << got.dump();
   EXPECT_EQ(got["result"]["state"], "complete");
   EXPECT_EQ(got["result"]["points"].size(), 2u);
-  const json rig = fx.call("rig.status", json::object());
-  EXPECT_FALSE(rig["result"]["shaker"]["output_on"].get<bool>());
+  // rig.status answers from the supervisor's cache, refreshed when the run has closed.
+  json rig;
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(2);
+  do {
+    rig = fx.call("rig.status", json::object());
+  } while ((rig["result"]["shaker"].value("output_on", true) || rig["result"]["state"] != "idle") &&
+           std::chrono::steady_clock::now() < until);
+  EXPECT_FALSE(rig["result"]["shaker"]["output_on"].get<bool>()) << rig.dump();
+  EXPECT_EQ(rig["result"]["state"], "idle");
 }
 
 TEST(Api, DiscoverListsEveryMethod) {
@@ -90,7 +102,8 @@ TEST(Api, DiscoverListsEveryMethod) {
   const json doc = fx.call("rpc.discover", json::object());
   std::set<std::string> names;
   for (const auto& m : doc["result"]["methods"]) names.insert(m["name"]);
-  for (const char* m : {"rig.status", "sweep.start", "sweep.status", "sweep.abort", "run.list", "run.get"}) {
+  for (const char* m : {"rig.status", "rig.reset", "sweep.start", "sweep.status", "sweep.abort", "sweep.pause",
+                        "sweep.resume", "run.list", "run.get"}) {
     EXPECT_TRUE(names.count(m)) << m;
   }
 }

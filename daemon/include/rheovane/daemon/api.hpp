@@ -1,9 +1,10 @@
 #pragma once
-// The daemon's JSON-RPC methods: rig.status, sweep.start, sweep.status, sweep.abort, run.list,
-// run.get (rpc.discover comes with the dispatcher). Each handler validates its parameters
+// The daemon's JSON-RPC methods: rig.status, rig.reset, sweep.start, sweep.status, sweep.abort,
+// sweep.pause, sweep.resume, run.list, run.get (rpc.discover comes with the dispatcher). Each handler validates its parameters
 // against the interlocks before anything reaches the rig.
 #include "rheovane/daemon/config.hpp"
 #include "rheovane/daemon/storage.hpp"
+#include "rheovane/daemon/supervisor.hpp"
 #include "rheovane/daemon/sweep_engine.hpp"
 #include "rheovane/protocols/jsonrpc.hpp"
 
@@ -13,6 +14,7 @@ struct ApiContext {
   SweepEngine& engine;
   RunStore& store;
   const DaemonConfig& config;
+  Supervisor& supervisor;  // every request that changes the rig's state goes through it
 };
 
 void register_api(jsonrpc::Dispatcher& dispatcher, ApiContext ctx);

@@ -5,6 +5,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "rheovane/daemon/interlocks.hpp"
 #include "rheovane/daemon/limits.hpp"
 #include "rheovane/daemon/rpc_server.hpp"
 
@@ -30,6 +31,9 @@ struct DaemonConfig {
   std::filesystem::path log_file;  // empty: console only
   RigLimits limits;
   SweepDefaults sweep;
+  // [interlocks]; max_acceleration_m_s2 and max_motor_current_a are taken from [limits].
+  InterlockLimits interlocks;
+  double supervisor_rate_hz = 50.0;  // [interlocks] rate_hz: evaluations per second (>= 20)
 };
 
 DaemonConfig load_config(const std::filesystem::path& path);

@@ -33,8 +33,9 @@ struct PointSummary {
   int index = 0;
   int repeat = 0;
   double frequency_hz = 0.0;
-  std::string status = "ok";  // ok | failed | aborted
+  std::string status = "ok";  // ok | failed | aborted | faulted | discarded (interrupted, redone)
   std::string message;
+  int retries = 0;  // instrument commands retried for this point (what and why in message)
   double omega = 0.0;
   double omega_err = 0.0;
   bool omega_ok = false;
@@ -62,13 +63,16 @@ struct PointResult {
 
 struct RunRecord {
   std::string id;
-  std::string state = "running";  // running | complete | aborted | failed
+  std::string state = "running";  // running | complete | aborted | failed | faulted
   std::string message;
+  json fault;                 // the interlock that tripped: {interlock, value, threshold, unit, detail}; null if none
   SweepPlan plan;
   std::string scene;
   std::string rig;
   std::string requested_by;   // peer address
   std::string requested_via;  // http | websocket | in-process
+  std::string started_by;     // principal (token name) that started the run; "" when none
+  std::string ended_by;       // principal that aborted it; "" when it ended by itself
   std::string start_time, end_time;  // ISO 8601, UTC
   std::vector<PointSummary> points;
   analysis::Transitions transitions;
