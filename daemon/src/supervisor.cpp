@@ -36,7 +36,7 @@ SupervisorOptions supervisor_options(const DaemonConfig& config) {
 Supervisor::Supervisor(hal::Rig& rig, SweepEngine& engine, Notify notify, SupervisorOptions options, LiveSource live)
     : rig_(rig), engine_(engine), notify_(std::move(notify)), options_(options), live_(std::move(live)),
       suspender_(options.limits.suspend_clear_s) {
-  const double now = age_clock_s();
+  const Stamp now = stamp();
   cache_.shaker_answered = cache_.motor_answered = now;
   live_changed_ = now;
   engine_.set_supervision(this);
@@ -72,9 +72,15 @@ void Supervisor::stop() {
   if (thread_.joinable()) thread_.join();
 }
 
-// Ages are measured on the rig's clock in emulation (a model slower than real time must not look
-// like a silent instrument) and on the monotonic clock on hardware.
-double Supervisor::age_clock_s() const { return rig_.clock().is_simulated() ? rig_.clock().now_s() : steady_s(); }
+Supervisor::Stamp Supervisor::stamp() const { return {steady_s(), rig_.clock().now_s()}; }
+
+// An age is the shorter of wall time and rig time since the stamp: in emulation a model slower
+// than real time (DEM) must not make an instrument look silent, nor one faster (pace = 0) make
+// the readback poll look slow. On hardware the two clocks are the same.
+double Supervisor::age_s(const Stamp& since) const {
+  const Stamp now = stamp();
+  return std::min(now.wall_s - since.wall_s, now.rig_s - since.rig_s);
+}
 
 void Supervisor::main_loop() {
   auto next_poll = std::chrono::steady_clock::now();
@@ -103,7 +109,7 @@ void Supervisor::poll_readbacks() {
   const hal::Status ms = rig_.motor().measure(mo);
   const Setpoint setpoint = engine_.commanded_setpoint();
   lock.unlock();
-  const double now = age_clock_s();
+  const Stamp now = stamp();
   std::lock_guard guard(mutex_);
   cache_.shaker_status = ss;
   cache_.motor_status = ms;
@@ -116,13 +122,13 @@ void Supervisor::poll_readbacks() {
     cache_.motor_answered = now;
   }
   cache_.setpoint = setpoint;
-  cache_.polled = now;
+  cache_.polled = now.wall_s;
 }
 
 InterlockInputs Supervisor::gather_inputs() {
   std::optional<acq::LiveMonitor> live;
   if (live_) live = live_();
-  const double now = age_clock_s();
+  const Stamp now = stamp();
   std::lock_guard lock(mutex_);
   if (live && (!live_snapshot_ || live->updated_at_s != live_snapshot_->updated_at_s)) live_changed_ = now;
   live_snapshot_ = live;
@@ -130,12 +136,12 @@ InterlockInputs Supervisor::gather_inputs() {
   const RigState s = machine_.state();
   in.point_active = s == RigState::running || s == RigState::suspended;
   in.live = live;
-  in.live_unchanged_s = now - live_changed_;
+  in.live_unchanged_s = age_s(live_changed_);
   in.setpoint = cache_.setpoint;
   in.shaker = cache_.shaker;
   in.motor = cache_.motor;
-  in.shaker_silent_s = now - cache_.shaker_answered;
-  in.motor_silent_s = now - cache_.motor_answered;
+  in.shaker_silent_s = age_s(cache_.shaker_answered);
+  in.motor_silent_s = age_s(cache_.motor_answered);
   return in;
 }
 
@@ -170,7 +176,7 @@ void Supervisor::judge() {
   std::optional<RigEvent> event;
   {
     std::lock_guard lock(mutex_);
-    event = suspender_.update(why.has_value(), age_clock_s());
+    event = suspender_.update(why.has_value(), steady_s());
     if (why) suspend_reason_ = *why;
   }
   if (event == RigEvent::suspend) offer(*event, "suspended: " + *why);
@@ -336,12 +342,11 @@ void Supervisor::on_ended(const RunRecord& run) {
 }
 
 json Supervisor::readbacks_json() const {
-  const double now = age_clock_s();
   auto status = [](hal::Status s) { return std::string(hal::to_string(s)); };
   json shaker = {{"name", rig_.shaker().name()},
                  {"endpoint", rig_.shaker().endpoint()},
                  {"status", status(cache_.shaker_status)},
-                 {"age_s", now - cache_.shaker_answered}};
+                 {"age_s", age_s(cache_.shaker_answered)}};
   if (cache_.shaker) {
     shaker["output_on"] = cache_.shaker->output_on;
     shaker["frequency_hz"] = cache_.shaker->frequency_hz;
@@ -350,7 +355,7 @@ json Supervisor::readbacks_json() const {
   json motor = {{"name", rig_.motor().name()},
                 {"endpoint", rig_.motor().endpoint()},
                 {"status", status(cache_.motor_status)},
-                {"age_s", now - cache_.motor_answered}};
+                {"age_s", age_s(cache_.motor_answered)}};
   if (cache_.motor) {
     motor["output_on"] = cache_.motor->output_on;
     motor["voltage_v"] = cache_.motor->voltage_v;

@@ -367,6 +367,8 @@ void SweepEngine::publish(const RunRecord& run) {
   snapshot_.end_time = run.end_time;
   snapshot_.transitions = run.transitions;
   snapshot_.file = run.file;
+  snapshot_.fault = run.fault;
+  snapshot_.ended_by = run.ended_by;
   snapshot_.points.clear();
   snapshot_.points = run.points;
 }

@@ -70,10 +70,10 @@ struct Plant {
     if (!motor_on || at <= faults.current_climb_from_s) return i;
     return i + faults.current_climb_a_per_s * (at - faults.current_climb_from_s);
   }
-  // A shaker command or readback that gets no answer (timeout): unresponsive, or a lost reply.
-  bool shaker_silent_now() {
+  // A shaker call that gets no answer (timeout): unresponsive, or a command's lost reply.
+  bool shaker_silent_now(bool command) {
     if (t >= faults.shaker_unresponsive_from_s && t < faults.shaker_unresponsive_until_s) return true;
-    if (faults.shaker_lost_replies > 0) {
+    if (command && faults.shaker_lost_replies > 0) {
       --faults.shaker_lost_replies;
       return true;
     }
@@ -200,7 +200,7 @@ class VirtualShaker final : public hal::ShakerDrive {
   }
   Status set_sine(double f, double a) override {
     std::lock_guard lock(plant_.mutex);
-    if (plant_.shaker_silent_now()) return Status::timeout;
+    if (plant_.shaker_silent_now(true)) return Status::timeout;
     const auto& p = plant_.p;
     if (!(f >= p.min_frequency_hz && f <= p.max_frequency_hz) || !(a > 0.0 && a <= p.max_amplitude_m)) {
       return Status::out_of_range;
@@ -223,7 +223,7 @@ class VirtualShaker final : public hal::ShakerDrive {
   }
   Status readback(hal::ShakerReadback& out) override {
     std::lock_guard lock(plant_.mutex);
-    if (plant_.shaker_silent_now()) return Status::timeout;
+    if (plant_.shaker_silent_now(false)) return Status::timeout;
     out = {plant_.shaker_on ? plant_.real_f_hz(plant_.t) : plant_.f_hz, plant_.amplitude_m, plant_.shaker_on};
     return Status::ok;
   }

@@ -36,9 +36,8 @@ InterlockInputs quiet_inputs() {
   return in;
 }
 
-const InterlockCheck& check(const std::vector<InterlockCheck>& v, InterlockId id) {
-  return v.at(static_cast<std::size_t>(id));
-}
+// By value: the callers pass evaluate_interlocks' temporary.
+InterlockCheck check(const std::vector<InterlockCheck>& v, InterlockId id) { return v.at(static_cast<std::size_t>(id)); }
 
 }  // namespace
 
@@ -133,7 +132,7 @@ TEST(Interlocks, EachTripsOnItsOwnConditionWithItsValues) {
   {
     InterlockInputs in = quiet_inputs();
     in.live->plate_acceleration_m_s2 = 1400.0;
-    const auto& c = check(evaluate_interlocks(in, l), InterlockId::plate_acceleration);
+    const InterlockCheck c = check(evaluate_interlocks(in, l), InterlockId::plate_acceleration);
     EXPECT_TRUE(c.tripped);
     EXPECT_DOUBLE_EQ(*c.value, 1400.0);
     EXPECT_NE(c.detail.find("1400"), std::string::npos) << c.detail;
@@ -151,7 +150,7 @@ TEST(Interlocks, EachTripsOnItsOwnConditionWithItsValues) {
   {
     InterlockInputs in = quiet_inputs();
     in.motor->current_a = 1.2;
-    const auto& c = check(evaluate_interlocks(in, l), InterlockId::motor_current);
+    const InterlockCheck c = check(evaluate_interlocks(in, l), InterlockId::motor_current);
     EXPECT_TRUE(c.tripped);
     EXPECT_NE(c.detail.find("1.2 A"), std::string::npos) << c.detail;
   }
@@ -168,7 +167,7 @@ TEST(Interlocks, EachTripsOnItsOwnConditionWithItsValues) {
   {
     InterlockInputs in = quiet_inputs();
     in.setpoint.shaker_on = false;  // idle, yet the generator drives
-    const auto& c = check(evaluate_interlocks(in, l), InterlockId::generator_setpoint);
+    const InterlockCheck c = check(evaluate_interlocks(in, l), InterlockId::generator_setpoint);
     EXPECT_TRUE(c.tripped);
     EXPECT_NE(c.detail.find("ON"), std::string::npos) << c.detail;
   }

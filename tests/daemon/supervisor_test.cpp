@@ -86,7 +86,8 @@ const char* kSurrogate = "[scene]\nmodel='surrogate'\n";
 }  // namespace
 
 TEST(Supervisor, ClimbingMotorCurrentTripsLatchesAndNeedsRigReset) {
-  Fixture fx("current", std::string(kSurrogate) + "[faults]\ncurrent_climb_from_s = 1.0\ncurrent_climb_a_per_s = 2.0\n");
+  // pace = 1, so that the trip (at about 1.2 s) comes while point 0 is acquiring.
+  Fixture fx("current", "[scene]\nmodel='surrogate'\npace=1.0\n[faults]\ncurrent_climb_from_s = 0.8\ncurrent_climb_a_per_s = 2.0\n");
   const std::string id = fx.supervisor->start_sweep(plan_for({100, 120, 140, 160, 180, 200}), {"t", "in-process", "alice"});
   ASSERT_TRUE(fx.wait_state(RigState::faulted));
   fx.engine->join();

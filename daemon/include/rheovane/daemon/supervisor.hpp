@@ -81,11 +81,16 @@ class Supervisor final : public SweepSupervision {
   void on_ended(const RunRecord& run) override;
 
  private:
+  struct Stamp {
+    double wall_s = 0.0;  // monotonic clock
+    double rig_s = 0.0;   // the rig's clock (simulation time in emulation)
+  };
   struct Readbacks {
     std::optional<hal::ShakerReadback> shaker;
     std::optional<hal::MotorReadback> motor;
     hal::Status shaker_status = hal::Status::ok, motor_status = hal::Status::ok;
-    double shaker_answered = 0.0, motor_answered = 0.0, polled = 0.0;  // age_clock_s()
+    Stamp shaker_answered, motor_answered;
+    double polled = 0.0;  // wall
     Setpoint setpoint;
   };
 
@@ -95,7 +100,8 @@ class Supervisor final : public SweepSupervision {
   InterlockInputs gather_inputs();
   void trip(const InterlockCheck& check);
   bool cache_fresh_trip();
-  [[nodiscard]] double age_clock_s() const;
+  [[nodiscard]] Stamp stamp() const;
+  [[nodiscard]] double age_s(const Stamp& since) const;
   // Carries out a transition's actions and broadcasts it; called without mutex_ held. safe_off:
   // hand the transition's safe-off to the supervisor thread (false: the caller did it).
   void act(const RigTransition& t, bool safe_off);
@@ -112,7 +118,7 @@ class Supervisor final : public SweepSupervision {
   RigStateMachine machine_;
   Readbacks cache_;
   std::optional<acq::LiveMonitor> live_snapshot_;
-  double live_changed_ = 0.0;
+  Stamp live_changed_;
   double last_safe_off_at_ = -1.0;
   std::vector<InterlockCheck> checks_;
   SuspenderTimer suspender_;

@@ -29,7 +29,7 @@ struct SurrogateFaults {
   // The shaker's generator answers nothing (timeouts) in [from, until).
   double shaker_unresponsive_from_s = never;
   double shaker_unresponsive_until_s = never;
-  // The next this many shaker commands get no reply (timeout), as a lost reply does.
+  // The next this many shaker commands (set_sine) get no reply (timeout), as a lost reply does.
   int shaker_lost_replies = 0;
 };
 
