@@ -108,6 +108,40 @@ int run_sweep(GlobalOptions& g, json params, bool wait) {
   return run.value("state", "") == "complete" ? exit_code::ok : exit_code::sweep_failed;
 }
 
+// pause, resume, reset: the rig state machine's operator requests (docs/SAFETY.md).
+void add_supervision_commands(CLI::App& app, GlobalOptions& g, int& exit_code) {
+  auto* pause = app.add_subcommand("pause", "pause the sweep at the end of the current point (--now: at once)");
+  auto now = std::make_shared<bool>(false);
+  pause->add_flag("--now", *now, "switch the shaker and the motor off at once; the point is redone on resume");
+  pause->callback([now, &g, &exit_code] {
+    exit_code = guarded([&] {
+      RpcClient client(g.url, std::chrono::milliseconds(g.timeout_ms));
+      const json r = client.call("sweep.pause", {{"now", *now}});
+      std::cout << "rig " << r.value("state", "?") << (*now ? ": outputs off, the point will be redone" : ": after this point")
+                << "; 'rheovane resume' to go on\n";
+      return exit_code::ok;
+    });
+  });
+  auto* resume = app.add_subcommand("resume", "resume a paused sweep");
+  resume->callback([&g, &exit_code] {
+    exit_code = guarded([&] {
+      RpcClient client(g.url, std::chrono::milliseconds(g.timeout_ms));
+      const json r = client.call("sweep.resume");
+      std::cout << "rig " << r.value("state", "?") << "\n";
+      return exit_code::ok;
+    });
+  });
+  auto* reset = app.add_subcommand("reset", "clear a latched fault once the rig has been checked");
+  reset->callback([&g, &exit_code] {
+    exit_code = guarded([&] {
+      RpcClient client(g.url, std::chrono::milliseconds(g.timeout_ms));
+      const json r = client.call("rig.reset");
+      std::cout << "rig " << r.value("state", "?") << "\n";
+      return exit_code::ok;
+    });
+  });
+}
+
 }  // namespace
 
 std::vector<double> parse_frequency_spec(const std::string& spec) {
@@ -177,6 +211,11 @@ void add_daemon_commands(CLI::App& app, GlobalOptions& g, int& exit_code) {
         return exit_code::ok;
       }
       std::cout << "rheovaned at " << g.url << ": " << rig.value("description", "") << "\n";
+      std::cout << "  rig     " << rig.value("state", "?") << "  (" << rig.value("reason", "") << ")\n";
+      if (rig.value("fault", json()).is_object()) {
+        std::cout << "  FAULT   " << rig["fault"].value("interlock", "") << ": " << rig["fault"].value("detail", "")
+                  << "\n          check the rig, then 'rheovane reset'\n";
+      }
       const json sh = rig.value("shaker", json::object()), mo = rig.value("motor", json::object());
       std::cout << "  shaker  " << (sh.value("output_on", false) ? "ON " : "off") << "  f = " << sh.value("frequency_hz", 0.0)
                 << " Hz, A = " << sh.value("amplitude_mm", 0.0) << " mm   (" << sh.value("endpoint", "") << ")\n";
@@ -236,6 +275,8 @@ void add_daemon_commands(CLI::App& app, GlobalOptions& g, int& exit_code) {
       return exit_code::ok;
     });
   });
+
+  add_supervision_commands(app, g, exit_code);
 
   auto* abort = app.add_subcommand("abort", "abort the running sweep (shaker and motor off)");
   abort->callback([&g, &exit_code] {

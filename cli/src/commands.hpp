@@ -1,5 +1,5 @@
 #pragma once
-// The CLI's subcommands that talk to rheovaned: sweep, status, runs, show, abort.
+// The CLI's subcommands that talk to rheovaned: sweep, status, runs, show, abort, pause, resume, reset.
 #include <CLI/CLI.hpp>
 
 #include <string>

@@ -91,6 +91,12 @@ class View {
            ")  f_max " + num(t.value("f_max_hz", json()), 1, " Hz") + "  f2 " + num(t.value("f2_hz", json()), 1, " Hz"));
     } else if (method == "sweep.finished") {
       line("sweep finished: " + p.value("state", std::string("?")));
+    } else if (method == "rig.state") {
+      line("rig " + p.value("previous", std::string("?")) + " -> " + p.value("state", std::string("?")) + ": " +
+           p.value("reason", std::string()));
+    } else if (method == "sweep.retry") {
+      line("retry " + std::to_string(p.value("attempt", 0)) + " of " + std::to_string(p.value("of", 0)) + " at point " +
+           std::to_string(p.value("point", -1)) + ": " + p.value("error", std::string()));
     }
   }
   void end() {
@@ -158,7 +164,7 @@ void add_watch_command(CLI::App& app, GlobalOptions& g, int& exit_code) {
         if (!n) continue;
         const std::string method = n->value("method", "");
         const bool live = method.rfind("live.", 0) == 0;
-        if (!live && method != "sweep.finished") continue;
+        if (!live && method != "sweep.finished" && method != "rig.state" && method != "sweep.retry") continue;
         if (g.json_output) {
           std::cout << n->dump() << "\n" << std::flush;
         } else {

@@ -171,7 +171,12 @@ void register_api(jsonrpc::Dispatcher& d, ApiContext ctx) {
        {{"name", "started"}, {"schema", {{"type", "object"}}}}});
 
   d.add(
-      "sweep.status", [ctx](const json&, const jsonrpc::CallContext&) { return ctx.engine.status(); },
+      "sweep.status",
+      [ctx](const json&, const jsonrpc::CallContext&) {
+        json j = ctx.engine.status();
+        j["rig_state"] = std::string(to_string(ctx.supervisor.state()));
+        return j;
+      },
       {"State of the running (or last) sweep with its points so far", json::array(),
        {{"name", "status"}, {"schema", {{"type", "object"}}}}});
 

@@ -10,3 +10,10 @@ add_test(NAME e2e_emulated_sweep
   WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 # Real-time wire emulation inside: run alone, so parallel tests do not starve its streams.
 set_tests_properties(e2e_emulated_sweep PROPERTIES LABELS e2e TIMEOUT 600 RUN_SERIAL TRUE)
+# The supervisor through the daemon: an interlock trip from an injected fault, the latched fault
+# and rig.reset, pause --now / resume. Paced scenes (real time): alone.
+add_test(NAME e2e_supervision
+  COMMAND ${RHEOVANE_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/supervision_test.py
+          --daemon $<TARGET_FILE:rheovaned> --cli $<TARGET_FILE:rheovane> --source-dir ${PROJECT_SOURCE_DIR}
+  WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+set_tests_properties(e2e_supervision PROPERTIES LABELS "reliability;e2e" TIMEOUT 300 RUN_SERIAL TRUE)

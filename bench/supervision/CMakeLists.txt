@@ -1,0 +1,2 @@
+add_executable(rheovane_interlock_reaction interlock_reaction.cpp)
+target_link_libraries(rheovane_interlock_reaction PRIVATE rheovane::settings rheovane::daemon)
