@@ -108,7 +108,8 @@ int main(int argc, char** argv) {
     auto broadcast = [&server](const std::string& method, const jsonrpc::json& params) {
       if (server) server->broadcast(jsonrpc::make_notification(method, params));
     };
-    daemon::Supervisor supervisor(*rig, engine, broadcast, daemon::supervisor_options(config));
+    daemon::Supervisor supervisor(*rig, engine, broadcast, daemon::supervisor_options(config),
+                                  [&engine] { return engine.acquisition().monitor(); });
     supervisor.start();
     daemon::register_api(dispatcher, {engine, store, config, supervisor});
     engine.acquisition().set_publisher([&live](daemon::acq::LiveFrame&& f) { live.deliver(std::move(f)); });

@@ -105,19 +105,19 @@ void Supervisor::poll_readbacks() {
   if (!lock.try_lock_for(options_.period)) return;  // the sweep is inside a command: next time
   hal::ShakerReadback sh;
   hal::MotorReadback mo;
-  const hal::Status ss = rig_.shaker().readback(sh);
-  const hal::Status ms = rig_.motor().measure(mo);
+  const hal::Outcome ss = rig_.shaker().readback(sh);
+  const hal::Outcome ms = rig_.motor().measure(mo);
   const Setpoint setpoint = engine_.commanded_setpoint();
   lock.unlock();
   const Stamp now = stamp();
   std::lock_guard guard(mutex_);
   cache_.shaker_status = ss;
   cache_.motor_status = ms;
-  if (ss == hal::Status::ok) {
+  if (ss.ok()) {
     cache_.shaker = sh;
     cache_.shaker_answered = now;
   }
-  if (ms == hal::Status::ok) {
+  if (ms.ok()) {
     cache_.motor = mo;
     cache_.motor_answered = now;
   }
@@ -130,7 +130,9 @@ InterlockInputs Supervisor::gather_inputs() {
   if (live_) live = live_();
   const Stamp now = stamp();
   std::lock_guard lock(mutex_);
-  if (live && (!live_snapshot_ || live->updated_at_s != live_snapshot_->updated_at_s)) live_changed_ = now;
+  // Live data has changed when some stream took a sample (the snapshot's own stamp moves with the clock).
+  auto taken = [](const acq::LiveMonitor& m) { return m.streams[0].taken + m.streams[1].taken; };
+  if (live && (!live_snapshot_ || taken(*live) != taken(*live_snapshot_))) live_changed_ = now;
   live_snapshot_ = live;
   InterlockInputs in;
   const RigState s = machine_.state();
@@ -342,10 +344,11 @@ void Supervisor::on_ended(const RunRecord& run) {
 }
 
 json Supervisor::readbacks_json() const {
-  auto status = [](hal::Status s) { return std::string(hal::to_string(s)); };
+  auto status = [](const hal::Outcome& o) { return std::string(hal::to_string(o.status)); };
   json shaker = {{"name", rig_.shaker().name()},
                  {"endpoint", rig_.shaker().endpoint()},
                  {"status", status(cache_.shaker_status)},
+                 {"message", cache_.shaker_status.message},
                  {"age_s", age_s(cache_.shaker_answered)}};
   if (cache_.shaker) {
     shaker["output_on"] = cache_.shaker->output_on;
@@ -355,6 +358,7 @@ json Supervisor::readbacks_json() const {
   json motor = {{"name", rig_.motor().name()},
                 {"endpoint", rig_.motor().endpoint()},
                 {"status", status(cache_.motor_status)},
+                {"message", cache_.motor_status.message},
                 {"age_s", age_s(cache_.motor_answered)}};
   if (cache_.motor) {
     motor["output_on"] = cache_.motor->output_on;

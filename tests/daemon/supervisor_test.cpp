@@ -39,7 +39,8 @@ struct Fixture {
       notifications.emplace_back(method, params);
     };
     engine = std::make_unique<SweepEngine>(*rig, *store, "test-scene", notify);
-    supervisor = std::make_unique<Supervisor>(*rig, *engine, notify, options);
+    supervisor = std::make_unique<Supervisor>(*rig, *engine, notify, options,
+                                              [this] { return engine->acquisition().monitor(); });
     supervisor->start();
   }
   ~Fixture() {
@@ -147,6 +148,35 @@ TEST(Supervisor, AnUnansweringShakerIsSafedAndTheRunDoesNotComplete) {
   const json run = fx.engine->status()["run"];
   EXPECT_TRUE(run["state"] == "faulted" || run["state"] == "failed") << run.dump();
   EXPECT_FALSE(fx.shaker_on()) << "off() reaches the plant even when its answers are lost";
+}
+
+TEST(Supervisor, ALaserThatFallsSilentTripsOnLiveData) {
+  Fixture fx("laser", std::string(kSurrogate) + "[faults]\nlaser_silent_from_s = 1.2\n");
+  fx.supervisor->start_sweep(plan_for({100, 110, 120, 130, 140, 150, 160, 170}), {"t", "in-process", ""});
+  ASSERT_TRUE(fx.wait_state(RigState::faulted));
+  fx.engine->join();
+  const json run = fx.engine->status()["run"];
+  EXPECT_EQ(run["fault"]["interlock"], "laser_silent") << run.dump();
+  EXPECT_FALSE(fx.shaker_on());
+}
+
+TEST(Supervisor, ALaserOutOfRangeForAWhileSuspendsAndTheSweepGoesOnAfterwards) {
+  Fixture fx("range", std::string(kSurrogate) +
+                          "[faults]\nlaser_out_of_range_from_s = 1.0\nlaser_out_of_range_until_s = 1.6\n");
+  fx.supervisor->start_sweep(plan_for({100, 120, 140}), {"t", "in-process", ""});
+  ASSERT_TRUE(fx.wait_state(RigState::idle, 60s));
+  const json run = fx.engine->status()["run"];
+  EXPECT_EQ(run["state"], "complete") << run.dump();
+  bool suspended = false, resumed = false;
+  for (const auto& n : fx.notes("rig.state")) {
+    suspended |= n["state"] == "suspended" && n["reason"].get<std::string>().find("laser") != std::string::npos;
+    resumed |= n["previous"] == "suspended" && n["state"] == "running";
+  }
+  EXPECT_TRUE(suspended);
+  EXPECT_TRUE(resumed);
+  int ok = 0;
+  for (const auto& p : run["points"]) ok += p["status"] == "ok";
+  EXPECT_EQ(ok, 3) << "every planned point done once the laser was back: " << run.dump();
 }
 
 TEST(Supervisor, LostRepliesAreRetriedAndThePointCompletes) {

@@ -88,7 +88,7 @@ class Supervisor final : public SweepSupervision {
   struct Readbacks {
     std::optional<hal::ShakerReadback> shaker;
     std::optional<hal::MotorReadback> motor;
-    hal::Status shaker_status = hal::Status::ok, motor_status = hal::Status::ok;
+    hal::Outcome shaker_status, motor_status;  // of the last poll
     Stamp shaker_answered, motor_answered;
     double polled = 0.0;  // wall
     Setpoint setpoint;

@@ -89,7 +89,7 @@ class SweepEngine {
   // must then stay alive and the file stays .part).
   bool finish_run(RunRecord& run, RunWriter* writer);
   void publish(const RunRecord& run);
-  bool check(hal::Status s, const std::string& instrument, const std::string& what, std::string& error);
+  bool check(const hal::Outcome& o, const std::string& instrument, const std::string& what, std::string& error);
   // Sets the shaker and the motor for a point, retrying transient failures; false with sm failed.
   bool apply_setpoints(const RunRecord& run, double f_hz, PointSummary& sm);
   bool try_setpoints(const SweepPlan& plan, double f_hz, bool verify, hal::Status& status, std::string& error);
