@@ -60,6 +60,7 @@ void Supervisor::shutdown(const std::string& why) {
 void Supervisor::start() {
   if (thread_.joinable()) return;
   stop_ = false;
+  poll_readbacks();  // rig.status has readbacks from the first request on
   thread_ = std::thread([this] { main_loop(); });
 }
 
@@ -86,8 +87,12 @@ void Supervisor::main_loop() {
   auto next_poll = std::chrono::steady_clock::now();
   while (!stop_) {
     if (poll_requested_.exchange(false) || std::chrono::steady_clock::now() >= next_poll) {
+      const auto t0 = std::chrono::steady_clock::now();
       poll_readbacks();
-      next_poll = std::chrono::steady_clock::now() + options_.readback_period;
+      // Slow instruments (SCPI replies of tens of ms) get at most a third of their time polled:
+      // the sweep's own commands must not queue behind the readbacks.
+      const auto took = std::chrono::steady_clock::now() - t0;
+      next_poll = std::chrono::steady_clock::now() + std::max<std::chrono::steady_clock::duration>(options_.readback_period, 2 * took);
     }
     judge();
     std::unique_lock lock(wake_mutex_);
@@ -334,6 +339,11 @@ bool Supervisor::holding() const {
 
 void Supervisor::on_finishing(const RunRecord& run) {
   offer(RigEvent::finish, "run " + run.id + " " + run.state + (run.message.empty() ? "" : ": " + run.message));
+}
+
+void Supervisor::on_outputs_off() {
+  poll_requested_ = true;
+  wake_.notify_all();
 }
 
 void Supervisor::on_ended(const RunRecord& run) {

@@ -229,6 +229,7 @@ bool SweepEngine::hold_between_points() {
     std::lock_guard lock(rig_mutex_);
     if (const hal::Outcome off = safe_off_locked(); !off.ok()) spdlog::error("safe-off while held: {}", off.message);
   }
+  supervision_->on_outputs_off();
   hal::Clock& clock = rig_.clock();
   while (!abort_ && supervision_->holding()) {
     // In emulation time moves only when the sweep moves it: let it pass (outputs off), so the
@@ -396,6 +397,7 @@ bool SweepEngine::finish_run(RunRecord& run, RunWriter* writer) {
   {
     std::lock_guard lock(rig_mutex_);
     const hal::Outcome off = safe_off_locked();
+    if (supervision_) supervision_->on_outputs_off();
     if (!off.ok()) {
       spdlog::error("safe-off incomplete: {}", off.message);
       run.message += (run.message.empty() ? "" : "; ") + ("safe-off incomplete: " + off.message);

@@ -78,6 +78,7 @@ class Supervisor final : public SweepSupervision {
   void on_armed(const std::string& run_id) override;
   [[nodiscard]] bool holding() const override;
   void on_finishing(const RunRecord& run) override;
+  void on_outputs_off() override;
   void on_ended(const RunRecord& run) override;
 
  private:

@@ -42,6 +42,7 @@ class SweepSupervision {
   // True while the sweep must not start a point (paused, suspended).
   [[nodiscard]] virtual bool holding() const = 0;
   virtual void on_finishing(const RunRecord& run) = 0;  // the sweep has ended; the run is closing
+  virtual void on_outputs_off() = 0;                    // the sweep switched the outputs off
   virtual void on_ended(const RunRecord& run) = 0;      // the run is closed, the rig off
 };
 
