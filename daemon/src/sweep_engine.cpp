@@ -234,11 +234,9 @@ bool SweepEngine::hold_between_points() {
   while (!abort_ && supervision_->holding()) {
     // In emulation time moves only when the sweep moves it: let it pass (outputs off), so the
     // sensors keep streaming and a suspender's condition can clear.
-    if (clock.is_simulated()) {
-      const double t = clock.now_s() + acquisition_chunk_s;
-      clock.wait_until(t);
-      loop_->set_horizon(t);
-    }
+    if (clock.is_simulated()) clock.wait_until(clock.now_s() + acquisition_chunk_s);
+    // Outside any window: the consumers take (and drop) these samples, so no ring fills meanwhile.
+    loop_->set_horizon(clock.now_s());
     std::this_thread::sleep_for(hold_poll);
   }
   return !abort_;

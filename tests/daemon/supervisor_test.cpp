@@ -190,7 +190,7 @@ TEST(Supervisor, LostRepliesAreRetriedAndThePointCompletes) {
   EXPECT_GE(retries, 1) << run.dump();
   const auto notes = fx.notes("sweep.retry");
   ASSERT_FALSE(notes.empty());
-  EXPECT_NE(notes[0]["error"].get<std::string>().find("timeout"), std::string::npos) << notes[0].dump();
+  EXPECT_NE(notes[0]["error"].get<std::string>().find("no reply"), std::string::npos) << notes[0].dump();
 }
 
 TEST(Supervisor, PauseNowSwitchesOffAtOnceAndResumeRedoesThePoint) {
