@@ -3,6 +3,8 @@
 // the shaker's output is off, measured on the wall clock, over N trials per interlock. The rig runs
 // in real time (pace = 1), the supervisor at its default 50 Hz with readbacks at 20 Hz.
 // Usage: rheovane_interlock_reaction [TRIALS]   (prints a markdown table for docs/PERFORMANCE.md)
+#include <spdlog/spdlog.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -82,6 +84,7 @@ double percentile(std::vector<double> v, double q) {
 
 int main(int argc, char** argv) {
   const int trials = argc > 1 ? std::atoi(argv[1]) : 100;
+  spdlog::set_level(spdlog::level::warn);  // the trips' log lines would bury the table
   const auto dir = std::filesystem::temp_directory_path() / ("rheovane-bench-interlock-" + std::to_string(::getpid()));
   auto rig = sim::make_virtual_rig(sim::parse_scene("[scene]\nmodel='surrogate'\npace=1.0\n", "bench"));
   RunStore store(dir);

@@ -304,12 +304,17 @@ bool SweepEngine::acquire_point(const RunRecord& run, int index, int repeat, dou
   const double min_rate = std::max(1e-3, std::min(rig_.angle().nominal_rate_hz(), rig_.displacement().nominal_rate_hz()));
   if (clock.is_simulated()) t = advance(t + 2.0 / min_rate);
   while (!(a = loop.wait_point(index, std::chrono::milliseconds(20))) && std::chrono::steady_clock::now() < deadline) {
-    if (abort_) deadline = std::min(deadline, std::chrono::steady_clock::now() + abort_point_wait);
+    // An interrupted point (pause now, a suspender) is discarded: it waits no longer than an aborted one.
+    if (stop_point()) deadline = std::min(deadline, std::chrono::steady_clock::now() + abort_point_wait);
     if (clock.is_simulated()) t = advance(t + acquisition_chunk_s);
   }
   if (!a && abort_) {
     sm.status = "aborted";
     sm.message = "sweep aborted before this point's samples were analysed; they are not stored";
+    return false;
+  }
+  if (!a && interrupt_) {
+    sm.message += "; its samples were not analysed and are not stored";
     return false;
   }
   if (!a) {

@@ -132,7 +132,8 @@ TEST(Supervisor, ClimbingMotorCurrentTripsLatchesAndNeedsRigReset) {
 }
 
 TEST(Supervisor, GeneratorDriftingFromItsSetpointTrips) {
-  Fixture fx("drift", std::string(kSurrogate) + "[faults]\ngenerator_drift_from_s = 1.5\ngenerator_drift_hz_per_s = 5.0\n");
+  // pace = 1: at pace = 0 a loaded machine can finish the sweep between two readback polls.
+  Fixture fx("drift", "[scene]\nmodel='surrogate'\npace=1.0\n[faults]\ngenerator_drift_from_s = 0.8\ngenerator_drift_hz_per_s = 10.0\n");
   fx.supervisor->start_sweep(plan_for({100, 100, 100, 100, 100, 100}), {"t", "in-process", ""});
   ASSERT_TRUE(fx.wait_state(RigState::faulted));
   fx.engine->join();
@@ -161,8 +162,8 @@ TEST(Supervisor, ALaserThatFallsSilentTripsOnLiveData) {
 }
 
 TEST(Supervisor, ALaserOutOfRangeForAWhileSuspendsAndTheSweepGoesOnAfterwards) {
-  Fixture fx("range", std::string(kSurrogate) +
-                          "[faults]\nlaser_out_of_range_from_s = 1.0\nlaser_out_of_range_until_s = 1.6\n");
+  Fixture fx("range", "[scene]\nmodel='surrogate'\npace=1.0\n"
+                      "[faults]\nlaser_out_of_range_from_s = 1.0\nlaser_out_of_range_until_s = 1.6\n");
   fx.supervisor->start_sweep(plan_for({100, 120, 140}), {"t", "in-process", ""});
   ASSERT_TRUE(fx.wait_state(RigState::idle, 60s));
   const json run = fx.engine->status()["run"];
