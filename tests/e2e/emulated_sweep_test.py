@@ -262,8 +262,11 @@ class EmulatedSweep(unittest.TestCase):
                     self.assertEqual(msg["params"]["state"], "complete")
                     self.assertEqual(msg["params"]["id"], run_id)
                     break
-            self.assertEqual(methods[0], "sweep.started")
-            self.assertEqual(methods[-1], "sweep.finished")
+            # The rig's state changes (rig.state) come interleaved with the sweep's own notifications.
+            self.assertIn("rig.state", methods)
+            sweep_methods = [m for m in methods if m.startswith("sweep.")]
+            self.assertEqual(sweep_methods[0], "sweep.started")
+            self.assertEqual(sweep_methods[-1], "sweep.finished")
             self.assertEqual(progress, [60, 120, 180])
         finally:
             ws.close()
