@@ -513,12 +513,12 @@ void SweepEngine::close_as_requested(RunRecord& run) {
 }
 
 void SweepEngine::run_points(RunRecord& run) {
-  std::vector<std::pair<int, double>> todo;
+  std::vector<std::pair<int, double>> plan_points;
   for (int repeat = 0; repeat < run.plan.repeats; ++repeat) {
-    for (double f : run.plan.frequencies_hz) todo.emplace_back(repeat, f);
+    for (double f : run.plan.frequencies_hz) plan_points.emplace_back(repeat, f);
   }
   int index = 0;
-  for (std::size_t k = 0; k < todo.size() && !abort_;) {
+  for (std::size_t k = 0; k < plan_points.size() && !abort_;) {
     if (!hold_between_points()) break;
     interrupt_ = false;
     // The supervisor sets its state before it interrupts: one that came between the hold and the
@@ -526,7 +526,7 @@ void SweepEngine::run_points(RunRecord& run) {
     if (supervision_ && supervision_->holding()) continue;
     PointSummary sm;
     analysis::Spectrum spectrum;
-    const bool has_window = acquire_point(run, index++, todo[k].first, todo[k].second, sm, spectrum);
+    const bool has_window = acquire_point(run, index++, plan_points[k].first, plan_points[k].second, sm, spectrum);
     loop_->store_point(sm, spectrum, has_window);
     ++points_sent_to_storage_;
     run.points.push_back(sm);

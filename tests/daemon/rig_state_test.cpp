@@ -107,7 +107,7 @@ TEST(RigStateMachine, ATripLatchesUntilResetAndStartNamesTheFaultAndRigReset) {
   EXPECT_TRUE(m.offer(RigEvent::start, "sweep.start").transition);
 }
 
-TEST(RigStateMachine, RefusalsSayWhatToDo) {
+TEST(RigStateMachine, RefusalsSayWhatToCallInstead) {
   RigStateMachine m;
   EXPECT_NE(m.offer(RigEvent::reset, "x").refusal.find("not faulted"), std::string::npos);
   EXPECT_NE(m.offer(RigEvent::pause, "x").refusal.find("no sweep is running"), std::string::npos);
