@@ -85,6 +85,22 @@ void parse_sweep(const toml::table& t, const RigLimits& l, SweepDefaults& s, con
   s.psd_nperseg = static_cast<std::size_t>(number(t, "sweep.psd_nperseg", static_cast<double>(s.psd_nperseg), 16, 1 << 20, origin));
 }
 
+// [interlocks]: what the supervisor trips or suspends on during a run (docs/SAFETY.md).
+void parse_interlocks(const toml::table& t, DaemonConfig& c, const std::string& origin) {
+  InterlockLimits& i = c.interlocks;
+  i.max_acceleration_m_s2 = c.limits.max_acceleration_m_s2;
+  i.max_motor_current_a = c.limits.max_motor_current_a;
+  i.acceleration_margin = number(t, "interlocks.acceleration_margin", i.acceleration_margin, 0.0, 1.0, origin);
+  i.max_vane_speed_rad_s = number(t, "interlocks.max_vane_speed_rad_s", i.max_vane_speed_rad_s, 0.01, 1e4, origin);
+  i.setpoint_tolerance = number(t, "interlocks.setpoint_tolerance", i.setpoint_tolerance, 1e-6, 1.0, origin);
+  i.sensor_silent_s = number(t, "interlocks.sensor_silent_s", i.sensor_silent_s, 0.01, 600.0, origin);
+  i.live_stalled_s = number(t, "interlocks.live_stalled_s", i.live_stalled_s, 0.05, 600.0, origin);
+  i.instrument_silent_s = number(t, "interlocks.instrument_silent_s", i.instrument_silent_s, 0.05, 600.0, origin);
+  i.suspend_invalid_s = number(t, "interlocks.suspend_invalid_s", i.suspend_invalid_s, 0.01, i.sensor_silent_s, origin);
+  i.suspend_clear_s = number(t, "interlocks.suspend_clear_s", i.suspend_clear_s, 0.0, 3600.0, origin);
+  c.supervisor_rate_hz = number(t, "interlocks.rate_hz", c.supervisor_rate_hz, 20.0, 1000.0, origin);
+}
+
 // Keys other files declared (declare_config_keys), kept for known_config_keys().
 struct Declarations {
   std::mutex mutex;
@@ -103,6 +119,8 @@ void declare_own_keys(keys::KnownKeys& k) {
   k.declare("limits", {"min_frequency_hz", "max_frequency_hz", "min_amplitude_mm", "max_amplitude_mm", "max_acceleration_m_s2",
                        "max_motor_voltage_v", "max_motor_current_a", "max_dwell_s", "max_settle_s", "max_repeats",
                        "max_points", "max_run_hours"});
+  k.declare("interlocks", {"rate_hz", "acceleration_margin", "max_vane_speed_rad_s", "setpoint_tolerance", "sensor_silent_s",
+                           "live_stalled_s", "instrument_silent_s", "suspend_invalid_s", "suspend_clear_s"});
   k.declare("sweep", {"settle_s", "dwell_s", "motor_voltage_v", "motor_current_limit_a", "psd_nperseg"});
 }
 
@@ -164,6 +182,7 @@ DaemonConfig parse_config(std::string_view toml_text, const std::string& origin)
   c.log_file = text(t, "log.file", "", origin);
   parse_limits(t, c.limits, origin);
   parse_sweep(t, c.limits, c.sweep, origin);
+  parse_interlocks(t, c, origin);
   return c;
 }
 
