@@ -13,6 +13,7 @@ PACKAGES=(
   nlohmann-json3-dev
   libcli11-dev
   libtomlplusplus-dev
+  libsystemd-dev
   libgtest-dev libgmock-dev googletest
   libbenchmark-dev
   python3 python3-scipy python3-h5py python3-numpy

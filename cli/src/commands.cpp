@@ -203,17 +203,19 @@ void add_daemon_commands(CLI::App& app, GlobalOptions& g, int& exit_code) {
         return exit_code::ok;
       }
       char line[200];
-      std::snprintf(line, sizeof line, "%-28s %-9s %-7s %8s %7s %9s %9s  %s\n", "id", "state", "material", "A [mm]",
+      std::snprintf(line, sizeof line, "%-28s %-11s %-7s %8s %7s %9s %9s  %s\n", "id", "state", "material", "A [mm]",
                     "points", "f1 [Hz]", "f2 [Hz]", "started");
       std::cout << line;
       for (const auto& r : list.value("runs", json::array())) {
         const json t = r.value("transitions", json::object());
         auto num = [](const json& v) { return v.is_number() ? std::to_string(std::lround(v.get<double>())) : std::string("-"); };
-        std::snprintf(line, sizeof line, "%-28s %-9s %-7s %8.4f %7d %9s %9s  %s\n", r.value("id", "").c_str(),
+        std::snprintf(line, sizeof line, "%-28s %-11s %-7s %8.4f %7d %9s %9s  %s\n", r.value("id", "").c_str(),
                       r.value("state", "").c_str(), r.value("material", "").c_str(), r.value("amplitude_mm", 0.0),
                       r.value("points_done", 0), num(t.value("f1_hz", json())).c_str(), num(t.value("f2_hz", json())).c_str(),
                       r.value("start_time", "").c_str());
         std::cout << line;
+        // The daemon died during this run: say why, under it (the guard's line, or that none is known).
+        if (r.value("state", "") == "interrupted") std::cout << "    interrupted: " << r.value("message", "") << "\n";
       }
       return exit_code::ok;
     });

@@ -50,6 +50,14 @@ Handle open_file_readonly(const std::string& path) {
   return {check(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), "cannot open file " + path), H5Fclose};
 }
 
+Handle open_file_readwrite(const std::string& path) {
+  return {check(H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT), "cannot open file " + path + " for writing"), H5Fclose};
+}
+
+void remove_if_exists(hid_t parent, const std::string& name) {
+  if (H5Lexists(parent, name.c_str(), H5P_DEFAULT) > 0) check(H5Ldelete(parent, name.c_str(), H5P_DEFAULT), "cannot remove " + name);
+}
+
 Handle create_group(hid_t parent, const std::string& name, const std::string& nx_class) {
   Handle g(check(H5Gcreate2(parent, name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "cannot create group " + name),
            H5Gclose);

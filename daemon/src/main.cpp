@@ -12,11 +12,14 @@
 #include "rheovane/daemon/acq_config.hpp"
 #include "rheovane/daemon/api.hpp"
 #include "rheovane/daemon/config.hpp"
+#include "rheovane/daemon/deadman.hpp"
 #include "rheovane/daemon/live_api.hpp"
 #include "rheovane/daemon/rig_builder.hpp"
 #include "rheovane/daemon/rpc_server.hpp"
+#include "rheovane/daemon/run_recovery.hpp"
 #include "rheovane/daemon/storage.hpp"
 #include "rheovane/daemon/sweep_engine.hpp"
+#include "rheovane/daemon/watchdog.hpp"
 #include "rheovane/sim/scene.hpp"
 
 namespace {
@@ -73,6 +76,9 @@ int main(int argc, char** argv) {
     if (!log_level.empty()) config.log_level = log_level;
     setup_logging(config);
 
+    // A hardware rig: outputs off before anything else, then the dead-man guard (docs/SAFETY.md).
+    std::unique_ptr<daemon::DeadmanGuard> deadman;
+    if (scene_path.empty() && !config_path.empty()) deadman = daemon::secure_hardware_rig(config_path, config.runs_dir);
     std::unique_ptr<hal::Rig> rig;
     std::string rig_origin;
     if (!scene_path.empty()) {
@@ -91,6 +97,7 @@ int main(int argc, char** argv) {
     spdlog::info("rig: {}", rig->description());
 
     daemon::RunStore store(config.runs_dir);
+    (void)daemon::recover_interrupted_runs(store.directory(), daemon::deadman_report_path(store.directory()));
     jsonrpc::Dispatcher dispatcher("rheovane", RHEOVANE_VERSION);
     std::unique_ptr<daemon::RpcServer> server;
     // Live results go to the sessions that asked (live.subscribe), each at its own rate. Declared
@@ -114,16 +121,21 @@ int main(int argc, char** argv) {
     std::printf("rheovaned listening on http://%s:%u (POST /rpc, WebSocket /ws)\n", config.server.address.c_str(),
                 static_cast<unsigned>(server->port()));
     std::fflush(stdout);
+    daemon::SystemdWatchdog watchdog({{"sweep engine", [&engine] { return !engine.status().is_null(); }},
+                                      {"rpc server", [&] { return daemon::http_server_answers(config.server.address, server->port(), std::chrono::seconds(2)); }}});
+    watchdog.ready("serving on port " + std::to_string(server->port()));
 
     int received = 0;
     sigwait(&signals, &received);
     spdlog::info("signal {}: shutting down", received == SIGINT ? "SIGINT" : "SIGTERM");
+    watchdog.stop();
     engine.abort();
     engine.join();
     engine.acquisition().set_publisher({});  // no frame may reach the hub or the server below
     server->stop();
     const hal::Outcome off = rig->safe_off_all();
     if (!off.ok()) spdlog::error("safe-off incomplete: {}", off.message);
+    if (deadman && off.ok()) deadman->release();  // otherwise the guard tries too, as the daemon exits
     spdlog::info("stopped; rig safe");
     return 0;
   } catch (const std::exception& e) {

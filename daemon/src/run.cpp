@@ -9,6 +9,28 @@ namespace {
 
 json optional_number(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
 
+// JSON has no NaN: a NaN is written as null and read back as NaN.
+json finite_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+double number_or_nan(const json& j, const char* key) {
+  const auto it = j.find(key);
+  return (it == j.end() || !it->is_number()) ? std::numeric_limits<double>::quiet_NaN() : it->get<double>();
+}
+
+SweepPlan plan_from_json(const json& j) {
+  SweepPlan p;
+  p.material = j.value("material", p.material);
+  p.amplitude_m = j.value("amplitude_mm", p.amplitude_m * 1e3) * 1e-3;
+  p.frequencies_hz = j.value("frequencies_hz", p.frequencies_hz);
+  p.dwell_s = j.value("dwell_s", p.dwell_s);
+  p.settle_s = j.value("settle_s", p.settle_s);
+  p.repeats = j.value("repeats", p.repeats);
+  p.motor_voltage_v = j.value("motor_voltage_v", p.motor_voltage_v);
+  p.motor_current_limit_a = j.value("motor_current_limit_a", p.motor_current_limit_a);
+  p.recovery_fraction = j.value("recovery_fraction", p.recovery_fraction);
+  p.psd_nperseg = j.value("psd_nperseg", p.psd_nperseg);
+  return p;
+}
+
 }  // namespace
 
 json plan_to_json(const SweepPlan& p) {
@@ -78,6 +100,91 @@ json run_summary_json(const RunRecord& r, bool with_points) {
     j["points"] = std::move(pts);
   }
   return j;
+}
+
+json point_record_json(const PointSummary& p) {
+  return {{"index", p.index},
+          {"repeat", p.repeat},
+          {"frequency_hz", p.frequency_hz},
+          {"status", p.status},
+          {"message", p.message},
+          {"omega", finite_or_null(p.omega)},
+          {"omega_err", finite_or_null(p.omega_err)},
+          {"omega_ok", p.omega_ok},
+          {"stalled", p.stalled},
+          {"regime", p.regime},
+          {"period_doubling_index", finite_or_null(p.period_doubling_index)},
+          {"acq_start_s", p.acq_start_s},
+          {"settle_taken_s", p.settle_taken_s},
+          {"dwell_taken_s", p.dwell_taken_s},
+          {"drive_phase_rad", finite_or_null(p.drive_phase_rad)},
+          {"drive_amplitude_m", finite_or_null(p.drive_amplitude_m)},
+          {"theta_count", p.theta_count},
+          {"dz_count", p.dz_count},
+          {"invalid_theta", p.invalid_theta},
+          {"invalid_dz", p.invalid_dz}};
+}
+
+PointSummary point_record_from_json(const json& j) {
+  PointSummary p;
+  p.index = j.value("index", 0);
+  p.repeat = j.value("repeat", 0);
+  p.frequency_hz = j.value("frequency_hz", 0.0);
+  p.status = j.value("status", p.status);
+  p.message = j.value("message", "");
+  p.omega = number_or_nan(j, "omega");
+  p.omega_err = number_or_nan(j, "omega_err");
+  p.omega_ok = j.value("omega_ok", false);
+  p.stalled = j.value("stalled", true);
+  p.regime = j.value("regime", "");
+  p.period_doubling_index = number_or_nan(j, "period_doubling_index");
+  p.acq_start_s = j.value("acq_start_s", 0.0);
+  p.settle_taken_s = j.value("settle_taken_s", 0.0);
+  p.dwell_taken_s = j.value("dwell_taken_s", 0.0);
+  p.drive_phase_rad = number_or_nan(j, "drive_phase_rad");
+  p.drive_amplitude_m = number_or_nan(j, "drive_amplitude_m");
+  p.theta_count = j.value("theta_count", std::size_t{0});
+  p.dz_count = j.value("dz_count", std::size_t{0});
+  p.invalid_theta = j.value("invalid_theta", std::size_t{0});
+  p.invalid_dz = j.value("invalid_dz", std::size_t{0});
+  return p;
+}
+
+json run_header_json(const RunRecord& r) {
+  return {{"id", r.id},
+          {"plan", plan_to_json(r.plan)},
+          {"scene", r.scene},
+          {"rig", r.rig},
+          {"requested_by", r.requested_by},
+          {"requested_via", r.requested_via},
+          {"start_time", r.start_time},
+          {"f1_theory_hz", r.f1_theory_hz}};
+}
+
+RunRecord run_header_from_json(const json& j) {
+  RunRecord r;
+  r.id = j.value("id", "");
+  if (j.contains("plan") && j["plan"].is_object()) r.plan = plan_from_json(j["plan"]);
+  r.scene = j.value("scene", "");
+  r.rig = j.value("rig", "");
+  r.requested_by = j.value("requested_by", "");
+  r.requested_via = j.value("requested_via", "");
+  r.start_time = j.value("start_time", "");
+  r.f1_theory_hz = j.value("f1_theory_hz", 0.0);
+  return r;
+}
+
+void settle_transitions(RunRecord& r) {
+  std::vector<analysis::SweepPoint> curve;
+  for (const auto& p : r.points) {
+    if (p.omega_ok && p.status != "failed") curve.push_back({p.frequency_hz, p.omega, p.omega_err});
+  }
+  analysis::TransitionOptions options;
+  options.recovery_fraction = r.plan.recovery_fraction;
+  r.transitions = analysis::detect_transitions(curve, options);
+  for (auto& p : r.points) {
+    p.regime = p.omega_ok ? analysis::to_string(analysis::classify_point(p.frequency_hz, p.omega, r.transitions)) : "";
+  }
 }
 
 std::string utc_now_iso8601() {

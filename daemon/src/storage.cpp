@@ -5,7 +5,11 @@
 #include <limits>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <ctime>
+
+#include <fcntl.h>
+#include <unistd.h>
 
 namespace rheovane::daemon {
 namespace {
@@ -32,11 +36,39 @@ void write_log(hid_t parent, const std::string& name, const analysis::Series& s,
   h5::write_attr(g.id(), "start", start_time);
 }
 
+// On disk before it counts: a rename after a power cut must not point at unwritten data.
+void sync_path(const std::filesystem::path& p, int flags) {
+  const int fd = ::open(p.c_str(), flags | O_CLOEXEC);
+  if (fd < 0) return;
+  (void)::fsync(fd);
+  ::close(fd);
+}
+
 }  // namespace
 
+RunWriter::RunWriter(std::filesystem::path part, std::filesystem::path final_path)
+    : part_(std::move(part)), final_(std::move(final_path)) {}
+
 RunWriter::RunWriter(const std::filesystem::path& directory, const RunRecord& run)
-    : part_(directory / (run.id + ".h5.part")), final_(directory / (run.id + ".h5")) {
-  std::filesystem::create_directories(directory);
+    : RunWriter(directory / (run.id + ".h5.part"), directory / (run.id + ".h5"), run, Journal::kept) {}
+
+RunWriter::RunWriter(std::filesystem::path part, std::filesystem::path final_path, const RunRecord& run, Journal journal)
+    : RunWriter(std::move(part), std::move(final_path)) {
+  std::filesystem::create_directories(part_.parent_path());
+  create(run);
+  if (journal == Journal::kept) journal_ = std::make_unique<RunJournal>(RunJournal::path_for(part_), run);
+}
+
+std::unique_ptr<RunWriter> RunWriter::reopen(const std::filesystem::path& part, const std::filesystem::path& final_path) {
+  std::unique_ptr<RunWriter> w(new RunWriter(part, final_path));
+  w->file_ = h5::open_file_readwrite(part.string());
+  w->entry_ = h5::open_group(w->file_.id(), "entry");
+  w->points_ = h5::exists(w->entry_.id(), "points") ? h5::open_group(w->entry_.id(), "points")
+                                                     : h5::create_group(w->entry_.id(), "points", "NXcollection");
+  return w;
+}
+
+void RunWriter::create(const RunRecord& run) {
   file_ = h5::create_file(part_.string());
   h5::write_attr(file_.id(), "NX_class", std::string("NXroot"));
   h5::write_attr(file_.id(), "default", std::string("entry"));
@@ -78,6 +110,7 @@ RunWriter::RunWriter(const std::filesystem::path& directory, const RunRecord& ru
 RunWriter::~RunWriter() = default;
 
 void RunWriter::add_point(const PointResult& point) {
+  if (journal_) journal_->append(point);
   const PointSummary& p = point.summary;
   h5::Handle g = h5::create_group(points_.id(), point_name(p.index), "NXcollection");
   h5::write_attr(g.id(), "frequency_hz", p.frequency_hz);
@@ -105,6 +138,9 @@ void RunWriter::add_point(const PointResult& point) {
 }
 
 std::filesystem::path RunWriter::finish(const RunRecord& run) {
+  // A file finished in place may hold a part of an earlier attempt at these.
+  for (const char* name : {"data", "transitions", "end_time", "status", "status_message"})
+    h5::remove_if_exists(entry_.id(), name);
   {
     h5::Handle data = h5::create_group(entry_.id(), "data", "NXdata");
     h5::write_attr(data.id(), "signal", std::string("omega"));
@@ -147,7 +183,15 @@ std::filesystem::path RunWriter::finish(const RunRecord& run) {
   entry_.reset();
   H5Fflush(file_.id(), H5F_SCOPE_GLOBAL);
   file_.reset();
+  sync_path(part_, O_RDONLY);
   std::filesystem::rename(part_, final_);
+  sync_path(final_.parent_path(), O_RDONLY | O_DIRECTORY);
+  if (journal_) {
+    const auto journal = journal_->path();
+    journal_.reset();
+    std::error_code ec;
+    std::filesystem::remove(journal, ec);  // the .h5 is complete: the journal has done its work
+  }
   return final_;
 }
 
@@ -191,6 +235,33 @@ std::optional<json> RunStore::load(const std::string& id) const {
   const auto p = path_of(id);
   if (!std::filesystem::exists(p)) return std::nullopt;
   return read_run_file(p, true);
+}
+
+std::vector<PointSummary> read_point_summaries(hid_t points_group) {
+  std::vector<PointSummary> out;
+  for (const std::string& name : h5::child_names(points_group)) {
+    if (name.rfind("point_", 0) != 0) continue;
+    h5::Handle g = h5::open_group(points_group, name);
+    PointSummary p;
+    p.index = std::atoi(name.c_str() + 6);
+    const auto num = [&](const char* key) { return h5::read_attr_double(g.id(), key).value_or(std::nan("")); };
+    p.frequency_hz = num("frequency_hz");
+    p.repeat = static_cast<int>(h5::read_attr_double(g.id(), "repeat").value_or(0));
+    p.status = h5::read_attr_string(g.id(), "status").value_or("ok");
+    p.message = h5::read_attr_string(g.id(), "message").value_or("");
+    p.omega = num("omega_rad_s");
+    p.omega_err = num("omega_err_rad_s");
+    p.omega_ok = std::isfinite(p.omega);
+    p.period_doubling_index = num("period_doubling_index");
+    p.acq_start_s = num("acquisition_start_s");
+    p.settle_taken_s = num("settle_taken_s");
+    p.dwell_taken_s = num("dwell_taken_s");
+    p.drive_phase_rad = num("drive_phase_rad");
+    p.drive_amplitude_m = num("drive_amplitude_m");
+    out.push_back(p);
+  }
+  std::sort(out.begin(), out.end(), [](const PointSummary& a, const PointSummary& b) { return a.index < b.index; });
+  return out;
 }
 
 json read_run_file(const std::filesystem::path& path, bool with_points) {

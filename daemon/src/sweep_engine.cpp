@@ -351,12 +351,21 @@ void SweepEngine::run_sweep(RunRecord run) {
   running_ = false;
 }
 
+// While a sweep runs, a point counts as done once the storage thread has written it (journal
+// synced, docs/SAFETY.md): a point reported done survives a kill -9 of the daemon.
+RunRecord SweepEngine::durable_snapshot() const {
+  RunRecord r = snapshot_;
+  if (running_) r.points.resize(std::min<std::size_t>(r.points.size(), loop_->points_stored()));
+  return r;
+}
+
 json SweepEngine::status() const {
   std::lock_guard lock(state_mutex_);
   json j = {{"state", running_ ? "running" : "idle"}, {"acquisition", loop_->counters_json()}};
   if (has_snapshot_) {
-    j["run"] = run_summary_json(snapshot_, true);
-    j["progress"] = {{"done", snapshot_.points.size()}, {"total", total_points_}};
+    const RunRecord run = durable_snapshot();
+    j["run"] = run_summary_json(run, true);
+    j["progress"] = {{"done", run.points.size()}, {"total", total_points_}};
   }
   return j;
 }
@@ -364,7 +373,7 @@ json SweepEngine::status() const {
 std::optional<json> SweepEngine::current_run(const std::string& id) const {
   std::lock_guard lock(state_mutex_);
   if (!has_snapshot_ || snapshot_.id != id) return std::nullopt;
-  return run_summary_json(snapshot_, true);
+  return run_summary_json(durable_snapshot(), true);
 }
 
 json SweepEngine::rig_status() {

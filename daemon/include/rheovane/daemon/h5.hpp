@@ -38,6 +38,9 @@ class Handle {
 
 Handle create_file(const std::string& path);  // truncates
 Handle open_file_readonly(const std::string& path);
+Handle open_file_readwrite(const std::string& path);
+// Removes the link `name` from `parent` when there is one (to write an object again).
+void remove_if_exists(hid_t parent, const std::string& name);
 Handle create_group(hid_t parent, const std::string& name, const std::string& nx_class);
 Handle open_group(hid_t parent, const std::string& name);
 bool exists(hid_t parent, const std::string& path);
@@ -47,7 +50,7 @@ void write_attr(hid_t obj, const std::string& name, const std::string& value);
 void write_attr(hid_t obj, const std::string& name, double value);
 void write_attr(hid_t obj, const std::string& name, std::int64_t value);
 std::optional<std::string> read_attr_string(hid_t obj, const std::string& name);
-std::optional<double> read_attr_double(hid_t obj, const std::string& name);
+std::optional<double> read_attr_double(hid_t obj, const std::string& name);  // integer attributes too
 
 // 1-D datasets; `units` (if not empty) becomes the NeXus units attribute.
 hid_t write_doubles(hid_t parent, const std::string& name, const std::vector<double>& v, const std::string& units = "");

@@ -62,7 +62,9 @@ struct PointResult {
 
 struct RunRecord {
   std::string id;
-  std::string state = "running";  // running | complete | aborted | failed
+  // running | complete | aborted | failed | interrupted (the daemon died during the run; its file
+  // was recovered at the next start, run_recovery.hpp)
+  std::string state = "running";
   std::string message;
   SweepPlan plan;
   std::string scene;
@@ -80,6 +82,15 @@ json plan_to_json(const SweepPlan& p);
 json point_summary_json(const PointSummary& p);
 json transitions_json(const RunRecord& r);
 json run_summary_json(const RunRecord& r, bool with_points);
+
+// Every field, for the run journal (run_journal.hpp), and back: a point's summary, and what a run
+// is before its first point (id, plan, where and by whom it was asked for, start time).
+json point_record_json(const PointSummary& p);
+PointSummary point_record_from_json(const json& j);
+json run_header_json(const RunRecord& r);
+RunRecord run_header_from_json(const json& j);
+// f1, f_max, f2 from the points that have an omega, and each point's regime from them.
+void settle_transitions(RunRecord& r);
 
 std::string utc_now_iso8601();
 

@@ -61,6 +61,7 @@ class SweepEngine {
   // must then stay alive and the file stays .part).
   bool finish_run(RunRecord& run, RunWriter* writer);
   void publish(const RunRecord& run);
+  [[nodiscard]] RunRecord durable_snapshot() const;  // under state_mutex_
   bool check(hal::Status s, const std::string& instrument, const std::string& what, std::string& error);
 
   hal::Rig& rig_;
