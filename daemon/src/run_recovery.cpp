@@ -119,9 +119,17 @@ RecoveredRun recover_one(const fs::path& dir, const std::string& id, const std::
     // Killed between the rename and the journal's removal: the .h5 is complete.
     remove_quietly(part);
     remove_quietly(journal);
-    return {id, done.string(), 0, "already finished", "left-over journal removed"};
+    return {id, done.string(), 0, "already finished", "finished: its left-over journal is removed"};
   }
-  if (fs::exists(journal)) return from_journal(dir, id, journal, guard_lines);
+  if (fs::exists(journal)) {
+    if (!read_journal(journal).run) {
+      // Killed while the journal's first record was being written: the run had not begun.
+      remove_quietly(part);
+      remove_quietly(journal);
+      return {id, "", 0, "not begun", "killed while its files were being created: nothing to recover"};
+    }
+    return from_journal(dir, id, journal, guard_lines);
+  }
   return from_part(dir, id, guard_lines);
 }
 
@@ -149,8 +157,8 @@ std::vector<RecoveredRun> recover_interrupted_runs(const fs::path& runs_dir, con
   for (const std::string& id : ids) {
     try {
       RecoveredRun r = recover_one(runs_dir, id, guard_lines);
-      if (r.source == "already finished")
-        spdlog::info("run {} was finished: its left-over journal is removed", id);
+      if (r.source == "already finished" || r.source == "not begun")
+        spdlog::info("run {}: {}", id, r.message);
       else
         spdlog::warn("run {} recovered from its {} as interrupted ({} points): {}", id, r.source, r.points, r.message);
       out.push_back(std::move(r));

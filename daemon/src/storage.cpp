@@ -55,8 +55,10 @@ RunWriter::RunWriter(const std::filesystem::path& directory, const RunRecord& ru
 RunWriter::RunWriter(std::filesystem::path part, std::filesystem::path final_path, const RunRecord& run, Journal journal)
     : RunWriter(std::move(part), std::move(final_path)) {
   std::filesystem::create_directories(part_.parent_path());
-  create(run);
+  // The journal first: a kill while the HDF5 file is being created then still leaves the run's
+  // header on disk, and the recovery makes an (empty) interrupted run of it.
   if (journal == Journal::kept) journal_ = std::make_unique<RunJournal>(RunJournal::path_for(part_), run);
+  create(run);
 }
 
 std::unique_ptr<RunWriter> RunWriter::reopen(const std::filesystem::path& part, const std::filesystem::path& final_path) {

@@ -235,6 +235,17 @@ TEST(RunRecovery, TheGuardsLineIsTheReasonAndAFinishedRunIsLeftAlone) {
   EXPECT_FALSE(fs::exists(dir.path / "run-done.h5.journal"));
 }
 
+TEST(RunRecovery, ARunKilledWhileItsFilesWereCreatedLeavesNothingBehind) {
+  TempDir dir;
+  { RunJournal j(dir.path / "run-new.h5.journal", make_run("run-new")); }
+  fs::resize_file(dir.path / "run-new.h5.journal", 10);  // its first record cut short
+  std::ofstream(dir.path / "run-new.h5.part") << "half an HDF5 superblock";
+  const auto recovered = recover_interrupted_runs(dir.path, dir.path / "deadman.jsonl");
+  ASSERT_EQ(recovered.size(), 1u);
+  EXPECT_EQ(recovered[0].source, "not begun");
+  EXPECT_TRUE(fs::is_empty(dir.path));
+}
+
 TEST(RunRecovery, AnUnreadableRunIsKeptForInspection) {
   TempDir dir;
   std::ofstream(dir.path / "run-bad.h5.part") << "not an HDF5 file";

@@ -19,7 +19,6 @@ ARGS = None
 TRIALS = 20
 SWEEP = {"material": "glass", "amplitude_mm": 0.05, "frequencies_hz": [40, 60, 80, 100, 120, 140],
          "settle_s": 0.3, "dwell_s": 0.6}
-SWEEP_S = 5.5  # about how long the sweep takes at pace 1: the kill moments spread over it
 
 
 def paced_scene(source_dir, tmp):
@@ -44,6 +43,12 @@ class KillDuringSweep(unittest.TestCase):
         return rigtools.Daemon(ARGS.daemon, ["--emulate", self.scene, "--runs-dir", self.runs, "--log-level", "warn"])
 
     def check_recovered(self, d, run_id, reported):
+        if not any(r["id"] == run_id for r in d.call("run.list")["runs"]):
+            # Killed in the few ms between sweep.start's answer and the creation of the run's file:
+            # nothing was done, nothing is there (and nothing is left half-made).
+            self.assertEqual(reported, [], f"{run_id}: points reported done, and no run recovered")
+            self.assertEqual([n for n in os.listdir(self.runs) if run_id in n], [])
+            return 0
         run = d.call("run.get", {"id": run_id})
         self.assertEqual(run["state"], "interrupted", run_id)
         self.assertEqual(run["message"], "daemon ended without closing the run")
@@ -74,19 +79,27 @@ class KillDuringSweep(unittest.TestCase):
         d = self.start_daemon()
         pending = None  # (run id, points reported done) of the run killed last
         readable = 0
+        npoints = len(SWEEP["frequencies_hz"])
         for k in range(TRIALS):
-            moment = 0.2 + k * (SWEEP_S - 0.2) / (TRIALS - 1)
+            # The moments are set by the sweep's own progress (so a clock that runs fast or slow
+            # does not bunch them): once `target` points are done, `offset` s into the next one,
+            # which puts them in its settle, its dwell and the storage write of the point before.
+            target, offset = k * npoints // TRIALS, (k % 4) * 0.15
             if pending:
                 n = self.check_recovered(d, *pending)
                 print(f"trial {k - 1}: {len(pending[1])} points reported done, {n} recovered")
             run_id = d.call("sweep.start", SWEEP)["run_id"]
-            start = time.monotonic()
-            reported = []
-            while time.monotonic() - start < moment:
-                reported = d.call("sweep.status")["run"]["points"]
-                time.sleep(0.02)
-            reported = d.call("sweep.status")["run"]["points"]
+            hit, deadline = None, time.monotonic() + 60
+            while hit is None or time.monotonic() - hit < offset:
+                self.assertLess(time.monotonic(), deadline, f"trial {k}: {target} points never done")
+                status = d.call("sweep.status")
+                if hit is None and status["progress"]["done"] >= target:
+                    hit = time.monotonic()
+                time.sleep(0.01)
+            status = d.call("sweep.status")
             d.kill9()
+            self.assertEqual(status["state"], "running", f"trial {k}: the sweep ended before the kill")
+            reported = status["run"]["points"]
             readable += self.part_readable(run_id, reported)
             pending = (run_id, reported)
             d = self.start_daemon()

@@ -57,6 +57,8 @@ node = {self.info['encoder']['node']}
         except subprocess.TimeoutExpired:
             self.proc.kill()
             self.proc.wait()
+        self.proc.stdout.close()
+        self.proc.stderr.close()
 
 
 class Scpi:
@@ -119,7 +121,10 @@ class Daemon:
     def kill9(self):
         self.proc.send_signal(signal.SIGKILL)
         self.proc.wait()
-        return time.monotonic()
+        killed = time.monotonic()
+        self.proc.stdout.close()
+        self.proc.stderr.close()  # the guard holds its copy of the stderr pipe until it exits
+        return killed
 
     def stop(self):
         self.proc.send_signal(signal.SIGTERM)
@@ -128,7 +133,10 @@ class Daemon:
         except subprocess.TimeoutExpired:
             self.proc.kill()
             raise
-        return rc, self.proc.stderr.read()
+        err = self.proc.stderr.read()
+        self.proc.stdout.close()
+        self.proc.stderr.close()
+        return rc, err
 
 
 def wait_for(what, predicate, timeout, poll=0.01):

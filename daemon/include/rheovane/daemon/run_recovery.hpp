@@ -13,7 +13,7 @@ struct RecoveredRun {
   std::string id;
   std::string file;     // the .h5 written, empty when it could not be recovered
   std::size_t points = 0;
-  std::string source;   // "journal" | "part file" | "already finished"
+  std::string source;   // "journal" | "part file" | "already finished" | "not begun"
   std::string message;  // the state message written into the run, or why it could not be recovered
 };
 
