@@ -119,9 +119,10 @@ class Daemon:
         return reply["result"]
 
     def kill9(self):
+        """SIGKILL; returns the moment it was sent (the guard may act before wait() returns)."""
+        killed = time.monotonic()
         self.proc.send_signal(signal.SIGKILL)
         self.proc.wait()
-        killed = time.monotonic()
         self.proc.stdout.close()
         self.proc.stderr.close()  # the guard holds its copy of the stderr pipe until it exits
         return killed
