@@ -63,7 +63,9 @@ json point_summary_json(const PointSummary& p) {
           {"theta_samples", p.theta_count},
           {"dz_samples", p.dz_count},
           {"invalid_theta", p.invalid_theta},
-          {"invalid_dz", p.invalid_dz}};
+          {"invalid_dz", p.invalid_dz},
+          {"lost_theta", p.lost_theta},
+          {"lost_dz", p.lost_dz}};
 }
 
 json transitions_json(const RunRecord& r) {
@@ -122,7 +124,9 @@ json point_record_json(const PointSummary& p) {
           {"theta_count", p.theta_count},
           {"dz_count", p.dz_count},
           {"invalid_theta", p.invalid_theta},
-          {"invalid_dz", p.invalid_dz}};
+          {"invalid_dz", p.invalid_dz},
+          {"lost_theta", p.lost_theta},
+          {"lost_dz", p.lost_dz}};
 }
 
 PointSummary point_record_from_json(const json& j) {
@@ -147,6 +151,8 @@ PointSummary point_record_from_json(const json& j) {
   p.dz_count = j.value("dz_count", std::size_t{0});
   p.invalid_theta = j.value("invalid_theta", std::size_t{0});
   p.invalid_dz = j.value("invalid_dz", std::size_t{0});
+  p.lost_theta = j.value("lost_theta", std::size_t{0});
+  p.lost_dz = j.value("lost_dz", std::size_t{0});
   return p;
 }
 

@@ -62,7 +62,7 @@ class SweepEngine {
   bool finish_run(RunRecord& run, RunWriter* writer);
   void publish(const RunRecord& run);
   [[nodiscard]] RunRecord durable_snapshot() const;  // under state_mutex_
-  bool check(hal::Status s, const std::string& instrument, const std::string& what, std::string& error);
+  bool check(const hal::Outcome& o, const std::string& instrument, const std::string& what, std::string& error);
 
   hal::Rig& rig_;
   RunStore& store_;
