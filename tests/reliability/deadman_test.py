@@ -21,6 +21,23 @@ SWEEP = {"material": "glass", "amplitude_mm": 0.05, "frequencies_hz": [40, 60, 8
          "settle_s": 0.3, "dwell_s": 1.0}
 
 
+def guard_pids(daemon_pid):
+    """The rheovane-guard processes started by this daemon (its pid is on their command line)."""
+    pids = []
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/cmdline", "rb") as f:
+                args = f.read().split(b"\0")
+        except OSError:
+            continue
+        if args and args[0].endswith(b"rheovane-guard") and b"--daemon-pid" in args and \
+                args[args.index(b"--daemon-pid") + 1] == str(daemon_pid).encode():
+            pids.append(int(entry))
+    return pids
+
+
 class DeadMan(unittest.TestCase):
     def setUp(self):
         self.tmp = tempfile.TemporaryDirectory()
@@ -98,18 +115,13 @@ class DeadMan(unittest.TestCase):
 
     def test_guard_that_ends_is_started_again(self):
         d = self.start_daemon()
-        # The guard is rheovane-guard with rheovaned's pid on its command line.
-        out = subprocess.run(["pgrep", "-f", f"rheovane-guard.*--daemon-pid {d.proc.pid}"], capture_output=True, text=True)
-        pids = out.stdout.split()
-        self.assertEqual(len(pids), 1, out)
-        os.kill(int(pids[0]), 9)
-        rigtools.wait_for("a new guard", lambda: [p for p in subprocess.run(
-            ["pgrep", "-f", f"rheovane-guard.*--daemon-pid {d.proc.pid}"], capture_output=True,
-            text=True).stdout.split() if p != pids[0]], 10, 0.05)
+        first = rigtools.wait_for("the guard", lambda: guard_pids(d.proc.pid), 5)
+        self.assertEqual(len(first), 1, first)
+        os.kill(first[0], 9)  # the guard rheovaned started for this test
+        rigtools.wait_for("a new guard", lambda: [p for p in guard_pids(d.proc.pid) if p != first[0]], 10, 0.05)
         rc, err = d.stop()
         self.assertEqual(rc, 0, err)
         self.assertIn("ended (signal 9) while rheovaned runs: starting a new one", err)
-
 
 if __name__ == "__main__":
     p = argparse.ArgumentParser()
