@@ -14,6 +14,7 @@ PACKAGES=(
   libcli11-dev
   libssl-dev
   libtomlplusplus-dev
+  libsystemd-dev
   libgtest-dev libgmock-dev googletest
   libbenchmark-dev
   python3 python3-scipy python3-h5py python3-numpy

@@ -121,6 +121,7 @@ void declare_own_keys(keys::KnownKeys& k) {
                        "max_points", "max_run_hours"});
   k.declare("interlocks", {"rate_hz", "acceleration_margin", "max_vane_speed_rad_s", "setpoint_tolerance", "sensor_silent_s",
                            "live_stalled_s", "instrument_silent_s", "suspend_invalid_s", "suspend_clear_s"});
+  k.declare("deadman", {"enabled", "guard", "give_up_s"});  // read by deadman.cpp
   k.declare("sweep", {"settle_s", "dwell_s", "motor_voltage_v", "motor_current_limit_a", "psd_nperseg"});
 }
 
