@@ -7,6 +7,7 @@
 #include <filesystem>
 
 #include "rheovane/daemon/api.hpp"
+#include "rheovane/daemon/supervisor.hpp"
 #include "rheovane/daemon/config_keys.hpp"
 #include "rheovane/daemon/live_api.hpp"
 #include "rheovane/daemon/live_hub.hpp"
@@ -26,9 +27,11 @@ struct Daemon {
   RunStore store{dir};
   LiveHub live{[](const std::string&, const json&) { return true; }};
   SweepEngine engine{*rig, store, "scene", [](const std::string&, const json&) {}};
+  Supervisor supervisor{*rig, engine, {}, {}};
   jsonrpc::Dispatcher d{"rheovane", "test"};
   Daemon() {
-    register_api(d, {engine, store, config});
+    supervisor.start();
+    register_api(d, {engine, store, config, supervisor});
     register_live_api(d, live, engine);
   }
   ~Daemon() {

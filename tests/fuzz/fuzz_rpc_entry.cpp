@@ -16,6 +16,7 @@
 #include "fuzz_check.hpp"
 #include "http_routes.hpp"
 #include "rheovane/daemon/api.hpp"
+#include "rheovane/daemon/supervisor.hpp"
 #include "rheovane/daemon/live_api.hpp"
 #include "rheovane/daemon/live_hub.hpp"
 #include "rheovane/sim/rig_factory.hpp"
@@ -44,6 +45,7 @@ struct Daemon {
   daemon::RunStore store{dir};
   daemon::LiveHub live{[](const std::string&, const json&) { return true; }};
   daemon::SweepEngine engine{*rig, store, "fuzz", [](const std::string&, const json&) {}, plain_threads()};
+  daemon::Supervisor supervisor{*rig, engine, {}, {}};
   jsonrpc::Dispatcher dispatcher{"rheovane", "fuzz"};
   Daemon() {
     // Small, short plans only, so the rig is free again within seconds of a sweep.start.
@@ -51,7 +53,8 @@ struct Daemon {
     config.sweep.settle_s = 0.0;
     config.limits.max_points = 20;
     config.limits.max_run_hours = 0.005;
-    daemon::register_api(dispatcher, {engine, store, config});
+    supervisor.start();
+    daemon::register_api(dispatcher, {engine, store, config, supervisor});
     daemon::register_live_api(dispatcher, live, engine);
   }
   ~Daemon() {
