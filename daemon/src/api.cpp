@@ -63,8 +63,9 @@ json param(const char* name, const char* type, const char* description, bool req
   return {{"name", name}, {"required", required}, {"description", description}, {"schema", {{"type", type}}}};
 }
 
-// Who asked, for the run record and the rig.state reasons.
-std::string caller(const jsonrpc::CallContext& call) { return call.peer; }
+// Who asked, for the run record (ended_by, as started_by: the token's name) and the rig.state
+// reasons; the peer address only when no token identified the call ([auth] mode = "none").
+std::string caller(const jsonrpc::CallContext& call) { return call.principal.empty() ? call.peer : call.principal; }
 
 // Runs a supervisor request, answering its refusal as the JSON-RPC error it names.
 template <class F>

@@ -6,11 +6,36 @@
 #include <algorithm>
 #include <exception>
 
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 namespace rheovane::daemon {
+namespace {
+
+// The ordinary lane runs at a lower scheduling priority than the acquisition, the sweep and the
+// supervisor: a client flooding the API (10 000-call batches) must never starve the analysis
+// thread until the supervisor sees a sensor as silent and faults the rig (found in the access
+// tests). Linux applies nice per thread (setpriority on the thread id).
+constexpr int normal_lane_nice = 10;
+
+void lower_this_threads_priority() {
+  const auto tid = static_cast<id_t>(::syscall(SYS_gettid));
+  if (::setpriority(PRIO_PROCESS, tid, normal_lane_nice) != 0) {
+    spdlog::debug("rpc worker: could not lower its priority (setpriority failed); it runs at the daemon's");
+  }
+}
+
+}  // namespace
 
 WorkerPool::WorkerPool(int workers, std::size_t queue_limit) : queue_limit_(queue_limit) {
   threads_.emplace_back([this] { run(priority_); });
-  for (int i = 0; i < std::max(1, workers); ++i) threads_.emplace_back([this] { run(normal_); });
+  for (int i = 0; i < std::max(1, workers); ++i) {
+    threads_.emplace_back([this] {
+      lower_this_threads_priority();
+      run(normal_);
+    });
+  }
 }
 
 WorkerPool::~WorkerPool() { stop(); }

@@ -16,16 +16,8 @@ import urllib.request
 
 import h5py
 
-
-def local_token(url):
-    """The operator token rheovaned wrote for local use (where the rheovane CLI finds it too)."""
-    port = url.rsplit(":", 1)[1].split("/")[0]
-    if os.environ.get("XDG_RUNTIME_DIR"):
-        base = os.environ["XDG_RUNTIME_DIR"]
-    else:
-        base = os.environ.get("XDG_STATE_HOME") or os.path.join(os.environ.get("HOME", "/tmp"), ".local", "state")
-    with open(os.path.join(base, "rheovane", "token-" + port)) as f:
-        return f.readline().strip()
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from rheovane_token import auth_headers, local_token  # noqa: E402
 
 
 def rpc(url, method, params=None):

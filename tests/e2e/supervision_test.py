@@ -15,6 +15,9 @@ import time
 import unittest
 import urllib.request
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from rheovane_token import auth_headers, local_token  # noqa: E402
+
 ARGS = None
 
 
@@ -40,7 +43,7 @@ class Daemon:
 
 def rpc(url, method, params=None):
     body = json.dumps({"jsonrpc": "2.0", "id": 1, "method": method, "params": params or {}}).encode()
-    req = urllib.request.Request(url + "/rpc", data=body, method="POST", headers={"Content-Type": "application/json"})
+    req = urllib.request.Request(url + "/rpc", data=body, method="POST", headers=auth_headers(url))
     with urllib.request.urlopen(req, timeout=10) as r:
         return json.loads(r.read().decode())
 

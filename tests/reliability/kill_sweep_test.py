@@ -108,7 +108,8 @@ class KillDuringSweep(unittest.TestCase):
         print(f"the .part alone held every reported point in {readable} of {TRIALS} kills")
         rc, err = d.stop()
         self.assertEqual(rc, 0, err)
-        self.assertEqual([n for n in os.listdir(self.runs) if not n.endswith(".h5")], [])
+        # the daemon's own journals (audit.jsonl, deadman.jsonl) live there too; no .part or run journal may stay
+        self.assertEqual([n for n in os.listdir(self.runs) if not n.endswith((".h5", ".jsonl"))], [])
 
 
 if __name__ == "__main__":

@@ -7,6 +7,10 @@ import socket
 import subprocess
 import time
 import urllib.request
+import sys
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from rheovane_token import auth_headers, local_token  # noqa: E402
 
 
 class Rig:
@@ -111,7 +115,7 @@ class Daemon:
         if params is not None:
             body["params"] = params
         req = urllib.request.Request(self.url + "/rpc", data=json.dumps(body).encode(),
-                                     headers={"Content-Type": "application/json"})
+                                     headers=auth_headers(self.url))
         with urllib.request.urlopen(req, timeout=timeout) as r:
             reply = json.loads(r.read())
         if "error" in reply:

@@ -269,6 +269,10 @@ class Access(unittest.TestCase):
         refused = [e for e in entries if e["outcome"] == "refused" and e["method"] == "sweep.abort"]
         self.assertTrue(refused and refused[-1]["principal"] == "observer-tok")
         self.assertTrue(any(e["action"] == "daemon.start" for e in entries))
+        # the run itself records the token names that started and ended it
+        _, run = self.call("run.get", {"id": started["result"]["run_id"]}, self.tokens["observer-tok"])
+        self.assertEqual(run["result"]["started_by"], "operator-tok", run)
+        self.assertEqual(run["result"]["ended_by"], "admin-tok", run)
         # rheovane audit reads the same journal, with the local operator token found by itself
         cli = subprocess.run([ARGS.cli, "--url", self.d.url, "--token", self.tokens["operator-tok"], "audit"],
                              capture_output=True, text=True, timeout=30)
