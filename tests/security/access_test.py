@@ -169,7 +169,12 @@ class Access(unittest.TestCase):
             assert r.returncode == 0, r.stderr
             cls.tokens[name] = r.stdout.strip().splitlines()[-1]
         assert token_cmd("revoke", "revoked-tok", "--tokens", tokens).returncode == 0
-        cls.d = Daemon(tmp, "[server]\nheader_timeout_s = 2\nmax_connections_per_address = 24\n")
+        # The sensor-silence interlocks are relaxed for this daemon: the priority-path test floods it
+        # with 10 000-call batches on a 2-core CI machine that runs other tests too, and there the
+        # acquisition can fall a second behind, which trips encoder_silent (fail-safe, and
+        # documented in docs/SAFETY.md); these tests are about access, not interlocks.
+        cls.d = Daemon(tmp, "[server]\nheader_timeout_s = 2\nmax_connections_per_address = 24\n"
+                            "[interlocks]\nsensor_silent_s = 30\nlive_stalled_s = 30\n")
         cls.admin = cls.tokens["admin-tok"]
 
     @classmethod
