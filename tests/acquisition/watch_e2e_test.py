@@ -17,7 +17,7 @@ import urllib.request
 import h5py
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-from rheovane_token import auth_headers, local_token  # noqa: E402
+from rheovane_testlib import auth_headers, local_token  # noqa: E402
 
 
 def rpc(url, method, params=None):

@@ -21,7 +21,7 @@ import urllib.request
 import h5py
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-from rheovane_token import auth_headers, local_token  # noqa: E402
+from rheovane_testlib import DaemonProcess, auth_headers, local_token  # noqa: E402
 
 ARGS = None
 
@@ -30,24 +30,14 @@ def theory_f1(a_mm):
     return math.sqrt(9.81 / (a_mm * 1e-3)) / (2 * math.pi)
 
 
-class Daemon:
+class Daemon(DaemonProcess):
+    stop_timeout_s = 10
+
     def __init__(self, daemon, scene, runs_dir):
         self.proc = subprocess.Popen(
             [daemon, "--emulate", scene, "--port", "0", "--runs-dir", runs_dir, "--log-level", "warn"],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        line = self.proc.stdout.readline()
-        if "listening on" not in line:
-            self.proc.kill()
-            raise RuntimeError("daemon did not start: " + line + self.proc.stderr.read())
-        self.url = line.split()[3]  # "rheovaned listening on http://127.0.0.1:PORT (...)"
-
-    def stop(self):
-        self.proc.send_signal(signal.SIGTERM)
-        try:
-            return self.proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            raise
+        self.await_listening()
 
 
 class WebSocket:

@@ -16,29 +16,17 @@ import unittest
 import urllib.request
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-from rheovane_token import auth_headers, local_token  # noqa: E402
+from rheovane_testlib import DaemonProcess, auth_headers, local_token  # noqa: E402
 
 ARGS = None
 
 
-class Daemon:
+class Daemon(DaemonProcess):
     def __init__(self, scene, runs_dir):
         self.proc = subprocess.Popen(
             [ARGS.daemon, "--emulate", scene, "--port", "0", "--runs-dir", runs_dir, "--log-level", "warn"],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        line = self.proc.stdout.readline()
-        if "listening on" not in line:
-            self.proc.kill()
-            raise RuntimeError("daemon did not start: " + line + self.proc.stderr.read())
-        self.url = line.split()[3]
-
-    def stop(self):
-        self.proc.send_signal(signal.SIGTERM)
-        try:
-            return self.proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            raise
+        self.await_listening()
 
 
 def rpc(url, method, params=None):

@@ -29,6 +29,9 @@ import unittest
 import urllib.error
 import urllib.request
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from rheovane_testlib import DaemonProcess  # noqa: E402
+
 ARGS = None
 FOREIGN = "http://evil.example"
 
@@ -120,7 +123,7 @@ NEEDED = {"rig.status": "observer", "sweep.status": "observer", "run.list": "obs
           "sweep.pause": "operator", "sweep.resume": "operator", "rig.reset": "operator", "audit.list": "operator"}
 
 
-class Daemon:
+class Daemon(DaemonProcess):
     def __init__(self, tmp, extra_config="", address=None, expect_start=True):
         self.tmp = tmp
         self.runs = os.path.join(tmp, "runs")
@@ -137,19 +140,7 @@ class Daemon:
         self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         if not expect_start:
             return
-        line = self.proc.stdout.readline()
-        if "listening on" not in line:
-            self.proc.kill()
-            raise RuntimeError("daemon did not start: " + line + self.proc.stderr.read())
-        self.url = line.split()[3]
-
-    def stop(self):
-        self.proc.send_signal(signal.SIGTERM)
-        try:
-            return self.proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            raise
+        self.await_listening()
 
 
 def token_cmd(*args):

@@ -1,0 +1,41 @@
+"""Shared helpers of the Python tests and benches that run rheovaned and talk to it over HTTP
+without the CLI: the local operator token it wrote for its port (where the rheovane CLI finds it
+too), and the start/stop of a daemon process."""
+import os
+import signal
+import subprocess
+
+
+def local_token(url):
+    port = url.rsplit(":", 1)[1].split("/")[0]
+    if os.environ.get("XDG_RUNTIME_DIR"):
+        base = os.environ["XDG_RUNTIME_DIR"]
+    else:
+        base = os.environ.get("XDG_STATE_HOME") or os.path.join(os.environ.get("HOME", "/tmp"), ".local", "state")
+    with open(os.path.join(base, "rheovane", "token-" + port)) as f:
+        return f.readline().strip()
+
+
+def auth_headers(url):
+    return {"Content-Type": "application/json", "Authorization": "Bearer " + local_token(url)}
+
+
+class DaemonProcess:
+    """A rheovaned child process: the URL from its "listening on" line, and a SIGTERM stop."""
+
+    stop_timeout_s = 15
+
+    def await_listening(self):
+        line = self.proc.stdout.readline()
+        if "listening on" not in line:
+            self.proc.kill()
+            raise RuntimeError("daemon did not start: " + line + self.proc.stderr.read())
+        self.url = line.split()[3]  # "rheovaned listening on http://127.0.0.1:PORT (...)"
+
+    def stop(self):
+        self.proc.send_signal(signal.SIGTERM)
+        try:
+            return self.proc.wait(timeout=self.stop_timeout_s)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            raise
