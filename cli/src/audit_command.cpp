@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "exit_codes.hpp"
+#include "guarded.hpp"
 #include "rpc_client.hpp"
 
 namespace rheovane::cli {
@@ -24,7 +25,7 @@ void print_entry(const json& e) {
 }
 
 int list_audit(const GlobalOptions& g, const std::string& since, int limit) {
-  try {
+  return guarded([&] {
     RpcClient client(g.url, std::chrono::milliseconds(g.timeout_ms));
     json params{{"limit", limit}};
     if (!since.empty()) params["since"] = since;
@@ -35,16 +36,7 @@ int list_audit(const GlobalOptions& g, const std::string& since, int limit) {
     }
     for (const auto& e : result.value("entries", json::array())) print_entry(e);
     return exit_code::ok;
-  } catch (const RpcCallError& e) {
-    std::cerr << "rheovane: the daemon refused: " << e.what() << " (code " << e.code() << ")\n";
-    return e.code() == -32602 ? exit_code::usage : exit_code::daemon_error;
-  } catch (const ProtocolError& e) {
-    std::cerr << "rheovane: " << e.what() << "\n";
-    return exit_code::daemon_error;
-  } catch (const ConnectionError& e) {
-    std::cerr << "rheovane: " << e.what() << "\n";
-    return exit_code::unreachable;
-  }
+  });
 }
 
 }  // namespace

@@ -12,6 +12,7 @@
 
 #include "exit_codes.hpp"
 #include "format.hpp"
+#include "guarded.hpp"
 #include "rpc_client.hpp"
 
 namespace rheovane::cli {
@@ -21,27 +22,6 @@ using nlohmann::json;
 
 std::atomic<bool> interrupted{false};
 extern "C" void on_interrupt(int) { interrupted = true; }
-
-// Runs one daemon interaction, mapping failures to exit codes and messages on stderr.
-template <class F>
-int guarded(F&& body) {
-  try {
-    return body();
-  } catch (const RpcCallError& e) {
-    std::cerr << "rheovane: the daemon refused: " << e.what() << " (code " << e.code() << ")\n";
-    return e.code() == -32602 || e.code() == -32600 ? exit_code::usage : exit_code::daemon_error;
-  } catch (const ProtocolError& e) {
-    // Something answered, but not as rheovaned would: not "unreachable".
-    std::cerr << "rheovane: " << e.what() << "\n";
-    return exit_code::daemon_error;
-  } catch (const ConnectionError& e) {
-    std::cerr << "rheovane: " << e.what() << "\n";
-    return exit_code::unreachable;
-  } catch (const std::invalid_argument& e) {
-    std::cerr << "rheovane: " << e.what() << "\n";
-    return exit_code::usage;
-  }
-}
 
 void print_progress(const json& status, bool tty) {
   const json progress = status.value("progress", json::object());
