@@ -1,6 +1,7 @@
 // The run journal and the recovery of interrupted runs: a kill -9 at any moment, in the middle of
 // a write included, loses no point whose write had returned; the recovered run is "interrupted"
 // with every such point and the reason the dead-man guard left, and no stray file stays behind.
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <signal.h>
@@ -169,7 +170,9 @@ TEST(RunRecovery, KillNineDuringWritesKeepsEveryPointWhoseWriteReturned) {
     EXPECT_EQ(recovered[0].source, "journal");
     const json run = read_run_file(dir.path / (id + ".h5"), true);
     EXPECT_EQ(run["state"], "interrupted");
-    EXPECT_EQ(run["message"], "daemon ended without closing the run");
+    // A kill inside a journal append also says how much of that point was cut off (its write had
+    // not returned, so it is not among the points that must be there).
+    EXPECT_THAT(run["message"].get<std::string>(), ::testing::StartsWith("daemon ended without closing the run"));
     ASSERT_GE(run["points"].size(), static_cast<std::size_t>(last + 1)) << "trial " << t;
     h5::Handle f = h5::open_file_readonly((dir.path / (id + ".h5")).string());
     h5::Handle points = h5::open_group(h5::open_group(f.id(), "entry").id(), "points");
