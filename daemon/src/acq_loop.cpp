@@ -236,6 +236,10 @@ LiveMonitor AcquisitionLoop::monitor() const {
   for (std::size_t s = 0; s < stream_count; ++s) {
     const StreamCounters& c = counters_[s];
     StreamMonitor& sm = m.streams[s];
+    // The drain mark first: the reader stores it after the stamps of what it drained, so the
+    // stamps read next are at least that new, and a silence is never overstated by a race.
+    const double drained = drained_s_[s].load(std::memory_order_acquire);
+    if (std::isfinite(drained)) sm.drained_to_s = drained;
     sm.taken = c.read.load(std::memory_order_acquire);
     sm.invalid = c.invalid.load(std::memory_order_acquire);
     sm.lost = c.lost.load(std::memory_order_relaxed);

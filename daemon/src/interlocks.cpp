@@ -59,35 +59,37 @@ InterlockCheck generator_check(const InterlockInputs& in, const InterlockLimits&
   return c;
 }
 
-// The newest sample time any stream has reached: the stream data's own "now", so that an analysis
-// thread lagging behind the clock does not make a sensor look silent.
-std::optional<double> frontier_s(const acq::LiveMonitor& m) {
-  std::optional<double> f;
-  for (const auto& s : m.streams) {
-    if (s.newest_sample_s) f = std::max(f.value_or(*s.newest_sample_s), *s.newest_sample_s);
-  }
-  return f;
+// The later of a stamp and the moment the run went live: nothing before it counts against a stream.
+std::optional<double> since_run(std::optional<double> stamp, std::optional<double> active_since) {
+  if (!stamp) return active_since;
+  if (!active_since) return stamp;
+  return std::max(*stamp, *active_since);
 }
 
-// Sample time since one stream delivered anything, valid or not.
-std::optional<double> silence_s(const acq::LiveMonitor& m, std::size_t stream) {
-  const std::optional<double> f = frontier_s(m);
-  if (!f) return std::nullopt;
-  return *f - m.streams[stream].newest_sample_s.value_or(0.0);
+// Sample time the stream's reader has found nothing new, valid or not: measured by the reader's
+// own drain mark, so that a reader lagging behind the clock (a loaded host, a model faster than
+// real time) does not make its sensor look silent.
+std::optional<double> silence_s(const acq::LiveMonitor& m, std::size_t stream, std::optional<double> active_since) {
+  const acq::StreamMonitor& s = m.streams[stream];
+  const std::optional<double> from = since_run(s.newest_sample_s, active_since);
+  if (!s.drained_to_s || !from) return std::nullopt;
+  return std::max(0.0, *s.drained_to_s - *from);
 }
 
 // Sample time a stream has delivered only invalid samples (out of range, error codes).
-std::optional<double> invalid_run_s(const acq::LiveMonitor& m, std::size_t stream) {
-  const auto& s = m.streams[stream];
-  if (!s.newest_sample_s) return std::nullopt;
-  return *s.newest_sample_s - s.newest_valid_s.value_or(0.0);
+std::optional<double> invalid_run_s(const acq::LiveMonitor& m, std::size_t stream, std::optional<double> active_since) {
+  const acq::StreamMonitor& s = m.streams[stream];
+  const std::optional<double> from = since_run(s.newest_valid_s, active_since);
+  if (!s.newest_sample_s || !from) return std::nullopt;
+  return std::max(0.0, *s.newest_sample_s - *from);
 }
 
 InterlockCheck silent_check(InterlockId id, const InterlockInputs& in, const InterlockLimits& l, std::size_t stream,
                             const char* what) {
   if (!in.point_active || !in.live) return unjudged(id, l.sensor_silent_s, "s");
   // Silent, or talking only nonsense: either way the stream cannot be judged by anything else.
-  const std::optional<double> silence = silence_s(*in.live, stream), invalid = invalid_run_s(*in.live, stream);
+  const std::optional<double> silence = silence_s(*in.live, stream, in.active_since_s);
+  const std::optional<double> invalid = invalid_run_s(*in.live, stream, in.active_since_s);
   std::optional<double> worst = silence;
   if (invalid) worst = std::max(worst.value_or(*invalid), *invalid);
   InterlockCheck c = above(id, worst, l.sensor_silent_s, "s", what);
@@ -150,7 +152,7 @@ std::optional<std::string> suspend_condition(const InterlockInputs& in, const In
   if (in.motor_silent_s > grace) return fmt::format("the motor supply is not answering ({:.2g} s): reconnecting", in.motor_silent_s);
   if (!in.point_active || !in.live) return std::nullopt;
   for (std::size_t s = 0; s < in.live->streams.size(); ++s) {
-    const std::optional<double> invalid = invalid_run_s(*in.live, s);
+    const std::optional<double> invalid = invalid_run_s(*in.live, s, in.active_since_s);
     if (invalid && *invalid > l.suspend_invalid_s) {
       return fmt::format("the {} delivers only invalid samples ({:.2g} s): out of range", s == 0 ? "encoder" : "laser",
                          *invalid);

@@ -142,6 +142,12 @@ InterlockInputs Supervisor::gather_inputs() {
   InterlockInputs in;
   const RigState s = machine_.state();
   in.point_active = s == RigState::running || s == RigState::suspended;
+  if (!in.point_active) {
+    active_since_.reset();
+  } else if (!active_since_) {
+    active_since_ = now.rig_s;
+  }
+  in.active_since_s = active_since_;
   in.live = live;
   in.live_unchanged_s = age_s(live_changed_);
   in.setpoint = cache_.setpoint;

@@ -2,6 +2,7 @@
 // Test harness for the acquisition loop: a surrogate rig, a stream wrapper that delivers in
 // bursts, a sink that records (and may throttle) what storage writes, and a minimal sweep that
 // drives the loop's phase events the way SweepEngine does.
+#include <atomic>
 #include <chrono>
 #include <filesystem>
 #include <mutex>
@@ -62,6 +63,30 @@ class Bursty final : public Base {
   std::vector<hal::Sample> held_;
   std::size_t pos_ = 0;
   bool releasing_ = false;
+};
+
+// Blocks its reader inside read() while the gate is closed: a reader thread the host does not
+// schedule (a loaded machine), while the other stream's reader runs on.
+template <class Base>
+class Gated final : public Base {
+ public:
+  explicit Gated(Base& inner) : inner_(inner) {}
+  std::string name() const override { return "gated " + inner_.name(); }
+  std::string endpoint() const override { return inner_.endpoint(); }
+  hal::Outcome init() override { return inner_.init(); }
+  hal::Outcome safe_off() override { return inner_.safe_off(); }
+  double nominal_rate_hz() const override { return inner_.nominal_rate_hz(); }
+  hal::ReadResult read(std::span<hal::Sample> out) override {
+    while (!open_.load()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    return inner_.read(out);
+  }
+  double resolution_rad() const requires std::is_same_v<Base, hal::AngleSensor> { return inner_.resolution_rad(); }
+  double resolution_m() const requires std::is_same_v<Base, hal::DisplacementSensor> { return inner_.resolution_m(); }
+  void set_open(bool open) { open_.store(open); }
+
+ private:
+  Base& inner_;
+  std::atomic<bool> open_{true};
 };
 
 class BurstyRig final : public hal::Rig {

@@ -10,6 +10,7 @@
 
 #include "harness.hpp"
 #include "rheovane/daemon/acq_rolling.hpp"
+#include "rheovane/daemon/interlocks.hpp"
 
 using namespace acqtest;
 
@@ -118,5 +119,42 @@ TEST(LiveMonitor, ReportsTheDriveLineOmegaAndStreamStampsOfTheSurrogateRig) {
     EXPECT_EQ(sm.lost, 0u);
     EXPECT_EQ(sm.read_errors, 0u);
   }
+  loop.stop();
+}
+
+// CI found it: at pace = 0 the clock ran 1.5 s ahead while the laser's reader had not been
+// scheduled yet, and the supervisor judged the laser silent against the encoder's stamps. The
+// monitor's drain marks let a lagging reader be told from a silent sensor.
+TEST(LiveMonitor, AReaderTheHostDoesNotScheduleDoesNotMakeItsSensorLookSilent) {
+  auto rig = surrogate();
+  Gated<hal::DisplacementSensor> dz(rig->displacement());
+  acq::LoopOptions o;
+  acq::AcquisitionLoop loop(rig->clock(), rig->angle(), dz, o);
+  dz.set_open(false);
+  loop.start();
+  daemon::InterlockInputs in;
+  in.point_active = true;
+  in.active_since_s = 0.0;
+  auto dz_check = [&] {
+    in.live = loop.monitor();
+    return daemon::evaluate_interlocks(in, {}).at(static_cast<std::size_t>(daemon::InterlockId::dz_silent));
+  };
+  auto wait_for = [&](auto done) {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+    while (!done(loop.monitor()) && std::chrono::steady_clock::now() < deadline) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    return done(loop.monitor());
+  };
+  rig->clock().wait_until(1.5);
+  ASSERT_TRUE(wait_for([](const acq::LiveMonitor& m) { return m.streams[0].newest_sample_s.value_or(0.0) > 1.49; }));
+  const daemon::InterlockCheck lagging = dz_check();
+  EXPECT_FALSE(lagging.tripped) << lagging.detail;
+  dz.set_open(true);
+  ASSERT_TRUE(wait_for([](const acq::LiveMonitor& m) { return m.streams[1].drained_to_s.value_or(0.0) >= 1.5; }));
+  const daemon::InterlockCheck caught_up = dz_check();
+  EXPECT_TRUE(caught_up.judged);
+  EXPECT_FALSE(caught_up.tripped) << caught_up.detail;
+  EXPECT_LT(caught_up.value.value_or(1.0), 0.01) << "the laser delivered up to its reader's drain mark";
   loop.stop();
 }

@@ -24,7 +24,9 @@ InterlockInputs quiet_inputs() {
   for (auto& s : m.streams) {
     s.newest_sample_s = 10.0;
     s.newest_valid_s = 10.0;
+    s.drained_to_s = 10.0;
   }
+  in.active_since_s = 0.0;
   m.drive_frequency_hz = 100.0;
   m.drive_amplitude_m = 0.026e-3;
   m.plate_acceleration_m_s2 = 10.3;
@@ -173,10 +175,19 @@ TEST(Interlocks, EachTripsOnItsOwnConditionWithItsValues) {
   }
   {
     InterlockInputs in = quiet_inputs();
-    in.live->streams[1].newest_sample_s = 8.5;  // laser 1.5 s behind the encoder
+    in.live->streams[1].newest_sample_s = 8.5;  // the laser's reader found nothing new for 1.5 s
     in.live->streams[1].newest_valid_s = 8.5;
     EXPECT_TRUE(check(evaluate_interlocks(in, l), InterlockId::dz_silent).tripped);
     EXPECT_FALSE(check(evaluate_interlocks(in, l), InterlockId::theta_silent).tripped);
+  }
+  {
+    InterlockInputs in = quiet_inputs();
+    in.active_since_s = 8.0;
+    in.live->streams[1].newest_sample_s.reset();  // not one laser sample since the run went live
+    in.live->streams[1].newest_valid_s.reset();
+    const InterlockCheck c = check(evaluate_interlocks(in, l), InterlockId::dz_silent);
+    EXPECT_TRUE(c.tripped);
+    EXPECT_NEAR(c.value.value_or(0.0), 2.0, 1e-9) << "silent since the run went live, not since t = 0";
   }
   {
     InterlockInputs in = quiet_inputs();
@@ -196,6 +207,26 @@ TEST(Interlocks, EachTripsOnItsOwnConditionWithItsValues) {
     EXPECT_TRUE(check(checks, InterlockId::shaker_not_answering).tripped);
     EXPECT_FALSE(check(checks, InterlockId::motor_not_answering).tripped);
   }
+}
+
+// CI found it (e2e_emulated_sweep, pace = 0, a loaded 2-core host): the encoder's reader had taken
+// 1.51 s of samples while the laser's reader had not run yet, and the laser was judged silent
+// against the encoder's stamps. A reader that lags is not a silent sensor.
+TEST(Interlocks, AReaderLaggingBehindTheOtherStreamIsNotASilentSensor) {
+  InterlockLimits l;
+  InterlockInputs in = quiet_inputs();
+  in.live->streams[0].newest_sample_s = 1.51;
+  in.live->streams[0].drained_to_s = 1.51;
+  in.live->streams[1] = {};  // the laser's reader has not drained yet: nothing known
+  EXPECT_FALSE(check(evaluate_interlocks(in, l), InterlockId::dz_silent).tripped);
+  EXPECT_FALSE(check(evaluate_interlocks(in, l), InterlockId::dz_silent).judged);
+  in.live->streams[1].newest_sample_s = 0.2;  // it drained up to 0.21 s only: 10 ms behind its own mark
+  in.live->streams[1].newest_valid_s = 0.2;
+  in.live->streams[1].drained_to_s = 0.21;
+  const InterlockCheck c = check(evaluate_interlocks(in, l), InterlockId::dz_silent);
+  EXPECT_TRUE(c.judged);
+  EXPECT_FALSE(c.tripped) << c.detail;
+  EXPECT_FALSE(suspend_condition(in, l));
 }
 
 TEST(Interlocks, LiveChecksWaitForARunAndForData) {

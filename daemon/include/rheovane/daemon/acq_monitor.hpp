@@ -13,6 +13,10 @@ namespace rheovane::daemon::acq {
 struct StreamMonitor {
   std::optional<double> newest_sample_s;   // stamp of the newest sample taken (rig clock)
   std::optional<double> newest_valid_s;    // stamp of the newest sample not flagged invalid
+  // Rig-clock time up to which the stream's reader has emptied its driver: every sample stamped
+  // before it has been taken. A sensor is silent for drained_to_s - newest_sample_s; a reader
+  // that lags (a loaded host, a model running faster than real time) moves both together.
+  std::optional<double> drained_to_s;
   std::uint64_t taken = 0;                 // samples taken since the loop started
   std::uint64_t invalid = 0;               // of which flagged invalid by the driver
   std::uint64_t lost = 0;                  // samples the driver reported lost (gaps, dropped frames)

@@ -25,7 +25,7 @@ struct InterlockLimits {
   double max_vane_speed_rad_s = 5.0;
   double max_motor_current_a = 1.0;
   double setpoint_tolerance = 0.02;    // relative, on frequency and amplitude
-  double sensor_silent_s = 1.0;        // sample time a stream may be silent or deliver only invalid samples
+  double sensor_silent_s = 1.0;        // sample time a stream may be silent (its reader found nothing new) or deliver only invalid samples
   double live_stalled_s = 2.0;         // wall time with no new live data while a point runs
   double instrument_silent_s = 1.0;    // wall time an instrument may leave readbacks unanswered
   double suspend_invalid_s = 0.2;      // sample time of only invalid samples: suspend
@@ -61,6 +61,9 @@ struct Setpoint {
 struct InterlockInputs {
   bool point_active = false;  // a run is live (running or suspended): the live-data checks apply
   std::optional<acq::LiveMonitor> live;
+  // Rig-clock time the run went live: a stream is not held silent (or invalid) for longer than
+  // the run has been asking it for data.
+  std::optional<double> active_since_s;
   double live_unchanged_s = 0.0;  // wall time since the live snapshot last changed
   Setpoint setpoint;
   std::optional<hal::ShakerReadback> shaker;  // newest answered readback

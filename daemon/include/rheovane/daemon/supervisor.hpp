@@ -120,6 +120,7 @@ class Supervisor final : public SweepSupervision {
   Readbacks cache_;
   std::optional<acq::LiveMonitor> live_snapshot_;
   Stamp live_changed_;
+  std::optional<double> active_since_;  // rig time the current run went live (running or suspended)
   double last_safe_off_at_ = -1.0;
   std::vector<InterlockCheck> checks_;
   SuspenderTimer suspender_;
