@@ -11,6 +11,7 @@
 #include "rheovane/daemon/storage.hpp"
 #include "rheovane/daemon/supervisor.hpp"
 #include "rheovane/daemon/sweep_engine.hpp"
+#include "rheovane/daemon/wire_rig.hpp"
 #include "rheovane/sim/rig_factory.hpp"
 #include "rheovane/sim/surrogate_faults.hpp"
 
@@ -32,7 +33,11 @@ struct Fixture {
   Fixture(const std::string& name, const std::string& scene_text, SupervisorOptions options = {}) {
     dir = std::filesystem::temp_directory_path() / ("rheovane-sup-" + name + "-" + std::to_string(::getpid()));
     std::filesystem::remove_all(dir);
-    rig = sim::make_virtual_rig(sim::parse_scene(scene_text, "test.toml"));
+    const sim::Scene scene = sim::parse_scene(scene_text, "test.toml");
+    // transport = 'wire': the real drivers over the virtual instruments' own byte protocols.
+    rig = scene.table.at_path("scene.transport").value_or(std::string()) == "wire"
+              ? make_wire_emulated_rig(scene)
+              : sim::make_virtual_rig(scene);
     store = std::make_unique<RunStore>(dir);
     auto notify = [this](const std::string& method, const json& params) {
       std::lock_guard lock(m);
@@ -83,6 +88,23 @@ SweepPlan plan_for(std::vector<double> f, double dwell = 1.0) {
 }
 
 const char* kSurrogate = "[scene]\nmodel='surrogate'\n";
+
+// The model's faults behind the virtual instruments, through the real drivers.
+std::string wire_scene(const std::string& faults) {
+  return "[scene]\nname = 'wire-faults'\nmodel = 'surrogate'\ntransport = 'wire'\nseed = 3\n"
+         "[material]\nname = 'steel'\n[wire]\nshaker_gain = [[10.0, 0.012], [2000.0, 0.004]]\n"
+         "[faults]\n" + faults;
+}
+
+// Runs a sweep of 100 Hz points on the wire rig with `faults` until the rig faults; the run.
+json wire_fault_run(const std::string& name, const std::string& faults) {
+  Fixture fx(name, wire_scene(faults));
+  fx.supervisor->start_sweep(plan_for({100, 100, 100, 100, 100, 100, 100, 100}), {"t", "in-process", ""});
+  EXPECT_TRUE(fx.wait_state(RigState::faulted, 30s)) << to_string(fx.supervisor->state());
+  fx.engine->join();
+  EXPECT_FALSE(fx.shaker_on());
+  return fx.engine->status()["run"];
+}
 
 }  // namespace
 
@@ -236,4 +258,24 @@ TEST(Supervisor, RigStatusAnswersFromItsCacheWhileTheInstrumentsAreBusy) {
   EXPECT_TRUE(s["shaker"].contains("age_s")) << s.dump();
   EXPECT_TRUE(s["shaker"].contains("output_on")) << s.dump();
   EXPECT_EQ(s["interlocks"].size(), interlock_count);
+}
+
+// The interlocks over the wire: the model's faults come out of the virtual 33500B's APPL?, the
+// supply's MEAS:CURR? and the laser's RS422 stream, and the real drivers carry them to the
+// supervisor, as they would from the lab's instruments.
+TEST(SupervisorOverTheWire, AGeneratorWhoseOutputDriftsTrips) {
+  const json run = wire_fault_run("wire-drift", "generator_drift_from_s = 1.0\ngenerator_drift_hz_per_s = 10.0\n");
+  EXPECT_EQ(run["state"], "faulted") << run.dump();
+  EXPECT_EQ(run["fault"]["interlock"], "generator_setpoint") << run.dump();
+}
+
+TEST(SupervisorOverTheWire, ASupplyWhoseCurrentClimbsTrips) {
+  const json run = wire_fault_run("wire-current", "current_climb_from_s = 1.0\ncurrent_climb_a_per_s = 2.0\n");
+  EXPECT_EQ(run["fault"]["interlock"], "motor_current") << run.dump();
+  EXPECT_GT(run["fault"]["value"].get<double>(), 1.0) << run.dump();
+}
+
+TEST(SupervisorOverTheWire, ALaserThatFallsSilentTrips) {
+  const json run = wire_fault_run("wire-laser", "laser_silent_from_s = 1.5\n");
+  EXPECT_EQ(run["fault"]["interlock"], "laser_silent") << run.dump();
 }

@@ -66,6 +66,7 @@ void RigHost::pump() {
       std::lock_guard lock(history_mutex_);
       for (auto& a : angles) angle_.push_back(a);
       for (auto& h : heights) displacement_.push_back(h);
+      pumped_to_s_ = t;
       for (auto* h : {&angle_, &displacement_}) {
         while (h->size() > 2 && h->front().t_s < t - history_s) h->pop_front();
       }
@@ -101,6 +102,11 @@ std::optional<TimedValue> RigHost::angle_at(double t_s) const {
 std::optional<TimedValue> RigHost::displacement_at(double t_s) const {
   std::lock_guard lock(history_mutex_);
   return lookup(displacement_, t_s);
+}
+
+bool RigHost::displacement_silent(double gap_s) const {
+  std::lock_guard lock(history_mutex_);
+  return !displacement_.empty() && pumped_to_s_ - displacement_.back().t_s > gap_s;
 }
 
 }  // namespace rheovane::sim::instruments

@@ -77,8 +77,20 @@ void VirtualFunctionGenerator::apply_to_rig() {
   });
 }
 
+std::optional<double> VirtualFunctionGenerator::driven_frequency_hz() {
+  const State s = state();
+  if (!rig_ || !s.output || s.function != "SIN") return std::nullopt;
+  hal::ShakerReadback r;
+  const hal::Status st = rig_->with_rig([&](hal::Rig& rig) { return rig.shaker().readback(r).status; });
+  if (st != hal::Status::ok || !r.output_on) return std::nullopt;
+  return r.frequency_hz;
+}
+
 bool VirtualFunctionGenerator::execute(const scpi::Command& c, std::string& reply) {
   int suffix = 0;
+  // Queried before the lock: the instrument reports what it really puts out, as a drifting
+  // oscillator would, so that the driver's readback check can see it.
+  const std::optional<double> driven_hz = c.query ? driven_frequency_hz() : std::nullopt;
   auto channel_ok = [&] {
     if (suffix > 1) throw ScpiExecError(-114, "Header suffix out of range");  // one channel modelled
   };
@@ -88,7 +100,7 @@ bool VirtualFunctionGenerator::execute(const scpi::Command& c, std::string& repl
     if (scpi::header_matches("[SOURce#]:FREQuency[:CW]", c.header, &suffix)) {
       channel_ok();
       if (c.query) {
-        reply = scpi::format_nr3(s_.frequency_hz);
+        reply = scpi::format_nr3(driven_hz.value_or(s_.frequency_hz));
       } else {
         s_.frequency_hz = number_param(c, 0, min_hz, max_hz);
         changed = true;
@@ -138,7 +150,7 @@ bool VirtualFunctionGenerator::execute(const scpi::Command& c, std::string& repl
       else s_.function = function_short(c.params.empty() ? "" : c.params[0]), changed = true;
     } else if (scpi::header_matches("[SOURce#]:APPLy", c.header, &suffix) && c.query) {
       channel_ok();
-      reply = scpi::format_apply({s_.function, s_.frequency_hz, s_.amplitude, s_.offset_v});
+      reply = scpi::format_apply({s_.function, driven_hz.value_or(s_.frequency_hz), s_.amplitude, s_.offset_v});
     } else if (scpi::header_matches("[SOURce#]:APPLy:SINusoid", c.header, &suffix) && !c.query) {
       channel_ok();
       s_.function = "SIN";

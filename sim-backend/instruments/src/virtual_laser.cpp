@@ -17,6 +17,12 @@ namespace rheovane::sim::instruments {
 
 namespace o = protocols::optoncdt;
 
+namespace {
+// Delta Z the model has not delivered for this long means its laser is silent, not just a
+// sample or two late.
+constexpr double model_silence_s = 0.05;
+}  // namespace
+
 VirtualLaser::VirtualLaser(RigHost* rig, VirtualLaserConfig config)
     : rig_(rig), config_(std::move(config)),
       format_(config_.ild1401_protocol ? o::DataFormat::ild1401() : o::DataFormat::ild1402()) {
@@ -171,6 +177,11 @@ void VirtualLaser::stream_due(double now) {
   // time (a stalled reader, a full pty) are lost, not replayed at line speed, which would
   // crowd them into a fraction of their real duration on the receiver's timebase.
   if (due - stream_sent_ > std::max<std::uint64_t>(2, static_cast<std::uint64_t>(s.scan_rate_hz / 20))) stream_sent_ = due - 1;
+  // The model's laser has fallen silent (its faults): so does this one, frames due or not.
+  if (rig_ && rig_->displacement_silent(model_silence_s)) {
+    stream_sent_ = due;
+    return;
+  }
   std::vector<std::uint8_t> out;
   std::string ascii;
   for (; stream_sent_ < due; ++stream_sent_) {

@@ -44,6 +44,9 @@ class RigHost {
   // when t is ahead of it). nullopt before the first sample.
   std::optional<TimedValue> angle_at(double t_s) const;
   std::optional<TimedValue> displacement_at(double t_s) const;
+  // True when the model has stopped delivering Delta Z: it was pumped `gap_s` past its newest
+  // height (a laser that fell silent in the model's faults). A slow pump is not a silence.
+  [[nodiscard]] bool displacement_silent(double gap_s) const;
   [[nodiscard]] std::string description() const;
 
  private:
@@ -55,6 +58,7 @@ class RigHost {
   mutable std::mutex rig_mutex_;
   mutable std::mutex history_mutex_;
   std::deque<TimedValue> angle_, displacement_;
+  double pumped_to_s_ = 0.0;  // host time up to which the model has been advanced and read
   std::atomic<bool> running_{false};
   std::thread thread_;
   std::chrono::steady_clock::time_point origin_;

@@ -2,6 +2,7 @@
 // Device models of the two SCPI instruments: a Keysight 33500B-class function generator
 // driving the emulated amplifier + shaker, and a Rigol DP832 supplying the vane motor. Their
 // setpoints are applied to the virtual rig through the RigHost.
+#include <optional>
 #include <mutex>
 #include <vector>
 
@@ -43,6 +44,9 @@ class VirtualFunctionGenerator final : public ScpiDevice {
 
  private:
   void apply_to_rig();
+  // The frequency the rig's shaker really runs at while the output drives it (a generator whose
+  // output drifts from its setting, from the model's faults); empty when off or unknown.
+  std::optional<double> driven_frequency_hz();
 
   RigHost* rig_;
   std::vector<ShakerGainPoint> gain_;
