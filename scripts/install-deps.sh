@@ -14,7 +14,7 @@ PACKAGES=(
   libcli11-dev
   libssl-dev
   libtomlplusplus-dev
-  libsystemd-dev
+  libsystemd-dev systemd
   libgtest-dev libgmock-dev googletest
   libbenchmark-dev
   python3 python3-scipy python3-h5py python3-numpy

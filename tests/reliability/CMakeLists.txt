@@ -5,6 +5,12 @@ rheovane_add_test(reliability_journal_test SERIAL LABEL reliability TIMEOUT 120
 rheovane_add_test(reliability_watchdog_test LABEL unit TIMEOUT 60
   SOURCES watchdog_test.cpp DEPS rheovane::daemon)
 
+# The shipped systemd unit, checked by systemd-analyze against this build's binaries.
+add_test(NAME reliability_systemd_unit
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/systemd_unit_test.sh ${PROJECT_SOURCE_DIR}/packaging/systemd/rheovaned.service
+          $<TARGET_FILE:rheovaned> $<TARGET_FILE:rheovane-guard>)
+set_tests_properties(reliability_systemd_unit PROPERTIES LABELS "reliability;unit" TIMEOUT 60)
+
 find_program(RHEOVANE_SYSTEM_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
 if(NOT RHEOVANE_SYSTEM_PYTHON OR NOT TARGET rheovane-rig)
   message(WARNING "reliability tests need /usr/bin/python3 with python3-h5py and rheovane-rig")
