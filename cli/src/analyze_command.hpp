@@ -2,7 +2,7 @@
 // `rheovane analyze omega|psd|transitions FILE`: the analysis layer on a user's own data, run
 // locally (no daemon). FILE is CSV (time,value; or frequency,omega[,error] for transitions)
 // or a run's HDF5 file (/entry/points/point_NNN/{theta,dz}/{time,value[,valid]} and
-// /entry/data/{frequency,omega,omega_errors}). Results are CSV on stdout.
+// /entry/data/{frequency,omega,omega_errors}). Results are CSV on stdout, or JSON with --json.
 #include <CLI/CLI.hpp>
 
 #include <iosfwd>
@@ -12,7 +12,7 @@
 namespace rheovane::cli {
 
 // Adds the `analyze` subcommand; its callbacks set exit_code (0 ok, 2 bad input or options).
-void add_analyze_command(CLI::App& app, int& exit_code);
+void add_analyze_command(CLI::App& app, int& exit_code, const bool& json_output);
 
 // The same command line without a process around it (for tests): args are what follows
 // `rheovane analyze`; output and errors go to the given streams; returns the exit code.

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <csignal>
 #include <iostream>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -23,17 +24,32 @@ using nlohmann::json;
 std::atomic<bool> interrupted{false};
 extern "C" void on_interrupt(int) { interrupted = true; }
 
-void print_progress(const json& status, bool tty) {
+// "~1 min 20 s left" from the pace of the points done so far (nothing before the first).
+std::string time_left(std::size_t done, std::size_t total, double elapsed_s) {
+  if (done == 0 || done >= total) return "";
+  const long left = std::lround(elapsed_s / static_cast<double>(done) * static_cast<double>(total - done));
+  std::ostringstream os;
+  os << "  ~";
+  if (left >= 60) os << left / 60 << " min ";
+  os << left % 60 << " s left";
+  return os.str();
+}
+
+void print_progress(const json& status, bool tty, double elapsed_s) {
   const json progress = status.value("progress", json::object());
   const std::size_t done = progress.value("done", 0u), total = progress.value("total", 0u);
-  std::string last;
+  std::string last = time_left(done, total, elapsed_s);
   const json run = status.value("run", json::object());
   if (run.contains("points") && !run["points"].empty()) {
     const json& p = run["points"].back();
     std::ostringstream os;
     os << "  f = " << p.value("frequency_hz", 0.0) << " Hz, omega = ";
-    if (p.value("omega_rad_s", json()).is_number()) os << p["omega_rad_s"].get<double>() << " rad/s";
-    last = os.str();
+    if (p.value("omega_rad_s", json()).is_number()) {
+      os << p["omega_rad_s"].get<double>() << " rad/s";
+    } else {
+      os << "- (" << p.value("status", "no estimate") << ")";
+    }
+    last += os.str();
   }
   if (tty) {
     std::cerr << "\r" << progress_bar(done, total) << last << "          " << std::flush;
@@ -46,7 +62,9 @@ int run_sweep(GlobalOptions& g, json params, bool wait) {
   RpcClient client(g.url, std::chrono::milliseconds(g.timeout_ms));
   const json started = client.call("sweep.start", params);
   const std::string id = started.at("run_id");
-  std::cerr << "sweep started: run " << id << ", " << started.value("points", 0) << " points\n";
+  std::cerr << "sweep started: run " << id << ", " << started.value("points", 0) << " points, material "
+            << started.value("material", "?") << " (" << started.value("material_from", "as given") << ")\n";
+  if (const std::string note = started.value("note", ""); !note.empty()) std::cerr << "note: " << note << "\n";
   if (!wait) {
     std::cout << id << "\n";
     return exit_code::ok;
@@ -56,13 +74,18 @@ int run_sweep(GlobalOptions& g, json params, bool wait) {
   std::size_t shown = static_cast<std::size_t>(-1);
   bool abort_sent = false;
   json status;
+  const auto started_at = std::chrono::steady_clock::now();
+  auto last_shown = started_at;
   for (;;) {
     status = client.call("sweep.status");
     const json run = status.value("run", json::object());
     const std::size_t done = status.value("progress", json::object()).value("done", 0u);
-    if (done != shown) {
-      print_progress(status, tty);
+    // On a terminal the line is redrawn every second too, so a slow point (the DEM rig) shows life.
+    const auto now = std::chrono::steady_clock::now();
+    if (done != shown || (tty && now - last_shown >= std::chrono::seconds(1))) {
+      print_progress(status, tty, std::chrono::duration<double>(now - started_at).count());
       shown = done;
+      last_shown = now;
     }
     if (run.value("id", "") == id && run.value("state", "running") != "running") break;
     if (interrupted && !abort_sent) {
@@ -147,17 +170,21 @@ std::vector<double> parse_frequency_spec(const std::string& spec) {
 
 void add_daemon_commands(CLI::App& app, GlobalOptions& g, int& exit_code) {
   auto* sweep = app.add_subcommand("sweep", "run a frequency sweep at fixed amplitude and show its results");
-  auto material = std::make_shared<std::string>("steel");
+  auto material = std::make_shared<std::optional<std::string>>();
   auto amplitude = std::make_shared<double>(0.0);
   auto freq = std::make_shared<std::string>();
   auto dwell = std::make_shared<double>(2.0);
-  auto settle = std::make_shared<double>(-1.0);
+  auto settle = std::make_shared<std::optional<double>>();
   auto repeats = std::make_shared<int>(1);
   auto motor_v = std::make_shared<double>(3.0);
   auto no_wait = std::make_shared<bool>(false);
-  sweep->add_option("--material", *material, "steel, glass or delrin")->check(CLI::IsMember({"steel", "glass", "delrin"}));
-  sweep->add_option("--amplitude-mm", *amplitude, "shaker amplitude A, mm")->required();
-  sweep->add_option("--freq", *freq, "start:stop:step in Hz, or a comma-separated list")->required();
+  sweep->add_option("--material", *material,
+                    "steel, glass or delrin: what the rig holds (default: the emulated rig's own; on hardware, steel)")
+      ->check(CLI::IsMember({"steel", "glass", "delrin"}));
+  sweep->add_option("--amplitude-mm", *amplitude, "shaker amplitude A, mm")->required()->default_str("");
+  sweep->add_option("--freq", *freq,
+                    "start:stop:step in Hz (upwards or downwards, e.g. 30:700:20 or 700:30:20), or a comma-separated list")
+      ->required();
   sweep->add_option("--dwell", *dwell, "acquisition time per point, s");
   sweep->add_option("--settle", *settle, "wait before each acquisition, s (default: the daemon's)");
   sweep->add_option("--repeats", *repeats, "passes over the frequencies");
@@ -165,9 +192,9 @@ void add_daemon_commands(CLI::App& app, GlobalOptions& g, int& exit_code) {
   sweep->add_flag("--no-wait", *no_wait, "print the run id and return once the sweep has started");
   sweep->callback([=, &g, &exit_code] {
     exit_code = guarded([&] {
-      json params = {{"material", *material}, {"amplitude_mm", *amplitude}, {"dwell_s", *dwell},
-                     {"repeats", *repeats}, {"motor_voltage_v", *motor_v}};
-      if (*settle >= 0.0) params["settle_s"] = *settle;
+      json params = {{"amplitude_mm", *amplitude}, {"dwell_s", *dwell}, {"repeats", *repeats}, {"motor_voltage_v", *motor_v}};
+      if (*material) params["material"] = **material;
+      if (*settle) params["settle_s"] = **settle;
       const auto f = parse_frequency_spec(*freq);
       if (freq->find(':') != std::string::npos) {
         params["start_hz"] = f[0];
@@ -227,7 +254,12 @@ void add_daemon_commands(CLI::App& app, GlobalOptions& g, int& exit_code) {
       std::cout << line;
       for (const auto& r : list.value("runs", json::array())) {
         const json t = r.value("transitions", json::object());
-        auto num = [](const json& v) { return v.is_number() ? std::to_string(std::lround(v.get<double>())) : std::string("-"); };
+        auto num = [](const json& v) {
+          if (!v.is_number()) return std::string("-");
+          char b[32];
+          std::snprintf(b, sizeof b, "%.1f", v.get<double>());
+          return std::string(b);
+        };
         std::snprintf(line, sizeof line, "%-28s %-11s %-7s %8.4f %7d %9s %9s  %s\n", r.value("id", "").c_str(),
                       r.value("state", "").c_str(), r.value("material", "").c_str(), r.value("amplitude_mm", 0.0),
                       r.value("points_done", 0), num(t.value("f1_hz", json())).c_str(), num(t.value("f2_hz", json())).c_str(),

@@ -1,5 +1,6 @@
 #include "format.hpp"
 
+#include <cmath>
 #include <cstdio>
 #include <ostream>
 #include <string>
@@ -25,9 +26,16 @@ void print_point_table(std::ostream& os, const json& points) {
                 "regime", "status");
   os << line;
   for (const auto& p : points) {
+    // A stalled vane (omega within twice its error of 0; often exactly 0 +/- 0 from an encoder
+    // that never changed count) says "stalled", not a number that looks measured.
+    // Run files do not keep the flag: the analysis's own test, |omega| <= 2 err, from what they keep.
+    const json w = p.value("omega_rad_s", json()), e = p.value("omega_err_rad_s", json());
+    const bool computed = w.is_number() && e.is_number() && std::fabs(w.get<double>()) <= 2.0 * e.get<double>();
+    const bool stalled = w.is_number() && p.value("stalled", computed);
+    const std::string omega = stalled ? "stalled" : num_or_dash(p.value("omega_rad_s", json()), "%.5f");
+    const std::string err = stalled ? "-" : num_or_dash(p.value("omega_err_rad_s", json()), "%.5f");
     std::snprintf(line, sizeof line, "%5d %5d %10.2f %12s %12s  %-11s %s\n", p.value("index", 0), p.value("repeat", 0),
-                  p.value("frequency_hz", 0.0), num_or_dash(p.value("omega_rad_s", json()), "%.5f").c_str(),
-                  num_or_dash(p.value("omega_err_rad_s", json()), "%.5f").c_str(), p.value("regime", "").c_str(),
+                  p.value("frequency_hz", 0.0), omega.c_str(), err.c_str(), p.value("regime", "").c_str(),
                   p.value("status", "").c_str());
     os << line;
   }

@@ -2,6 +2,10 @@
 // One daemon interaction of a CLI command, its failures mapped to the documented exit codes with
 // one message on stderr (README: exit codes of `rheovane`). Shared by every subcommand.
 #include <iostream>
+#include <optional>
+#include <string>
+
+#include <nlohmann/json.hpp>
 #include <stdexcept>
 
 #include "exit_codes.hpp"
@@ -9,24 +13,41 @@
 
 namespace rheovane::cli {
 
-// Runs one daemon interaction, mapping failures to exit codes and messages on stderr.
+// Set by main from --json: a script that asked for JSON gets its errors as JSON on stdout too.
+inline bool& json_errors() {
+  static bool on = false;
+  return on;
+}
+
+// Reports one failure: a line on stderr, or under --json an object on stdout
+// {"error": {"message", "exit_code", "rpc_code"?}}. Returns the exit code.
+inline int report_failure(const std::string& message, int exit, std::optional<int> rpc_code = std::nullopt) {
+  if (json_errors()) {
+    nlohmann::json e = {{"message", message}, {"exit_code", exit}};
+    if (rpc_code) e["rpc_code"] = *rpc_code;
+    std::cout << nlohmann::json{{"error", e}}.dump(2) << "\n";
+  } else {
+    std::cerr << "rheovane: " << message << "\n";
+  }
+  return exit;
+}
+
+// Runs one daemon interaction, mapping failures to exit codes and messages (report_failure).
 template <class F>
 int guarded(F&& body) {
   try {
     return body();
   } catch (const RpcCallError& e) {
-    std::cerr << "rheovane: the daemon refused: " << e.what() << " (code " << e.code() << ")\n";
-    return e.code() == -32602 || e.code() == -32600 ? exit_code::usage : exit_code::daemon_error;
+    const int exit = e.code() == -32602 || e.code() == -32600 ? exit_code::usage : exit_code::daemon_error;
+    return report_failure(std::string("the daemon refused: ") + e.what() + " (code " + std::to_string(e.code()) + ")", exit,
+                          e.code());
   } catch (const ProtocolError& e) {
     // Something answered, but not as rheovaned would: not "unreachable".
-    std::cerr << "rheovane: " << e.what() << "\n";
-    return exit_code::daemon_error;
+    return report_failure(e.what(), exit_code::daemon_error);
   } catch (const ConnectionError& e) {
-    std::cerr << "rheovane: " << e.what() << "\n";
-    return exit_code::unreachable;
+    return report_failure(e.what(), exit_code::unreachable);
   } catch (const std::invalid_argument& e) {
-    std::cerr << "rheovane: " << e.what() << "\n";
-    return exit_code::usage;
+    return report_failure(e.what(), exit_code::usage);
   }
 }
 

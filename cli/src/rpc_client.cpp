@@ -1,6 +1,7 @@
 // JSON-RPC over HTTP for the CLI, on Beast. Synchronous to the caller, but each step is an async
 // operation on a tcp_stream whose expiry is the call's deadline: a daemon that accepts and never
 // answers costs the caller `timeout`, not forever.
+#include <cctype>
 #include "rpc_client.hpp"
 
 #include <boost/asio/connect.hpp>
@@ -57,6 +58,22 @@ std::string trimmed(std::string text, std::size_t limit = 200) {
   while (!text.empty() && (text.back() == '\n' || text.back() == '\r')) text.pop_back();
   if (text.size() > limit) text = text.substr(0, limit) + "...";
   return text;
+}
+
+// What a body says for itself in an error: an HTML page by its title (another web server at the
+// URL), anything else cut short.
+std::string described(const std::string& body, std::size_t limit = 200) {
+  std::string lower;
+  for (char c : body.substr(0, 4096)) lower += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  const auto start = lower.find_first_not_of(" \t\r\n");
+  const bool html = start != std::string::npos && (lower.compare(start, 5, "<!doc") == 0 || lower.compare(start, 5, "<html") == 0);
+  if (!html) return trimmed(body, limit);
+  std::string title;
+  if (const auto a = lower.find("<title>"), b = lower.find("</title>"); a != std::string::npos && b != std::string::npos && b > a) {
+    title = body.substr(a + 7, std::min<std::size_t>(b - a - 7, 120));
+  }
+  return "an HTML page" + (title.empty() ? std::string() : " titled '" + title + "'") +
+         ", so it is not rheovaned: check --url (the daemon prints its address when it starts)";
 }
 
 std::uint16_t parse_port(std::string_view text, const std::string& url) {
@@ -199,13 +216,13 @@ json RpcClient::call(const std::string& method, json params) {
     throw ProtocolError("rheovaned at " + url_ + " refused '" + method + "': " + trimmed(exchange.body, 600));
   }
   if (exchange.status != 200) {
-    throw ProtocolError("rheovaned at " + url_ + " answered '" + method + "' with HTTP " + std::to_string(exchange.status) +
-                        (exchange.body.empty() ? std::string() : ": " + trimmed(exchange.body)));
+    throw ProtocolError("the server at " + url_ + " answered '" + method + "' with HTTP " + std::to_string(exchange.status) +
+                        (exchange.body.empty() ? std::string() : ": " + described(exchange.body)));
   }
   const auto response = json::parse(exchange.body, nullptr, false);
   if (response.is_discarded() || !response.is_object()) {
-    throw ProtocolError("rheovaned at " + url_ + " answered '" + method + "' with something that is not a JSON-RPC response: " +
-                        trimmed(exchange.body));
+    throw ProtocolError("the server at " + url_ + " answered '" + method + "' with something that is not a JSON-RPC response: " +
+                        described(exchange.body));
   }
   if (const auto error = response.find("error"); error != response.end() && error->is_object()) {
     throw RpcCallError(error->value("code", 0), error->value("message", std::string("(no message)")),

@@ -146,6 +146,20 @@ void add_watch_command(CLI::App& app, GlobalOptions& g, int& exit_code) {
       json params = {{"rate_hz", o->rate_hz}};
       if (!o->streams.empty()) params["streams"] = o->streams;
       const json sub = ws.call("live.subscribe", params);
+      // Subscribed first, then asked: a sweep that ends in between is still seen finishing.
+      if (o->until_finished) {
+        const json st = ws.call("sweep.status");
+        if (st.value("state", "") != "running") {
+          const json last = st.value("run", json::object());
+          std::cerr << "rheovane watch: no sweep is running, so there is nothing to wait for"
+                    << (last.contains("id") ? " (the last run, " + last.value("id", "") + ", ended " + last.value("state", "?") + ")"
+                                            : std::string())
+                    << "\n";
+          ws.close();
+          exit_code = exit_code::ok;
+          return;
+        }
+      }
       if (!g.json_output) {
         std::cout << "watching " << sub.value("streams", json::array()).dump() << " at <= " << o->rate_hz
                   << " Hz (Ctrl-C to stop)\n";

@@ -1,5 +1,6 @@
 #include "rheovane/daemon/api.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -10,10 +11,13 @@ using jsonrpc::json;
 using jsonrpc::RpcError;
 namespace code = jsonrpc::code;
 
+// start, start +- step, ... towards stop (downwards when stop < start), stop included when it
+// lies on the grid.
 std::vector<double> expand_range(double start, double stop, double step) {
   std::vector<double> f;
-  const double n = std::floor((stop - start) / step + 1e-9);
-  for (int i = 0; i <= static_cast<int>(n); ++i) f.push_back(start + step * i);
+  const double direction = stop < start ? -1.0 : 1.0;
+  const double n = std::floor(std::fabs(stop - start) / step + 1e-9);
+  for (int i = 0; i <= static_cast<int>(n); ++i) f.push_back(start + direction * step * i);
   return f;
 }
 
@@ -45,12 +49,24 @@ std::vector<double> parse_frequencies(const json& params, const RigLimits& l) {
        << l.max_frequency_hz << "] Hz)";
     throw RpcError(code::invalid_params, os.str());
   }
-  if (stop < start) throw RpcError(code::invalid_params, "invalid parameter 'stop_hz': must be >= start_hz");
-  if ((stop - start) / step >= static_cast<double>(l.max_points)) {
+  if (!(stop > 0.0)) throw RpcError(code::invalid_params, "invalid parameter 'stop_hz': frequency must be > 0 Hz");
+  if (std::fabs(stop - start) / step >= static_cast<double>(l.max_points)) {
     throw RpcError(code::invalid_params, "invalid parameter 'step_hz': the range would give more than " +
                                              std::to_string(l.max_points) + " points ([limits] max_points)");
   }
   return expand_range(start, stop, step);
+}
+
+// Says when stop_hz is not on the grid from start_hz (30:700:20 ends at 690 Hz), so nobody
+// wonders where the last point went.
+std::string range_note(const json& params, const SweepPlan& plan) {
+  if (!params.contains("stop_hz") || plan.frequencies_hz.empty()) return {};
+  const double stop = params.at("stop_hz").get<double>(), last = plan.frequencies_hz.back();
+  if (std::fabs(stop - last) <= 1e-6 * std::max(1.0, std::fabs(stop))) return {};
+  std::ostringstream os;
+  os << "stop " << stop << " Hz is not on the " << params.value("step_hz", 10.0) << " Hz grid from " << plan.frequencies_hz.front()
+     << " Hz: the last point is " << last << " Hz";
+  return os.str();
 }
 
 json violations_json(const std::vector<LimitViolation>& v) {
@@ -122,9 +138,15 @@ SweepPlan parse_sweep_params(const json& params, const DaemonConfig& config) {
   }
   const RigLimits& l = config.limits;
   SweepPlan p;
-  p.material = jsonrpc::optional_string(params, "material", "steel");
+  p.material = jsonrpc::optional_string(params, "material", config.rig_material.value_or("steel"));
   if (p.material != "steel" && p.material != "glass" && p.material != "delrin") {
     throw RpcError(code::invalid_params, "invalid parameter 'material': '" + p.material + "' is not one of steel, glass, delrin");
+  }
+  if (config.rig_material && p.material != *config.rig_material) {
+    throw RpcError(code::invalid_params, "invalid parameter 'material': the emulated rig holds " + *config.rig_material +
+                                             " (" + config.rig_material_origin + "), so a sweep of " + p.material +
+                                             " would be recorded wrongly: leave 'material' out, or start rheovaned on a " +
+                                             p.material + " scene (e.g. scenes/surrogate-" + p.material + ".toml)");
   }
   p.amplitude_m = jsonrpc::require_number(params, "amplitude_mm", l.min_amplitude_m * 1e3, l.max_amplitude_m * 1e3) * 1e-3;
   p.frequencies_hz = parse_frequencies(params, l);
@@ -157,14 +179,23 @@ void register_api(jsonrpc::Dispatcher& d, ApiContext ctx) {
         const SweepPlan plan = parse_sweep_params(params, ctx.config);
         return supervised([&] {
           const std::string id = ctx.supervisor.start_sweep(plan, {call.peer, call.transport, call.principal});
-          return json{{"run_id", id}, {"points", plan.frequencies_hz.size() * static_cast<std::size_t>(plan.repeats)}};
+          json r = {{"run_id", id},
+                    {"points", plan.frequencies_hz.size() * static_cast<std::size_t>(plan.repeats)},
+                    {"material", plan.material},
+                    {"material_from", params.contains("material") ? "as given"
+                                      : ctx.config.rig_material ? "the emulated rig's, " + ctx.config.rig_material_origin
+                                                                : std::string("the default: give 'material' for what the rig holds")},
+                    {"first_hz", plan.frequencies_hz.front()},
+                    {"last_hz", plan.frequencies_hz.back()}};
+          if (const std::string note = range_note(params, plan); !note.empty()) r["note"] = note;
+          return r;
         });
       },
       {"Start a frequency sweep at fixed amplitude; progress comes as sweep.progress notifications on /ws",
        json::array({param("amplitude_mm", "number", "shaker displacement amplitude A, mm", true),
-                    param("material", "string", "steel | glass | delrin (default steel)"),
+                    param("material", "string", "steel | glass | delrin (default: the emulated rig's own, else steel; another than the emulated rig's is refused)"),
                     param("start_hz", "number", "first frequency, Hz (or give frequencies_hz)"),
-                    param("stop_hz", "number", "last frequency, Hz"),
+                    param("stop_hz", "number", "last frequency, Hz (below start_hz: a downward sweep)"),
                     param("step_hz", "number", "frequency step, Hz (default 10)"),
                     param("frequencies_hz", "array", "explicit list of frequencies, Hz"),
                     param("dwell_s", "number", "acquisition time per point, s"),

@@ -94,6 +94,8 @@ int main(int argc, char** argv) {
       const auto how = transport.empty() ? daemon::scene_transport(scene) : daemon::parse_transport(transport);
       rig = daemon::build_emulated_rig(scene, how);
       rig_origin = scene_path;
+      config.rig_material = scene.material.name;
+      config.rig_material_origin = "scene " + scene_path;
     } else if (!config_path.empty() && (rig = daemon::build_hardware_rig(config_path))) {
       rig_origin = config_path + " [rig]";
     } else {

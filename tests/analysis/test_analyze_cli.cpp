@@ -1,4 +1,6 @@
 #include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
 #include <hdf5.h>
 
 #include <cmath>
@@ -190,7 +192,7 @@ TEST(AnalyzeCli, TransitionsFromCsvWithRepeats) {
         o << f << "," << w + 0.01 * ((i * 7 + rep * 3) % 5 - 2) << ",0.02\n";
       }
   }
-  const auto r = analyze({"transitions", p.string(), "--amplitude", "0.4e-3", "--classify"});
+  const auto r = analyze({"transitions", p.string(), "--amplitude-mm", "0.4", "--classify"});
   ASSERT_EQ(r.rc, 0) << r.err;
   const auto t = rows(r.out);
   ASSERT_GT(t.size(), 8u);
@@ -232,7 +234,7 @@ TEST(AnalyzeCli, RunFileOmegaPsdTransitions) {
   ASSERT_EQ(tr.rc, 0) << tr.err;
   EXPECT_NEAR(std::stod(rows(tr.out)[3][1]), 25.0, 1.0);
   EXPECT_NE(tr.out.find("bootstrap_resamples,400"), std::string::npos) << tr.out;  // errors were read
-  EXPECT_NE(tr.out.find("amplitude_m,0.00040000000000000002"), std::string::npos) << tr.out;
+  EXPECT_NE(tr.out.find("amplitude_mm,0.40000000000000002"), std::string::npos) << tr.out;
   EXPECT_NE(tr.out.find("theory_f1_hz"), std::string::npos);
 }
 
@@ -256,4 +258,73 @@ TEST(AnalyzeCli, BadInputsExitWithUsage) {
   EXPECT_NE(w.err.find("window"), std::string::npos);
   EXPECT_EQ(analyze({"psd", q.string(), "--nperseg", "16", "--noverlap", "16"}).rc, 2);
   EXPECT_EQ(analyze({}).rc, 2);
+}
+
+// Issue 15 item 7: the units in the column's name and the daemon's own nperseg by default.
+TEST(AnalyzeCli, PsdSaysItsUnitsAndDefaultsToTheDaemonsSegment) {
+  const fs::path p = make_run_file();
+  const auto psd = analyze({"psd", p.string(), "--point", "1"});
+  ASSERT_EQ(psd.rc, 0) << psd.err;
+  const auto t = rows(psd.out);
+  EXPECT_EQ(t[0][1], "psd_mm2_per_hz");
+  const fs::path q = tmpdir() / "long.csv";
+  {
+    std::ofstream o(q);
+    for (int i = 0; i < 4096; ++i) o << i / 1500.0 << "," << std::sin(0.3 * i) << "\n";
+  }
+  const auto csv = analyze({"psd", q.string()});
+  ASSERT_EQ(csv.rc, 0) << csv.err;
+  EXPECT_EQ(rows(csv.out)[0][1], "psd_units2_per_hz");
+  EXPECT_EQ(rows(csv.out).size(), 1024u / 2 + 1 + 1) << "nperseg 1024 gives 513 bins (and the header)";
+}
+
+// Hard input is refused with what was wrong, not turned into results that look fine.
+TEST(AnalyzeCli, HardInputIsRefusedWithTheReason) {
+  const fs::path one = tmpdir() / "one.csv", big = tmpdir() / "big.csv", dup = tmpdir() / "dup.csv";
+  {
+    std::ofstream o(one);
+    o << "t,v\n0,1\n";
+    std::ofstream b(big);
+    b.precision(17);
+    for (int i = 0; i < 2000; ++i) b << i / 1000.0 << "," << 1e300 * std::sin(0.3 * i) << "\n";
+    std::ofstream d(dup);
+    for (int i = 0; i < 200; ++i) d << (i / 2) / 100.0 << "," << 0.1 * i << "\n";
+  }
+  const auto r1 = analyze({"psd", one.string()});
+  EXPECT_EQ(r1.rc, 2);
+  EXPECT_NE(r1.err.find("at least 8 valid samples; it has 1"), std::string::npos) << r1.err;
+  for (const char* what : {"psd", "omega"}) {
+    const auto r = analyze({what, big.string()});
+    EXPECT_EQ(r.rc, 2) << what << ": " << r.out;
+    EXPECT_NE(r.err.find("overflow when squared"), std::string::npos) << r.err;
+    const auto d = analyze({what, dup.string()});
+    EXPECT_EQ(d.rc, 2) << what << ": " << d.out;
+    EXPECT_NE(d.err.find("time stamps must increase"), std::string::npos) << d.err;
+  }
+  const auto few = analyze({"omega", one.string()});
+  EXPECT_EQ(few.rc, 2);
+  EXPECT_NE(few.err.find("at least 3 valid samples"), std::string::npos) << few.err;
+}
+
+// --json: the same table as an array of objects, and errors as an object on stdout.
+TEST(AnalyzeCli, JsonOutputAndJsonErrors) {
+  const fs::path p = make_run_file();
+  const auto tr = analyze({"--json", "transitions", p.string()});
+  ASSERT_EQ(tr.rc, 0) << tr.err;
+  const auto j = nlohmann::json::parse(tr.out);
+  ASSERT_TRUE(j.is_array());
+  bool f1 = false;
+  for (const auto& row : j) {
+    if (row["quantity"] == "f1_hz") {
+      f1 = true;
+      EXPECT_NEAR(row["value"].get<double>(), 25.0, 1.0);
+      EXPECT_TRUE(row["error"].is_number());
+    }
+  }
+  EXPECT_TRUE(f1) << tr.out;
+  const auto bad = analyze({"--json", "omega", p.string(), "--point", "7"});
+  EXPECT_EQ(bad.rc, 2);
+  const auto e = nlohmann::json::parse(bad.out);
+  EXPECT_EQ(e["error"]["exit_code"], 2);
+  EXPECT_NE(e["error"]["message"].get<std::string>().find("point 7"), std::string::npos) << bad.out;
 }

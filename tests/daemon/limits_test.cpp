@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include "rheovane/daemon/api.hpp"
+#include "rheovane/daemon/config.hpp"
 #include "rheovane/daemon/limits.hpp"
 
 using namespace rheovane::daemon;
@@ -54,4 +56,25 @@ TEST(Limits, MessageStatesTheAllowedRange) {
   const auto v = check_plan(p, RigLimits{});
   ASSERT_FALSE(v.empty());
   EXPECT_NE(v[0].message.find("[0.001, 0.1] mm"), std::string::npos) << v[0].message;
+}
+
+// Issue 15 item 7: a range may run downwards; the emulated rig's material is the default and
+// another is refused, naming the rig's.
+TEST(SweepParams, ARangeRunsDownwardsAndTheEmulatedRigsMaterialIsTheOnlyOne) {
+  DaemonConfig c;
+  const SweepPlan down = parse_sweep_params({{"amplitude_mm", 0.026}, {"start_hz", 160}, {"stop_hz", 100}, {"step_hz", 20}}, c);
+  EXPECT_EQ(down.frequencies_hz, (std::vector<double>{160, 140, 120, 100}));
+  const SweepPlan up = parse_sweep_params({{"amplitude_mm", 0.026}, {"start_hz", 30}, {"stop_hz", 700}, {"step_hz", 20}}, c);
+  EXPECT_EQ(up.frequencies_hz.back(), 690.0);
+  EXPECT_EQ(up.material, "steel");
+  c.rig_material = "glass";
+  c.rig_material_origin = "scene scenes/surrogate-glass.toml";
+  EXPECT_EQ(parse_sweep_params({{"amplitude_mm", 0.026}, {"frequencies_hz", {100}}}, c).material, "glass");
+  try {
+    parse_sweep_params({{"amplitude_mm", 0.026}, {"frequencies_hz", {100}}, {"material", "steel"}}, c);
+    FAIL() << "steel accepted on a glass rig";
+  } catch (const rheovane::jsonrpc::RpcError& e) {
+    EXPECT_NE(std::string(e.what()).find("the emulated rig holds glass (scene scenes/surrogate-glass.toml)"), std::string::npos)
+        << e.what();
+  }
 }

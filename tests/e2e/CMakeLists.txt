@@ -17,3 +17,10 @@ add_test(NAME e2e_supervision
           --daemon $<TARGET_FILE:rheovaned> --cli $<TARGET_FILE:rheovane> --source-dir ${PROJECT_SOURCE_DIR}
   WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 set_tests_properties(e2e_supervision PROPERTIES LABELS "reliability;e2e" TIMEOUT 300 RUN_SERIAL TRUE)
+# The CLI as a new user meets it: material, ranges, stalled points, JSON errors, unknown
+# commands, a server that is not rheovaned, watch with no sweep (pace = 0 scene: not serial).
+add_test(NAME e2e_cli_user
+  COMMAND ${RHEOVANE_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/cli_user_test.py
+          --daemon $<TARGET_FILE:rheovaned> --cli $<TARGET_FILE:rheovane> --source-dir ${PROJECT_SOURCE_DIR}
+  WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+set_tests_properties(e2e_cli_user PROPERTIES LABELS e2e TIMEOUT 300)

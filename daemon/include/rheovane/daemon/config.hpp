@@ -3,6 +3,7 @@
 // options. Errors name the file, the key and the expected value; a key or table nothing reads is
 // refused with its line and the name it probably meant (config_keys.hpp).
 #include <filesystem>
+#include <optional>
 #include <initializer_list>
 #include <stdexcept>
 #include <string>
@@ -48,6 +49,10 @@ struct DaemonConfig {
   // [interlocks]; max_acceleration_m_s2 and max_motor_current_a are taken from [limits].
   InterlockLimits interlocks;
   double supervisor_rate_hz = 50.0;  // [interlocks] rate_hz: evaluations per second (>= 20)
+  // Not from the file: the material an emulated rig holds (its scene's), set at start. A sweep
+  // that names another is refused (it would be recorded wrongly); one that names none takes it.
+  std::optional<std::string> rig_material;
+  std::string rig_material_origin;  // e.g. "scene scenes/surrogate-steel.toml"
 };
 
 DaemonConfig load_config(const std::filesystem::path& path);

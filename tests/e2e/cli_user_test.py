@@ -1,0 +1,135 @@
+#!/usr/bin/env python3
+"""The CLI as a new user meets it (issue 15 item 7), against rheovaned on the emulated steel rig:
+the material the rig holds is said and another refused, ranges sweep downwards and say where
+they end, stalled points print as stalled, errors come as JSON under --json, an unknown command
+names the commands, a server that is not rheovaned is named as such, `watch --until-finished`
+with no sweep says so and returns. Talks to 127.0.0.1 only.
+"""
+import argparse
+import http.server
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import threading
+import unittest
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from rheovane_testlib import DaemonProcess  # noqa: E402
+
+ARGS = None
+
+
+class Daemon(DaemonProcess):
+    def __init__(self, daemon, scene, runs_dir):
+        self.proc = subprocess.Popen(
+            [daemon, "--emulate", scene, "--port", "0", "--runs-dir", runs_dir, "--log-level", "warn"],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        self.await_listening()
+
+
+class NotRheovaned(http.server.BaseHTTPRequestHandler):
+    def do_POST(self):
+        body = b"<!DOCTYPE html><html><head><title>Printer setup</title></head><body>hello</body></html>"
+        self.send_response(200)
+        self.send_header("Content-Type", "text/html")
+        self.send_header("Content-Length", str(len(body)))
+        self.end_headers()
+        self.wfile.write(body)
+
+    def log_message(self, *args):
+        pass
+
+
+class CliAsANewUser(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = tempfile.TemporaryDirectory(prefix="rheovane-cli-")
+        scene = os.path.join(ARGS.source_dir, "scenes", "surrogate-steel.toml")
+        cls.daemon = Daemon(ARGS.daemon, scene, os.path.join(cls.tmp.name, "runs"))
+
+    @classmethod
+    def tearDownClass(cls):
+        rc = cls.daemon.stop()
+        cls.tmp.cleanup()
+        assert rc == 0, f"daemon exited with {rc} on SIGTERM"
+
+    def cli(self, *args, url=None):
+        return subprocess.run([ARGS.cli, "--url", url or self.daemon.url, *args], capture_output=True, text=True,
+                              timeout=120)
+
+    def test_another_material_than_the_rigs_is_refused_and_the_rigs_is_said(self):
+        r = self.cli("sweep", "--material", "glass", "--amplitude-mm", "0.026", "--freq", "100,120", "--dwell", "0.3")
+        self.assertEqual(r.returncode, 2, r.stderr)
+        self.assertIn("the emulated rig holds steel", r.stderr)
+        r = self.cli("sweep", "--amplitude-mm", "0.026", "--freq", "100,120", "--dwell", "0.3", "--settle", "0.1")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("material steel (the emulated rig's", r.stderr)
+
+    def test_a_range_sweeps_downwards_and_says_where_it_ends(self):
+        r = self.cli("--json", "sweep", "--amplitude-mm", "0.026", "--freq", "160:100:20", "--dwell", "0.3",
+                     "--settle", "0.1")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        f = [p["frequency_hz"] for p in json.loads(r.stdout)["points"]]
+        self.assertEqual(f, [160, 140, 120, 100])
+        r = self.cli("sweep", "--amplitude-mm", "0.026", "--freq", "100:135:10", "--dwell", "0.3", "--settle", "0.1")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("stop 135 Hz is not on the 10 Hz grid from 100 Hz: the last point is 130 Hz", r.stderr)
+
+    def test_a_stalled_point_prints_as_stalled_not_as_zero_plus_minus_zero(self):
+        r = self.cli("sweep", "--amplitude-mm", "0.026", "--freq", "40,50", "--dwell", "0.5", "--settle", "0.1")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertNotIn("0.00000      0.00000", r.stdout)
+        self.assertIn("stalled", r.stdout)
+
+    def test_errors_under_json_are_json(self):
+        r = self.cli("--json", "show", "run-that-does-not-exist")
+        self.assertEqual(r.returncode, 4, r.stderr)
+        e = json.loads(r.stdout)["error"]
+        self.assertEqual(e["exit_code"], 4)
+        self.assertEqual(e["rpc_code"], -32001)
+        self.assertIn("run-that-does-not-exist", e["message"])
+
+    def test_an_unknown_command_names_the_commands(self):
+        r = self.cli("sweeep")
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("unknown command 'sweeep'", r.stderr)
+        self.assertIn("sweep, status", r.stderr)
+
+    def test_a_server_that_is_not_rheovaned_is_named_as_such(self):
+        server = http.server.HTTPServer(("127.0.0.1", 0), NotRheovaned)
+        thread = threading.Thread(target=server.serve_forever, daemon=True)
+        thread.start()
+        try:
+            r = self.cli("--token", "x", "status", url=f"http://127.0.0.1:{server.server_port}")
+        finally:
+            server.shutdown()
+        self.assertEqual(r.returncode, 4, r.stderr)
+        self.assertIn("an HTML page titled 'Printer setup'", r.stderr)
+        self.assertIn("not rheovaned", r.stderr)
+        self.assertNotIn("<body>", r.stderr)
+
+    def test_watch_until_finished_with_no_sweep_says_so_and_returns(self):
+        r = self.cli("watch", "--until-finished")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("no sweep is running", r.stderr)
+
+    def test_help_shows_the_defaults(self):
+        r = self.cli("sweep", "--help")
+        self.assertEqual(r.returncode, 0)
+        self.assertIn("--dwell FLOAT=2", r.stdout)
+
+
+def main():
+    global ARGS
+    p = argparse.ArgumentParser()
+    p.add_argument("--daemon", required=True)
+    p.add_argument("--cli", required=True)
+    p.add_argument("--source-dir", required=True)
+    ARGS, rest = p.parse_known_args()
+    unittest.main(argv=[sys.argv[0], "-v", *rest])
+
+
+if __name__ == "__main__":
+    main()
