@@ -17,6 +17,13 @@
 
 using namespace rheovane::dem;
 
+// "settled for t = 2" (the [run] settle_time the clock has already run through).
+std::string fmt_settled(double t) {
+  char b[64];
+  std::snprintf(b, sizeof b, "settled for t = %.6g", t);
+  return b;
+}
+
 int main(int argc, char** argv) {
   CLI::App app{"Run a DEM scene of rheovane (reduced units d, m, t0; rig scenes take SI inputs)"};
   std::string scene_path, out_path, lammps_path;
@@ -64,6 +71,12 @@ int main(int argc, char** argv) {
 
     Recorder rec(scene);
     rec.sample(scene);
+    const double t_start = sys.time();  // the clock after settling: the run's own time starts here
+    if (!quiet) {
+      std::fprintf(stderr, "rheovane-sim: %s; running %llu steps (dt = %.3g, t = %.6g to %.6g)\n",
+                   t_start > 0.0 ? fmt_settled(t_start).c_str() : "no settling", static_cast<unsigned long long>(total), dt,
+                   t_start, t_start + static_cast<double>(total) * dt);
+    }
     const auto wall0 = std::chrono::steady_clock::now();
     auto last_report = wall0;
     std::uint64_t done = 0;
@@ -89,12 +102,18 @@ int main(int argc, char** argv) {
       exit_code = 3;
     }
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+    if (!quiet && last_report == wall0) {  // a run shorter than the report interval still says where it got
+      std::fprintf(stderr, "rheovane-sim: step %llu / %llu (%.0f%%), t = %.4g, in %.3g s\n", static_cast<unsigned long long>(done),
+                   static_cast<unsigned long long>(total), total ? 100.0 * static_cast<double>(done) / static_cast<double>(total) : 100.0,
+                   sys.time(), wall);
+    }
     for (const std::string& w : sys.warnings()) std::cerr << "rheovane-sim: warning: " << w << "\n";
     const EnergyLedger l = sys.ledger();
-    std::printf("scene %s: %zu grains, %zu atoms, %llu steps (t = %.6g), %llu neighbour builds, %.3g MB\n",
+    std::printf("scene %s: %zu grains, %zu atoms, %llu steps after settling (t = %.6g of run, clock %.6g with the settling), "
+                "%llu neighbour builds, %.3g MB, %.3g s wall\n",
                 scene.name.c_str(), sys.grain_count(), sys.atom_count(), static_cast<unsigned long long>(done),
-                sys.time(), static_cast<unsigned long long>(sys.rebuilds()),
-                static_cast<double>(sys.memory_bytes()) / 1e6);
+                sys.time() - t_start, sys.time(), static_cast<unsigned long long>(sys.rebuilds()),
+                static_cast<double>(sys.memory_bytes()) / 1e6, wall);
     if (sys.config().effects.ledger) {
       std::printf("ledger: injected %.6g, dissipated bottom %.6g, bulk %.6g, energy change %.6g, residual %.3g\n",
                   l.injected, l.dissipated_boundary, l.dissipated_bulk, l.energy - l.energy_start, l.residual());
