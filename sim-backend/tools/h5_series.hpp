@@ -1,6 +1,7 @@
 #pragma once
-// Writes a recorder's columns (and rates of the cumulative energy columns) to an HDF5 file: one 1-D
-// dataset per observable with a "unit" attribute, and the scene's notes as file attributes.
+// Writes a recorder's columns (and rates of the cumulative energy columns) to a NeXus HDF5 file:
+// /entry (NXentry: the scene's text, its notes) and /entry/data (NXdata: one 1-D dataset per
+// observable with its "units", against "time", with a default signal for viewers).
 #include <string>
 #include <vector>
 
