@@ -6,6 +6,8 @@
 #include <cstdio>
 #include <thread>
 
+#include <fmt/format.h>
+
 namespace rheovane::drivers {
 
 namespace tmc = protocols::usbtmc;
@@ -163,13 +165,30 @@ hal::Status LibusbBulkSeam::class_request(std::uint8_t request, std::uint16_t va
   return hal::Status::ok;
 }
 
+hal::Status LibusbBulkSeam::clear_halt_bulk_out(Millis) {
+  if (!handle_) return hal::Status::not_connected;
+  int r = libusb_clear_halt(dev(handle_), ep_out_);
+  if (r != 0) error_ = std::string("CLEAR_FEATURE(ENDPOINT_HALT) on bulk-OUT failed: ") + libusb_error_name(r);
+  return map_usb(r);
+}
+
 // --- SCPI over USBTMC ---------------------------------------------------------------------------
 
 hal::Outcome UsbtmcLink::connect(Deadline) {
   error_.clear();
   // A device found on (re)connect may still hold the answer to a query we gave up on.
   needs_clear_ = true;
-  return seam_->open();
+  hal::Outcome o = seam_->open();
+  if (o.ok()) read_capabilities();
+  return o;
+}
+
+void UsbtmcLink::read_capabilities() {
+  std::array<std::uint8_t, tmc::capabilities_size> reply{};
+  std::size_t n = 0;
+  capabilities_.reset();
+  if (seam_->class_request(tmc::request::get_capabilities, 0, reply, n, Millis(200)) != hal::Status::ok) return;
+  capabilities_ = tmc::parse_capabilities({reply.data(), n});
 }
 
 hal::Status UsbtmcLink::send(const std::string& message, Deadline deadline) {
@@ -196,7 +215,8 @@ hal::Status UsbtmcLink::receive(std::string& message, Deadline deadline) {
   std::vector<std::uint8_t> buf(tmc::header_size + max_transfer_ + 4);
   for (;;) {
     std::uint8_t tag = tags_.next();
-    auto req = tmc::make_request_dev_dep_msg_in(tag, max_transfer_, static_cast<std::uint8_t>('\n'));
+    auto req = tmc::make_request_dev_dep_msg_in(
+        tag, max_transfer_, uses_term_char() ? std::optional<std::uint8_t>('\n') : std::nullopt);
     if (hal::Status s = seam_->bulk_out(req, left(deadline)); s != hal::Status::ok) {
       needs_clear_ = true;
       return s;
@@ -227,34 +247,72 @@ hal::Status UsbtmcLink::receive(std::string& message, Deadline deadline) {
   return hal::Status::ok;
 }
 
-void UsbtmcLink::abort_transfer(bool bulk_in, std::uint8_t tag) {
+void UsbtmcLink::drain_bulk_in() {
+  std::vector<std::uint8_t> buf(tmc::header_size + max_transfer_ + 4);
+  std::size_t n = 0;
+  (void)seam_->bulk_in(buf, n, Millis(50));  // discarded: it answered a request we gave up on
+}
+
+hal::Status UsbtmcLink::poll_status(std::uint8_t check_request, const char* what) {
   std::array<std::uint8_t, 8> reply{};
+  std::size_t n = 0;
+  for (int i = 0; i < 100; ++i) {  // the Linux driver's bound on bulk-IN reads during a clear
+    if (hal::Status s = seam_->class_request(check_request, 0, reply, n, Millis(200)); s != hal::Status::ok) {
+      error_ = std::string(what) + " failed: " + seam_->last_error();
+      return s;
+    }
+    if (n >= 1 && reply[0] == tmc::status::success) return hal::Status::ok;
+    if (n < 1 || reply[0] != tmc::status::pending) {
+      error_ = fmt::format("{} returned status 0x{:02X}", what, n >= 1 ? reply[0] : 0);
+      return hal::Status::error;
+    }
+    if (n >= 2 && (reply[1] & tmc::status_bulk_in_fifo_bit))
+      drain_bulk_in();  // the device finishes only once the host has read what it holds
+    else
+      std::this_thread::sleep_for(Millis(5));
+  }
+  error_ = std::string(what) + " still PENDING after 100 polls";
+  return hal::Status::timeout;
+}
+
+void UsbtmcLink::abort_transfer(bool bulk_in, std::uint8_t tag) {
+  std::array<std::uint8_t, 2> reply{};
   std::size_t n = 0;
   std::uint8_t initiate = bulk_in ? tmc::request::initiate_abort_bulk_in : tmc::request::initiate_abort_bulk_out;
   std::uint8_t check = bulk_in ? tmc::request::check_abort_bulk_in_status : tmc::request::check_abort_bulk_out_status;
-  if (seam_->class_request(initiate, tag, {reply.data(), 2}, n, Millis(200)) != hal::Status::ok || n < 1 ||
+  if (seam_->class_request(initiate, tag, reply, n, Millis(200)) != hal::Status::ok || n < 1 ||
       reply[0] != tmc::status::success)
     return;  // nothing in progress (or refused): the clear before the next exchange handles it
-  for (int i = 0; i < 20; ++i) {
-    if (seam_->class_request(check, 0, reply, n, Millis(200)) != hal::Status::ok) return;
-    if (n >= 1 && reply[0] != tmc::status::pending) return;
-    std::this_thread::sleep_for(Millis(5));
+  if (bulk_in) drain_bulk_in();  // what the device had started to send for this request
+  if (poll_status(check, bulk_in ? "CHECK_ABORT_BULK_IN_STATUS" : "CHECK_ABORT_BULK_OUT_STATUS") != hal::Status::ok)
+    return;
+  if (!bulk_in) (void)seam_->clear_halt_bulk_out(Millis(200));
+}
+
+hal::Status UsbtmcLink::clear() {
+  std::array<std::uint8_t, 1> reply{};
+  std::size_t n = 0;
+  hal::Status s = seam_->class_request(tmc::request::initiate_clear, 0, reply, n, Millis(200));
+  if (s != hal::Status::ok) {
+    error_ = "INITIATE_CLEAR failed: " + seam_->last_error();
+  } else if (n < 1 || reply[0] != tmc::status::success) {
+    error_ = fmt::format("INITIATE_CLEAR returned status 0x{:02X}", n >= 1 ? reply[0] : 0);
+    s = hal::Status::error;
+  } else {
+    s = poll_status(tmc::request::check_clear_status, "CHECK_CLEAR_STATUS");
   }
+  // Even after a failed clear: a bulk-OUT left halted would refuse every later command,
+  // safe_off's included.
+  if (hal::Status h = seam_->clear_halt_bulk_out(Millis(200)); h != hal::Status::ok && s == hal::Status::ok) {
+    error_ = "CLEAR_FEATURE(ENDPOINT_HALT) on bulk-OUT failed: " + seam_->last_error();
+    s = h;
+  }
+  return s;
 }
 
 void UsbtmcLink::flush_input() {
   if (!needs_clear_ || !seam_->is_open()) return;
-  needs_clear_ = false;
-  std::array<std::uint8_t, 2> reply{};
-  std::size_t n = 0;
-  if (seam_->class_request(tmc::request::initiate_clear, 0, {reply.data(), 1}, n, Millis(200)) != hal::Status::ok ||
-      n < 1 || reply[0] != tmc::status::success)
-    return;
-  for (int i = 0; i < 20; ++i) {  // CHECK_CLEAR_STATUS until not PENDING
-    if (seam_->class_request(tmc::request::check_clear_status, 0, reply, n, Millis(200)) != hal::Status::ok) return;
-    if (n >= 1 && reply[0] != tmc::status::pending) return;
-    std::this_thread::sleep_for(Millis(5));
-  }
+  needs_clear_ = clear() != hal::Status::ok;
 }
 
 }  // namespace rheovane::drivers

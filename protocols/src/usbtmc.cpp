@@ -25,7 +25,9 @@ std::optional<BulkHeader> decode_header(std::span<const std::uint8_t> b, std::st
   if (b.size() < header_size) return set_error(error, "shorter than the 12-byte bulk header"), std::nullopt;
   if (static_cast<std::uint8_t>(~b[1]) != b[2]) return set_error(error, "bTagInverse does not match bTag"), std::nullopt;
   if (b[1] == 0) return set_error(error, "bTag 0 is not valid"), std::nullopt;
-  if (b[3] != 0 || b[10] != 0 || b[11] != 0) return set_error(error, "reserved header bytes are not zero"), std::nullopt;
+  // Bytes 3, 10 and 11 (and 9 outside REQUEST_DEV_DEP_MSG_IN) are reserved: the class spec
+  // asks senders for zero, but real devices send other values there and the Linux driver
+  // ignores them, so a receiver must too.
   BulkHeader h;
   h.msg_id = b[0];
   h.tag = b[1];
@@ -33,6 +35,16 @@ std::optional<BulkHeader> decode_header(std::span<const std::uint8_t> b, std::st
   h.attributes = b[8];
   h.term_char = b[9];
   return h;
+}
+
+std::optional<Capabilities> parse_capabilities(std::span<const std::uint8_t> r, std::string* error) {
+  if (r.size() < 6) return set_error(error, "GET_CAPABILITIES reply shorter than 6 bytes"), std::nullopt;
+  if (r[0] != status::success) return set_error(error, "GET_CAPABILITIES status is not SUCCESS"), std::nullopt;
+  Capabilities c;
+  c.bcd_usbtmc = static_cast<std::uint16_t>(r[2] | (r[3] << 8));
+  c.interface_caps = r[4];
+  c.device_caps = r[5];
+  return c;
 }
 
 static std::vector<std::uint8_t> with_payload(const BulkHeader& h, std::span<const std::uint8_t> payload) {

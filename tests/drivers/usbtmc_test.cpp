@@ -45,9 +45,6 @@ TEST(UsbtmcCodec, RejectsBadHeaders) {
   bad_tag[2] = 0x00;
   EXPECT_FALSE(tmc::decode_header(bad_tag, &why));
   EXPECT_EQ(why, "bTagInverse does not match bTag");
-  auto reserved = t;
-  reserved[3] = 1;
-  EXPECT_FALSE(tmc::decode_header(reserved, &why));
   auto zero = tmc::encode_header({1, 0, 0, 1, 0});
   EXPECT_FALSE(tmc::decode_header(zero, &why));
   EXPECT_FALSE(tmc::decode_header(std::span<const std::uint8_t>(t.data(), 11), &why));
@@ -55,6 +52,36 @@ TEST(UsbtmcCodec, RejectsBadHeaders) {
   in[4] = 200;  // claims more payload than the transfer holds
   EXPECT_FALSE(tmc::parse_transfer(in, tmc::Direction::bulk_in, &why));
   EXPECT_EQ(why, "transfer shorter than its TransferSize");
+}
+
+TEST(UsbtmcCodec, ToleratesNonZeroReservedBytesAsLinuxDoes) {
+  // Real devices fill the reserved bytes 3, 10 and 11 (and 9 on bulk-IN); the Linux driver
+  // ignores them, and so must we, or every reply from such a device would be refused.
+  auto in = tmc::make_dev_dep_msg_in(7, std::vector<std::uint8_t>{'4', '2', '\n'});
+  in[3] = 0x11;
+  in[9] = 0x0A;
+  in[10] = 0xFF;
+  in[11] = 0x80;
+  auto m = tmc::parse_transfer(in, tmc::Direction::bulk_in);
+  ASSERT_TRUE(m);
+  EXPECT_EQ(m->header.tag, 7);
+  EXPECT_EQ(std::string(m->payload.begin(), m->payload.end()), "42\n");
+}
+
+TEST(UsbtmcCodec, CapabilitiesTermCharBit) {
+  std::vector<std::uint8_t> r(tmc::capabilities_size, 0);
+  r[0] = tmc::status::success;
+  r[3] = 0x01;
+  EXPECT_FALSE(tmc::parse_capabilities(r)->term_char());
+  r[5] = 0x01;  // device capabilities bit 0
+  auto c = tmc::parse_capabilities(r);
+  ASSERT_TRUE(c);
+  EXPECT_TRUE(c->term_char());
+  EXPECT_EQ(c->bcd_usbtmc, 0x0100);
+  r[0] = tmc::status::failed;
+  std::string why;
+  EXPECT_FALSE(tmc::parse_capabilities(r, &why));
+  EXPECT_EQ(why, "GET_CAPABILITIES status is not SUCCESS");
 }
 
 TEST(UsbtmcCodec, TagSequenceSkipsZero) {
@@ -94,6 +121,10 @@ class VirtualSeam final : public drivers::UsbtmcBulkSeam {
     auto bytes = d_.class_request(r, v);
     n = std::min(bytes.size(), reply.size());
     std::copy_n(bytes.begin(), n, reply.begin());
+    return hal::Status::ok;
+  }
+  hal::Status clear_halt_bulk_out(drivers::Millis) override {
+    d_.clear_halt_bulk_out();
     return hal::Status::ok;
   }
   std::string endpoint() const override { return "usbtmc://0957:2807 (virtual seam)"; }
@@ -164,4 +195,58 @@ TEST(UsbtmcDriver, MissingDeviceIsExplained) {
   EXPECT_FALSE(o.ok());  // no 33500B on a build machine
   EXPECT_TRUE(o.message.find("0957:2807") != std::string::npos || o.message.find("libusb_init") != std::string::npos)
       << o.message;
+}
+
+TEST(UsbtmcDriver, ClearDrainsBulkInAndClearsTheHaltOnBulkOut) {
+  // As usbtmc_ioctl_clear: a reply left in the device's FIFO keeps CHECK_CLEAR_STATUS PENDING
+  // (bmClear bit 0) until the host reads it, and bulk-OUT stays halted until CLEAR_FEATURE.
+  rheovane::testing::VirtualScpiBench bench;
+  sim::instruments::VirtualUsbtmcDevice usb(*bench.fg);
+  drivers::UsbtmcLink link(std::make_unique<VirtualSeam>(usb));
+  ASSERT_TRUE(link.connect(drivers::deadline_in(drivers::Millis(100))).ok());
+  ASSERT_EQ(link.send("*IDN?", drivers::deadline_in(drivers::Millis(100))), hal::Status::ok) << link.last_error();
+  // The reply is queued and never read: a clear now has to empty it.
+  ASSERT_EQ(link.clear(), hal::Status::ok) << link.last_error();
+  EXPECT_FALSE(usb.bulk_out_halted());
+  EXPECT_EQ(usb.halt_clears(), 1);
+  ASSERT_EQ(link.send("SYST:ERR?", drivers::deadline_in(drivers::Millis(200))), hal::Status::ok) << link.last_error();
+  std::string reply;
+  ASSERT_EQ(link.receive(reply, drivers::deadline_in(drivers::Millis(500))), hal::Status::ok) << link.last_error();
+  EXPECT_EQ(reply, "+0,\"No error\"");  // not the *IDN? answer the clear dropped
+}
+
+TEST(UsbtmcDriver, SafeOffAfterALateReplyStillReachesTheGenerator) {
+  // A timed-out query makes the next exchange clear first; a clear that left bulk-OUT halted
+  // would make safe_off fail ("switch the amplifier off by hand").
+  rheovane::testing::VirtualScpiBench bench;
+  sim::instruments::VirtualUsbtmcDevice usb(*bench.fg);
+  drivers::FunctionGeneratorConfig c;
+  c.calibration = rheovane::testing::test_calibration();
+  c.timing = rheovane::testing::fast_timing();
+  drivers::FunctionGenerator fg(c, std::make_unique<drivers::UsbtmcLink>(std::make_unique<VirtualSeam>(usb)));
+  ASSERT_TRUE(fg.init().ok()) << fg.last_error();
+  ASSERT_EQ(fg.set_sine(100.0, 0.02e-3), hal::Status::ok) << fg.last_error();
+  usb.withhold_responses(1);
+  hal::ShakerReadback rb;
+  EXPECT_NE(fg.readback(rb), hal::Status::ok);
+  const hal::Outcome off = fg.safe_off();
+  EXPECT_TRUE(off.ok()) << off.message;
+  EXPECT_FALSE(bench.rig->shaker_state().output_on);
+  EXPECT_FALSE(usb.bulk_out_halted());
+}
+
+TEST(UsbtmcDriver, TermCharOnlyWhenTheDeviceOffersIt) {
+  rheovane::testing::VirtualScpiBench bench;
+  for (std::uint8_t caps : {std::uint8_t{0x00}, std::uint8_t{0x01}}) {
+    sim::instruments::VirtualUsbtmcDevice usb(*bench.fg, {.device_capabilities = caps});
+    auto owned = std::make_unique<drivers::UsbtmcLink>(std::make_unique<VirtualSeam>(usb));
+    drivers::UsbtmcLink& link = *owned;
+    drivers::ScpiSession s("shaker generator", std::move(owned), rheovane::testing::fast_timing());
+    std::string reply;
+    ASSERT_EQ(s.query("*IDN?", reply), hal::Status::ok) << "caps " << int(caps) << ": " << s.last_error();
+    EXPECT_NE(reply.find("33522B"), std::string::npos) << reply;
+    ASSERT_TRUE(link.capabilities());
+    EXPECT_EQ(link.uses_term_char(), caps == 0x01);
+    EXPECT_EQ((usb.last_request_attributes() & tmc::attr_term_char_enabled) != 0, caps == 0x01);
+  }
 }

@@ -5,6 +5,7 @@
 // UsbtmcLink frames SCPI messages as DEV_DEP_MSG_OUT / REQUEST_DEV_DEP_MSG_IN transfers.
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -26,6 +27,9 @@ class UsbtmcBulkSeam {
   // USBTMC class request to the interface (device-to-host); n = bytes of the reply.
   virtual hal::Status class_request(std::uint8_t request, std::uint16_t value, std::span<std::uint8_t> reply,
                                     std::size_t& n, Millis timeout) = 0;
+  // CLEAR_FEATURE(ENDPOINT_HALT) to the bulk-OUT endpoint: ends a STALL and resets the data
+  // toggle; the last step of a clear and of a bulk-OUT abort.
+  virtual hal::Status clear_halt_bulk_out(Millis timeout) = 0;
   [[nodiscard]] virtual std::string endpoint() const = 0;
   [[nodiscard]] virtual std::string last_error() const = 0;
 };
@@ -42,6 +46,7 @@ class LibusbBulkSeam final : public UsbtmcBulkSeam {
   hal::Status bulk_in(std::span<std::uint8_t> buffer, std::size_t& n, Millis timeout) override;
   hal::Status class_request(std::uint8_t request, std::uint16_t value, std::span<std::uint8_t> reply, std::size_t& n,
                             Millis timeout) override;
+  hal::Status clear_halt_bulk_out(Millis timeout) override;
   [[nodiscard]] std::string endpoint() const override;
   [[nodiscard]] std::string last_error() const override { return error_; }
 
@@ -65,18 +70,35 @@ class UsbtmcLink final : public ScpiLink {
   [[nodiscard]] bool connected() const override { return seam_->is_open(); }
   hal::Status send(const std::string& message, Deadline deadline) override;
   hal::Status receive(std::string& message, Deadline deadline) override;
-  // INITIATE_CLEAR + CHECK_CLEAR_STATUS: empties the device's buffers after a timeout.
+  // The clear of the Linux usbtmc driver (usbtmc_ioctl_clear), when one is due (after a
+  // (re)connect or a failure): INITIATE_CLEAR, CHECK_CLEAR_STATUS until SUCCESS, reading
+  // bulk-IN while the device says it still holds data (bmClear bit 0), then
+  // CLEAR_FEATURE(ENDPOINT_HALT) on bulk-OUT. A clear that fails is retried before the next
+  // exchange; its reason is in last_error().
   void flush_input() override;
+  // One clear now (flush_input does it only when due).
+  hal::Status clear();
   [[nodiscard]] std::string endpoint() const override { return seam_->endpoint(); }
   [[nodiscard]] std::string last_error() const override { return error_.empty() ? seam_->last_error() : error_; }
+  // GET_CAPABILITIES as read on connect; nullopt when the device refused it (then no TermChar).
+  [[nodiscard]] const std::optional<protocols::usbtmc::Capabilities>& capabilities() const { return capabilities_; }
+  // TermCharEnabled goes out in REQUEST_DEV_DEP_MSG_IN only when the device says it supports it.
+  [[nodiscard]] bool uses_term_char() const { return capabilities_ && capabilities_->term_char(); }
 
  private:
   std::unique_ptr<UsbtmcBulkSeam> seam_;
   std::uint32_t max_transfer_;
   protocols::usbtmc::TagSequencer tags_;
   // INITIATE_ABORT_BULK_IN/OUT for the transfer with bTag `tag`, then CHECK_*_STATUS until
-  // it is no longer PENDING. Falls back to a clear when the device refuses.
+  // it is no longer PENDING (bulk-IN: reading what the device still holds; bulk-OUT: then
+  // CLEAR_FEATURE(ENDPOINT_HALT)). Falls back to a clear when the device refuses.
   void abort_transfer(bool bulk_in, std::uint8_t tag);
+  // Polls a CHECK_*_STATUS request until SUCCESS, draining bulk-IN while bit 0 of byte 1 says so.
+  hal::Status poll_status(std::uint8_t check_request, const char* what);
+  void drain_bulk_in();
+  void read_capabilities();
+
+  std::optional<protocols::usbtmc::Capabilities> capabilities_;
 
   std::string error_;
   bool needs_clear_ = false;

@@ -44,6 +44,23 @@ constexpr std::uint8_t attr_eom = 0x01;             // DEV_DEP_MSG_OUT / _IN: la
 constexpr std::uint8_t attr_term_char_enabled = 0x02;  // REQUEST_DEV_DEP_MSG_IN (bit 1) [U: bit position]
 constexpr std::uint8_t interface_class = 0xFE, interface_subclass = 0x03;
 
+// GET_CAPABILITIES reply (USBTMC 1.00 section 4.2.1.8, 0x18 bytes): byte 0 status, 2..3
+// bcdUSBTMC, 4 interface capabilities, 5 device capabilities (bit 0: the device supports
+// TermChar in REQUEST_DEV_DEP_MSG_IN), 14..15 the USB488 subclass's. The Linux usbtmc driver
+// reads bytes 4/5 and refuses TermCharEnabled when bit 0 of byte 5 is clear.
+constexpr std::size_t capabilities_size = 0x18;
+struct Capabilities {
+  std::uint16_t bcd_usbtmc = 0;
+  std::uint8_t interface_caps = 0;
+  std::uint8_t device_caps = 0;
+  [[nodiscard]] bool term_char() const { return (device_caps & 0x01) != 0; }
+};
+// nullopt (with a reason) unless the reply is long enough and its status is SUCCESS.
+std::optional<Capabilities> parse_capabilities(std::span<const std::uint8_t> reply, std::string* error = nullptr);
+// CHECK_CLEAR_STATUS / CHECK_ABORT_BULK_IN_STATUS: bit 0 of byte 1 (bmClear, bmAbortBulkIn)
+// says the device still holds data in its bulk-IN FIFO that the host must read to finish.
+constexpr std::uint8_t status_bulk_in_fifo_bit = 0x01;
+
 struct BulkHeader {
   std::uint8_t msg_id = 0;
   std::uint8_t tag = 1;               // 1..255
@@ -53,7 +70,8 @@ struct BulkHeader {
 };
 
 std::array<std::uint8_t, header_size> encode_header(const BulkHeader& h);
-// Checks bTagInverse and the reserved bytes; error says what was wrong.
+// Checks bTag and bTagInverse; reserved bytes are ignored (devices do not all zero them).
+// error says what was wrong.
 std::optional<BulkHeader> decode_header(std::span<const std::uint8_t> bytes, std::string* error = nullptr);
 
 // bTag: 1, 2, ..., 255, 1, ... (0 is not a valid tag).
