@@ -5,6 +5,8 @@
 #include <cstdio>
 #include <numbers>
 
+#include <fmt/format.h>
+
 #include "rheovane/drivers/driver_error.hpp"
 
 namespace rheovane::drivers {
@@ -44,6 +46,21 @@ void CanEncoder::set_error(const std::string& e) {
 std::string CanEncoder::last_error() const {
   std::lock_guard lock(mutex_);
   return last_error_;
+}
+
+std::string CanEncoder::scaling() const {
+  std::lock_guard lock(mutex_);
+  return scaling_;
+}
+
+std::uint32_t CanEncoder::device_type() const {
+  std::lock_guard lock(mutex_);
+  return device_type_;
+}
+
+double CanEncoder::measured_rate_hz() const {
+  std::lock_guard lock(mutex_);
+  return measured_rate_hz_;
 }
 
 CanEncoder::Stats CanEncoder::stats() const {
@@ -103,11 +120,15 @@ hal::Status CanEncoder::sdo_exchange(const co::CanFrame& request, co::ObjectAddr
       handle(f, clock_.now_s());  // heartbeats and PDOs keep flowing during SDO traffic
       continue;
     }
-    if (!(r->address == address)) continue;
     if (r->kind == co::SdoResponse::Kind::abort) {
-      set_error(describe_failure(config_.name, endpoint(), what, "aborted: " + co::describe_abort(r->value)));
+      // Only one request is outstanding, so an abort from this node answers it even when it
+      // names another object (some devices put 0000:00 or the last object there).
+      const std::string other = r->address == address ? "" : " (the abort names object " +
+                                                                 object_name(r->address.index, r->address.sub) + ")";
+      set_error(describe_failure(config_.name, endpoint(), what, "aborted: " + co::describe_abort(r->value) + other));
       return hal::Status::error;
     }
+    if (!(r->address == address)) continue;
     if (r->kind != expected) {
       set_error(describe_failure(config_.name, endpoint(), what,
                                  expected == co::SdoResponse::Kind::upload
@@ -133,50 +154,105 @@ hal::Outcome CanEncoder::setup() {
   const std::uint8_t n = config_.node;
   if (hal::Status s = send(co::make_nmt(co::NmtCommand::pre_operational, n), "NMT pre-operational"); s != hal::Status::ok)
     return fail(s);
-  std::uint32_t device_type = 0, units = 0, range = 0;
+  std::uint32_t device_type = 0;
   if (hal::Status s = sdo_read(co::object::device_type, 0, device_type); s != hal::Status::ok) return fail(s);
   if ((device_type & 0xFFFF) != co::profile_406) {
     set_error(describe_failure(config_.name, endpoint(), "SDO read 1000:00",
-                               "device type 0x" + std::to_string(device_type) + " is not a CiA 406 encoder"));
+                               fmt::format("device type 0x{:08X} is not a CiA 406 encoder", device_type)));
     return fail(hal::Status::error);
   }
-  if (hal::Status s = sdo_read(co::object::units_per_revolution, 0, units); s != hal::Status::ok) return fail(s);
+  Resolution res;
+  if (hal::Status s = read_resolution(res); s != hal::Status::ok) return fail(s);
+  if (hal::Status s = configure_tpdo(); s != hal::Status::ok) return fail(s);
+  {
+    std::lock_guard lock(mutex_);
+    device_type_ = device_type;
+    scaling_ = res.note;
+  }
+  units_ = res.units;
+  unwrap_ = co::PositionUnwrapper(res.wrap);
+  gaps_.reset();  // a new stream: no gap across the setup
+  if (hal::Status s = send(co::make_nmt(co::NmtCommand::start, n), "NMT start"); s != hal::Status::ok) return fail(s);
+  operational_ = true;
+  heartbeat_ok_ = true;
+  last_heartbeat_ = clock_.now_s();
+  if (hal::Status s = confirm_operational(); s != hal::Status::ok) return fail(s);
+  if (hal::Status s = check_rate(); s != hal::Status::ok) return fail(s);
+  link_status_ = static_cast<std::uint8_t>(hal::Status::ok);
+  needs_setup_ = false;
+  std::lock_guard lock(mutex_);
+  ++stats_.setups;
+  return hal::Outcome::success();
+}
+
+hal::Status CanEncoder::read_resolution(Resolution& r) {
+  // 0x6000 bit 2 decides what the position counts (CiA 406): encoders ship with scaling off,
+  // and then 0x6001/0x6002 are not applied; the physical 0x6501 (x 0x6502) is. This driver does
+  // not switch scaling on (that changes the encoder's stored setup): it uses what is in force.
+  std::uint32_t params = 0;
+  hal::Status s = sdo_read(co::object::operating_parameters, 0, params);
+  if (s == hal::Status::timeout) return s;
+  const bool scaled = s == hal::Status::ok && (params & co::operating_scaling_bit);
+  std::uint32_t units = 0, range = 0;
+  const std::uint16_t units_object = scaled ? co::object::units_per_revolution : co::object::singleturn_resolution;
+  if (s = sdo_read(units_object, 0, units); s != hal::Status::ok) return s;
   if (units == 0) {
-    set_error(describe_failure(config_.name, endpoint(), "SDO read 6001:00", "units per revolution is 0"));
-    return fail(hal::Status::error);
+    set_error(describe_failure(config_.name, endpoint(), fmt::format("SDO read {:04X}:00", units_object),
+                               "the resolution per revolution is 0"));
+    return hal::Status::error;
   }
-  // 0x6002 is optional on some encoders: without it the register wraps at 2^32.
-  std::uint64_t wrap = std::uint64_t{1} << 32;
-  if (sdo_read(co::object::total_measuring_range, 0, range) == hal::Status::ok && range > 0) wrap = range;
-  const std::uint32_t cob = co::cob::tpdo1 + n;
+  r.units = units;
+  r.wrap = std::uint64_t{1} << 32;  // without a readable range the register wraps at 2^32
+  if (scaled) {
+    if (sdo_read(co::object::total_measuring_range, 0, range) == hal::Status::ok && range > 0) r.wrap = range;
+    r.note = fmt::format("scaling on (6000:00 bit 2): {} units per revolution (6001:00), range {} (6002:00)", units,
+                         r.wrap);
+    return hal::Status::ok;
+  }
+  if (sdo_read(co::object::number_of_revolutions, 0, range) == hal::Status::ok && range > 0)
+    r.wrap = std::uint64_t{units} * range;
+  std::uint32_t configured = 0;
+  const bool has_6001 = sdo_read(co::object::units_per_revolution, 0, configured) == hal::Status::ok;
+  r.note = fmt::format("scaling off (6000:00 = 0x{:X}{}): physical resolution {} steps per revolution (6501:00), "
+                       "range {}{}",
+                       params, s == hal::Status::ok ? "" : ", unreadable", units, r.wrap,
+                       has_6001 && configured != units ? fmt::format("; 6001:00 = {} is not applied", configured) : "");
+  set_error("");  // the optional reads above may have left an abort message
+  return hal::Status::ok;
+}
+
+hal::Status CanEncoder::configure_tpdo() {
+  const std::uint32_t cob = co::cob::tpdo1 + config_.node;
   struct Step {
     std::uint16_t index;
     std::uint8_t sub;
     std::uint32_t value;
     std::uint8_t size;
   };
+  // Type 255: cyclic on the timer as CiA 406 defines it; 254 leaves the trigger to the vendor.
   const Step steps[] = {
       {co::object::heartbeat_producer_ms, 0, config_.heartbeat_ms, 2},
       {co::object::tpdo1_communication, 1, co::cob_id_invalid | co::cob_id_no_rtr | cob, 4},
       {co::object::tpdo1_mapping, 0, 0, 1},
       {co::object::tpdo1_mapping, 1, co::mapping_entry(co::object::position, 0, 32), 4},
       {co::object::tpdo1_mapping, 0, 1, 1},
-      {co::object::tpdo1_communication, 2, co::transmission_async_profile, 1},
+      {co::object::tpdo1_communication, 2, co::transmission_event_profile, 1},
       {co::object::tpdo1_communication, 5, config_.event_timer_ms, 2},
-      {co::object::tpdo1_communication, 1, co::cob_id_no_rtr | cob, 4},
   };
   for (const Step& st : steps) {
-    if (hal::Status s = sdo_write(st.index, st.sub, st.value, st.size); s != hal::Status::ok) return fail(s);
+    if (hal::Status s = sdo_write(st.index, st.sub, st.value, st.size); s != hal::Status::ok) return s;
   }
-  units_ = units;
-  unwrap_ = co::PositionUnwrapper(wrap);
-  gaps_.reset();  // a new stream: no gap across the setup
-  if (hal::Status s = send(co::make_nmt(co::NmtCommand::start, n), "NMT start"); s != hal::Status::ok) return fail(s);
-  operational_ = true;
-  heartbeat_ok_ = true;
-  last_heartbeat_ = clock_.now_s();
+  // Some encoders take TPDO1's period from the cyclic timer 0x6200 and ignore 1800:05: write
+  // both. An encoder without 0x6200 aborts, which is fine; the rate check below has the last word.
+  if (hal::Status s = sdo_write(co::object::cyclic_timer_ms, 0, config_.event_timer_ms, 2); s == hal::Status::timeout)
+    return s;
+  return sdo_write(co::object::tpdo1_communication, 1, co::cob_id_no_rtr | cob, 4);
+}
+
+hal::Status CanEncoder::confirm_operational() {
   // NMT has no acknowledgement: wait for a heartbeat that says operational (or a TPDO). A
   // heartbeat sent just before the node saw the start command still says pre-operational.
+  const std::uint8_t n = config_.node;
   Deadline confirm = deadline_in(std::max<Millis>(config_.sdo_timeout, Millis(3 * config_.heartbeat_ms + 20)));
   for (bool confirmed = false; !confirmed;) {
     co::CanFrame f;
@@ -185,18 +261,56 @@ hal::Outcome CanEncoder::setup() {
       operational_ = false;
       set_error(describe_failure(config_.name, endpoint(), "NMT start",
                                  "node did not report operational (no heartbeat 05 or TPDO1)"));
-      return fail(s);
+      return s;
     }
     auto st = co::parse_heartbeat(f, n);
     if (st && *st != co::NmtState::operational) continue;
     confirmed = st.has_value() || co::parse_position_tpdo(f, n).has_value();
-    handle(f, clock_.now_s());
+    handle(f, clock_.now_s() - bus_->last_receive_age_s());
   }
-  link_status_ = static_cast<std::uint8_t>(hal::Status::ok);
-  needs_setup_ = false;
-  std::lock_guard lock(mutex_);
-  ++stats_.setups;
-  return hal::Outcome::success();
+  return hal::Status::ok;
+}
+
+hal::Status CanEncoder::check_rate() {
+  // The configured period is only a request: measure what arrives and refuse a rate far from
+  // it (an encoder that keeps its own timer, or sends only when the position changes).
+  const double period_s = config_.event_timer_ms / 1000.0;
+  const auto window = std::clamp(Millis(static_cast<long>(40 * config_.event_timer_ms)), config_.rate_window_min, Millis(2000));
+  const Deadline end = deadline_in(window);
+  std::uint64_t frames = 0;
+  double first = 0.0, last = 0.0;
+  for (;;) {
+    co::CanFrame f;
+    hal::Status s = bus_->receive(f, end);
+    if (s == hal::Status::timeout) break;
+    if (s != hal::Status::ok) {
+      set_error(describe_failure(config_.name, endpoint(), "TPDO1 rate check", "bus lost: " + bus_->last_error()));
+      return s;
+    }
+    const double t = clock_.now_s() - bus_->last_receive_age_s();
+    if (co::parse_position_tpdo(f, config_.node)) {
+      if (frames++ == 0) first = t;
+      last = t;
+    }
+    handle(f, t);
+  }
+  const double configured = 1.0 / period_s;
+  double measured = frames >= 2 && last > first ? static_cast<double>(frames - 1) / (last - first) : 0.0;
+  if (frames < 2) measured = static_cast<double>(frames) / std::chrono::duration<double>(window).count();
+  {
+    std::lock_guard lock(mutex_);
+    measured_rate_hz_ = measured;
+  }
+  if (measured >= configured / config_.rate_tolerance_factor && measured <= configured * config_.rate_tolerance_factor)
+    return hal::Status::ok;
+  operational_ = false;
+  set_error(describe_failure(
+      config_.name, endpoint(), "TPDO1 rate check",
+      fmt::format("TPDO1 arrives at {:.1f} Hz ({} frames in {} ms), configured {:.1f} Hz (1800:05 = 6200:00 = {} ms, "
+                  "type 255): the encoder keeps a timer of its own or sends only on a change; set its TPDO1 period "
+                  "as its manual says",
+                  measured, frames, window.count(), configured, config_.event_timer_ms)));
+  return hal::Status::error;
 }
 
 hal::Outcome CanEncoder::init() {

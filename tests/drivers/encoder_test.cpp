@@ -108,6 +108,90 @@ TEST(EncoderConformance, AngleFollowsTheVaneInRadians) {
   EXPECT_DOUBLE_EQ(b.driver->resolution_rad(), 2 * std::numbers::pi / 8192);
 }
 
+TEST(EncoderConformance, ScalingOffUsesThePhysicalResolutionNot6001) {
+  // As shipped: 0x6000 bit 2 clear, so the position counts 0x6501 = 8192 steps per turn while
+  // 0x6001 still says 3600; dividing by 0x6001 would make the vane turn 2.3x too fast.
+  EncoderBench b;
+  if (b.real) GTEST_SKIP() << "needs the virtual rig's motor";
+  b.host->with_rig([](hal::Rig& r) {
+    (void)r.motor().set_voltage(2.0);  // 4 rad/s
+    return r.motor().set_output(true);
+  });
+  ASSERT_TRUE(b.driver->init().ok()) << b.driver->last_error();
+  EXPECT_EQ(b.driver->units_per_revolution(), 8192u);
+  EXPECT_NE(b.driver->scaling().find("scaling off"), std::string::npos) << b.driver->scaling();
+  EXPECT_NE(b.driver->scaling().find("6001:00 = 3600 is not applied"), std::string::npos) << b.driver->scaling();
+  auto s = b.collect(300ms);
+  ASSERT_GT(s.size(), 50u);
+  EXPECT_NEAR((s.back().value - s.front().value) / (s.back().t_s - s.front().t_s), 4.0, 0.4);
+}
+
+TEST(EncoderConformance, ScalingOnUses6001And6002) {
+  sim::instruments::VirtualEncoderConfig vc;
+  vc.scaling_on = true;
+  vc.preset = 3600u * 4096u - 100u;  // near the end of the scaled range 0x6002: the wrap must be at 0x6002
+  EncoderBench b(vc);
+  b.host->with_rig([](hal::Rig& r) {
+    (void)r.motor().set_voltage(5.0);  // 10 rad/s
+    return r.motor().set_output(true);
+  });
+  ASSERT_TRUE(b.driver->init().ok()) << b.driver->last_error();
+  EXPECT_EQ(b.driver->units_per_revolution(), 3600u);
+  EXPECT_NE(b.driver->scaling().find("scaling on"), std::string::npos) << b.driver->scaling();
+  auto s = b.collect(300ms);
+  ASSERT_GT(s.size(), 50u);
+  double max_step = 0;
+  for (std::size_t i = 1; i < s.size(); ++i) max_step = std::max(max_step, std::fabs(s[i].value - s[i - 1].value));
+  EXPECT_LT(max_step, 0.5);
+  EXPECT_NEAR((s.back().value - s.front().value) / (s.back().t_s - s.front().t_s), 10.0, 1.0);
+}
+
+TEST(EncoderConformance, PdoRateIsEnforcedOnAnEncoderTimedBy6200AndMeasured) {
+  // The virtual node takes TPDO1's period from 0x6200 (shipped at 10 ms) and ignores 1800:05;
+  // at rest a type-254 TPDO of this vendor would send only on a change: neither may stop the
+  // configured 500 Hz.
+  EncoderBench b;
+  ASSERT_TRUE(b.driver->init().ok()) << b.driver->last_error();
+  EXPECT_NEAR(b.driver->measured_rate_hz(), 500.0, 150.0);
+  auto s = b.collect(300ms);
+  ASSERT_GT(s.size(), 100u);
+  ASSERT_TRUE(b.driver->safe_off().ok());
+  std::uint32_t type = 0, cyclic = 0;
+  ASSERT_EQ(b.driver->sdo_read(co::object::tpdo1_communication, 2, type), hal::Status::ok) << b.driver->last_error();
+  EXPECT_EQ(type, 255u);  // CiA 301: device-profile-specific (254 is manufacturer-specific)
+  if (!b.real) {
+    ASSERT_EQ(b.driver->sdo_read(co::object::cyclic_timer_ms, 0, cyclic), hal::Status::ok) << b.driver->last_error();
+    EXPECT_EQ(cyclic, 2u);
+  }
+}
+
+TEST(EncoderFaults, ARateFarFromTheConfiguredOneIsRefused) {
+  sim::instruments::VirtualEncoderConfig vc;
+  vc.fixed_period_ms = 10;  // firmware period: 100 Hz whatever is written
+  EncoderBench b(vc);
+  if (b.real) GTEST_SKIP();
+  auto o = b.driver->init();
+  EXPECT_FALSE(o.ok());
+  EXPECT_NE(o.message.find("TPDO1 rate check"), std::string::npos) << o.message;
+  EXPECT_NE(o.message.find("configured 500.0 Hz"), std::string::npos) << o.message;
+  EXPECT_NEAR(b.driver->measured_rate_hz(), 100.0, 40.0);
+}
+
+TEST(EncoderFaults, SdoAbortNamingAnotherObjectIsReportedNotTimedOut) {
+  sim::instruments::VirtualEncoderConfig vc;
+  vc.aborts_name_other_object = true;  // aborts carry 0000:00
+  EncoderBench b(vc);
+  if (b.real) GTEST_SKIP();
+  ASSERT_TRUE(b.driver->init().ok()) << b.driver->last_error();
+  ASSERT_TRUE(b.driver->safe_off().ok());
+  std::uint32_t v = 0;
+  auto t0 = std::chrono::steady_clock::now();
+  EXPECT_EQ(b.driver->sdo_read(0x2345, 0, v), hal::Status::error);
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, 90ms);  // the answer, not the 100 ms timeout
+  EXPECT_NE(b.driver->last_error().find("does not exist"), std::string::npos) << b.driver->last_error();
+  EXPECT_NE(b.driver->last_error().find("the abort names object 0000:00"), std::string::npos) << b.driver->last_error();
+}
+
 TEST(EncoderConformance, PositionWrapAroundGivesAContinuousAngle) {
   sim::instruments::VirtualEncoderConfig vc;
   vc.preset = (8192u * 4096u) - 200u;  // 200 counts before the end of the 2^25 range

@@ -23,6 +23,10 @@ namespace {
 std::uint32_t key(co::ObjectAddress a) { return (std::uint32_t{a.index} << 8) | a.sub; }
 }  // namespace
 
+co::ObjectAddress VirtualEncoder::abort_address(co::ObjectAddress asked) const {
+  return config_.aborts_name_other_object ? co::ObjectAddress{0, 0} : asked;
+}
+
 VirtualEncoder::VirtualEncoder(RigHost* rig, VirtualEncoderConfig config, std::uint16_t port)
     : rig_(rig), config_(config) {
   if (!config_.can_interface.empty()) {
@@ -72,17 +76,25 @@ void VirtualEncoder::defaults() {
   od_[key({co::object::heartbeat_producer_ms, 0})] = config_.default_heartbeat_ms;
   od_[key({co::object::tpdo1_communication, 0})] = 5;
   od_[key({co::object::tpdo1_communication, 1})] = co::cob_id_no_rtr | (co::cob::tpdo1 + n);
-  od_[key({co::object::tpdo1_communication, 2})] = co::transmission_async_profile;
+  od_[key({co::object::tpdo1_communication, 2})] = co::transmission_event_manufacturer;
   od_[key({co::object::tpdo1_communication, 3})] = 0;
   od_[key({co::object::tpdo1_communication, 5})] = 0;  // no event timer until configured
   od_[key({co::object::tpdo1_mapping, 0})] = 1;
   od_[key({co::object::tpdo1_mapping, 1})] = co::mapping_entry(co::object::position, 0, 32);
-  od_[key({co::object::operating_parameters, 0})] = 0;
-  od_[key({co::object::units_per_revolution, 0})] = config_.units_per_revolution;
-  od_[key({co::object::total_measuring_range, 0})] = config_.units_per_revolution * config_.revolutions;
+  od_[key({co::object::operating_parameters, 0})] = config_.scaling_on ? co::operating_scaling_bit : 0;
+  od_[key({co::object::units_per_revolution, 0})] = config_.scaled_units_per_revolution;
+  od_[key({co::object::total_measuring_range, 0})] = config_.scaled_units_per_revolution * config_.revolutions;
+  od_[key({co::object::singleturn_resolution, 0})] = config_.units_per_revolution;
+  od_[key({co::object::number_of_revolutions, 0})] = config_.revolutions;
+  od_[key({co::object::identity, 0})] = 4;
+  od_[key({co::object::identity, 1})] = 0x52484556u;  // vendor id (virtual: "RHEV")
+  od_[key({co::object::identity, 2})] = 406;                          // product code
+  od_[key({co::object::identity, 3})] = 0x00010000u;                  // revision 1.0
+  od_[key({co::object::identity, 4})] = 1;                            // serial number
   od_[key({co::object::preset, 0})] = config_.preset;
   od_[key({co::object::position, 0})] = 0;
-  od_[key({co::object::cyclic_timer_ms, 0})] = 0;
+  od_[key({co::object::cyclic_timer_ms, 0})] = config_.cyclic_timer_ms;
+  last_sent_.reset();
   state_ = co::NmtState::pre_operational;
   boot_pending_ = true;
 }
@@ -122,8 +134,11 @@ std::uint32_t VirtualEncoder::position_now() {
   std::uint32_t units, preset;
   {
     std::lock_guard lock(mutex_);
-    range = od_[key({co::object::total_measuring_range, 0})];
-    units = od_[key({co::object::units_per_revolution, 0})];
+    // Scaling off: physical steps (0x6501) and range (0x6501 x 0x6502); on: 0x6001 and 0x6002.
+    const bool scaled = od_[key({co::object::operating_parameters, 0})] & co::operating_scaling_bit;
+    units = od_[key({scaled ? co::object::units_per_revolution : co::object::singleturn_resolution, 0})];
+    range = scaled ? od_[key({co::object::total_measuring_range, 0})]
+                   : std::uint64_t{units} * od_[key({co::object::number_of_revolutions, 0})];
     preset = od_[key({co::object::preset, 0})];
   }
   if (range == 0) range = std::uint64_t{1} << 32;
@@ -172,8 +187,9 @@ std::uint32_t VirtualEncoder::od_write(co::ObjectAddress a, std::uint32_t v, std
   switch (a.index) {
     case co::object::device_type:
     case co::object::position:
-    case co::object::units_per_revolution:
-    case co::object::total_measuring_range:
+    case co::object::singleturn_resolution:
+    case co::object::number_of_revolutions:
+    case co::object::identity:
       return co::sdo_abort::read_only;
     case co::object::tpdo1_mapping: {
       // CiA 301: mapping may change only while the PDO is invalid, and only with count 0.
@@ -194,12 +210,14 @@ std::uint32_t VirtualEncoder::od_write(co::ObjectAddress a, std::uint32_t v, std
   return 0;
 }
 
-void VirtualEncoder::send_tpdo() {
+void VirtualEncoder::send_tpdo(bool only_on_change) {
   std::uint32_t pos = position_now();
   {
     std::lock_guard lock(mutex_);
     if (od_[key({co::object::tpdo1_communication, 1})] & co::cob_id_invalid) return;
     if (od_[key({co::object::tpdo1_mapping, 0})] == 0) return;
+    if (only_on_change && last_sent_ == pos) return;
+    last_sent_ = pos;
   }
   broadcast(co::make_position_tpdo(config_.node, pos));
   ++pdos_;
@@ -211,7 +229,10 @@ void VirtualEncoder::on_frame(const co::CanFrame& f) {
     if (nmt->node != 0 && nmt->node != n) return;
     std::lock_guard lock(mutex_);
     switch (nmt->command) {
-      case co::NmtCommand::start: state_ = co::NmtState::operational; break;
+      case co::NmtCommand::start:
+        state_ = co::NmtState::operational;
+        last_sent_.reset();
+        break;
       case co::NmtCommand::stop: state_ = co::NmtState::stopped; break;
       case co::NmtCommand::pre_operational: state_ = co::NmtState::pre_operational; break;
       case co::NmtCommand::reset_node:
@@ -239,12 +260,13 @@ void VirtualEncoder::on_frame(const co::CanFrame& f) {
     switch (req->kind) {
       case co::SdoRequest::Kind::upload: {
         auto v = od_read(req->address, abort);
-        broadcast(v ? co::make_sdo_upload_response(n, req->address, *v, 4) : co::make_sdo_abort(n, req->address, abort, true));
+        broadcast(v ? co::make_sdo_upload_response(n, req->address, *v, 4) : co::make_sdo_abort(n, abort_address(req->address), abort, true));
         break;
       }
       case co::SdoRequest::Kind::download:
         abort = od_write(req->address, req->value, req->size);
-        broadcast(abort ? co::make_sdo_abort(n, req->address, abort, true) : co::make_sdo_download_response(n, req->address));
+        broadcast(abort ? co::make_sdo_abort(n, abort_address(req->address), abort, true)
+                        : co::make_sdo_download_response(n, req->address));
         break;
       case co::SdoRequest::Kind::abort: break;
       case co::SdoRequest::Kind::unsupported:
@@ -272,32 +294,38 @@ void VirtualEncoder::run() {
       }
       if (auto f = co::from_wire({buf.data(), static_cast<std::size_t>(r)})) on_frame(*f);
     }
-    auto now = Clock::now();
-    std::uint32_t hb_ms, type, timer_ms;
-    co::NmtState state;
-    bool boot;
-    {
-      std::lock_guard lock(mutex_);
-      hb_ms = od_[key({co::object::heartbeat_producer_ms, 0})];
-      type = od_[key({co::object::tpdo1_communication, 2})];
-      timer_ms = od_[key({co::object::tpdo1_communication, 5})];
-      state = state_;
-      boot = boot_pending_ && (!peers_.empty() || !config_.can_interface.empty());
-      if (boot) boot_pending_ = false;
-    }
-    if (boot) broadcast(co::make_heartbeat(config_.node, co::NmtState::boot_up), false);
-    if (hb_ms > 0 && now >= next_heartbeat_) {
-      broadcast(co::make_heartbeat(config_.node, state), false);
-      next_heartbeat_ = now + std::chrono::milliseconds(hb_ms);
-    }
-    if (state == co::NmtState::operational && (type == 254 || type == 255) && timer_ms > 0) {
-      // Keep the event-timer cadence when this thread wakes late (a loaded host): send the
-      // PDOs that are due; after a long stall (> 50 ms) restart the schedule instead.
-      if (now - next_pdo_ > std::chrono::milliseconds(50)) next_pdo_ = now;
-      for (int k = 0; k < 25 && now >= next_pdo_; ++k) {
-        send_tpdo();
-        next_pdo_ += std::chrono::milliseconds(timer_ms);
-      }
+    run_timers();
+  }
+}
+
+void VirtualEncoder::run_timers() {
+  auto now = Clock::now();
+  std::uint32_t hb_ms, type, timer_ms;
+  co::NmtState state;
+  bool boot;
+  {
+    std::lock_guard lock(mutex_);
+    hb_ms = od_[key({co::object::heartbeat_producer_ms, 0})];
+    type = od_[key({co::object::tpdo1_communication, 2})];
+    timer_ms = config_.tpdo_timer == TpdoTimer::cyclic_timer_6200 ? od_[key({co::object::cyclic_timer_ms, 0})]
+                                                                  : od_[key({co::object::tpdo1_communication, 5})];
+    if (config_.fixed_period_ms > 0) timer_ms = config_.fixed_period_ms;
+    state = state_;
+    boot = boot_pending_ && (!peers_.empty() || !config_.can_interface.empty());
+    if (boot) boot_pending_ = false;
+  }
+  if (boot) broadcast(co::make_heartbeat(config_.node, co::NmtState::boot_up), false);
+  if (hb_ms > 0 && now >= next_heartbeat_) {
+    broadcast(co::make_heartbeat(config_.node, state), false);
+    next_heartbeat_ = now + std::chrono::milliseconds(hb_ms);
+  }
+  if (state == co::NmtState::operational && (type == 254 || type == 255) && timer_ms > 0) {
+    // Keep the timer's cadence when this thread wakes late (a loaded host): send the PDOs
+    // that are due; after a long stall (> 50 ms) restart the schedule instead.
+    if (now - next_pdo_ > std::chrono::milliseconds(50)) next_pdo_ = now;
+    for (int k = 0; k < 25 && now >= next_pdo_; ++k) {
+      send_tpdo(type == 254);
+      next_pdo_ += std::chrono::milliseconds(timer_ms);
     }
   }
 }

@@ -1,8 +1,10 @@
 #pragma once
 // CANopen CiA 406 absolute encoder (the vane angle theta) as a hal::AngleSensor. init() runs
-// the setup sequence over SDO (pre-operational, check device type 0x1000, read 0x6001 units
-// per revolution and 0x6002 range, heartbeat producer 0x1017, TPDO1 invalid -> map 0x6004 ->
-// type 254 + event timer -> valid, NMT start); a reader thread turns TPDO1 into unwrapped,
+// the setup sequence over SDO (pre-operational, check device type 0x1000, read 0x6000: with
+// scaling on 0x6001 units per revolution and 0x6002 range, off the physical 0x6501 and
+// 0x6502; heartbeat producer 0x1017, TPDO1 invalid -> map 0x6004 -> type 255 + event timer
+// 1800:05 and cyclic timer 0x6200 -> valid, NMT start, then the TPDO1 rate measured and
+// refused when far from the configured one); a reader thread turns TPDO1 into unwrapped,
 // timestamped angles and supervises the heartbeat: a lost heartbeat gives a flagged sample,
 // a clear error and, when the node comes back, the setup again (with backoff).
 #include <atomic>
@@ -27,6 +29,9 @@ struct CanEncoderConfig {
   double heartbeat_timeout_factor = 3; // lost after this many periods without one
   double direction = 1.0;              // -1 if the encoder counts the other way
   Millis sdo_timeout{100};
+  // The TPDO1 rate measured after start must lie within configured / f .. configured * f.
+  double rate_tolerance_factor = 2.0;
+  Millis rate_window_min{200};  // measured over 40 periods, at least this long
   Millis backoff_initial{50}, backoff_max{2000};
   std::size_t buffer_capacity = 1 << 15;
 };
@@ -57,9 +62,23 @@ class CanEncoder final : public hal::AngleSensor {
   [[nodiscard]] Stats stats() const;
   [[nodiscard]] std::string last_error() const;
   [[nodiscard]] std::uint32_t units_per_revolution() const { return units_; }
+  // What the last setup found: which resolution applies and why (0x6000 bit 2), the device
+  // type, and the TPDO1 rate measured after start.
+  [[nodiscard]] std::string scaling() const;
+  [[nodiscard]] std::uint32_t device_type() const;
+  [[nodiscard]] double measured_rate_hz() const;
 
  private:
   hal::Outcome setup();
+  struct Resolution {
+    std::uint32_t units = 0;
+    std::uint64_t wrap = 0;
+    std::string note;
+  };
+  hal::Status read_resolution(Resolution& r);
+  hal::Status configure_tpdo();
+  hal::Status confirm_operational();
+  hal::Status check_rate();
   hal::Status sdo_read_once(std::uint16_t index, std::uint8_t sub, std::uint32_t& value);
   hal::Status sdo_write_once(std::uint16_t index, std::uint8_t sub, std::uint32_t value, std::uint8_t size);
   // One expedited SDO request and its response (other frames meanwhile are handled as usual).
@@ -87,6 +106,9 @@ class CanEncoder final : public hal::AngleSensor {
   std::thread thread_;
   mutable std::mutex mutex_;
   std::string last_error_;
+  std::string scaling_;
+  std::uint32_t device_type_ = 0;
+  double measured_rate_hz_ = 0.0;
   Stats stats_;
 };
 

@@ -128,11 +128,22 @@ constexpr std::uint16_t total_measuring_range = 0x6002;
 constexpr std::uint16_t preset = 0x6003;
 constexpr std::uint16_t position = 0x6004;
 constexpr std::uint16_t cyclic_timer_ms = 0x6200;
+constexpr std::uint16_t singleturn_resolution = 0x6501;  // physical steps per revolution (ro)
+constexpr std::uint16_t number_of_revolutions = 0x6502;  // physical distinguishable revolutions (ro)
+constexpr std::uint16_t identity = 0x1018;               // :01 vendor, :02 product, :03 revision, :04 serial
 }  // namespace object
+// 0x6000 bit 2: scaling function. Off (as encoders ship), the position counts 0x6501 steps
+// per revolution and 0x6001/0x6002 are not applied; on, it counts 0x6001 units per revolution
+// and wraps at 0x6002.
+constexpr std::uint32_t operating_scaling_bit = 0x04;
 constexpr std::uint16_t profile_406 = 0x0196;
 constexpr std::uint32_t cob_id_invalid = 0x80000000u;  // bit 31 of 1800:01
 constexpr std::uint32_t cob_id_no_rtr = 0x40000000u;   // bit 30
-constexpr std::uint8_t transmission_async_profile = 254;
+// 1800:02 transmission types (CiA 301): 254 is event-driven, manufacturer-specific (what
+// triggers it is the vendor's choice: some encoders send only on a change of position); 255
+// is event-driven as the device profile says: for CiA 406, cyclic on the event timer.
+constexpr std::uint8_t transmission_event_manufacturer = 254;
+constexpr std::uint8_t transmission_event_profile = 255;
 // Mapping entry: index<<16 | sub<<8 | bit length (0x60040020 for the 32-bit position).
 constexpr std::uint32_t mapping_entry(std::uint16_t index, std::uint8_t sub, std::uint8_t bits) {
   return (std::uint32_t{index} << 16) | (std::uint32_t{sub} << 8) | bits;
