@@ -23,6 +23,7 @@
 #include "rheovane/daemon/sweep_engine.hpp"
 #include "rheovane/daemon/watchdog.hpp"
 #include "rheovane/sim/scene.hpp"
+#include "check_command.hpp"
 #include "token_command.hpp"
 
 namespace {
@@ -71,8 +72,11 @@ int main(int argc, char** argv) {
                                             "under $XDG_RUNTIME_DIR/rheovane)");
   daemon::TokenCommand token_command;
   const auto* token = daemon::add_token_command(app, token_command);
+  daemon::CheckCommand check_command;
+  const auto* check = daemon::add_check_command(app, check_command);
   CLI11_PARSE(app, argc, argv);
   if (token->parsed()) return daemon::run_token_command(token_command, config_path);
+  if (check->parsed()) return daemon::run_check_command(check_command, config_path, std::cout);
 
   const sigset_t signals = block_termination_signals();
   try {

@@ -27,3 +27,13 @@ if(TARGET rheovane-rig)
   add_dependencies(drivers_rheovane_rig_tool_test rheovane-rig)
 endif()
 rheovane_add_test(drivers_can_timestamp_test LABEL unit TIMEOUT 30 SOURCES can_timestamp_test.cpp DEPS ${RHEOVANE_DRIVER_TEST_DEPS})
+# `rheovaned check` against rheovane-rig in its own process (the hardware path); real-time
+# streams measured for a second each: alone on the cores.
+find_program(RHEOVANE_CHECK_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(RHEOVANE_CHECK_PYTHON AND TARGET rheovane-rig AND TARGET rheovaned)
+  add_test(NAME drivers_check_command_test
+    COMMAND ${RHEOVANE_CHECK_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_command_test.py --daemon $<TARGET_FILE:rheovaned>
+            --rig $<TARGET_FILE:rheovane-rig> --source-dir ${PROJECT_SOURCE_DIR}
+    WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  set_tests_properties(drivers_check_command_test PROPERTIES LABELS e2e TIMEOUT 180 RUN_SERIAL TRUE)
+endif()
