@@ -110,6 +110,18 @@ class CheckCommand(unittest.TestCase):
         self.assertIn("60 Hz", line)
         self.assertEqual(self.generator_output()[0], "0")
 
+    def test_encoder_at_the_wrong_node_is_named_and_fails(self):
+        text = open(self.config()).read().replace(f"node = {self.rig.info['encoder']['node']}", "node = 9")
+        path = os.path.join(self.tmp.name, "wrong-node.toml")
+        with open(path, "w") as f:
+            f.write(text)
+        rc, out, err = self.check(config=path)
+        self.assertEqual(rc, 1, out + err)
+        line = self.line(out, "FAIL", "encoder", "setup (0x1000, scaling, TPDO1, rate)")
+        self.assertIn("#node9", line)
+        self.assertIn("SDO read 1000:00", line)
+        self.line(out, "OK", "shaker generator", "setup")  # the other instruments are still checked
+
     def test_config_without_rig_section_is_refused(self):
         path = os.path.join(self.tmp.name, "norig.toml")
         with open(path, "w") as f:
