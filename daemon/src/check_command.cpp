@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -427,7 +428,8 @@ void BringUpCheck::drive() {
 
 void BringUpCheck::make_safe() {
   std::vector<std::string> failed;
-  if (fg_ && fg_ready_)
+  // Also when its setup failed: an output found on must still go off.
+  if (fg_)
     if (hal::Outcome o = fg_->safe_off(); !o.ok()) failed.push_back(o.message);
   if (psu_)
     if (hal::Outcome o = psu_->safe_off(); !o.ok()) failed.push_back(o.message);

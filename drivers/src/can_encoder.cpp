@@ -190,12 +190,12 @@ hal::Status CanEncoder::read_resolution(Resolution& r) {
   // and then 0x6001/0x6002 are not applied; the physical 0x6501 (x 0x6502) is. This driver does
   // not switch scaling on (that changes the encoder's stored setup): it uses what is in force.
   std::uint32_t params = 0;
-  hal::Status s = sdo_read(co::object::operating_parameters, 0, params);
-  if (s == hal::Status::timeout) return s;
-  const bool scaled = s == hal::Status::ok && (params & co::operating_scaling_bit);
+  const hal::Status params_read = sdo_read(co::object::operating_parameters, 0, params);
+  if (params_read == hal::Status::timeout) return params_read;
+  const bool scaled = params_read == hal::Status::ok && (params & co::operating_scaling_bit);
   std::uint32_t units = 0, range = 0;
   const std::uint16_t units_object = scaled ? co::object::units_per_revolution : co::object::singleturn_resolution;
-  if (s = sdo_read(units_object, 0, units); s != hal::Status::ok) return s;
+  if (hal::Status s = sdo_read(units_object, 0, units); s != hal::Status::ok) return s;
   if (units == 0) {
     set_error(describe_failure(config_.name, endpoint(), fmt::format("SDO read {:04X}:00", units_object),
                                "the resolution per revolution is 0"));
@@ -215,7 +215,7 @@ hal::Status CanEncoder::read_resolution(Resolution& r) {
   const bool has_6001 = sdo_read(co::object::units_per_revolution, 0, configured) == hal::Status::ok;
   r.note = fmt::format("scaling off (6000:00 = 0x{:X}{}): physical resolution {} steps per revolution (6501:00), "
                        "range {}{}",
-                       params, s == hal::Status::ok ? "" : ", unreadable", units, r.wrap,
+                       params, params_read == hal::Status::ok ? "" : ", unreadable", units, r.wrap,
                        has_6001 && configured != units ? fmt::format("; 6001:00 = {} is not applied", configured) : "");
   set_error("");  // the optional reads above may have left an abort message
   return hal::Status::ok;
