@@ -7,6 +7,7 @@ PACKAGES=(
   build-essential cmake ninja-build pkg-config git
   libboost-dev libboost-system-dev libboost-program-options-dev
   libusb-1.0-0-dev
+  libplplot-dev plplot-driver-cairo
   libhdf5-dev hdf5-tools
   libfftw3-dev
   libspdlog-dev libfmt-dev

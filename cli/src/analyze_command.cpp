@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
+#include "h5_file.hpp"
 #include "rheovane/analysis/omega.hpp"
 #include "rheovane/analysis/peaks.hpp"
 #include "rheovane/analysis/transitions.hpp"
@@ -103,81 +104,6 @@ Table read_csv(const std::string& path) {
 
 // ------------------------------------------------------------------------------------ HDF5
 
-bool is_hdf5(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  char sig[8] = {};
-  in.read(sig, 8);
-  return in.gcount() == 8 && std::string(sig, 8) == std::string("\x89HDF\r\n\x1a\n", 8);
-}
-
-class H5File {
- public:
-  explicit H5File(const std::string& path) {
-    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors are reported by us, not printed by HDF5
-    id_ = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
-    if (id_ < 0) throw InputError("cannot open HDF5 file " + path);
-  }
-  ~H5File() {
-    if (id_ >= 0) H5Fclose(id_);
-  }
-  H5File(const H5File&) = delete;
-  H5File& operator=(const H5File&) = delete;
-
-  [[nodiscard]] bool exists(const std::string& p) const {
-    // Check each level, as H5Lexists requires the parents to exist.
-    std::size_t pos = 0;
-    while ((pos = p.find('/', pos + 1)) != std::string::npos)
-      if (H5Lexists(id_, p.substr(0, pos).c_str(), H5P_DEFAULT) <= 0) return false;
-    return H5Lexists(id_, p.c_str(), H5P_DEFAULT) > 0;
-  }
-
-  template <class T>
-  std::vector<T> read(const std::string& p, hid_t type) const {
-    if (!exists(p)) throw InputError("no dataset " + p + " in the file");
-    const hid_t ds = H5Dopen2(id_, p.c_str(), H5P_DEFAULT);
-    if (ds < 0) throw InputError("cannot open dataset " + p);
-    const hid_t space = H5Dget_space(ds);
-    const hssize_t n = H5Sget_simple_extent_npoints(space);
-    std::vector<T> v(n > 0 ? static_cast<std::size_t>(n) : 0);
-    herr_t rc = 0;
-    if (!v.empty()) rc = H5Dread(ds, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data());
-    H5Sclose(space);
-    H5Dclose(ds);
-    if (rc < 0) throw InputError("cannot read dataset " + p);
-    return v;
-  }
-
-  [[nodiscard]] std::vector<std::string> children(const std::string& group) const {
-    std::vector<std::string> names;
-    if (!exists(group)) return names;
-    const hid_t g = H5Gopen2(id_, group.c_str(), H5P_DEFAULT);
-    if (g < 0) return names;
-    H5G_info_t info;
-    if (H5Gget_info(g, &info) >= 0) {
-      for (hsize_t i = 0; i < info.nlinks; ++i) {
-        char buf[256];
-        const ssize_t len = H5Lget_name_by_idx(g, ".", H5_INDEX_NAME, H5_ITER_INC, i, buf, sizeof buf, H5P_DEFAULT);
-        if (len > 0) names.emplace_back(buf, static_cast<std::size_t>(std::min<ssize_t>(len, 255)));
-      }
-    }
-    H5Gclose(g);
-    return names;
-  }
-
-  [[nodiscard]] std::optional<double> attr_double(const std::string& obj, const std::string& name) const {
-    if (!exists(obj) || H5Aexists_by_name(id_, obj.c_str(), name.c_str(), H5P_DEFAULT) <= 0) return std::nullopt;
-    const hid_t a = H5Aopen_by_name(id_, obj.c_str(), name.c_str(), H5P_DEFAULT, H5P_DEFAULT);
-    double v = 0;
-    const herr_t rc = H5Aread(a, H5T_NATIVE_DOUBLE, &v);
-    H5Aclose(a);
-    if (rc < 0) return std::nullopt;
-    return v;
-  }
-
- private:
-  hid_t id_ = -1;
-};
-
 std::string point_group(int index) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "/entry/points/point_%03d", index);
@@ -220,7 +146,7 @@ std::string num(double v) {
   os << std::setprecision(17) << v;
   return os.str();
 }
-std::string opt(const std::optional<double>& v) { return v ? num(*v) : ""; }
+
 std::string quoted(const std::string& s) {
   std::string q = "\"";
   for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);

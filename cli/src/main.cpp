@@ -10,6 +10,7 @@
 #include "commands.hpp"
 #include "exit_codes.hpp"
 #include "guarded.hpp"
+#include "plot_command.hpp"
 #include "watch_command.hpp"
 #if __has_include("analyze_command.hpp")
 #include "analyze_command.hpp"
@@ -67,6 +68,7 @@ int main(int argc, char** argv) {
   rheovane::cli::add_daemon_commands(app, global, exit_code);
   rheovane::cli::add_watch_command(app, global, exit_code);
   rheovane::cli::add_audit_command(app, global, exit_code);
+  rheovane::cli::add_plot_command(app, global, exit_code);
 #ifdef RHEOVANE_HAVE_ANALYZE
   rheovane::cli::add_analyze_command(app, exit_code, global.json_output);
 #endif

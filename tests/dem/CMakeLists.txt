@@ -36,6 +36,6 @@ find_program(RHEOVANE_SYSTEM_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH
 if(TARGET rheovane-sim AND RHEOVANE_SYSTEM_PYTHON)
   add_test(NAME dem_rheovane_sim_writes_nexus
     COMMAND ${RHEOVANE_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/sim_output_nexus_test.py $<TARGET_FILE:rheovane-sim>
-            ${PROJECT_SOURCE_DIR}/scenes/dem-seed-box.toml)
+            ${PROJECT_SOURCE_DIR}/scenes/dem-seed-box.toml $<TARGET_FILE:rheovane>)
   set_tests_properties(dem_rheovane_sim_writes_nexus PROPERTIES LABELS physics TIMEOUT 120)
 endif()

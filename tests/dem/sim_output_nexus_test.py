@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """rheovane-sim --out writes NeXus that a viewer opens on its own: /entry (NXentry) with the
 scene's text, /entry/data (NXdata) with every observable in its `units` against time and a
-default signal; and the tool exits 0. Usage: sim_output_nexus_test.py RHEOVANE_SIM SCENE"""
+default signal; and the tool exits 0. With the CLI given, `rheovane plot` draws the file (probe
+velocity, top plate, energies). Usage: sim_output_nexus_test.py RHEOVANE_SIM SCENE [RHEOVANE]"""
 import os
 import subprocess
 import sys
@@ -43,6 +44,13 @@ def main():
             assert text(data["time"].attrs["units"]) == "t0"
             for aux in data.attrs["auxiliary_signals"]:
                 assert text(aux) in data, f"auxiliary signal {text(aux)} missing"
+        if len(sys.argv) > 3:
+            png = os.path.join(tmp, "box.png")
+            p = subprocess.run([sys.argv[3], "plot", out, "-o", png], capture_output=True, text=True, timeout=60)
+            assert p.returncode == 0, f"rheovane plot exited {p.returncode}: {p.stderr}"
+            with open(png, "rb") as f:
+                assert f.read(4) == b"\x89PNG", "not a PNG"
+            assert os.path.getsize(png) > 20000, os.path.getsize(png)
     print("rheovane-sim output is NeXus: entry/data with units, signal probe_x against time")
 
 

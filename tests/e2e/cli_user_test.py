@@ -115,6 +115,34 @@ class CliAsANewUser(unittest.TestCase):
         self.assertEqual(r.returncode, 0, r.stderr)
         self.assertIn("no sweep is running", r.stderr)
 
+    def test_plot_draws_a_run_its_points_and_an_overlay(self):
+        runs = []
+        for a_mm in ("0.026", "0.053"):
+            r = self.cli("--json", "sweep", "--amplitude-mm", a_mm, "--freq", "50:300:25", "--dwell", "0.5", "--settle", "0.1")
+            self.assertEqual(r.returncode, 0, r.stderr)
+            runs.append(json.loads(r.stdout))
+        out = self.tmp.name
+        magic = {".png": b"\x89PNG", ".svg": b"<?xml", ".pdf": b"%PDF"}
+        cases = [([runs[0]["file"]], [], "sweep.png"), ([runs[0]["id"]], [], "by-id.svg"),
+                 ([runs[0]["file"], runs[1]["file"]], [], "overlay.pdf"),
+                 ([runs[0]["file"]], ["--what", "spectrum", "--point", "4"], "spectrum.png"),
+                 ([runs[0]["file"]], ["--what", "theta", "--point", "6"], "theta.png"),
+                 ([runs[0]["file"]], ["--what", "dz"], "dz.svg")]
+        for files, extra, name in cases:
+            path = os.path.join(out, name)
+            r = self.cli("plot", *files, *extra, "-o", path)
+            self.assertEqual(r.returncode, 0, f"{name}: {r.stderr}")
+            with open(path, "rb") as f:
+                head = f.read(8)
+            self.assertTrue(head.startswith(magic[os.path.splitext(name)[1]]), f"{name}: {head!r}")
+            self.assertGreater(os.path.getsize(path), 5000, name)
+        r = self.cli("plot", runs[0]["file"], "-o", os.path.join(out, "figure.jpg"))
+        self.assertEqual(r.returncode, 2)
+        self.assertIn(".png, .svg or .pdf", r.stderr)
+        r = self.cli("plot", runs[0]["file"], "--what", "spectrum", "--point", "99", "-o", os.path.join(out, "x.png"))
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("no point 99", r.stderr)
+
     def test_help_shows_the_defaults(self):
         r = self.cli("sweep", "--help")
         self.assertEqual(r.returncode, 0)
