@@ -1,11 +1,58 @@
 #include "rheovane/daemon/run.hpp"
 
+#include <spdlog/fmt/fmt.h>
+
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <ctime>
+#include <stdexcept>
+#include <utility>
 
 namespace rheovane::daemon {
 namespace {
+
+// Every name in one table per enum, in the enum's order: the only place the names are spelled.
+constexpr std::array<std::pair<PointStatus, std::string_view>, 5> point_status_names{{
+    {PointStatus::ok, "ok"},
+    {PointStatus::failed, "failed"},
+    {PointStatus::aborted, "aborted"},
+    {PointStatus::faulted, "faulted"},
+    {PointStatus::discarded, "discarded"},
+}};
+constexpr std::array<std::pair<RunState, std::string_view>, 6> run_state_names{{
+    {RunState::running, "running"},
+    {RunState::complete, "complete"},
+    {RunState::aborted, "aborted"},
+    {RunState::failed, "failed"},
+    {RunState::faulted, "faulted"},
+    {RunState::interrupted, "interrupted"},
+}};
+
+template <typename E, std::size_t N>
+std::string_view name_of(const std::array<std::pair<E, std::string_view>, N>& names, E e) {
+  for (const auto& [value, name] : names)
+    if (value == e) return name;
+  return "invalid";  // only an enum value cast from an out-of-range integer gets here
+}
+
+template <typename E, std::size_t N>
+std::optional<E> value_of(const std::array<std::pair<E, std::string_view>, N>& names, std::string_view name) {
+  for (const auto& [value, n] : names)
+    if (n == name) return value;
+  return std::nullopt;
+}
+
+template <typename E, std::size_t N>
+std::string known_names(const std::array<std::pair<E, std::string_view>, N>& names) {
+  std::string out;
+  for (const auto& entry : names) out += (out.empty() ? "" : ", ") + std::string(entry.second);
+  return out;
+}
+
+std::string unknown_name_message(std::string_view what, std::string_view name, const std::string& known) {
+  return fmt::format("unknown {} '{}' (known: {}); written by another version of rheovane?", what, name, known);
+}
 
 json optional_number(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
 
@@ -32,6 +79,39 @@ SweepPlan plan_from_json(const json& j) {
 }
 
 }  // namespace
+
+std::string_view to_string(PointStatus s) { return name_of(point_status_names, s); }
+std::string_view to_string(RunState s) { return name_of(run_state_names, s); }
+std::optional<PointStatus> parse_point_status(std::string_view name) { return value_of(point_status_names, name); }
+std::optional<RunState> parse_run_state(std::string_view name) { return value_of(run_state_names, name); }
+
+PointStatus require_point_status(std::string_view name, std::string_view where) {
+  if (const auto s = parse_point_status(name)) return *s;
+  throw std::runtime_error(
+      fmt::format("{}: {}", where, unknown_name_message("point status", name, known_names(point_status_names))));
+}
+
+RunState require_run_state(std::string_view name, std::string_view where) {
+  if (const auto s = parse_run_state(name)) return *s;
+  throw std::runtime_error(fmt::format("{}: {}", where, unknown_name_message("run state", name, known_names(run_state_names))));
+}
+
+void to_json(json& j, PointStatus s) { j = std::string(to_string(s)); }
+void to_json(json& j, RunState s) { j = std::string(to_string(s)); }
+
+void from_json(const json& j, PointStatus& s) {
+  const std::string name = j.get<std::string>();
+  const auto v = parse_point_status(name);
+  if (!v) throw json::other_error::create(501, unknown_name_message("point status", name, known_names(point_status_names)), &j);
+  s = *v;
+}
+
+void from_json(const json& j, RunState& s) {
+  const std::string name = j.get<std::string>();
+  const auto v = parse_run_state(name);
+  if (!v) throw json::other_error::create(501, unknown_name_message("run state", name, known_names(run_state_names)), &j);
+  s = *v;
+}
 
 json plan_to_json(const SweepPlan& p) {
   return {{"material", p.material},
@@ -99,7 +179,7 @@ json run_summary_json(const RunRecord& r, bool with_points) {
             {"points_done", r.points.size()},
             {"file", r.file}};
   if (!r.fault.is_null()) j["fault"] = r.fault;
-  if (r.state != "running") j["transitions"] = transitions_json(r);
+  if (r.state != RunState::running) j["transitions"] = transitions_json(r);
   if (with_points) {
     json pts = json::array();
     for (const auto& p : r.points) pts.push_back(point_summary_json(p));
@@ -138,7 +218,10 @@ PointSummary point_record_from_json(const json& j) {
   p.index = j.value("index", 0);
   p.repeat = j.value("repeat", 0);
   p.frequency_hz = j.value("frequency_hz", 0.0);
-  p.status = j.value("status", p.status);
+  if (const auto it = j.find("status"); it != j.end()) {
+    p.status = require_point_status(it->is_string() ? it->get<std::string>() : it->dump(),
+                                    fmt::format("point {}", p.index));
+  }
   p.message = j.value("message", "");
   p.omega = number_or_nan(j, "omega");
   p.omega_err = number_or_nan(j, "omega_err");
@@ -187,7 +270,7 @@ RunRecord run_header_from_json(const json& j) {
 void settle_transitions(RunRecord& r) {
   std::vector<analysis::SweepPoint> curve;
   for (const auto& p : r.points) {
-    if (p.omega_ok && p.status != "failed") curve.push_back({p.frequency_hz, p.omega, p.omega_err});
+    if (p.omega_ok && p.status != PointStatus::failed) curve.push_back({p.frequency_hz, p.omega, p.omega_err});
   }
   analysis::TransitionOptions options;
   options.recovery_fraction = r.plan.recovery_fraction;

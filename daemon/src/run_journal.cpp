@@ -1,5 +1,7 @@
 #include "rheovane/daemon/run_journal.hpp"
 
+#include <spdlog/fmt/fmt.h>
+
 #include <fcntl.h>
 #include <sys/uio.h>
 #include <unistd.h>
@@ -200,7 +202,13 @@ JournalContents read_journal(const std::filesystem::path& path) {
       if (j.is_discarded()) break;
       c.run = run_header_from_json(j);
     } else if (f->kind == point_kind && c.run) {
-      auto p = decode_point(payload, f->size);
+      std::optional<PointResult> p;
+      try {
+        p = decode_point(payload, f->size);
+      } catch (const std::exception& e) {
+        // A whole record (its CRC holds) that this version cannot read: not a tail cut short.
+        throw std::runtime_error(fmt::format("the run journal {}, record {}: {}", path.string(), c.points.size() + 2, e.what()));
+      }
       if (!p) break;
       c.points.push_back(std::move(*p));
     } else {

@@ -59,7 +59,7 @@ std::string mtime_iso8601(const fs::path& p) {
 
 // State, reason and end time of an interrupted run.
 void close_as_interrupted(RunRecord& run, const std::vector<GuardLine>& guard_lines, const fs::path& last_written) {
-  run.state = "interrupted";
+  run.state = RunState::interrupted;
   const auto line = guard_line_for(guard_lines, run.start_time);
   run.message = line ? line->summary : no_guard_reason;
   run.end_time = line ? line->at : mtime_iso8601(last_written);
@@ -87,7 +87,7 @@ RecoveredRun from_journal(const fs::path& dir, const std::string& id, const fs::
   close_as_interrupted(run, guard_lines, journal);
   if (c.ignored_bytes > 0)
     run.message += "; " + std::to_string(c.ignored_bytes) + " bytes of a point being written at the end were incomplete";
-  RecoveredRun r{id, writer.finish(run).string(), run.points.size(), "journal", run.message};
+  RecoveredRun r{id, writer.finish(run).string(), run.points.size(), RecoverySource::journal, run.message};
   remove_quietly(dir / (id + ".h5.part"));
   remove_quietly(journal);
   return r;
@@ -110,7 +110,7 @@ RecoveredRun from_part(const fs::path& dir, const std::string& id, const std::ve
   auto writer = RunWriter::reopen(part, dir / (id + ".h5"));
   run.points = read_point_summaries(writer->points_group());
   close_as_interrupted(run, guard_lines, part);
-  return {id, writer->finish(run).string(), run.points.size(), "part file", run.message};
+  return {id, writer->finish(run).string(), run.points.size(), RecoverySource::part_file, run.message};
 }
 
 RecoveredRun recover_one(const fs::path& dir, const std::string& id, const std::vector<GuardLine>& guard_lines) {
@@ -119,14 +119,14 @@ RecoveredRun recover_one(const fs::path& dir, const std::string& id, const std::
     // Killed between the rename and the journal's removal: the .h5 is complete.
     remove_quietly(part);
     remove_quietly(journal);
-    return {id, done.string(), 0, "already finished", "finished: its left-over journal is removed"};
+    return {id, done.string(), 0, RecoverySource::already_finished, "finished: its left-over journal is removed"};
   }
   if (fs::exists(journal)) {
     if (!read_journal(journal).run) {
       // Killed while the journal's first record was being written: the run had not begun.
       remove_quietly(part);
       remove_quietly(journal);
-      return {id, "", 0, "not begun", "killed while its files were being created: nothing to recover"};
+      return {id, "", 0, RecoverySource::not_begun, "killed while its files were being created: nothing to recover"};
     }
     return from_journal(dir, id, journal, guard_lines);
   }
@@ -149,6 +149,17 @@ std::set<std::string> open_run_ids(const fs::path& dir) {
 
 }  // namespace
 
+std::string_view to_string(RecoverySource s) {
+  switch (s) {
+    case RecoverySource::journal: return "journal";
+    case RecoverySource::part_file: return "part file";
+    case RecoverySource::already_finished: return "already finished";
+    case RecoverySource::not_begun: return "not begun";
+    case RecoverySource::not_recovered: return "not recovered";
+  }
+  return "not recovered";
+}
+
 std::vector<RecoveredRun> recover_interrupted_runs(const fs::path& runs_dir, const fs::path& deadman_report) {
   std::vector<RecoveredRun> out;
   const std::set<std::string> ids = open_run_ids(runs_dir);
@@ -157,18 +168,22 @@ std::vector<RecoveredRun> recover_interrupted_runs(const fs::path& runs_dir, con
   for (const std::string& id : ids) {
     try {
       RecoveredRun r = recover_one(runs_dir, id, guard_lines);
-      if (r.source == "already finished" || r.source == "not begun")
+      if (r.source == RecoverySource::already_finished || r.source == RecoverySource::not_begun)
         spdlog::info("run {}: {}", id, r.message);
       else
-        spdlog::warn("run {} recovered from its {} as interrupted ({} points): {}", id, r.source, r.points, r.message);
+        spdlog::warn("run {} recovered from its {} as interrupted ({} points): {}", id, to_string(r.source), r.points,
+                     r.message);
       out.push_back(std::move(r));
     } catch (const std::exception& e) {
-      const fs::path part = runs_dir / (id + ".h5.part");
-      std::error_code ec;
-      if (fs::exists(part)) fs::rename(part, runs_dir / (id + ".h5.part.damaged"), ec);
+      // Kept under another name: looked at by a person, not tried again at every start.
+      for (const std::string suffix : {".h5.part", ".h5.journal"}) {
+        const fs::path p = runs_dir / (id + suffix);
+        std::error_code ec;
+        if (fs::exists(p)) fs::rename(p, runs_dir / (id + suffix + ".damaged"), ec);
+      }
       spdlog::error("run {} could not be recovered: {} (its files are kept in {} for inspection)", id, e.what(),
                     runs_dir.string());
-      out.push_back({id, "", 0, "", std::string("not recovered: ") + e.what()});
+      out.push_back({id, "", 0, RecoverySource::not_recovered, std::string("not recovered: ") + e.what()});
     }
   }
   return out;

@@ -36,6 +36,16 @@ void write_log(hid_t parent, const std::string& name, const analysis::Series& s,
   h5::write_attr(g.id(), "start", start_time);
 }
 
+// The file an HDF5 object is in, for error messages.
+std::string file_of(hid_t obj) {
+  const ssize_t n = H5Fget_name(obj, nullptr, 0);
+  if (n <= 0) return "run file";
+  std::string name(static_cast<std::size_t>(n) + 1, '\0');
+  H5Fget_name(obj, name.data(), name.size());
+  name.resize(static_cast<std::size_t>(n));
+  return name;
+}
+
 // On disk before it counts: a rename after a power cut must not point at unwritten data.
 void sync_path(const std::filesystem::path& p, int flags) {
   const int fd = ::open(p.c_str(), flags | O_CLOEXEC);
@@ -118,7 +128,7 @@ void RunWriter::add_point(const PointResult& point) {
   h5::Handle g = h5::create_group(points_.id(), point_name(p.index), "NXcollection");
   h5::write_attr(g.id(), "frequency_hz", p.frequency_hz);
   h5::write_attr(g.id(), "repeat", static_cast<std::int64_t>(p.repeat));
-  h5::write_attr(g.id(), "status", p.status);
+  h5::write_attr(g.id(), "status", std::string(to_string(p.status)));
   h5::write_attr(g.id(), "message", p.message);
   h5::write_attr(g.id(), "retries", static_cast<std::int64_t>(p.retries));
   h5::write_attr(g.id(), "omega_rad_s", p.omega_ok ? p.omega : std::numeric_limits<double>::quiet_NaN());
@@ -161,7 +171,7 @@ std::filesystem::path RunWriter::finish(const RunRecord& run) {
       e.push_back(p.omega_ok ? p.omega_err : std::numeric_limits<double>::quiet_NaN());
       rep.push_back(p.repeat);
       regime.push_back(p.regime);
-      status.push_back(p.status);
+      status.emplace_back(to_string(p.status));
     }
     h5::write_doubles(data.id(), "frequency", f, "Hz");
     h5::write_doubles(data.id(), "omega", w, "rad/s");
@@ -184,7 +194,7 @@ std::filesystem::path RunWriter::finish(const RunRecord& run) {
     h5::write_string(t.id(), "note", tr.note);
   }
   h5::write_string(entry_.id(), "end_time", run.end_time);
-  h5::write_string(entry_.id(), "status", run.state);
+  h5::write_string(entry_.id(), "status", std::string(to_string(run.state)));
   h5::write_string(entry_.id(), "status_message", run.message);
   h5::write_string(entry_.id(), "ended_by", run.ended_by);
   if (!run.fault.is_null()) h5::write_string(entry_.id(), "fault", run.fault.dump());
@@ -256,7 +266,8 @@ std::vector<PointSummary> read_point_summaries(hid_t points_group) {
     const auto num = [&](const char* key) { return h5::read_attr_double(g.id(), key).value_or(std::nan("")); };
     p.frequency_hz = num("frequency_hz");
     p.repeat = static_cast<int>(h5::read_attr_double(g.id(), "repeat").value_or(0));
-    p.status = h5::read_attr_string(g.id(), "status").value_or("ok");
+    if (const auto status = h5::read_attr_string(g.id(), "status"))
+      p.status = require_point_status(*status, file_of(g.id()) + ": " + name);
     p.message = h5::read_attr_string(g.id(), "message").value_or("");
     p.omega = num("omega_rad_s");
     p.omega_err = num("omega_err_rad_s");
@@ -280,7 +291,9 @@ json read_run_file(const std::filesystem::path& path, bool with_points) {
   h5::Handle entry = h5::open_group(file.id(), "entry");
   json j;
   j["id"] = h5::read_attr_string(entry.id(), "run_id").value_or(path.stem().string());
-  j["state"] = h5::read_string(entry.id(), "status").value_or("incomplete");
+  // A file without a status was never finished by a rheovaned (the recovery finishes every .part).
+  const auto state = h5::read_string(entry.id(), "status");
+  j["state"] = state ? json(require_run_state(*state, path.string())) : json("incomplete");
   j["message"] = h5::read_string(entry.id(), "status_message").value_or("");
   j["material"] = h5::read_attr_string(entry.id(), "material").value_or("");
   j["amplitude_mm"] = h5::read_attr_double(entry.id(), "amplitude_mm").value_or(0.0);
@@ -319,6 +332,9 @@ json read_run_file(const std::filesystem::path& path, bool with_points) {
       const bool has_groups = h5::exists(entry.id(), "points");
       h5::Handle groups = has_groups ? h5::open_group(entry.id(), "points") : h5::Handle();
       // A point's message (why it failed, in the driver's words) lives on its own group.
+      auto status_of = [&](std::size_t i) {
+        return json(require_point_status(status[i], path.string() + ": point " + std::to_string(i)));
+      };
       auto message_of = [&](std::size_t i) {
         const std::string name = point_name(static_cast<int>(i));
         if (!has_groups || !h5::exists(groups.id(), name)) return std::string();
@@ -333,7 +349,7 @@ json read_run_file(const std::filesystem::path& path, bool with_points) {
                        {"omega_err_rad_s", nn(e.at(i))},
                        {"repeat", static_cast<int>(rep.at(i))},
                        {"regime", i < regime.size() ? regime[i] : ""},
-                       {"status", i < status.size() ? status[i] : ""},
+                       {"status", i < status.size() ? status_of(i) : json("")},
                        {"message", message_of(i)}});
       }
       j["points"] = std::move(pts);

@@ -344,7 +344,7 @@ bool Supervisor::holding() const {
 }
 
 void Supervisor::on_finishing(const RunRecord& run) {
-  offer(RigEvent::finish, "run " + run.id + " " + run.state + (run.message.empty() ? "" : ": " + run.message));
+  offer(RigEvent::finish, "run " + run.id + " " + std::string(to_string(run.state)) + (run.message.empty() ? "" : ": " + run.message));
 }
 
 void Supervisor::on_outputs_off() {
@@ -353,7 +353,7 @@ void Supervisor::on_outputs_off() {
 }
 
 void Supervisor::on_ended(const RunRecord& run) {
-  offer(RigEvent::ended, "run " + run.id + " closed (" + run.state + ")");
+  offer(RigEvent::ended, "run " + run.id + " closed (" + std::string(to_string(run.state)) + ")");
   // The run's safe-off has changed the outputs: show it in rig.status without waiting a period.
   poll_requested_ = true;
   wake_.notify_all();

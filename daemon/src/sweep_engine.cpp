@@ -32,11 +32,11 @@ constexpr auto retry_backoff = std::chrono::milliseconds(150);
 constexpr auto hold_poll = std::chrono::milliseconds(20);
 
 // A point's omega belongs on the sweep's curve unless it failed or was discarded (and redone).
-bool on_curve(const PointSummary& p) { return p.omega_ok && p.status != "failed" && p.status != "discarded"; }
+bool on_curve(const PointSummary& p) { return p.omega_ok && p.status != PointStatus::failed && p.status != PointStatus::discarded; }
 
 std::size_t points_done(const RunRecord& r) {
   return static_cast<std::size_t>(
-      std::count_if(r.points.begin(), r.points.end(), [](const PointSummary& p) { return p.status != "discarded"; }));
+      std::count_if(r.points.begin(), r.points.end(), [](const PointSummary& p) { return p.status != PointStatus::discarded; }));
 }
 
 bool transient(hal::Status s) {
@@ -203,7 +203,7 @@ bool SweepEngine::apply_setpoints(const RunRecord& run, double f_hz, PointSummar
       return true;
     }
     if (!transient(status) || attempt >= setpoint_attempts || abort_) {
-      sm.status = "failed";
+      sm.status = PointStatus::failed;
       sm.message = retried.empty() ? error : error + " (" + retried + ")";
       return false;
     }
@@ -219,7 +219,7 @@ bool SweepEngine::apply_setpoints(const RunRecord& run, double f_hz, PointSummar
 
 void SweepEngine::mark_interrupted(PointSummary& sm) {
   std::lock_guard lock(end_mutex_);
-  sm.status = "discarded";
+  sm.status = PointStatus::discarded;
   sm.message = "interrupted (" + interrupt_why_ + "): discarded, redone when the sweep goes on";
 }
 
@@ -291,7 +291,7 @@ bool SweepEngine::acquire_point(const RunRecord& run, int index, int repeat, dou
   }
   loop.close_window(index, t);
   if (abort_) {
-    sm.status = "aborted";
+    sm.status = PointStatus::aborted;
     sm.message = "sweep aborted during this point";
   } else if (interrupt_) {
     mark_interrupted(sm);
@@ -309,7 +309,7 @@ bool SweepEngine::acquire_point(const RunRecord& run, int index, int repeat, dou
     if (clock.is_simulated()) t = advance(t + acquisition_chunk_s);
   }
   if (!a && abort_) {
-    sm.status = "aborted";
+    sm.status = PointStatus::aborted;
     sm.message = "sweep aborted before this point's samples were analysed; they are not stored";
     return false;
   }
@@ -318,7 +318,7 @@ bool SweepEngine::acquire_point(const RunRecord& run, int index, int repeat, dou
     return false;
   }
   if (!a) {
-    sm.status = "failed";
+    sm.status = PointStatus::failed;
     sm.message = "acquisition: the analysis of point " + std::to_string(index) + " did not complete within " +
                  std::to_string(point_wait.count()) + " s (acquisition counters: " + loop.counters_json().dump() + ")";
     return true;
@@ -334,8 +334,8 @@ bool SweepEngine::acquire_point(const RunRecord& run, int index, int repeat, dou
   sm.omega = w.omega_rad_s;
   sm.omega_err = w.stderr_rad_s;
   sm.stalled = w.stalled;
-  if (!w.ok && sm.status == "ok") {
-    sm.status = "failed";
+  if (!w.ok && sm.status == PointStatus::ok) {
+    sm.status = PointStatus::failed;
     sm.message = "too few valid angle samples (" + std::to_string(sm.theta_count - sm.invalid_theta) + ") for omega";
   }
   spectrum = a->spectrum;
@@ -419,19 +419,19 @@ bool SweepEngine::finish_run(RunRecord& run, RunWriter* writer) {
   run.end_time = utc_now_iso8601();
   // Storage never drops: every point handed to it is written before the file is closed.
   if (!loop_->end_run(points_sent_to_storage_, abort_ ? abort_storage_wait : storage_wait)) {
-    run.state = "failed";
+    run.state = RunState::failed;
     run.message += std::string(run.message.empty() ? "" : "; ") + "storage: only " +
                    std::to_string(loop_->points_stored()) + " of " + std::to_string(points_sent_to_storage_) +
                    " points written in time";
   }
   if (const std::string e = loop_->storage_error(); !e.empty()) {
-    run.state = "failed";
+    run.state = RunState::failed;
     run.message += std::string(run.message.empty() ? "" : "; ") + "storage: " + e;
   }
   if (writer && loop_->sink_in_use()) {
     // The storage thread is still inside a write: closing the file now would close it under that
     // write. Leave it as .part, report, and keep the writer alive (see run_sweep).
-    run.state = "failed";
+    run.state = RunState::failed;
     run.message += std::string(run.message.empty() ? "" : "; ") + "storage: a write was still under way after " +
                    std::to_string(2 * storage_wait.count()) + " s; the file is left as " +
                    writer->partial_path().string();
@@ -443,7 +443,7 @@ bool SweepEngine::finish_run(RunRecord& run, RunWriter* writer) {
     try {
       run.file = writer->finish(run).string();
     } catch (const std::exception& e) {
-      run.state = "failed";
+      run.state = RunState::failed;
       run.message += std::string("; storage: ") + e.what() + " (partial data kept in " + writer->partial_path().string() + ")";
     }
   }
@@ -473,10 +473,10 @@ void SweepEngine::run_sweep(RunRecord run) {
     }
     if (supervision_) supervision_->on_armed(run.id);
     run_points(run);
-    run.state = abort_ ? "aborted" : "complete";
+    run.state = abort_ ? RunState::aborted : RunState::complete;
     if (abort_) run.message = "aborted on request";
   } catch (const std::exception& e) {
-    run.state = "failed";
+    run.state = RunState::failed;
     run.message = e.what();
     spdlog::error("run {} failed: {}", run.id, e.what());
   }
@@ -489,7 +489,7 @@ void SweepEngine::run_sweep(RunRecord run) {
     (void)sink.release();
   }
   loop_->set_idle(true);
-  spdlog::info("run {} {}: {}", run.id, run.state, run.file);
+  spdlog::info("run {} {}: {}", run.id, to_string(run.state), run.file);
   notify_("sweep.finished", run_summary_json(run, true));
   running_ = false;
   if (supervision_) supervision_->on_ended(run);
@@ -500,13 +500,13 @@ void SweepEngine::close_as_requested(RunRecord& run) {
   std::lock_guard lock(end_mutex_);
   run.ended_by = ended_by_;
   if (fault_.is_null()) return;
-  run.state = "faulted";
+  run.state = RunState::faulted;
   run.fault = fault_;
   run.message = "interlock " + fault_.value("interlock", std::string()) + " tripped: " + fault_.value("detail", std::string()) +
                 "; the rig was switched off; call rig.reset before the next run";
   for (auto& p : run.points) {
-    if (p.status == "aborted") {
-      p.status = "faulted";
+    if (p.status == PointStatus::aborted) {
+      p.status = PointStatus::faulted;
       p.message = run.message;
     }
   }
@@ -535,9 +535,9 @@ void SweepEngine::run_points(RunRecord& run) {
     notify_("sweep.progress",
             {{"run_id", run.id}, {"done", points_done(run)}, {"total", total_points_}, {"point", point_summary_json(done)}});
     publish_live_point(run, done);
-    if (done.status == "failed") throw std::runtime_error(done.message);
+    if (done.status == PointStatus::failed) throw std::runtime_error(done.message);
     if (const std::string e = loop_->storage_error(); !e.empty()) throw std::runtime_error("storage: " + e);
-    if (done.status != "discarded") ++k;
+    if (done.status != PointStatus::discarded) ++k;
   }
 }
 

@@ -66,7 +66,7 @@ TEST(Storage, PartialFileUntilFinishedThenRenamed) {
   w.add_point(p0);
   w.add_point(p1);
   run.points = {p0.summary, p1.summary};
-  run.state = "complete";
+  run.state = RunState::complete;
   run.end_time = "2026-12-12T08:01:00Z";
   run.transitions.f1_hz = 97.0;
   const auto final_path = w.finish(run);
@@ -85,7 +85,7 @@ TEST(Storage, RoundTripThroughTheStore) {
     w.add_point(p);
     run.points = {p.summary};
     run.points[0].regime = "fluidized";
-    run.state = "complete";
+    run.state = RunState::complete;
     run.transitions.f1_hz = 97.5;
     run.f1_theory_hz = 97.7;
     w.finish(run);
@@ -124,5 +124,86 @@ TEST(Storage, NewIdsAreUnique) {
   const auto dir = fresh_dir("unique");
   RunStore store(dir);
   EXPECT_NE(store.new_run_id(), store.new_run_id());
+  std::filesystem::remove_all(dir);
+}
+
+// The statuses and states are enums in the daemon and names on the wire and in the files: every
+// value has one name, read back as the same value, and JSON carries the name, not a number.
+TEST(RunStatusNames, EveryValueRoundTripsThroughItsNameAndJson) {
+  const std::vector<std::pair<PointStatus, std::string>> points{{PointStatus::ok, "ok"},
+                                                                {PointStatus::failed, "failed"},
+                                                                {PointStatus::aborted, "aborted"},
+                                                                {PointStatus::faulted, "faulted"},
+                                                                {PointStatus::discarded, "discarded"}};
+  for (const auto& [s, name] : points) {
+    EXPECT_EQ(to_string(s), name);
+    EXPECT_EQ(parse_point_status(name), s);
+    EXPECT_EQ(json(s), json(name));
+    EXPECT_EQ(json(name).get<PointStatus>(), s);
+  }
+  const std::vector<std::pair<RunState, std::string>> runs{{RunState::running, "running"},   {RunState::complete, "complete"},
+                                                           {RunState::aborted, "aborted"},   {RunState::failed, "failed"},
+                                                           {RunState::faulted, "faulted"},   {RunState::interrupted, "interrupted"}};
+  for (const auto& [s, name] : runs) {
+    EXPECT_EQ(to_string(s), name);
+    EXPECT_EQ(parse_run_state(name), s);
+    EXPECT_EQ(json(s), json(name));
+    EXPECT_EQ(json(name).get<RunState>(), s);
+  }
+  EXPECT_FALSE(parse_point_status("OK"));
+  EXPECT_FALSE(parse_run_state("done"));
+  EXPECT_THROW((void)json("done").get<RunState>(), json::exception);
+  PointSummary p;
+  p.status = PointStatus::discarded;
+  EXPECT_EQ(point_summary_json(p)["status"], "discarded");
+  EXPECT_EQ(point_record_from_json(point_record_json(p)).status, PointStatus::discarded);
+  RunRecord r;
+  r.state = RunState::interrupted;
+  EXPECT_EQ(run_summary_json(r, false)["state"], "interrupted");
+}
+
+TEST(RunStatusNames, AnUnknownNameReadBackSaysWhichAndWhere) {
+  try {
+    (void)require_point_status("half-done", "run-x.h5: point 3");
+    FAIL() << "an unknown status was accepted";
+  } catch (const std::runtime_error& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("run-x.h5: point 3"), std::string::npos) << m;
+    EXPECT_NE(m.find("'half-done'"), std::string::npos) << m;
+    EXPECT_NE(m.find("ok, failed, aborted, faulted, discarded"), std::string::npos) << m;
+  }
+  PointSummary p;
+  p.index = 4;
+  json j = point_record_json(p);
+  j["status"] = "half-done";
+  EXPECT_THROW((void)point_record_from_json(j), std::runtime_error);
+}
+
+TEST(Storage, ARunFileWithAnUnknownStateIsListedAsUnreadableNamingTheValueAndTheFile) {
+  const auto dir = fresh_dir("unknown-state");
+  RunStore store(dir);
+  RunRecord run = sample_run(store);
+  {
+    RunWriter w(dir, run);
+    const PointResult p = sample_point(0, 150, 0.12);
+    w.add_point(p);
+    run.points = {p.summary};
+    run.state = RunState::complete;
+    w.finish(run);
+  }
+  const std::string path = store.path_of(run.id).string();
+  {
+    h5::Handle f = h5::open_file_readwrite(path);
+    h5::Handle entry = h5::open_group(f.id(), "entry");
+    h5::remove_if_exists(entry.id(), "status");
+    h5::write_string(entry.id(), "status", "paused-forever");  // a state this version does not know
+  }
+  const auto list = store.list();
+  ASSERT_EQ(list.size(), 1u);
+  EXPECT_EQ(list[0]["state"], "unreadable");
+  const std::string message = list[0]["message"];
+  EXPECT_NE(message.find("'paused-forever'"), std::string::npos) << message;
+  EXPECT_NE(message.find(path), std::string::npos) << message;
+  EXPECT_THROW((void)store.load(run.id), std::runtime_error);
   std::filesystem::remove_all(dir);
 }

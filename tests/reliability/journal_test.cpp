@@ -8,7 +8,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cstring>
 #include <fstream>
+#include <iterator>
 #include <random>
 #include <thread>
 
@@ -167,7 +169,7 @@ TEST(RunRecovery, KillNineDuringWritesKeepsEveryPointWhoseWriteReturned) {
     part_complete += part_ok;
     const auto recovered = recover_interrupted_runs(dir.path, dir.path / "deadman.jsonl");
     ASSERT_EQ(recovered.size(), 1u);
-    EXPECT_EQ(recovered[0].source, "journal");
+    EXPECT_EQ(recovered[0].source, RecoverySource::journal);
     const json run = read_run_file(dir.path / (id + ".h5"), true);
     EXPECT_EQ(run["state"], "interrupted");
     // A kill inside a journal append also says how much of that point was cut off (its write had
@@ -198,7 +200,7 @@ TEST(RunRecovery, APartWithoutJournalIsFinishedInPlaceWithItsPoints) {
   fs::remove(dir.path / "run-old.h5.journal");
   const auto recovered = recover_interrupted_runs(dir.path, dir.path / "deadman.jsonl");
   ASSERT_EQ(recovered.size(), 1u);
-  EXPECT_EQ(recovered[0].source, "part file");
+  EXPECT_EQ(recovered[0].source, RecoverySource::part_file);
   const json run = read_run_file(dir.path / "run-old.h5", true);
   EXPECT_EQ(run["state"], "interrupted");
   ASSERT_EQ(run["points"].size(), 2u);
@@ -222,7 +224,7 @@ TEST(RunRecovery, TheGuardsLineIsTheReasonAndAFinishedRunIsLeftAlone) {
   {
     RunWriter w(dir.path, done);
     w.add_point(make_point(0, 100));
-    done.state = "complete";
+    done.state = RunState::complete;
     done.points.push_back(make_point(0, 100).summary);
     w.finish(done);
   }
@@ -245,7 +247,7 @@ TEST(RunRecovery, ARunKilledWhileItsFilesWereCreatedLeavesNothingBehind) {
   std::ofstream(dir.path / "run-new.h5.part") << "half an HDF5 superblock";
   const auto recovered = recover_interrupted_runs(dir.path, dir.path / "deadman.jsonl");
   ASSERT_EQ(recovered.size(), 1u);
-  EXPECT_EQ(recovered[0].source, "not begun");
+  EXPECT_EQ(recovered[0].source, RecoverySource::not_begun);
   EXPECT_TRUE(fs::is_empty(dir.path));
 }
 
@@ -261,3 +263,44 @@ TEST(RunRecovery, AnUnreadableRunIsKeptForInspection) {
 }
 
 }  // namespace
+
+// A journal record that is whole (its CRC holds) but carries a point status this version does not
+// know is no tail cut short: the recovery says which value in which file, and keeps the run's
+// files for inspection instead of guessing a status for the point.
+TEST(RunRecovery, APointStatusThisVersionDoesNotKnowIsReportedAndTheRunKept) {
+  TempDir dir;
+  {
+    RunWriter w(dir.path, make_run("run-future"));
+    w.add_point(make_point(0, 100));
+  }  // never finished: the daemon died
+  const fs::path journal = dir.path / "run-future.h5.journal";
+  std::string bytes;
+  {
+    std::ifstream in(journal, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  // The second record is the point: rewrite its status (same length) and its CRC.
+  std::uint64_t header_size = 0;
+  std::memcpy(&header_size, bytes.data() + 8, 8);
+  const std::size_t point_at = 20 + header_size;
+  std::uint64_t point_size = 0;
+  std::memcpy(&point_size, bytes.data() + point_at + 8, 8);
+  const std::size_t status_at = bytes.find(R"("status":"ok")", point_at);
+  ASSERT_NE(status_at, std::string::npos);
+  bytes.replace(status_at, 13, R"("status":"zz")");
+  const std::uint32_t crc = crc32(bytes.data() + point_at + 20, point_size);
+  std::memcpy(bytes.data() + point_at + 16, &crc, 4);
+  std::ofstream(journal, std::ios::binary | std::ios::trunc) << bytes;
+
+  const auto recovered = recover_interrupted_runs(dir.path, dir.path / "deadman.jsonl");
+  ASSERT_EQ(recovered.size(), 1u);
+  EXPECT_EQ(recovered[0].source, RecoverySource::not_recovered);
+  EXPECT_TRUE(recovered[0].file.empty());
+  const std::string& m = recovered[0].message;
+  EXPECT_NE(m.find("unknown point status 'zz'"), std::string::npos) << m;
+  EXPECT_NE(m.find(journal.string()), std::string::npos) << m;
+  EXPECT_TRUE(fs::exists(dir.path / "run-future.h5.journal.damaged"));
+  EXPECT_TRUE(fs::exists(dir.path / "run-future.h5.part.damaged"));
+  EXPECT_FALSE(fs::exists(dir.path / "run-future.h5"));
+  EXPECT_TRUE(recover_interrupted_runs(dir.path, dir.path / "deadman.jsonl").empty());  // not tried at every start
+}

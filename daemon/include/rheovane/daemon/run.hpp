@@ -2,7 +2,9 @@
 // What a sweep is asked to do (SweepPlan), what each point yields (PointResult), and the
 // whole run (RunRecord) as the sweep engine, the store and the API see it.
 #include <limits>
+#include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -14,6 +16,30 @@
 namespace rheovane::daemon {
 
 using json = nlohmann::json;
+
+// How a point ended. ok: measured; failed: an instrument or the analysis failed it (the run
+// fails with it); aborted: the sweep was aborted during it; faulted: an interlock tripped during
+// it; discarded: interrupted (pause, a suspender) and redone when the sweep went on.
+enum class PointStatus { ok, failed, aborted, faulted, discarded };
+// Where a run is: running until the sweep ends, then how it ended. interrupted: the daemon died
+// during the run; its file was recovered at the next start (run_recovery.hpp).
+enum class RunState { running, complete, aborted, failed, faulted, interrupted };
+
+// The names clients, run files and journals use (the wire and file format): to_string and back.
+// parse_* gives nullopt for a name it does not know.
+std::string_view to_string(PointStatus s);
+std::string_view to_string(RunState s);
+std::optional<PointStatus> parse_point_status(std::string_view name);
+std::optional<RunState> parse_run_state(std::string_view name);
+// For what is read back from a file: the value, or std::runtime_error naming `where` (the file,
+// the point), the name read and the names known.
+PointStatus require_point_status(std::string_view name, std::string_view where);
+RunState require_run_state(std::string_view name, std::string_view where);
+// JSON: the name; reading an unknown name throws json::other_error with the name and the known ones.
+void to_json(json& j, PointStatus s);
+void from_json(const json& j, PointStatus& s);
+void to_json(json& j, RunState s);
+void from_json(const json& j, RunState& s);
 
 struct SweepPlan {
   std::string material = "steel";
@@ -33,7 +59,7 @@ struct PointSummary {
   int index = 0;
   int repeat = 0;
   double frequency_hz = 0.0;
-  std::string status = "ok";  // ok | failed | aborted | faulted | discarded (interrupted, redone)
+  PointStatus status = PointStatus::ok;
   std::string message;
   int retries = 0;  // instrument commands retried for this point (what and why in message)
   double omega = 0.0;
@@ -64,9 +90,7 @@ struct PointResult {
 
 struct RunRecord {
   std::string id;
-  // running | complete | aborted | failed | faulted | interrupted (the daemon died during the run;
-  // its file was recovered at the next start, run_recovery.hpp)
-  std::string state = "running";
+  RunState state = RunState::running;
   std::string message;
   json fault;                 // the interlock that tripped: {interlock, value, threshold, unit, detail}; null if none
   SweepPlan plan;

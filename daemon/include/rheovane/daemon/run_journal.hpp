@@ -45,7 +45,8 @@ struct JournalContents {
 };
 
 // Reads every whole record; never throws for a damaged tail (it is counted in ignored_bytes),
-// throws std::runtime_error when the file cannot be read at all.
+// throws std::runtime_error when the file cannot be read at all or a whole record holds what this
+// version does not know (a point status: the message names the file and the value).
 JournalContents read_journal(const std::filesystem::path& path);
 
 // CRC-32 (IEEE 802.3, as zlib's crc32), continued from `crc`.
