@@ -104,7 +104,9 @@ class Synthetic final : public hal::DisplacementSensor {
 
 class CountingSink final : public acq::PointSink {
  public:
-  void write_point(const daemon::PointResult& p) override { stored += p.theta.size() + p.dz.size(); }
+  void write_point(acq::PointRecord&& p) override {
+    for (const analysis::Series& s : p.samples) stored += s.size();
+  }
   std::atomic<std::uint64_t> stored{0};
 };
 
@@ -137,14 +139,7 @@ std::size_t drive_points(acq::AcquisitionLoop& loop, hal::Clock& clock, double s
     const double t1 = clock.now_s();
     loop.close_window(i, t1);
     loop.set_horizon(t1);
-    const auto a = loop.wait_point(i, std::chrono::seconds(10));
-    daemon::PointSummary sm;
-    sm.index = i;
-    if (a) {
-      sm.theta_count = a->theta_count;
-      sm.dz_count = a->dz_count;
-    }
-    loop.store_point(sm, a ? a->spectrum : analysis::Spectrum{});
+    loop.store_point(i, loop.wait_point(i, std::chrono::seconds(10)));
     ++i;
   }
   return static_cast<std::size_t>(i);

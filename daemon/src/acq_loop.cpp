@@ -199,8 +199,8 @@ LiveState AcquisitionLoop::wait_live(double t_s, std::chrono::milliseconds timeo
   return analysis_board_->wait_live(t_s, timeout);
 }
 
-void AcquisitionLoop::store_point(const PointSummary& summary, const analysis::Spectrum& spectrum, bool has_window) {
-  storage_board_->submit(summary, spectrum, has_window);
+void AcquisitionLoop::store_point(int index, std::optional<PointAnalysis> analysis, bool has_window) {
+  storage_board_->submit(index, std::move(analysis), has_window);
 }
 
 bool AcquisitionLoop::end_run(std::size_t points, std::chrono::milliseconds timeout) {
@@ -298,8 +298,8 @@ void AcquisitionLoop::storage_main() {
       consumer.end_stream(s);
     }
     events.trim();
-    // Pair finished records with the sweep's summaries (or write a summary with no window
-    // alone) and hand them to the sink.
+    // Join finished records with the points the sweep released (a point released without its
+    // window goes alone) and hand them to the sink.
     moved |= storage_board_->write_ready(consumer.complete()) > 0;
     if (moved) {
       empties = 0;

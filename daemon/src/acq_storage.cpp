@@ -14,9 +14,9 @@ void StorageBoard::begin_run(PointSink* sink) {
   stored_ = 0;
 }
 
-void StorageBoard::submit(const PointSummary& summary, const analysis::Spectrum& spectrum, bool has_window) {
+void StorageBoard::submit(int index, std::optional<PointAnalysis>&& analysis, bool has_window) {
   std::lock_guard lock(mutex_);
-  submitted_[summary.index] = {summary, spectrum, has_window};
+  submitted_[index] = {std::move(analysis), has_window};
 }
 
 bool StorageBoard::end_run(std::size_t points, std::chrono::milliseconds timeout, const std::atomic<bool>& running) {
@@ -54,31 +54,29 @@ std::size_t StorageBoard::write_ready(std::map<int, WindowRecords>& complete) {
       ++it;
       continue;
     }
-    PointResult point;
-    point.summary = std::move(it->second.summary);
-    point.spectrum = std::move(it->second.spectrum);
+    PointRecord record;
+    record.index = it->first;
+    record.has_window = it->second.has_window;
+    record.analysis = std::move(it->second.analysis);
     if (rec != complete.end()) {
-      if (it->second.has_window) {
-        point.theta = std::move(rec->second[static_cast<std::size_t>(StreamId::theta)]);
-        point.dz = std::move(rec->second[static_cast<std::size_t>(StreamId::dz)]);
-      }
+      if (record.has_window) record.samples = std::move(rec->second);
       complete.erase(rec);
     }
     submitted_.erase(it);
-    written += write_one(lock, std::move(point)) ? 1 : 0;
+    written += write_one(lock, std::move(record)) ? 1 : 0;
     it = submitted_.begin();  // the map may have changed while unlocked
   }
   return written;
 }
 
 // Calls the sink outside the lock (a slow disk must not block the sweep thread's submit).
-bool StorageBoard::write_one(std::unique_lock<std::mutex>& lock, PointResult&& point) {
+bool StorageBoard::write_one(std::unique_lock<std::mutex>& lock, PointRecord&& record) {
   PointSink* sink = sink_;
   sink_busy_ = sink != nullptr;  // end_run waits for this before the sink may go
   lock.unlock();
   std::string error;
   try {
-    if (sink) sink->write_point(point);
+    if (sink) sink->write_point(std::move(record));
   } catch (const std::exception& e) {
     error = e.what();
   }

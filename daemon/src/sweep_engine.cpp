@@ -53,16 +53,6 @@ bool same_setpoint(const hal::ShakerReadback& r, double f_hz, double a_m) {
 constexpr auto abort_point_wait = std::chrono::milliseconds(250);
 constexpr auto abort_storage_wait = std::chrono::milliseconds(300);
 
-// The run file's writer as the acquisition loop's sink: the storage thread calls it.
-class WriterSink final : public acq::PointSink {
- public:
-  explicit WriterSink(RunWriter& w) : w_(w) {}
-  void write_point(const PointResult& point) override { w_.add_point(point); }
-
- private:
-  RunWriter& w_;
-};
-
 }  // namespace
 
 SweepEngine::SweepEngine(hal::Rig& rig, RunStore& store, std::string scene, Notify notify, acq::LoopOptions acquisition)
@@ -243,7 +233,7 @@ bool SweepEngine::hold_between_points() {
 }
 
 bool SweepEngine::acquire_point(const RunRecord& run, int index, int repeat, double f_hz, PointSummary& sm,
-                                analysis::Spectrum& spectrum) {
+                                std::optional<acq::PointAnalysis>& window) {
   const SweepPlan& plan = run.plan;
   sm.index = index;
   sm.repeat = repeat;
@@ -338,9 +328,8 @@ bool SweepEngine::acquire_point(const RunRecord& run, int index, int repeat, dou
     sm.status = PointStatus::failed;
     sm.message = "too few valid angle samples (" + std::to_string(sm.theta_count - sm.invalid_theta) + ") for omega";
   }
-  spectrum = a->spectrum;
-  if (!spectrum.frequency_hz.empty()) {
-    sm.period_doubling_index = analysis::find_drive_peaks(spectrum, f_hz).period_doubling_index;
+  if (!a->spectrum.frequency_hz.empty()) {
+    sm.period_doubling_index = analysis::find_drive_peaks(a->spectrum, f_hz).period_doubling_index;
   }
   sm.settle_taken_s = sm.acq_start_s - t_set;
   sm.dwell_taken_s = a->t1 - a->t0;
@@ -353,6 +342,7 @@ bool SweepEngine::acquire_point(const RunRecord& run, int index, int repeat, dou
                          {"drive_phase_rad", std::isfinite(a->drive_phase_rad) ? json(a->drive_phase_rad) : json(nullptr)},
                          {"drive_amplitude_mm", a->drive_amplitude_m * 1e3}};
   }
+  window = std::move(a);
   return true;
 }
 
@@ -456,12 +446,12 @@ void SweepEngine::run_sweep(RunRecord run) {
                run.plan.repeats, run.plan.amplitude_m * 1e3, run.plan.material);
   notify_("sweep.started", run_summary_json(run, false));
   std::unique_ptr<RunWriter> writer;
-  std::unique_ptr<WriterSink> sink;
+  std::unique_ptr<RunPointSink> sink;
   points_sent_to_storage_ = 0;
   loop_->set_idle(false);
   try {
     writer = std::make_unique<RunWriter>(store_.directory(), run);
-    sink = std::make_unique<WriterSink>(*writer);
+    sink = std::make_unique<RunPointSink>([w = writer.get()](const PointResult& p) { w->add_point(p); });
     loop_->begin_run(sink.get(), run.plan.psd_nperseg, acq_options_.settle);
     {
       std::lock_guard lock(rig_mutex_);
@@ -472,7 +462,7 @@ void SweepEngine::run_sweep(RunRecord run) {
       }
     }
     if (supervision_) supervision_->on_armed(run.id);
-    run_points(run);
+    run_points(run, *sink);
     run.state = abort_ ? RunState::aborted : RunState::complete;
     if (abort_) run.message = "aborted on request";
   } catch (const std::exception& e) {
@@ -512,7 +502,7 @@ void SweepEngine::close_as_requested(RunRecord& run) {
   }
 }
 
-void SweepEngine::run_points(RunRecord& run) {
+void SweepEngine::run_points(RunRecord& run, RunPointSink& sink) {
   std::vector<std::pair<int, double>> plan_points;
   for (int repeat = 0; repeat < run.plan.repeats; ++repeat) {
     for (double f : run.plan.frequencies_hz) plan_points.emplace_back(repeat, f);
@@ -525,9 +515,10 @@ void SweepEngine::run_points(RunRecord& run) {
     // reset above is seen here, one after it is seen by the point.
     if (supervision_ && supervision_->holding()) continue;
     PointSummary sm;
-    analysis::Spectrum spectrum;
-    const bool has_window = acquire_point(run, index++, plan_points[k].first, plan_points[k].second, sm, spectrum);
-    loop_->store_point(sm, spectrum, has_window);
+    std::optional<acq::PointAnalysis> window;
+    const bool has_window = acquire_point(run, index++, plan_points[k].first, plan_points[k].second, sm, window);
+    sink.expect(sm);
+    loop_->store_point(sm.index, std::move(window), has_window);
     ++points_sent_to_storage_;
     run.points.push_back(sm);
     const PointSummary& done = run.points.back();

@@ -17,6 +17,13 @@ namespace acqtest {
 using namespace rheovane;
 namespace acq = rheovane::daemon::acq;
 
+inline const analysis::Series& theta_of(const acq::PointRecord& r) {
+  return r.samples[static_cast<std::size_t>(acq::StreamId::theta)];
+}
+inline const analysis::Series& dz_of(const acq::PointRecord& r) {
+  return r.samples[static_cast<std::size_t>(acq::StreamId::dz)];
+}
+
 inline std::unique_ptr<hal::Rig> surrogate(const std::string& extra = "") {
   return sim::make_virtual_rig(sim::parse_scene("[scene]\nmodel='surrogate'\nseed=3\n" + extra, "test.toml"));
 }
@@ -110,13 +117,13 @@ class BurstyRig final : public hal::Rig {
 class RecordingSink final : public acq::PointSink {
  public:
   explicit RecordingSink(std::chrono::milliseconds delay = {}) : delay_(delay) {}
-  void write_point(const daemon::PointResult& p) override {
+  void write_point(acq::PointRecord&& p) override {
     std::this_thread::sleep_for(delay_);
     std::lock_guard lock(m);
-    points.push_back(p);
+    points.push_back(std::move(p));
   }
   std::mutex m;
-  std::vector<daemon::PointResult> points;
+  std::vector<acq::PointRecord> points;
 
  private:
   std::chrono::milliseconds delay_;

@@ -14,6 +14,7 @@
 #include "rheovane/analysis/omega.hpp"
 #include "rheovane/analysis/welch.hpp"
 #include "rheovane/daemon/h5.hpp"
+#include "rheovane/daemon/run_point_sink.hpp"
 #include "rheovane/daemon/storage.hpp"
 #include "rheovane/daemon/sweep_engine.hpp"
 
@@ -229,13 +230,7 @@ TEST(AcquisitionLoop, AThrottledStorageWriterNeverBlocksAcquisition) {
   const auto t0 = Clock::now();
   const auto results = mini_sweep(*rig, loop, f, 0.5, 2.0);
   ASSERT_EQ(results.size(), f.size());
-  for (const auto& r : results) {
-    daemon::PointSummary sm;
-    sm.index = r.index;
-    sm.theta_count = r.theta_count;
-    sm.dz_count = r.dz_count;
-    loop.store_point(sm, r.spectrum);
-  }
+  for (const auto& r : results) loop.store_point(r.index, r);
   const auto acquired = Clock::now() - t0;
   // Acquisition and analysis finished while storage was still writing the first points.
   EXPECT_LT(acquired, std::chrono::milliseconds(400) * static_cast<int>(f.size()) / 2);
@@ -245,19 +240,25 @@ TEST(AcquisitionLoop, AThrottledStorageWriterNeverBlocksAcquisition) {
   for (auto s : {acq::StreamId::theta, acq::StreamId::dz}) EXPECT_EQ(loop.counters(s).backpressure_waits.load(), 0u);
   std::lock_guard lock(sink.m);
   ASSERT_EQ(sink.points.size(), f.size());
-  for (const auto& p : sink.points) {
+  for (std::size_t i = 0; i < sink.points.size(); ++i) {
+    const acq::PointRecord& p = sink.points[i];
+    EXPECT_EQ(p.index, static_cast<int>(i)) << "written in the order released";
+    EXPECT_TRUE(p.has_window);
     // (t0, t0 + 2 s]: 400 and 3000 samples, give or take the one a rounded boundary decides.
-    EXPECT_NEAR(static_cast<double>(p.theta.size()), 400.0, 1.0);
-    EXPECT_NEAR(static_cast<double>(p.dz.size()), 3000.0, 1.0);
-    EXPECT_EQ(p.theta.size(), p.summary.theta_count) << "storage and analysis cut the same window";
-    EXPECT_EQ(p.dz.size(), p.summary.dz_count);
+    EXPECT_NEAR(static_cast<double>(theta_of(p).size()), 400.0, 1.0);
+    EXPECT_NEAR(static_cast<double>(dz_of(p).size()), 3000.0, 1.0);
+    ASSERT_TRUE(p.analysis);
+    EXPECT_EQ(theta_of(p).size(), p.analysis->theta_count) << "storage and analysis cut the same window";
+    EXPECT_EQ(dz_of(p).size(), p.analysis->dz_count);
+    EXPECT_EQ(theta_of(p).valid.size(), theta_of(p).size()) << "a valid flag per sample";
+    EXPECT_FALSE(p.analysis->spectrum.frequency_hz.empty());
   }
 }
 
 // A sink whose write blocks until released: a storage device that hangs.
 class StuckSink final : public acq::PointSink {
  public:
-  void write_point(const daemon::PointResult&) override {
+  void write_point(acq::PointRecord&&) override {
     std::unique_lock lock(m_);
     entered_ = true;
     cv_.notify_all();
@@ -286,9 +287,7 @@ TEST(AcquisitionLoop, EndRunReportsAWriteStillUnderWaySoTheFileIsNotClosedUnderI
   loop.start();
   StuckSink sink;
   loop.begin_run(&sink, 1024, o.settle);
-  daemon::PointSummary sm;
-  sm.index = 0;
-  loop.store_point(sm, {}, /*has_window=*/false);  // written alone, straight away
+  loop.store_point(0, std::nullopt, /*has_window=*/false);  // written alone, straight away
   ASSERT_TRUE(sink.wait_entered(std::chrono::seconds(5)));
   const auto t0 = Clock::now();
   EXPECT_FALSE(loop.end_run(1, std::chrono::milliseconds(200)));
@@ -301,6 +300,87 @@ TEST(AcquisitionLoop, EndRunReportsAWriteStillUnderWaySoTheFileIsNotClosedUnderI
   }
   EXPECT_FALSE(loop.sink_in_use());
   EXPECT_EQ(loop.points_stored(), 1u);
+  loop.stop();
+}
+
+// The daemon's sink pairs the loop's records with the sweep's summaries by index: a point with no
+// window (a refused setpoint), one whose window is given up before it was analysed (interrupted;
+// an abort gives it up the same way) and the points around them each get their own summary and
+// only their own window's samples; the given-up window's samples, complete later, go nowhere.
+TEST(AcquisitionLoop, TheRunSinkPairsRecordsWithSummariesByIndexAroundWindowlessPoints) {
+  auto rig = surrogate();
+  acq::LoopOptions o;
+  acq::AcquisitionLoop loop(rig->clock(), rig->angle(), rig->displacement(), o);
+  loop.start();
+  std::mutex m;
+  std::vector<daemon::PointResult> written;
+  daemon::RunPointSink sink([&](const daemon::PointResult& p) {
+    std::lock_guard lock(m);
+    written.push_back(p);
+  });
+  loop.begin_run(&sink, 1024, o.settle);
+  auto summary = [](int index, daemon::PointStatus status) {
+    daemon::PointSummary s;
+    s.index = index;
+    s.frequency_hz = 80.0 + 20.0 * index;
+    s.status = status;
+    return s;
+  };
+  const auto first = mini_sweep(*rig, loop, {80}, 0.2, 1.0);
+  ASSERT_EQ(first.size(), 1u);
+  sink.expect(summary(0, daemon::PointStatus::ok));
+  loop.store_point(0, first[0]);
+  sink.expect(summary(1, daemon::PointStatus::failed));  // its setpoint was refused: no window
+  loop.store_point(1, std::nullopt, /*has_window=*/false);
+
+  hal::Clock& clock = rig->clock();
+  auto advance = [&](double to) {
+    clock.wait_until(to);
+    loop.set_horizon(clock.now_s());
+    return clock.now_s();
+  };
+  double t = clock.now_s();
+  loop.begin_point(2, 120.0, t);
+  loop.open_window(2, t);
+  t = advance(t + 0.5);
+  loop.close_window(2, t);
+  sink.expect(summary(2, daemon::PointStatus::discarded));
+  loop.store_point(2, std::nullopt, /*has_window=*/false);  // given up before its analysis came
+
+  loop.begin_point(3, 140.0, t);
+  const double open3 = advance(t + 0.2);
+  loop.open_window(3, open3);
+  const double close3 = advance(open3 + 1.0);
+  loop.close_window(3, close3);
+  std::optional<acq::PointAnalysis> a3;
+  for (int k = 0; k < 500 && !(a3 = loop.wait_point(3, std::chrono::milliseconds(20))); ++k) advance(clock.now_s() + 0.05);
+  ASSERT_TRUE(a3);
+  sink.expect(summary(3, daemon::PointStatus::ok));
+  loop.store_point(3, a3);
+  ASSERT_TRUE(loop.end_run(4, std::chrono::seconds(20))) << loop.storage_error();
+  EXPECT_EQ(loop.storage_error(), "");
+  EXPECT_EQ(sink.pending(), 0u);
+
+  std::lock_guard lock(m);
+  ASSERT_EQ(written.size(), 4u);
+  std::sort(written.begin(), written.end(), [](const auto& x, const auto& y) { return x.summary.index < y.summary.index; });
+  for (int i = 0; i < 4; ++i) EXPECT_DOUBLE_EQ(written[static_cast<std::size_t>(i)].summary.frequency_hz, 80.0 + 20.0 * i);
+  EXPECT_EQ(written[0].theta.size(), first[0].theta_count);
+  EXPECT_EQ(written[0].dz.size(), first[0].dz_count);
+  EXPECT_EQ(written[0].spectrum.power, first[0].spectrum.power);
+  for (int i : {1, 2}) {
+    EXPECT_TRUE(written[static_cast<std::size_t>(i)].theta.t.empty()) << "point " << i;
+    EXPECT_TRUE(written[static_cast<std::size_t>(i)].dz.t.empty()) << "point " << i;
+  }
+  EXPECT_EQ(written[2].summary.status, daemon::PointStatus::discarded);
+  const daemon::PointResult& p3 = written[3];
+  EXPECT_EQ(p3.theta.size(), a3->theta_count);
+  EXPECT_EQ(p3.dz.size(), a3->dz_count);
+  ASSERT_FALSE(p3.theta.t.empty());
+  for (double ts : p3.theta.t) {
+    EXPECT_GT(ts, open3);
+    EXPECT_LE(ts, close3);
+  }
   loop.stop();
 }
 
@@ -317,19 +397,15 @@ TEST(AcquisitionLoop, AStorageRingTooSmallForTheStallBackpressuresButNeverDrops)
   const std::vector<double> f{80, 160, 240};
   const auto results = mini_sweep(*rig, loop, f, 0.2, 2.0);
   ASSERT_EQ(results.size(), f.size());
-  for (const auto& r : results) {
-    daemon::PointSummary sm;
-    sm.index = r.index;
-    loop.store_point(sm, r.spectrum);
-  }
+  for (const auto& r : results) loop.store_point(r.index, r);
   ASSERT_TRUE(loop.end_run(f.size(), std::chrono::seconds(20)));
   expect_no_drops(loop);
   EXPECT_GT(loop.counters(acq::StreamId::dz).backpressure_waits.load(), 0u);
   std::lock_guard lock(sink.m);
   ASSERT_EQ(sink.points.size(), f.size());
   for (const auto& p : sink.points) {
-    EXPECT_NEAR(static_cast<double>(p.theta.size()), 400.0, 1.0);
-    EXPECT_NEAR(static_cast<double>(p.dz.size()), 3000.0, 1.0);
+    EXPECT_NEAR(static_cast<double>(theta_of(p).size()), 400.0, 1.0);
+    EXPECT_NEAR(static_cast<double>(dz_of(p).size()), 3000.0, 1.0);
   }
 }
 

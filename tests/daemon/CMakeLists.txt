@@ -1,5 +1,6 @@
 rheovane_add_test(daemon_test LABEL unit
   SOURCES limits_test.cpp storage_test.cpp sweep_engine_test.cpp api_test.cpp config_test.cpp rig_state_test.cpp
+          run_point_sink_test.cpp
   DEPS rheovane::daemon)
 # The supervisor on the surrogate rig with injected faults: real threads, a paced scene; alone.
 rheovane_add_test(supervisor_test LABEL reliability SERIAL

@@ -26,16 +26,22 @@
 #include <thread>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "rheovane/analysis/omega.hpp"
+#include "rheovane/analysis/series.hpp"
 #include "rheovane/analysis/welch.hpp"
 #include "rheovane/daemon/acq_events.hpp"
 #include "rheovane/daemon/acq_monitor.hpp"
 #include "rheovane/daemon/acq_ring.hpp"
 #include "rheovane/daemon/acq_rt.hpp"
 #include "rheovane/daemon/acq_settle.hpp"
-#include "rheovane/daemon/run.hpp"
 #include "rheovane/hal/clock.hpp"
 #include "rheovane/hal/instruments.hpp"
+
+namespace rheovane::daemon {
+using json = nlohmann::json;
+}
 
 namespace rheovane::daemon::acq {
 
@@ -101,11 +107,31 @@ struct LiveState {
   analysis::OmegaEstimate window_omega;
 };
 
-// Where a point's stored samples go (RunWriter in the daemon; a throttled sink in tests).
+// One point's records, one per stream (StreamId order), as storage cut them from the window.
+using WindowRecords = std::array<analysis::Series, stream_count>;
+
+// What the loop produced for one point, as the storage thread hands it to the sink. `index` is
+// the point index the sweep gave with its phase events: the loop matches a point's windows and
+// its release (store_point) by it and interprets nothing else; pairing it with the sweep's own
+// account of the point is the sink's business (RunPointSink in the daemon).
+struct PointRecord {
+  int index = -1;
+  // false: released without its window (none was opened: a refused setpoint; or it was given
+  // up: an abort that could not wait for it). `samples` are empty then.
+  bool has_window = false;
+  WindowRecords samples;  // each sample's stamp, value and valid flag, for (t0, t1]
+  // The window's analysis as the sweep had it from wait_point (spectrum, omega, the window's
+  // counts and lost samples); nullopt when it did not complete.
+  std::optional<PointAnalysis> analysis;
+};
+
+// Where a point's records go (the run file in the daemon; a recording or throttled sink in
+// tests). Called from the storage thread only, one record at a time; may throw (the message is
+// kept for storage_error()).
 class PointSink {
  public:
   virtual ~PointSink() = default;
-  virtual void write_point(const PointResult& point) = 0;
+  virtual void write_point(PointRecord&& record) = 0;
 };
 
 // A live frame handed to the publisher: the notification's method and params.
@@ -151,10 +177,11 @@ class AcquisitionLoop {
   std::optional<PointAnalysis> wait_point(int index, std::chrono::milliseconds timeout);
   // Blocks until the analysis thread has taken theta up to t_s (or timeout); returns the state.
   LiveState wait_live(double t_s, std::chrono::milliseconds timeout);
-  // The sweep's summary for a point, written with the stored samples by the storage thread.
-  // has_window = false: the point never opened a window (a refused setpoint), or its window is
-  // given up (an abort that could not wait for it): write the summary alone.
-  void store_point(const PointSummary& summary, const analysis::Spectrum& spectrum, bool has_window = true);
+  // Releases point `index` to storage: the storage thread hands its record (with `analysis`) to
+  // the sink once both streams have closed its window. has_window = false: the point never
+  // opened a window (a refused setpoint), or its window is given up (an abort that could not
+  // wait for it): the record goes without samples, at once.
+  void store_point(int index, std::optional<PointAnalysis> analysis, bool has_window = true);
   // Waits until `points` points are written (or timeout; false then), detaches the sink, and waits
   // (again up to timeout) for a write still under way. Then the sink may go unless sink_in_use().
   bool end_run(std::size_t points, std::chrono::milliseconds timeout);

@@ -1,8 +1,8 @@
 #pragma once
 // The acquisition loop's storage side: the board where the sweep thread hands over each point's
-// summary and the storage thread reports what it wrote, and the consumer that the storage thread
-// runs over both streams (it cuts each window's samples into records, pairs them with the
-// sweep's summary, and gives them to the sink).
+// release and the storage thread reports what it wrote, and the consumer that the storage thread
+// runs over both streams (it cuts each window's samples into records, joins them with the
+// released point's analysis, and gives them to the sink).
 #include <array>
 #include <atomic>
 #include <chrono>
@@ -16,20 +16,17 @@
 
 namespace rheovane::daemon::acq {
 
-// One point's records, one per stream, as storage cut them from the window.
-using WindowRecords = std::array<analysis::Series, stream_count>;
-
 // Sweep thread <-> storage thread.
 class StorageBoard {
  public:
   void begin_run(PointSink* sink);
-  void submit(const PointSummary& summary, const analysis::Spectrum& spectrum, bool has_window);
+  void submit(int index, std::optional<PointAnalysis>&& analysis, bool has_window);
   // Waits (up to timeout, or while `running`) for `points` written; see AcquisitionLoop::end_run.
   bool end_run(std::size_t points, std::chrono::milliseconds timeout, const std::atomic<bool>& running);
   [[nodiscard]] bool sink_in_use() const;
   [[nodiscard]] std::string error() const;
   [[nodiscard]] std::uint64_t stored() const { return stored_.load(); }
-  // Storage thread: writes every submitted point whose records are in `complete` (or that has
+  // Storage thread: writes every released point whose records are in `complete` (or that has
   // no window), taking its records out; returns how many it wrote.
   std::size_t write_ready(std::map<int, WindowRecords>& complete);
   // Wakes a waiting end_run (the loop is stopping).
@@ -37,11 +34,10 @@ class StorageBoard {
 
  private:
   struct Submitted {
-    PointSummary summary;
-    analysis::Spectrum spectrum;
+    std::optional<PointAnalysis> analysis;
     bool has_window = true;
   };
-  bool write_one(std::unique_lock<std::mutex>& lock, PointResult&& point);
+  bool write_one(std::unique_lock<std::mutex>& lock, PointRecord&& record);
 
   mutable std::mutex mutex_;
   std::condition_variable cv_;

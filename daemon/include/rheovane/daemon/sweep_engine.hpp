@@ -22,6 +22,7 @@
 #include "rheovane/daemon/acq_loop.hpp"
 #include "rheovane/daemon/interlocks.hpp"
 #include "rheovane/daemon/run.hpp"
+#include "rheovane/daemon/run_point_sink.hpp"
 #include "rheovane/daemon/storage.hpp"
 #include "rheovane/hal/rig.hpp"
 
@@ -82,9 +83,10 @@ class SweepEngine {
 
  private:
   void run_sweep(RunRecord run);
-  // Fills the point's summary and spectrum; false when no acquisition window was opened.
+  // Fills the point's summary and its window's analysis (nullopt when that did not complete);
+  // false when the point has no window to store (none opened, or given up).
   bool acquire_point(const RunRecord& run, int index, int repeat, double f_hz, PointSummary& sm,
-                     analysis::Spectrum& spectrum);
+                     std::optional<acq::PointAnalysis>& window);
   void publish_live_point(const RunRecord& run, const PointSummary& done);
   // Safe-off, transitions, the file; false when a storage write is still under way (the writer
   // must then stay alive and the file stays .part).
@@ -96,7 +98,8 @@ class SweepEngine {
   bool apply_setpoints(const RunRecord& run, double f_hz, PointSummary& sm);
   bool try_setpoints(const SweepPlan& plan, double f_hz, bool verify, hal::Status& status, std::string& error);
   // Runs the plan's points in order, redoing interrupted ones, holding while the supervisor says so.
-  void run_points(RunRecord& run);
+  // Each point's summary goes to `sink` before the point is released to the loop's storage.
+  void run_points(RunRecord& run, RunPointSink& sink);
   bool hold_between_points();
   void close_as_requested(RunRecord& run);
   hal::Outcome safe_off_locked();  // with rig_mutex_ held
