@@ -107,7 +107,7 @@ void AnalysisConsumer::on_point(std::size_t s, const PhaseEvent& e) {
   x = {};
   x.point = e.index;
   x.f_hz = e.f_hz;
-  x.settling = true;
+  x.phase = Phase::settling;
   x.next_live_t = e.t + options_.live_interval_s;
   if (s == theta) {
     std::tie(settle_opts_, nperseg_) = board_.settings();
@@ -124,8 +124,7 @@ void AnalysisConsumer::on_open(std::size_t s, const PhaseEvent& e) {
     x = {};
     x.point = e.index;
   }
-  x.settling = false;
-  x.in_window = true;
+  x.phase = Phase::acquiring;
   x.t0 = e.t;
   x.count = x.invalid = x.lost = 0;
   x.next_live_t = e.t + options_.live_interval_s;
@@ -146,7 +145,7 @@ void AnalysisConsumer::on_open(std::size_t s, const PhaseEvent& e) {
 // is complete once both have closed it.
 void AnalysisConsumer::on_close(std::size_t s, const PhaseEvent& e) {
   StreamPoint& x = st_[s];
-  if (s == dz && !x.in_window) welch_.reset();  // closed without opening: no spectrum
+  if (s == dz && x.phase != Phase::acquiring) welch_.reset();  // closed without opening: no spectrum
   const std::pair<std::uint32_t, int> key{e.run, e.index};
   Pending& p = pending_[key];
   p.result.index = e.index;
@@ -155,8 +154,7 @@ void AnalysisConsumer::on_close(std::size_t s, const PhaseEvent& e) {
   } else {
     close_dz(p.result);
   }
-  x.in_window = false;
-  x.settling = false;
+  x.phase = Phase::idle;
   if (++p.closed < static_cast<int>(stream_count)) return;
   PointAnalysis done = std::move(p.result);
   pending_.erase(key);
@@ -204,26 +202,26 @@ void AnalysisConsumer::take(std::size_t s, const hal::Sample& v) {
 
 void AnalysisConsumer::take_theta(const hal::Sample& v) {
   StreamPoint& x = st_[theta];
-  if (x.settling) {
+  if (x.phase == Phase::settling) {
     settle_.add(v.t_s, v.value, v.valid);
     if (v.t_s >= x.next_live_t) {
-      send_omega_frame(v.t_s, false);
+      send_omega_frame(v.t_s, Phase::settling);
       x.next_live_t = v.t_s + options_.live_interval_s;
     }
     return;
   }
-  if (!x.in_window) return;
+  if (x.phase != Phase::acquiring) return;
   omega_.add(v.t_s, v.value, v.valid);
   count(x, v);
   if (v.t_s >= x.next_live_t) {
-    send_omega_frame(v.t_s, true);
+    send_omega_frame(v.t_s, Phase::acquiring);
     x.next_live_t = v.t_s + options_.live_interval_s;
   }
 }
 
 void AnalysisConsumer::take_dz(const hal::Sample& v) {
   StreamPoint& x = st_[dz];
-  if (!x.in_window) return;
+  if (x.phase != Phase::acquiring) return;
   if (v.valid && std::isfinite(v.value)) {
     last_valid_mm_ = v.value * 1e3;
     const double ph = 2.0 * std::numbers::pi * x.f_hz * (v.t_s - x.t0);
@@ -249,10 +247,19 @@ void AnalysisConsumer::count(StreamPoint& x, const hal::Sample& v) {
   x.lost += v.lost_before;
 }
 
-void AnalysisConsumer::send_omega_frame(double t_s, bool acquiring) {
+std::string_view AnalysisConsumer::to_string(Phase p) {
+  switch (p) {
+    case Phase::idle: return "idle";
+    case Phase::settling: return "settling";
+    case Phase::acquiring: return "acquiring";
+  }
+  return "idle";
+}
+
+void AnalysisConsumer::send_omega_frame(double t_s, Phase phase) {
   const StreamPoint& x = st_[theta];
-  json p = {{"point", x.point}, {"f_hz", x.f_hz}, {"t_s", t_s}, {"phase", acquiring ? "acquiring" : "settling"}};
-  if (acquiring) {
+  json p = {{"point", x.point}, {"f_hz", x.f_hz}, {"t_s", t_s}, {"phase", std::string(to_string(phase))}};
+  if (phase == Phase::acquiring) {
     const analysis::OmegaEstimate w = omega_.estimate();
     p["omega_rad_s"] = optional_json(w.ok, w.omega_rad_s);
     p["stderr_rad_s"] = optional_json(w.ok, w.stderr_rad_s);
@@ -308,9 +315,9 @@ void AnalysisConsumer::post_state(bool moved, std::optional<double> theta_covere
   theta_covered_ = theta_covered_ ? std::max(*theta_covered_, *theta_covered) : *theta_covered;
   LiveState l;
   l.theta_processed_s = theta_covered_;
-  l.stationary = st_[theta].settling && settle_.stationary();
+  l.stationary = st_[theta].phase == Phase::settling && settle_.stationary();
   l.settle_omega = settle_.last_omega();
-  if (st_[theta].in_window && settle_opts_.target_stderr_rad_s > 0.0) l.window_omega = omega_.estimate();
+  if (st_[theta].phase == Phase::acquiring && settle_opts_.target_stderr_rad_s > 0.0) l.window_omega = omega_.estimate();
   board_.post_live(l);
 }
 

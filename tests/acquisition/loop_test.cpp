@@ -384,6 +384,57 @@ TEST(AcquisitionLoop, TheRunSinkPairsRecordsWithSummariesByIndexAroundWindowless
   loop.stop();
 }
 
+// live.omega says which phase of the point it comes from: "settling" (the stationarity test's
+// omega) until the window opens, "acquiring" (the window's omega and error) inside it.
+TEST(AcquisitionLoop, LiveOmegaFramesNameTheirPhase) {
+  auto rig = surrogate();
+  acq::LoopOptions o;
+  std::mutex m;
+  std::vector<daemon::json> frames;
+  acq::AcquisitionLoop loop(rig->clock(), rig->angle(), rig->displacement(), o, [&](acq::LiveFrame&& f) {
+    if (f.method != "live.omega") return;
+    std::lock_guard lock(m);
+    frames.push_back(std::move(f.params));
+  });
+  loop.start();
+  RecordingSink sink;
+  loop.begin_run(&sink, 1024, o.settle);
+  ASSERT_EQ(mini_sweep(*rig, loop, {150}, 0.5, 1.0).size(), 1u);
+  // The publisher thread may still hold the window's last frames: wait for them, bounded.
+  const std::size_t want = 20;  // a 1 s window at live_interval_s = 0.05 s sends about 20
+  for (const auto until = Clock::now() + std::chrono::seconds(5); Clock::now() < until;) {
+    {
+      std::lock_guard lock(m);
+      if (std::count_if(frames.begin(), frames.end(), [](const auto& f) { return f.at("phase") == "acquiring"; }) >=
+          static_cast<std::ptrdiff_t>(want / 2))
+        break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  loop.stop();
+  std::lock_guard lock(m);
+  double last_settling = -1e300, first_acquiring = 1e300;
+  std::size_t settling = 0, acquiring = 0;
+  for (const auto& f : frames) {
+    const std::string phase = f.at("phase");
+    const double t = f.at("t_s");
+    if (phase == "settling") {
+      ++settling;
+      last_settling = std::max(last_settling, t);
+      EXPECT_TRUE(f.contains("stationary")) << f.dump();
+    } else if (phase == "acquiring") {
+      ++acquiring;
+      first_acquiring = std::min(first_acquiring, t);
+      EXPECT_TRUE(f.contains("stderr_rad_s")) << f.dump();
+    } else {
+      ADD_FAILURE() << "unexpected phase: " << f.dump();
+    }
+  }
+  EXPECT_GT(settling, 0u);
+  EXPECT_GT(acquiring, 0u);
+  EXPECT_LT(last_settling, first_acquiring) << "settling frames come before the window's";
+}
+
 TEST(AcquisitionLoop, AStorageRingTooSmallForTheStallBackpressuresButNeverDrops) {
   // The policy's other side: when storage falls behind by more than its ring holds, the reader
   // waits (counted) and leaves the samples in the driver; nothing is dropped.

@@ -12,6 +12,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <string_view>
 #include <tuple>
 #include <utility>
 
@@ -63,10 +64,16 @@ class AnalysisConsumer {
   void post_state(bool moved, std::optional<double> theta_covered);
 
  private:
+  // Where a stream is in the current point: between points (before the first, after a close),
+  // settling (point event to open: the stationarity test), acquiring (open to close: the window).
+  enum class Phase { idle, settling, acquiring };
+  // The live.omega frame's "phase".
+  static std::string_view to_string(Phase p);
+
   // One stream's view of the current point.
   struct StreamPoint {
     int point = -1;
-    bool settling = false, in_window = false;
+    Phase phase = Phase::idle;
     double f_hz = 0.0, t0 = 0.0;
     double t_first = 0.0, t_last = 0.0, next_live_t = 0.0;
     std::size_t count = 0, invalid = 0, lost = 0;
@@ -85,7 +92,7 @@ class AnalysisConsumer {
   void count(StreamPoint& x, const hal::Sample& v);
   void close_theta(PointAnalysis& r, double t1);
   void close_dz(PointAnalysis& r);
-  void send_omega_frame(double t_s, bool acquiring);
+  void send_omega_frame(double t_s, Phase phase);
   void send_spectrum_frame(double t_s);
   void update_drive(std::size_t s, const hal::Sample& v);
   [[nodiscard]] double dz_rate_hz() const;
