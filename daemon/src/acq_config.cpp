@@ -1,4 +1,5 @@
 #include "rheovane/daemon/acq_config.hpp"
+#include "rheovane/daemon/config.hpp"
 #include "rheovane/daemon/config_keys.hpp"
 
 #include <toml++/toml.h>

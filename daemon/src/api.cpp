@@ -212,7 +212,8 @@ void register_api(jsonrpc::Dispatcher& d, ApiContext ctx) {
       "run.get",
       [ctx](const json& params, const jsonrpc::CallContext&) {
         const std::string id = jsonrpc::require_string(params, "id");
-        if (auto live = ctx.engine.current_run(id); live && parse_run_state(live->value("state", "")) == RunState::running) return *live;
+        const auto live = ctx.engine.current_run(id);
+        if (live && parse_run_state(live->value("state", "")) == RunState::running) return *live;
         if (auto stored = ctx.store.load(id)) return *stored;
         throw RpcError(code::not_found, "no run with id '" + id + "': call run.list for the known ids");
       },

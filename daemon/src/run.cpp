@@ -93,7 +93,8 @@ PointStatus require_point_status(std::string_view name, std::string_view where) 
 
 RunState require_run_state(std::string_view name, std::string_view where) {
   if (const auto s = parse_run_state(name)) return *s;
-  throw std::runtime_error(fmt::format("{}: {}", where, unknown_name_message("run state", name, known_names(run_state_names))));
+  throw std::runtime_error(
+      fmt::format("{}: {}", where, unknown_name_message("run state", name, known_names(run_state_names))));
 }
 
 void to_json(json& j, PointStatus s) { j = std::string(to_string(s)); }
@@ -102,14 +103,19 @@ void to_json(json& j, RunState s) { j = std::string(to_string(s)); }
 void from_json(const json& j, PointStatus& s) {
   const std::string name = j.get<std::string>();
   const auto v = parse_point_status(name);
-  if (!v) throw json::other_error::create(501, unknown_name_message("point status", name, known_names(point_status_names)), &j);
+  if (!v) {
+    throw json::other_error::create(501, unknown_name_message("point status", name, known_names(point_status_names)),
+                                    &j);
+  }
   s = *v;
 }
 
 void from_json(const json& j, RunState& s) {
   const std::string name = j.get<std::string>();
   const auto v = parse_run_state(name);
-  if (!v) throw json::other_error::create(501, unknown_name_message("run state", name, known_names(run_state_names)), &j);
+  if (!v) {
+    throw json::other_error::create(501, unknown_name_message("run state", name, known_names(run_state_names)), &j);
+  }
   s = *v;
 }
 

@@ -207,7 +207,8 @@ JournalContents read_journal(const std::filesystem::path& path) {
         p = decode_point(payload, f->size);
       } catch (const std::exception& e) {
         // A whole record (its CRC holds) that this version cannot read: not a tail cut short.
-        throw std::runtime_error(fmt::format("the run journal {}, record {}: {}", path.string(), c.points.size() + 2, e.what()));
+        throw std::runtime_error(
+            fmt::format("the run journal {}, record {}: {}", path.string(), c.points.size() + 2, e.what()));
       }
       if (!p) break;
       c.points.push_back(std::move(*p));

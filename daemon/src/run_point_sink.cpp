@@ -20,8 +20,9 @@ void RunPointSink::write_point(acq::PointRecord&& record) {
     std::lock_guard lock(mutex_);
     const auto it = summaries_.find(record.index);
     if (it == summaries_.end()) {
-      throw std::runtime_error(fmt::format(
-          "the acquisition stored point {} but the sweep gave no summary for it; the point is not written", record.index));
+      throw std::runtime_error(
+          fmt::format("the acquisition stored point {} but the sweep gave no summary for it; the point is not written",
+                      record.index));
     }
     point.summary = std::move(it->second);
     summaries_.erase(it);

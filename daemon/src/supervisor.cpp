@@ -344,7 +344,8 @@ bool Supervisor::holding() const {
 }
 
 void Supervisor::on_finishing(const RunRecord& run) {
-  offer(RigEvent::finish, "run " + run.id + " " + std::string(to_string(run.state)) + (run.message.empty() ? "" : ": " + run.message));
+  offer(RigEvent::finish,
+        "run " + run.id + " " + std::string(to_string(run.state)) + (run.message.empty() ? "" : ": " + run.message));
 }
 
 void Supervisor::on_outputs_off() {

@@ -32,11 +32,13 @@ constexpr auto retry_backoff = std::chrono::milliseconds(150);
 constexpr auto hold_poll = std::chrono::milliseconds(20);
 
 // A point's omega belongs on the sweep's curve unless it failed or was discarded (and redone).
-bool on_curve(const PointSummary& p) { return p.omega_ok && p.status != PointStatus::failed && p.status != PointStatus::discarded; }
+bool on_curve(const PointSummary& p) {
+  return p.omega_ok && p.status != PointStatus::failed && p.status != PointStatus::discarded;
+}
 
 std::size_t points_done(const RunRecord& r) {
-  return static_cast<std::size_t>(
-      std::count_if(r.points.begin(), r.points.end(), [](const PointSummary& p) { return p.status != PointStatus::discarded; }));
+  return static_cast<std::size_t>(std::count_if(r.points.begin(), r.points.end(),
+                                                [](const PointSummary& p) { return p.status != PointStatus::discarded; }));
 }
 
 bool transient(hal::Status s) {

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include "rheovane/daemon/acq_config.hpp"
+#include "rheovane/daemon/config.hpp"
 
 using namespace rheovane::daemon;
 

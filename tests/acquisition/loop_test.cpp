@@ -353,7 +353,9 @@ TEST(AcquisitionLoop, TheRunSinkPairsRecordsWithSummariesByIndexAroundWindowless
   const double close3 = advance(open3 + 1.0);
   loop.close_window(3, close3);
   std::optional<acq::PointAnalysis> a3;
-  for (int k = 0; k < 500 && !(a3 = loop.wait_point(3, std::chrono::milliseconds(20))); ++k) advance(clock.now_s() + 0.05);
+  for (int k = 0; k < 500 && !(a3 = loop.wait_point(3, std::chrono::milliseconds(20))); ++k) {
+    advance(clock.now_s() + 0.05);
+  }
   ASSERT_TRUE(a3);
   sink.expect(summary(3, daemon::PointStatus::ok));
   loop.store_point(3, a3);

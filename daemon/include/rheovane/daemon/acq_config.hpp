@@ -1,13 +1,13 @@
 #pragma once
 // The [acquisition] table of rheovaned.toml: settling test, early end of the dwell, ring sizes,
 // RT hygiene. Every key is optional (defaults: acq_loop.hpp / acq_settle.hpp, justified in
-// docs/performance/acquisition.md); a wrong value throws ConfigError naming file and key.
+// docs/performance/acquisition.md); a wrong value throws ConfigError (config.hpp) naming file and
+// key. Not included here: the loop's headers stay clear of the daemon's run and config types.
 #include <filesystem>
 #include <string>
 #include <string_view>
 
 #include "rheovane/daemon/acq_loop.hpp"
-#include "rheovane/daemon/config.hpp"
 
 namespace rheovane::daemon {
 
