@@ -11,6 +11,11 @@ namespace rheovane::drivers {
 
 namespace scpi = protocols::scpi;
 
+namespace {
+constexpr double high_z_ohm = 1e37;          // OUTP:LOAD? reads 9.9E+37 for INF
+constexpr double offset_tolerance_v = 1e-6;  // the offset is set to 0; APPL? reports it in volts
+}  // namespace
+
 const std::vector<FunctionGeneratorDialect>& function_generator_dialects() {
   static const std::vector<FunctionGeneratorDialect> table = {
       {"keysight-33500b", "335", ":SOUR1", ":OUTP1", 20.0},
@@ -115,7 +120,6 @@ hal::Status FunctionGenerator::apply_sine(double frequency_hz, double amplitude_
                   fmt::format("A = {:g} mm at {:g} Hz needs {:.4g} Vpp, above the limit {:g} Vpp (max_vpp {:g}, "
                               "the generator's {:g} into high impedance)",
                               amplitude_m * 1e3, frequency_hz, *vpp, limit, config_.max_vpp, dialect_.max_vpp_hiz));
-  const std::string& src = dialect_.source;
   // After a reconnect the generator may have been power-cycled (LOAD back to 50 ohm would
   // double the plate amplitude): configure it again before any setpoint. Connect first, so a
   // reconnect that this very call makes is seen.
@@ -123,36 +127,92 @@ hal::Status FunctionGenerator::apply_sine(double frequency_hz, double amplitude_
   if (session_.reconnects() != configured_at_reconnects_) {
     if (hal::Status s = configure_output(); s != hal::Status::ok) return s;
   }
+  // The load first, before any setting: a VOLT sent at a 50-ohm setting doubles the voltage at
+  // the amplifier's input, and APPL? would still agree with it.
+  if (hal::Status s = check_load(); s != hal::Status::ok) return s;
+  const std::string& src = dialect_.source;
   if (hal::Status s = session_.command(src + ":FREQ " + scpi::format_number(frequency_hz)); s != hal::Status::ok)
     return remember(s);
   if (hal::Status s = session_.command(src + ":VOLT " + scpi::format_number(*vpp)); s != hal::Status::ok)
     return remember(s);
+  // Everything read back before the output goes on, never after: a mismatch leaves it off.
+  if (hal::Status s = verify_setpoint(frequency_hz, *vpp); s != hal::Status::ok) return s;
   // Always sent (idempotent): a cached "already on" could be wrong after a front-panel change.
   if (hal::Status s = session_.command(dialect_.output + " ON"); s != hal::Status::ok) return remember(s);
   output_on_ = true;
+  return hal::Status::ok;
+}
+
+// The readback that must pass before OUTP ON: the load again (it may change between the two
+// reads), the unit, then APPL? (function, frequency, amplitude, offset).
+hal::Status FunctionGenerator::verify_setpoint(double frequency_hz, double vpp) {
+  if (hal::Status s = check_load(); s != hal::Status::ok) return s;
+  std::string unit;
+  if (hal::Status s = session_.query(dialect_.source + ":VOLT:UNIT?", unit); s != hal::Status::ok)
+    return fail_off(remember(s));
+  if (!scpi::is_keyword(unit, "VPP"))
+    return fail_off(refuse(hal::Status::error,
+                           fmt::format("{}:VOLT:UNIT? reads '{}', not VPP (the calibration is in Vpp); output "
+                                       "switched off; set the unit to Vpp and start again",
+                                       dialect_.source, unit)));
   std::string reply;
-  if (hal::Status s = session_.query(src + ":APPL?", reply); s != hal::Status::ok) return remember(s);
-  return check_applied(reply, frequency_hz, *vpp);
+  if (hal::Status s = session_.query(dialect_.source + ":APPL?", reply); s != hal::Status::ok)
+    return fail_off(remember(s));
+  return check_applied(reply, frequency_hz, vpp);
+}
+
+// OUTP:LOAD? must read INF (9.9E+37): the amplifier's input is high impedance, and the 33500
+// scales what it puts out by the load setting, so any other setting multiplies the plate
+// amplitude by (R + 50)/R while every readback still agrees with the setpoint.
+hal::Status FunctionGenerator::check_load() {
+  const std::string cmd = dialect_.output + ":LOAD?";
+  double ohm = 0.0;
+  if (hal::Status s = session_.query_number(cmd, ohm); s != hal::Status::ok) return fail_off(remember(s));
+  if (ohm >= high_z_ohm) return hal::Status::ok;
+  return fail_off(refuse(
+      hal::Status::error,
+      fmt::format("{} reads {:g} ohm, not INF (9.9E+37): the amplifier input is high impedance, so at this "
+                  "setting the plate would move {:.3g} times the setpoint; output switched off; someone changed the "
+                  "load setting (front panel or another client): set it back to High Z ({}:LOAD INF) and start again",
+                  cmd, ohm, ohm > 0.0 ? (ohm + 50.0) / ohm : 0.0, dialect_.output)));
+}
+
+// A refused readback leaves the output off (it may be on from the previous point); the
+// refusal is what is reported, whatever the switch-off says. A link that failed (a missed
+// deadline drops it) is not reconnected here: that costs another deadline, and the caller's
+// safe_off() makes the two tries that reach a fresh connection.
+hal::Status FunctionGenerator::fail_off(hal::Status s) {
+  if (!session_.connected()) return s;
+  const std::string error = last_error_, detail = detail_;
+  if (session_.command(dialect_.output + " OFF") == hal::Status::ok) output_on_ = false;
+  last_error_ = error;
+  detail_ = detail;
+  return s;
 }
 
 // APPL? must read back the setpoint; a difference is named with its size, so a technician can
 // tell a rounding instrument from a wrong one.
 hal::Status FunctionGenerator::check_applied(const std::string& reply, double frequency_hz, double vpp) {
   auto a = scpi::parse_apply(reply);
-  if (!a) return refuse(hal::Status::error, fmt::format("APPL? reply '{}' is not 'FUNC f,ampl,offs'", reply));
+  if (!a)
+    return fail_off(refuse(hal::Status::error, fmt::format("APPL? reply '{}' is not 'FUNC f,ampl,offs'; output "
+                                                           "switched off",
+                                                           reply)));
   const double tol = config_.readback_rel_tolerance;
   auto off_by = [](double got, double want) { return (got - want) / std::max(std::fabs(want), 1e-12); };
   const double df = off_by(a->frequency_hz, frequency_hz), dv = off_by(a->amplitude, vpp);
-  if (a->function == "SIN" && std::fabs(df) <= tol && std::fabs(dv) <= tol) return hal::Status::ok;
-  std::string what = fmt::format("APPL? reads back {} ('{}') for the setpoint SIN {:g} Hz, {:.6g} Vpp:", a->function,
-                                 reply, frequency_hz, vpp);
+  const bool offset_ok = std::fabs(a->offset_v) <= offset_tolerance_v;
+  if (a->function == "SIN" && std::fabs(df) <= tol && std::fabs(dv) <= tol && offset_ok) return hal::Status::ok;
+  std::string what = fmt::format("APPL? reads back {} ('{}') for the setpoint SIN {:g} Hz, {:.6g} Vpp, offset 0:",
+                                 a->function, reply, frequency_hz, vpp);
   if (a->function != "SIN") what += fmt::format(" the function is {}, not SIN;", a->function);
   if (std::fabs(df) > tol)
     what += fmt::format(" frequency off by {:+.4g} Hz ({:+.3g} %);", a->frequency_hz - frequency_hz, 100 * df);
   if (std::fabs(dv) > tol)
     what += fmt::format(" amplitude off by {:+.4g} Vpp ({:+.3g} %);", a->amplitude - vpp, 100 * dv);
-  what += fmt::format(" tolerance {:g} %; output left as is, call off()", 100 * tol);
-  return refuse(hal::Status::error, what);
+  if (!offset_ok) what += fmt::format(" offset {:+.4g} V, not 0;", a->offset_v);
+  what += fmt::format(" tolerance {:g} %; output switched off", 100 * tol);
+  return fail_off(refuse(hal::Status::error, what));
 }
 
 hal::Status FunctionGenerator::switch_off() {

@@ -5,6 +5,8 @@ set(RHEOVANE_DRIVER_TEST_DEPS rheovane::drivers rheovane::virtual_instruments rh
 rheovane_add_test(protocols_scpi_test LABEL unit TIMEOUT 30 SOURCES scpi_codec_test.cpp DEPS rheovane::protocols)
 rheovane_add_test(drivers_scpi_conformance_test LABEL unit TIMEOUT 60
   SOURCES scpi_conformance_test.cpp DEPS ${RHEOVANE_DRIVER_TEST_DEPS})
+rheovane_add_test(drivers_generator_load_test LABEL unit TIMEOUT 60
+  SOURCES generator_load_test.cpp DEPS ${RHEOVANE_DRIVER_TEST_DEPS})
 rheovane_add_test(drivers_scpi_fault_test LABEL unit TIMEOUT 60
   SOURCES scpi_fault_test.cpp DEPS ${RHEOVANE_DRIVER_TEST_DEPS})
 rheovane_add_test(drivers_outcome_detail_test LABEL unit TIMEOUT 60

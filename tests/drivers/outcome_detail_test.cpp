@@ -80,6 +80,8 @@ class ScriptedGenerator final : public drivers::ScpiLink {
     else if (last_ == "SYST:ERR?") message = "+0,\"No error\"";
     else if (last_ == ":SOUR1:APPL?") message = apply_;
     else if (last_ == ":OUTP1?") message = "1";
+    else if (last_ == ":OUTP1:LOAD?") message = "+9.9E+37";
+    else if (last_ == ":SOUR1:VOLT:UNIT?") message = "VPP";
     else return hal::Status::timeout;
     return hal::Status::ok;
   }
@@ -101,7 +103,8 @@ TEST(GeneratorReadback, ADisagreeingReadbackSaysByHowMuch) {
   const hal::Outcome o = fg.set_sine(100.0, 0.02e-3);
   EXPECT_EQ(o, hal::Status::error);
   expect_contains(o, {"shaker generator (Keysight 33500B) at script://generator", "set sine 100 Hz, 0.02 mm",
-                      "for the setpoint SIN 100 Hz, 2 Vpp", "amplitude off by -0.1 Vpp (-5 %)", "call off()"});
+                      "for the setpoint SIN 100 Hz, 2 Vpp", "amplitude off by -0.1 Vpp (-5 %)",
+                      "output switched off"});
   EXPECT_EQ(o.message.find("frequency off"), std::string::npos) << o;
 }
 

@@ -128,8 +128,22 @@ TEST(VirtualScpiInstruments, FiftyOhmLoadSettingDoublesThePlateAmplitude) {
   auto reply = bench.fg->handle_line("FREQ 100;VOLT 1;OUTP ON");
   EXPECT_FALSE(reply);
   EXPECT_NEAR(bench.rig->shaker_state().amplitude_m, 2 * 0.010e-3, 1e-12);
-  bench.fg->handle_line("OUTP:LOAD INF");
+  bench.fg->handle_line("OUTP:LOAD INF;:VOLT 1");
   EXPECT_NEAR(bench.rig->shaker_state().amplitude_m, 0.010e-3, 1e-12);
+}
+
+TEST(VirtualScpiInstruments, LoadSettingRescalesTheDisplayNotTheOutput) {
+  // As the 33500: changing the load setting keeps the voltage at the connector and rescales the
+  // displayed and queried amplitude, so APPL? agrees with whatever VOLT is sent next.
+  VirtualScpiBench bench;
+  bench.fg->handle_line("OUTP:LOAD INF;:FREQ 100;VOLT 2;OUTP ON");
+  EXPECT_NEAR(bench.rig->shaker_state().amplitude_m, 0.020e-3, 1e-12);
+  bench.fg->handle_line("OUTP:LOAD 50");
+  EXPECT_NEAR(bench.rig->shaker_state().amplitude_m, 0.020e-3, 1e-12);  // the output is unchanged
+  EXPECT_NEAR(std::stod(*bench.fg->handle_line("VOLT?")), 1.0, 1e-12);  // the display halves
+  bench.fg->handle_line("VOLT 2");  // the same setpoint, sent at the 50-ohm setting
+  EXPECT_NEAR(bench.rig->shaker_state().amplitude_m, 0.040e-3, 1e-12);  // doubles at the plate
+  EXPECT_NE(bench.fg->handle_line("APPL?")->find("+2.000000000000000E+00"), std::string::npos);  // and reads 2
 }
 
 TEST(VirtualScpiInstruments, MotorVoltageReachesTheRig) {

@@ -97,9 +97,12 @@ TEST_F(FgFault, DroppedReplyTimesOut) {
   f.drop_probability = 1.0;
   bench.fg_server->set_faults(f);
   auto t0 = Clock::now();
-  EXPECT_EQ(fg->set_sine(100.0, 0.01e-3), hal::Status::timeout);  // SYST:ERR? never answered
+  // The first exchange of a point is the load check, before any setting: never answered.
+  EXPECT_EQ(fg->set_sine(100.0, 0.01e-3), hal::Status::timeout);
   EXPECT_LT(seconds_since(t0), 0.8);
-  EXPECT_NE(fg->last_error().find("SYST:ERR?"), std::string::npos) << fg->last_error();
+  EXPECT_NE(fg->last_error().find(":OUTP1:LOAD?"), std::string::npos) << fg->last_error();
+  EXPECT_NE(fg->last_error().find("no reply within 300 ms"), std::string::npos) << fg->last_error();
+  EXPECT_FALSE(bench.rig->shaker_state().output_on);
 }
 
 TEST_F(FgFault, UnpluggedInstrumentBacksOffAndSafeOffReportsQuickly) {

@@ -47,12 +47,43 @@ VirtualFunctionGenerator::State VirtualFunctionGenerator::state() const {
   return s_;
 }
 
+namespace {
+// Open-circuit voltage per displayed volt for a load setting: the 50-ohm source into the load
+// the setting assumes (33500 manual: a 50-ohm setting into an open input gives twice the voltage).
+double open_per_displayed(double load_ohm) { return load_ohm >= 1e30 ? 1.0 : (load_ohm + 50.0) / load_ohm; }
+}  // namespace
+
 double VirtualFunctionGenerator::open_circuit_vpp() const {
   std::lock_guard lock(mutex_);
   double vpp = s_.unit == "VRMS" ? s_.amplitude * 2.0 * std::sqrt(2.0) : s_.amplitude;
-  // The displayed amplitude assumes the load setting: into an open input a 50-ohm setting
-  // gives twice the voltage (33500 manual).
-  return s_.load_ohm >= 1e30 ? vpp : vpp * (s_.load_ohm + 50.0) / s_.load_ohm;
+  return vpp * open_per_displayed(s_.load_ohm);
+}
+
+std::vector<std::string> VirtualFunctionGenerator::command_log() const {
+  std::lock_guard lock(mutex_);
+  return {log_.begin(), log_.end()};
+}
+
+void VirtualFunctionGenerator::clear_command_log() {
+  std::lock_guard lock(mutex_);
+  log_.clear();
+}
+
+void VirtualFunctionGenerator::record(const scpi::Command& c) {
+  std::string entry = c.header + (c.query ? "?" : "");
+  for (std::size_t i = 0; i < c.params.size(); ++i) entry += (i == 0 ? " " : ",") + c.params[i];
+  log_.push_back(std::move(entry));
+  if (log_.size() > max_log) log_.pop_front();
+}
+
+void VirtualFunctionGenerator::set_load(double load_ohm) {
+  // As the real one: a new load setting keeps the voltage at the connector and rescales what
+  // is displayed and queried (amplitude and offset), so APPL? still agrees with the last VOLT
+  // sent for the new setting while the amplifier sees what the last VOLT meant before it.
+  const double k = open_per_displayed(s_.load_ohm) / open_per_displayed(load_ohm);
+  s_.amplitude *= k;
+  s_.offset_v *= k;
+  s_.load_ohm = load_ohm;
 }
 
 void VirtualFunctionGenerator::reset() {
@@ -97,6 +128,7 @@ bool VirtualFunctionGenerator::execute(const scpi::Command& c, std::string& repl
   bool changed = false;
   {
     std::lock_guard lock(mutex_);
+    record(c);
     if (scpi::header_matches("[SOURce#]:FREQuency[:CW]", c.header, &suffix)) {
       channel_ok();
       if (c.query) {
@@ -111,8 +143,15 @@ bool VirtualFunctionGenerator::execute(const scpi::Command& c, std::string& repl
         reply = s_.unit;
       } else {
         if (c.params.empty()) throw ScpiExecError(-109, "Missing parameter");
-        if (scpi::is_keyword(c.params[0], "VPP")) s_.unit = "VPP";
-        else if (scpi::is_keyword(c.params[0], "VRMS")) s_.unit = "VRMS";
+        // A new unit converts the displayed value; the output stays as it is (sine: Vpp = 2 sqrt 2 Vrms).
+        const double vpp_per_vrms = 2.0 * std::sqrt(2.0);
+        if (scpi::is_keyword(c.params[0], "VPP")) {
+          if (s_.unit == "VRMS") s_.amplitude *= vpp_per_vrms;
+          s_.unit = "VPP";
+        } else if (scpi::is_keyword(c.params[0], "VRMS")) {
+          if (s_.unit == "VPP") s_.amplitude /= vpp_per_vrms;
+          s_.unit = "VRMS";
+        }
         else if (scpi::is_keyword(c.params[0], "DBM")) throw ScpiExecError(-221, "Settings conflict;dBm not valid with high Z");
         else throw ScpiExecError(-224, "Illegal parameter value");
       }
@@ -165,9 +204,7 @@ bool VirtualFunctionGenerator::execute(const scpi::Command& c, std::string& repl
         reply = scpi::format_nr3(s_.load_ohm >= 1e30 ? high_z : s_.load_ohm);
       } else {
         if (c.params.empty()) throw ScpiExecError(-109, "Missing parameter");
-        if (scpi::is_keyword(c.params[0], "INFinity")) s_.load_ohm = high_z;
-        else s_.load_ohm = number_param(c, 0, 1.0, 10e3);
-        changed = true;
+        set_load(scpi::is_keyword(c.params[0], "INFinity") ? high_z : number_param(c, 0, 1.0, 10e3));
       }
     } else if (scpi::header_matches("OUTPut#[:STATe]", c.header, &suffix)) {
       channel_ok();

@@ -1,8 +1,10 @@
 #pragma once
 // The shaker chain's signal generator (Keysight 33500B / 33220A dialect) as a hal::ShakerDrive.
 // Displacement amplitude A [m] is turned into generator Vpp through the per-frequency
-// calibration table; every setting is followed by an error-queue drain and the APPL? readback
-// is checked against the setpoint. OUTP:LOAD INF: the amplifier input is high impedance.
+// calibration table; every setting is followed by an error-queue drain. At every point the load
+// setting (OUTP:LOAD? must be INF: the amplifier input is high impedance) is checked before any
+// setting, and the load, unit and APPL? are read back before OUTP ON: any mismatch leaves the
+// output off.
 #include <memory>
 #include <string>
 #include <string_view>
@@ -59,6 +61,9 @@ class FunctionGenerator final : public hal::ShakerDrive {
   // endpoint and the device's detail; also kept as last_error().
   hal::Outcome outcome(hal::Status s, std::string_view asked);
   hal::Status check_applied(const std::string& reply, double frequency_hz, double vpp);
+  hal::Status check_load();
+  hal::Status verify_setpoint(double frequency_hz, double vpp);
+  hal::Status fail_off(hal::Status s);
   hal::Status configure_output();
   hal::Status remember(hal::Status s);
   hal::Status refuse(hal::Status s, const std::string& what);

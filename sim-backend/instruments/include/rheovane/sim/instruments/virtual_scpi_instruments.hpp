@@ -2,8 +2,10 @@
 // Device models of the two SCPI instruments: a Keysight 33500B-class function generator
 // driving the emulated amplifier + shaker, and a Rigol DP832 supplying the vane motor. Their
 // setpoints are applied to the virtual rig through the RigHost.
-#include <optional>
+#include <deque>
 #include <mutex>
+#include <optional>
+#include <string>
 #include <vector>
 
 #include "rheovane/sim/instruments/rig_host.hpp"
@@ -37,6 +39,10 @@ class VirtualFunctionGenerator final : public ScpiDevice {
   State state() const;
   // Voltage actually present at a high-impedance input (what the amplifier sees).
   double open_circuit_vpp() const;
+  // Every command this instrument executed, oldest first ("SOUR1:FREQ 100", "OUTP1:LOAD?"),
+  // the last 512: lets a test check the order a driver sends them in.
+  std::vector<std::string> command_log() const;
+  void clear_command_log();
 
  protected:
   bool execute(const protocols::scpi::Command& c, std::string& reply) override;
@@ -44,6 +50,8 @@ class VirtualFunctionGenerator final : public ScpiDevice {
 
  private:
   void apply_to_rig();
+  void record(const protocols::scpi::Command& c);
+  void set_load(double load_ohm);
   // The frequency the rig's shaker really runs at while the output drives it (a generator whose
   // output drifts from its setting, from the model's faults); empty when off or unknown.
   std::optional<double> driven_frequency_hz();
@@ -52,6 +60,8 @@ class VirtualFunctionGenerator final : public ScpiDevice {
   std::vector<ShakerGainPoint> gain_;
   mutable std::mutex mutex_;
   State s_;
+  static constexpr std::size_t max_log = 512;
+  std::deque<std::string> log_;
 };
 
 class VirtualDcSupply final : public ScpiDevice {
