@@ -162,7 +162,10 @@ HardwareRigConfig parse_rig_config(const toml::table& rig, const std::string& wh
   c.laser.reference_mm = l.number("reference_mm", c.laser.measuring_range_mm / 2, 0, c.laser.measuring_range_mm);
   c.laser.sign = l.number("sign", c.laser.sign, -1, 1) < 0 ? -1.0 : 1.0;
   c.laser.scan_rate_hz = l.number("scan_rate_hz", c.laser.scan_rate_hz, 50, 1500);
-  c.laser.ild1401_words = l.table() && (*l.table())["ild1401_words"].value_or(false);
+  if (l.table() && l.table()->contains("ild1401_words"))
+    throw std::invalid_argument(l.where() + ".ild1401_words: removed: the driver speaks the ILD1402 protocol "
+                                            "only and refuses a sensor that runs the ILD1401 protocol (---R) at "
+                                            "start-up; switch the sensor to the ILD1402 protocol and delete this key");
   c.laser.stall_timeout = Millis(static_cast<long>(l.number("stall_timeout_ms", 200, 10, 10000)));
 
   TableReader e(rig["encoder"].as_table(), where + " [rig.encoder]");

@@ -14,7 +14,6 @@ OptoNcdtLaser::OptoNcdtLaser(OptoNcdtConfig config, std::unique_ptr<ByteStream> 
       stream_(std::move(stream)),
       clock_(clock),
       endpoint_(stream_->endpoint()),
-      format_(config_.ild1401_words ? o::DataFormat::ild1401() : o::DataFormat::ild1402()),
       ring_(config_.buffer_capacity),
       stamper_(config_.scan_rate_hz),
       backoff_(config_.backoff_initial, config_.backoff_max) {}
@@ -25,6 +24,10 @@ OptoNcdtLaser::~OptoNcdtLaser() {
 }
 
 double OptoNcdtLaser::resolution_m() const { return config_.measuring_range_mm * 1.02 / format_.full_scale * 1e-3; }
+
+namespace {
+std::string ms(Millis d) { return std::to_string(d.count()) + " ms"; }
+}  // namespace
 
 std::string OptoNcdtLaser::command_name(std::uint16_t c) const {
   switch (c) {
@@ -55,45 +58,130 @@ OptoNcdtLaser::Stats OptoNcdtLaser::stats() const {
   return s;
 }
 
-hal::Outcome OptoNcdtLaser::exchange(std::uint16_t command, std::vector<std::uint32_t> params, o::Reply* out,
-                                     bool wait_for_boot) {
+hal::Outcome OptoNcdtLaser::exchange(std::uint16_t command, std::vector<std::uint32_t> params, o::Reply* out) {
   std::string name = command_name(command);
   auto frame = o::encode_command({command, std::move(params)});
   Deadline deadline = deadline_in(config_.command_timeout);
   if (hal::Status s = stream_->write_all(frame, deadline); s != hal::Status::ok)
     return hal::Outcome::failure(s, describe_failure(config_.name, endpoint_, name, "write failed: " + stream_->last_error()));
   o::ReplyParser parser;
-  std::optional<o::Reply> reply;
   std::array<std::uint8_t, 256> buf{};
   for (;;) {
     std::size_t n = 0;
     hal::Status s = stream_->read_some(buf, n, deadline);
     if (s != hal::Status::ok) {
-      std::string what = s == hal::Status::timeout
-                             ? (reply ? "no boot text (\"CI140x\") within " + std::to_string(config_.boot_timeout.count()) +
-                                            " ms after the reply"
-                                      : "no reply within " + std::to_string(config_.command_timeout.count()) + " ms")
-                             : stream_->last_error();
+      std::string what = s == hal::Status::timeout ? "no reply within " + ms(config_.command_timeout) : stream_->last_error();
       return hal::Outcome::failure(s, describe_failure(config_.name, endpoint_, name, what));
     }
     for (std::size_t i = 0; i < n; ++i) {
       auto r = parser.feed(buf[i]);
-      if (!reply && r && r->command == command) {
-        reply = std::move(r);
-        if (!wait_for_boot) {
-          pending_.assign(buf.begin() + static_cast<std::ptrdiff_t>(i) + 1, buf.begin() + static_cast<std::ptrdiff_t>(n));
-          break;
-        }
-        deadline = deadline_in(config_.boot_timeout);
-      }
-      if (reply && wait_for_boot && parser.saw_boot_text()) break;
+      if (!r || r->command != command) continue;
+      pending_.assign(buf.begin() + static_cast<std::ptrdiff_t>(i) + 1, buf.begin() + static_cast<std::ptrdiff_t>(n));
+      if (r->error)
+        return hal::Outcome::failure(hal::Status::error,
+                                     describe_failure(config_.name, endpoint_, name, "sensor replied with an error"));
+      if (out) *out = std::move(*r);
+      return hal::Outcome::success();
     }
-    if (reply && (!wait_for_boot || parser.saw_boot_text())) break;
   }
-  if (reply->error)
-    return hal::Outcome::failure(hal::Status::error, describe_failure(config_.name, endpoint_, name, "sensor replied with an error"));
-  if (out) *out = std::move(*reply);
-  return hal::Outcome::success();
+}
+
+// "---R" before any frame: the reply says which command protocol the sensor runs. The ILD1401
+// protocol has other frames, 12-bit values, 38400 Bd and a fixed 1000 Hz; this driver speaks
+// the ILD1402 protocol only, so it says how to switch rather than misread the values.
+hal::Outcome OptoNcdtLaser::detect_protocol() {
+  const auto* q = reinterpret_cast<const std::uint8_t*>(o::protocol_query_text.data());
+  Deadline deadline = deadline_in(config_.command_timeout);
+  if (hal::Status s = stream_->write_all({q, o::protocol_query_text.size()}, deadline); s != hal::Status::ok)
+    return hal::Outcome::failure(s, describe_failure(config_.name, endpoint_, "---R", "write failed: " + stream_->last_error()));
+  o::ReplyParser parser;
+  std::array<std::uint8_t, 256> buf{};
+  while (parser.protocol_reply().empty()) {
+    std::size_t n = 0;
+    hal::Status s = stream_->read_some(buf, n, deadline);
+    if (s != hal::Status::ok)
+      return hal::Outcome::failure(
+          s, describe_failure(config_.name, endpoint_, "---R",
+                              s == hal::Status::timeout
+                                  ? "no reply within " + ms(config_.command_timeout) +
+                                        ": no sensor, the wrong port, or another baud rate (the ILD1402 protocol "
+                                        "runs at 115200 Bd unless changed, the ILD1401 protocol at 38400 Bd)"
+                                  : stream_->last_error()));
+    for (std::size_t i = 0; i < n; ++i) (void)parser.feed(buf[i]);
+  }
+  if (parser.protocol_reply() == o::protocol_reply_ild1402) return hal::Outcome::success();
+  return hal::Outcome::failure(
+      hal::Status::error,
+      describe_failure(config_.name, endpoint_, "---R",
+                       "sensor answers " + parser.protocol_reply() +
+                           ": it runs the ILD1401 data protocol (12-bit values, 38400 Bd, 1000 Hz, ILD1401 command "
+                           "frames), which this driver does not speak; switch it to the ILD1402 protocol "
+                           "(SET_CIMODE_1402, ILD1402 manual section 8.2.9) and start again"));
+}
+
+// After SET_SCANRATE's reply the sensor reboots, prints its boot text (with "CI140x") and
+// switches its data output back on by itself. The boot is over at the first data byte (bit 7
+// set) after the marker, or when the line has been quiet for boot_quiet after it; only then
+// does the sensor take the next command.
+hal::Outcome OptoNcdtLaser::await_boot() {
+  o::ReplyParser parser;
+  const Deadline give_up = deadline_in(config_.boot_timeout);
+  std::vector<std::uint8_t> bytes = std::move(pending_);
+  pending_.clear();
+  std::array<std::uint8_t, 256> buf{};
+  for (;;) {
+    for (std::uint8_t b : bytes) {
+      const bool marker_before = parser.saw_boot_text();
+      (void)parser.feed(b);
+      if (marker_before && (b & 0x80)) return hal::Outcome::success();  // data output is back on
+    }
+    const bool marker = parser.saw_boot_text();
+    const Deadline quiet = deadline_in(config_.boot_quiet);
+    std::size_t n = 0;
+    hal::Status s = stream_->read_some(buf, n, marker ? std::min(quiet, give_up) : give_up);
+    if (s == hal::Status::timeout && marker) return hal::Outcome::success();  // the text has ended
+    if (s != hal::Status::ok)
+      return hal::Outcome::failure(
+          s, describe_failure(config_.name, endpoint_, "SET_SCANRATE",
+                              s == hal::Status::timeout
+                                  ? "no boot text (\"CI140x\") within " + ms(config_.boot_timeout) + " after the reply"
+                                  : stream_->last_error()));
+    bytes.assign(buf.begin(), buf.begin() + static_cast<std::ptrdiff_t>(n));
+  }
+}
+
+// GET_INFO: the measuring range must be the configured one; the scan rate is returned (0 when
+// the text has none) so that SET_SCANRATE, which reboots the sensor, is sent only when needed.
+hal::Outcome OptoNcdtLaser::read_info(double& scan_rate_hz) {
+  o::Reply info;
+  if (auto r = exchange(o::cmd::get_info, {}, &info); !r.ok()) return r;
+  scan_rate_hz = o::info_scan_rate_hz(info.data).value_or(0.0);
+  if (!config_.check_info) return hal::Outcome::success();
+  auto mr = o::info_measuring_range_mm(info.data);
+  if (mr && std::fabs(*mr - config_.measuring_range_mm) <= 1e-9) return hal::Outcome::success();
+  return hal::Outcome::failure(
+      hal::Status::error,
+      describe_failure(config_.name, endpoint_, "GET_INFO",
+                       "sensor says MR " + (mr ? std::to_string(*mr) : std::string("?")) + " mm, config says " +
+                           std::to_string(config_.measuring_range_mm) + " mm; fix measuring_range_mm"));
+}
+
+// SET_SCANRATE only when GET_INFO reports another rate: it reboots the sensor, and a restart
+// that rebooted it each time could keep it rebooting.
+hal::Outcome OptoNcdtLaser::ensure_scan_rate(std::uint32_t code, double reported_hz) {
+  if (reported_hz == config_.scan_rate_hz) return hal::Outcome::success();
+  if (auto r = exchange(o::cmd::set_scanrate, {code}); !r.ok()) return r;
+  if (auto r = await_boot(); !r.ok()) return r;
+  // Booted with its data output on: stop it again before the next reply is looked for.
+  if (auto r = exchange(o::cmd::dat_out_off, {}); !r.ok()) return r;
+  stream_->discard_input();
+  double now_hz = 0.0;
+  if (auto r = read_info(now_hz); !r.ok()) return r;
+  if (now_hz == 0.0 || now_hz == config_.scan_rate_hz) return hal::Outcome::success();
+  return hal::Outcome::failure(hal::Status::error,
+                               describe_failure(config_.name, endpoint_, "SET_SCANRATE",
+                                                "after the reboot GET_INFO reports " + std::to_string(now_hz) +
+                                                    " Hz, not the " + std::to_string(config_.scan_rate_hz) + " Hz set"));
 }
 
 hal::Outcome OptoNcdtLaser::startup() {
@@ -110,24 +198,16 @@ hal::Outcome OptoNcdtLaser::startup() {
                                  describe_failure(config_.name, endpoint_, "SET_SCANRATE",
                                                   "scan rate " + std::to_string(config_.scan_rate_hz) +
                                                       " Hz is not one of 1500, 1000, 750, 375, 50"));
+  if (auto r = detect_protocol(); !r.ok()) return r;
   // A running stream would bury the replies: stop it first, then start clean.
-  if (auto o = exchange(o::cmd::dat_out_off, {}); !o.ok()) return o;
+  if (auto r = exchange(o::cmd::dat_out_off, {}); !r.ok()) return r;
   stream_->discard_input();
-  if (auto o = exchange(o::cmd::set_output_channel, {1}); !o.ok()) return o;
-  if (auto o = exchange(o::cmd::ascii_output, {0}); !o.ok()) return o;
-  if (auto o = exchange(o::cmd::set_scanrate, {*rate}, nullptr, true); !o.ok()) return o;
-  if (config_.check_info) {
-    o::Reply info;
-    if (auto o = exchange(o::cmd::get_info, {}, &info); !o.ok()) return o;
-    auto mr = o::info_measuring_range_mm(info.data);
-    if (!mr || std::fabs(*mr - config_.measuring_range_mm) > 1e-9)
-      return hal::Outcome::failure(
-          hal::Status::error,
-          describe_failure(config_.name, endpoint_, "GET_INFO",
-                           "sensor says MR " + (mr ? std::to_string(*mr) : std::string("?")) + " mm, config says " +
-                               std::to_string(config_.measuring_range_mm) + " mm; fix measuring_range_mm"));
-  }
-  if (auto o = exchange(o::cmd::dat_out_on, {}); !o.ok()) return o;
+  if (auto r = exchange(o::cmd::set_output_channel, {1}); !r.ok()) return r;
+  if (auto r = exchange(o::cmd::ascii_output, {0}); !r.ok()) return r;
+  double reported_hz = 0.0;
+  if (auto r = read_info(reported_hz); !r.ok()) return r;
+  if (auto r = ensure_scan_rate(*rate, reported_hz); !r.ok()) return r;
+  if (auto r = exchange(o::cmd::dat_out_on, {}); !r.ok()) return r;
   decoder_.reset();
   stamper_.restart();
   streaming_ = true;

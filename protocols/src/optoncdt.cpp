@@ -189,15 +189,22 @@ std::optional<Reply> ReplyParser::feed(std::uint8_t byte) {
   return r;
 }
 
-std::optional<double> info_measuring_range_mm(std::span<const std::uint8_t> data) {
+namespace {
+// The positive number after `key` in the GET_INFO text, when there is one.
+std::optional<double> info_number(std::span<const std::uint8_t> data, std::string_view key) {
   std::string text(data.begin(), data.end());
-  auto pos = text.find("MR:");
+  auto pos = text.find(key);
   if (pos == std::string::npos) return std::nullopt;
-  const char* start = text.c_str() + pos + 3;
+  const char* start = text.c_str() + pos + key.size();
   char* end = nullptr;
-  double mr = std::strtod(start, &end);
-  if (end == start || !(mr > 0)) return std::nullopt;
-  return mr;
+  double v = std::strtod(start, &end);
+  if (end == start || !(v > 0)) return std::nullopt;
+  return v;
 }
+}  // namespace
+
+std::optional<double> info_measuring_range_mm(std::span<const std::uint8_t> data) { return info_number(data, "MR:"); }
+
+std::optional<double> info_scan_rate_hz(std::span<const std::uint8_t> data) { return info_number(data, "Scanrate:"); }
 
 }  // namespace rheovane::protocols::optoncdt

@@ -52,6 +52,23 @@ TEST(HardwareRig, ConfigErrorsNameTheKey) {
   EXPECT_THROW(drivers::make_scpi_link("gpib://7"), std::invalid_argument);
 }
 
+TEST(HardwareRig, TheRemovedIld1401WordsOptionIsAConfigErrorSayingWhatToDo) {
+  // 12-bit words only come with the ILD1401 protocol's other frames: the option could only
+  // fail at start-up or scale Delta Z wrong, so it is refused with the way out.
+  auto cfg = toml::parse("[rig.shaker]\naddress = \"tcp://1.2.3.4:5025\"\ncalibration = [[10.0, 0.01], [100.0, 0.01]]\n"
+                         "[rig.supply]\naddress = \"tcp://1.2.3.4:5555\"\n"
+                         "[rig.laser]\ndevice = \"/dev/ttyUSB0\"\nild1401_words = true\n"
+                         "[rig.encoder]\naddress = \"can://can0\"\n");
+  try {
+    drivers::parse_rig_config(*cfg["rig"].as_table(), "lab.toml");
+    FAIL() << "ild1401_words accepted";
+  } catch (const std::invalid_argument& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("lab.toml [rig.laser].ild1401_words: removed"), std::string::npos) << what;
+    EXPECT_NE(what.find("switch the sensor to the ILD1402 protocol"), std::string::npos) << what;
+  }
+}
+
 TEST(HardwareRig, BuildsAndInitialisesEveryDriverFromTheConfig) {
   rheovane::testing::VirtualScpiBench bench;
   sim::instruments::VirtualLaser laser(bench.host.get());

@@ -28,7 +28,7 @@ struct LaserBench {
   std::unique_ptr<drivers::OptoNcdtLaser> driver;
   bool real = false;
 
-  LaserBench() {
+  explicit LaserBench(sim::instruments::VirtualLaserConfig vc = {}) {
     auto real_dev = rheovane::testing::real_target("RHEOVANE_LASER_DEVICE");
     std::string path;
     if (real_dev) {
@@ -39,7 +39,7 @@ struct LaserBench {
       rig = r.get();
       host = std::make_unique<sim::instruments::RigHost>(std::move(r), 0.001);
       host->start();
-      laser = std::make_unique<sim::instruments::VirtualLaser>(host.get());
+      laser = std::make_unique<sim::instruments::VirtualLaser>(host.get(), vc);
       laser->start();
       path = laser->device_path();
     }
@@ -101,14 +101,14 @@ TEST(LaserConformance, PlateAtRestReadsZeroWithinOneStep) {
   ASSERT_TRUE(b.driver->init().ok()) << b.driver->last_error();
   auto s = b.collect_at_least(200, 3s);
   ASSERT_GE(s.size(), 200u) << b.driver->last_error();
-  for (const auto& x : s) {
-    ASSERT_TRUE(x.valid);
-    ASSERT_NEAR(x.value, 0.0, b.driver->resolution_m());
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    ASSERT_TRUE(s[i].valid) << "sample " << i << " of " << s.size() << ": " << b.driver->last_error();
+    ASSERT_NEAR(s[i].value, 0.0, b.driver->resolution_m());
   }
   auto st = b.laser->status();
   EXPECT_TRUE(st.rs422);
   EXPECT_FALSE(st.ascii);
-  EXPECT_EQ(st.reboots, 1);  // SET_SCANRATE reboots the sensor
+  EXPECT_EQ(st.reboots, 0);  // the rate already matched: no SET_SCANRATE, which reboots the sensor
 }
 
 TEST(LaserConformance, FollowsTheVibratingPlate) {
@@ -228,8 +228,61 @@ TEST(LaserFaults, NoSensorTimesOutNamingTheCommand) {
   auto o = d.init();
   EXPECT_FALSE(o.ok());
   EXPECT_LT(std::chrono::steady_clock::now() - t0, 1s);
-  EXPECT_NE(o.message.find("DAT_OUT_OFF"), std::string::npos) << o.message;
+  EXPECT_NE(o.message.find("---R"), std::string::npos) << o.message;  // the first thing sent
   EXPECT_NE(o.message.find("no reply within 100 ms"), std::string::npos) << o.message;
+}
+
+// --- the sensor's boot and protocol (issue 17, items 2 and 5) ------------------------------
+
+TEST(LaserBoot, AnotherRateIsSetOnceAndTheWholeBootTextAwaited) {
+  sim::instruments::VirtualLaserConfig vc;
+  vc.scan_rate_hz = 1000.0;  // saved in the sensor; the config asks 1500
+  vc.boot_line_s = 0.02;     // 7 lines over 140 ms, "CI1402" on the third: commands are lost until the end
+  LaserBench b(vc);
+  auto o = b.driver->init();
+  ASSERT_TRUE(o.ok()) << o.message;
+  EXPECT_EQ(b.laser->status().reboots, 1);
+  EXPECT_DOUBLE_EQ(b.laser->status().scan_rate_hz, 1500.0);
+  auto s = b.collect_at_least(300, 3s);
+  ASSERT_GE(s.size(), 300u) << b.driver->last_error();
+  const double rate = (static_cast<double>(s.size()) - 1) / (s.back().t_s - s.front().t_s);
+  EXPECT_NEAR(rate, 1500.0, 150.0);
+  for (const auto& x : s) ASSERT_TRUE(x.valid) << b.driver->last_error();
+}
+
+TEST(LaserBoot, ARestartAfterALostLineDoesNotRebootTheSensor) {
+  sim::instruments::VirtualLaserConfig vc;
+  vc.scan_rate_hz = 750.0;
+  LaserBench b(vc);
+  ASSERT_TRUE(b.driver->init().ok()) << b.driver->last_error();
+  ASSERT_EQ(b.laser->status().reboots, 1);
+  sim::instruments::LinkFaults f;
+  f.refuse_connections = true;  // unplugged for a while: the driver restarts the start-up sequence
+  b.laser->set_faults(f);
+  b.collect(450ms);
+  b.laser->set_faults({});
+  auto deadline = std::chrono::steady_clock::now() + 3s;
+  while (b.driver->stats().restarts == 0 && std::chrono::steady_clock::now() < deadline) b.collect(20ms);
+  ASSERT_GE(b.driver->stats().restarts, 1u) << b.driver->last_error();
+  EXPECT_EQ(b.laser->status().reboots, 1) << "a restart re-sent SET_SCANRATE";
+  auto after = b.collect_at_least(100, 3s);
+  EXPECT_GE(after.size(), 100u) << b.driver->last_error();
+}
+
+TEST(LaserProtocol, ASensorInTheIld1401ProtocolIsRefusedSayingHowToSwitch) {
+  sim::instruments::VirtualLaserConfig vc;
+  vc.ild1401_protocol = true;  // streams 12-bit words, answers ---R only
+  sim::instruments::VirtualLaser laser(nullptr, vc);
+  laser.start();
+  hal::MonotonicClock clock;
+  drivers::OptoNcdtConfig c;
+  drivers::OptoNcdtLaser d(c, std::make_unique<drivers::SerialStream>(laser.device_path(), 115200), clock);
+  auto o = d.init();
+  EXPECT_EQ(o.status, hal::Status::error) << o.message;
+  EXPECT_NE(o.message.find("answers ---14CI1"), std::string::npos) << o.message;
+  EXPECT_NE(o.message.find("ILD1401 data protocol"), std::string::npos) << o.message;
+  EXPECT_NE(o.message.find("SET_CIMODE_1402"), std::string::npos) << o.message;
+  laser.stop();
 }
 
 }  // namespace

@@ -26,6 +26,9 @@ constexpr double model_silence_s = 0.05;
 VirtualLaser::VirtualLaser(RigHost* rig, VirtualLaserConfig config)
     : rig_(rig), config_(std::move(config)),
       format_(config_.ild1401_protocol ? o::DataFormat::ild1401() : o::DataFormat::ild1402()) {
+  status_.scan_rate_hz = config_.ild1401_protocol ? 1000.0 : config_.scan_rate_hz;
+  // The ILD1401 protocol has no data-output switch: its RS422 output runs continuously.
+  status_.streaming = status_.rs422 = config_.ild1401_protocol;
   RawPty pty = open_raw_pty("virtual laser");
   master_ = pty.master;
   slave_keepalive_ = pty.slave_keepalive;
@@ -108,6 +111,8 @@ void VirtualLaser::handle(const o::CommandFrame& c) {
     return c.params[0];
   };
   std::unique_lock lock(mutex_);
+  // ILD1402-protocol frames mean nothing to a sensor in the ILD1401 protocol.
+  if (config_.ild1401_protocol && c.command != o::cmd::protocol_query) return;
   switch (c.command) {
     case o::cmd::protocol_query: {
       lock.unlock();
@@ -134,12 +139,14 @@ void VirtualLaser::handle(const o::CommandFrame& c) {
       if (!hz) return lock.unlock(), reply({}, true);
       status_.scan_rate_hz = *hz;
       booting_until_ = own_now() + config_.boot_time_s;  // replies, then reboots
+      boot_lines_sent_ = 0;
+      next_boot_line_at_ = booting_until_;
       ++status_.reboots;
       break;
     }
     case o::cmd::get_info: {
       std::string text = config_.model + "\r\nMR: " + std::to_string(static_cast<int>(config_.measuring_range_mm)) +
-                         "\r\nScanrate: " + std::to_string(static_cast<int>(status_.scan_rate_hz)) + "\r\n";
+                         "\r\nScanrate: " + std::to_string(static_cast<int>(status_.scan_rate_hz)) + "Hz\r\n";
       lock.unlock();
       reply(std::vector<std::uint8_t>(text.begin(), text.end()));
       return;
@@ -177,8 +184,9 @@ void VirtualLaser::stream_due(double now) {
   // time (a stalled reader, a full pty) are lost, not replayed at line speed, which would
   // crowd them into a fraction of their real duration on the receiver's timebase.
   if (due - stream_sent_ > std::max<std::uint64_t>(2, static_cast<std::uint64_t>(s.scan_rate_hz / 20))) stream_sent_ = due - 1;
-  // The model's laser has fallen silent (its faults): so does this one, frames due or not.
-  if (rig_ && rig_->displacement_silent(model_silence_s)) {
+  // The model's laser has fallen silent (its faults), or the rig host has not recorded its
+  // first Delta Z yet (just started): this one sends nothing, frames due or not.
+  if (rig_ && (rig_->displacement_silent(model_silence_s) || !rig_->displacement_at(0.0))) {
     stream_sent_ = due;
     return;
   }
@@ -206,27 +214,39 @@ void VirtualLaser::stream_due(double now) {
   else write_bytes(out.data(), out.size(), true);
 }
 
+bool VirtualLaser::advance_boot(double now) {
+  std::vector<std::string> lines;
+  {
+    std::lock_guard lock(mutex_);
+    if (booting_until_ < 0.0) return false;
+    const std::vector<std::string> text = {
+        "\r\n", "MICRO-EPSILON optoNCDT\r\n", config_.model + " CI1402\r\n", "SoftVer: 1.001.796\r\n",
+        "MR: " + std::to_string(static_cast<int>(config_.measuring_range_mm)) + "\r\n",
+        "Scanrate: " + std::to_string(static_cast<int>(status_.scan_rate_hz)) + "Hz\r\n", "ready\r\n"};
+    while (boot_lines_sent_ < text.size() && now >= next_boot_line_at_) {
+      lines.push_back(text[boot_lines_sent_++]);
+      next_boot_line_at_ += config_.boot_line_s;
+    }
+    if (lines.empty() && boot_lines_sent_ == text.size()) {
+      // Booted with its saved settings: the data output is back on by itself.
+      booting_until_ = -1.0;
+      status_.streaming = status_.rs422;
+      stream_t0_ = now;
+      stream_sent_ = 0;
+      return false;
+    }
+  }
+  for (const auto& l : lines) write_bytes(reinterpret_cast<const std::uint8_t*>(l.data()), l.size(), false);
+  return true;
+}
+
 void VirtualLaser::run() {
   o::CommandParser parser;
   std::uint8_t buf[256];
-  bool was_booting = false;
   while (running_) {
     pollfd p{master_, POLLIN, 0};
     ::poll(&p, 1, 2);
-    double now = own_now();
-    bool booting;
-    {
-      std::lock_guard lock(mutex_);
-      booting = now < booting_until_;
-    }
-    if (was_booting && !booting) {
-      const char* text = "\r\nMICRO-EPSILON CI1402 boot\r\n";
-      write_bytes(reinterpret_cast<const std::uint8_t*>(text), std::strlen(text), false);
-      std::lock_guard lock(mutex_);
-      stream_t0_ = now;
-      stream_sent_ = 0;
-    }
-    was_booting = booting;
+    const bool booting = advance_boot(own_now());
     ssize_t r = ::read(master_, buf, sizeof buf);
     bool silent = false;
     {

@@ -1,7 +1,9 @@
 #pragma once
 // Micro-Epsilon optoNCDT ILD1402 laser (Delta Z of the top plate) as a hal::DisplacementSensor.
-// init() runs the start-up sequence (RS422 output channel, binary, scan rate + reboot, GET_INFO
-// check of the measuring range, data on); a reader thread decodes the stream, stamps each value
+// init() runs the start-up sequence ("---R": the sensor must run the ILD1402 protocol; data off,
+// RS422 output channel, binary, GET_INFO check of the measuring range; SET_SCANRATE, which
+// reboots the sensor, only when GET_INFO reports another rate, then the end of the boot text is
+// awaited; data on); a reader thread decodes the stream, stamps each value
 // on the rig clock and queues it. Range errors (16370..) become flagged samples; a stalled or
 // lost line yields a flagged sample, a clear error, and a restart with backoff.
 #include <atomic>
@@ -24,10 +26,10 @@ struct OptoNcdtConfig {
   double reference_mm = 5.0;  // reading (from SMR) at Delta Z = 0
   double sign = -1.0;         // Delta Z = sign * (x - reference): sensor above the plate
   double scan_rate_hz = 1500.0;
-  bool ild1401_words = false;  // 12-bit data words (ILD1401 emulation)
   bool check_info = true;      // GET_INFO's "MR:" must equal measuring_range_mm
   Millis command_timeout{300};
-  Millis boot_timeout{2000};
+  Millis boot_timeout{2000};  // SET_SCANRATE's reply to the boot text's "CI140x"
+  Millis boot_quiet{50};      // after "CI140x": no byte this long ends the boot text [U]
   Millis stall_timeout{200};  // no byte for this long while streaming: the line is lost
   Millis backoff_initial{50}, backoff_max{2000};
   std::size_t buffer_capacity = 1 << 16;
@@ -56,7 +58,11 @@ class OptoNcdtLaser final : public hal::DisplacementSensor {
  private:
   hal::Outcome startup();
   hal::Outcome exchange(std::uint16_t command, std::vector<std::uint32_t> params,
-                        protocols::optoncdt::Reply* reply = nullptr, bool wait_for_boot = false);
+                        protocols::optoncdt::Reply* reply = nullptr);
+  hal::Outcome detect_protocol();
+  hal::Outcome await_boot();
+  hal::Outcome read_info(double& scan_rate_hz);
+  hal::Outcome ensure_scan_rate(std::uint32_t code, double reported_hz);
   void reader();
   void decode(std::span<const std::uint8_t> bytes, double t_rx);
   void flag(double t, const std::string& why, hal::Status status);
@@ -67,7 +73,7 @@ class OptoNcdtLaser final : public hal::DisplacementSensor {
   std::unique_ptr<ByteStream> stream_;
   hal::Clock& clock_;
   std::string endpoint_;
-  protocols::optoncdt::DataFormat format_;
+  const protocols::optoncdt::DataFormat format_ = protocols::optoncdt::DataFormat::ild1402();
   protocols::optoncdt::StreamDecoder decoder_;
   std::vector<std::uint8_t> pending_;  // stream bytes that followed a reply
   SampleRing ring_;

@@ -17,13 +17,15 @@ namespace rheovane::protocols::optoncdt {
 
 // --- values --------------------------------------------------------------------------------
 // Full-scale word and the first error code for the 14-bit (ILD1402) and 12-bit (ILD1401) words.
-// The 12-bit scaling (full scale 4092, errors from 4082) is by analogy with the 14-bit one [U].
+// The ILD1401 protocol's 12-bit words (D13 = D12 = 0) are scaled here as the 14-bit ones / 4:
+// full scale 16368/4 = 4092, error codes 16370..16383 / 4 -> 4093..4095 [U: no ILD1401 manual
+// found]. Only the virtual ILD1401-protocol sensor uses it: the driver refuses that protocol.
 struct DataFormat {
   std::uint16_t full_scale = 16368;   // d at 102 % of MR above SMR - 1 %
   std::uint16_t first_error = 16370;  // values >= this are error codes
   std::uint16_t max_word = 16383;
   static DataFormat ild1402() { return {}; }
-  static DataFormat ild1401() { return {4092, 4082, 4095}; }
+  static DataFormat ild1401() { return {4092, 4093, 4095}; }
 };
 
 enum class SensorError : std::uint16_t {
@@ -148,5 +150,7 @@ class ReplyParser {
 
 // GET_INFO data: "MR: 10" etc.; returns the measuring range in mm when present.
 std::optional<double> info_measuring_range_mm(std::span<const std::uint8_t> data);
+// GET_INFO data: "Scanrate: 1500Hz" (ILD1402 manual 8.2.3); the rate in Hz when present.
+std::optional<double> info_scan_rate_hz(std::span<const std::uint8_t> data);
 
 }  // namespace rheovane::protocols::optoncdt

@@ -1,8 +1,11 @@
 #pragma once
 // Virtual optoNCDT ILD1402 on a pseudo-terminal: answers the binary command frames and "---R",
-// reboots after SET_SCANRATE (printing its "CI1402" boot text), and after DAT_OUT_ON streams
-// 2-byte values at the scan rate, made from the rig's Delta Z. Fault injection: sensor error
-// codes in place of values, dropped/garbled bytes, a silent ("unplugged") sensor.
+// and after DAT_OUT_ON streams 2-byte values at the scan rate, made from the rig's Delta Z. As
+// the real one, SET_SCANRATE reboots it: silent, then its boot text line by line (with
+// "CI1402"), taking no command until the text has ended, and then its data output is back on
+// by itself. In the ILD1401 protocol it answers "---R" only and streams 12-bit words at 1000 Hz.
+// Fault injection: sensor error codes in place of values, dropped/garbled bytes, a silent
+// ("unplugged") sensor.
 #include <atomic>
 #include <chrono>
 #include <mutex>
@@ -22,7 +25,9 @@ struct VirtualLaserConfig {
   double sign = -1.0;                // plate up (Delta Z > 0) -> closer to the sensor above it
   std::string model = "ILD1402-10";
   bool ild1401_protocol = false;     // answers ---R with ---14CI1 and uses 12-bit words
+  double scan_rate_hz = 1500.0;      // the rate it powers up with (saved in the sensor)
   double boot_time_s = 0.05;         // how long a reboot keeps it silent
+  double boot_line_s = 0.005;        // then one line of boot text every this long
 };
 
 class VirtualLaser {
@@ -51,6 +56,8 @@ class VirtualLaser {
 
  private:
   void run();
+  // Prints the boot lines that are due; true while the reboot lasts (input is lost meanwhile).
+  bool advance_boot(double now);
   void handle(const protocols::optoncdt::CommandFrame& c);
   void stream_due(double now);
   void write_bytes(const std::uint8_t* p, std::size_t n, bool faultable);
@@ -72,7 +79,9 @@ class VirtualLaser {
   double stream_t0_ = 0.0;
   std::uint64_t stream_sent_ = 0;
   std::uint64_t faulted_bytes_ = 0;
-  double booting_until_ = -1.0;
+  double booting_until_ = -1.0;  // silent until then, then the boot text
+  std::size_t boot_lines_sent_ = 0;
+  double next_boot_line_at_ = 0.0;
   std::chrono::steady_clock::time_point origin_ = std::chrono::steady_clock::now();
 };
 
