@@ -12,17 +12,20 @@ namespace rheovane::drivers {
 namespace scpi = protocols::scpi;
 
 const std::vector<SupplyDialect>& supply_dialects() {
-  // Rigol: Qcodes DP8xx; Keysight E36312A: public drivers (channel lists); Aim-TTi: MX180T
-  // manual p.36, setters [U]. See docs/DRIVERS.md.
+  // Rigol: Qcodes DP8xx; Keysight E36312A: public drivers (channel lists) and the E36300
+  // programming guide (CURR:PROT:DEL 0..0.255 s); Aim-TTi: MX180T manual p.36, setters [U].
+  // See docs/DRIVERS.md.
   static const std::vector<SupplyDialect> table = {
       {"rigol-dp832", "DP83", ":SOUR{ch}:VOLT {v}", ":SOUR{ch}:CURR {v}", ":SOUR{ch}:VOLT:PROT {v}",
        ":SOUR{ch}:VOLT:PROT:STAT ON", ":SOUR{ch}:CURR:PROT {v}", ":SOUR{ch}:CURR:PROT:STAT ON", ":OUTP CH{ch},ON",
-       ":OUTP CH{ch},OFF", ":OUTP? CH{ch}", ":MEAS:VOLT? CH{ch}", ":MEAS:CURR? CH{ch}", "", "", true, true},
+       ":OUTP CH{ch},OFF", ":OUTP? CH{ch}", ":MEAS:VOLT? CH{ch}", ":MEAS:CURR? CH{ch}", "", "", true, true,
+       OcpKind::level, "", 0.0},
       {"keysight-e36312a", "E363", "VOLT {v},(@{ch})", "CURR {v},(@{ch})", "VOLT:PROT {v},(@{ch})", "",
        "", "CURR:PROT:STAT ON,(@{ch})", "OUTP ON,(@{ch})", "OUTP OFF,(@{ch})", "OUTP? (@{ch})",
-       "MEAS:VOLT? (@{ch})", "MEAS:CURR? (@{ch})", "", "", true, true},
+       "MEAS:VOLT? (@{ch})", "MEAS:CURR? (@{ch})", "", "", true, true, OcpKind::at_current_limit,
+       "CURR:PROT:DEL {v},(@{ch})", 0.255},
       {"aimtti-mx", "MX", "V{ch} {v}", "I{ch} {v}", "OVP{ch} {v}", "", "OCP{ch} {v}", "", "OP{ch} 1", "OP{ch} 0",
-       "OP{ch}?", "V{ch}O?", "I{ch}O?", "V", "A", false, false},
+       "OP{ch}?", "V{ch}O?", "I{ch}O?", "V", "A", false, false, OcpKind::level, "", 0.0},
   };
   return table;
 }
@@ -57,6 +60,10 @@ DcSupply::DcSupply(DcSupplyConfig config, std::unique_ptr<ScpiLink> link)
       dialect_(supply_dialect(config_.dialect)),
       session_(config_.name, std::move(link), config_.timing, dialect_.has_error_queue) {
   if (config_.channel < 1 || config_.channel > 9) throw std::invalid_argument(config_.name + ": channel must be 1..9");
+  if (!dialect_.set_ocp_delay.empty() && !(config_.ocp_delay_s >= 0.0 && config_.ocp_delay_s <= dialect_.max_ocp_delay_s))
+    throw std::invalid_argument(fmt::format("{}: ocp_delay_s {:g} is outside 0..{:g} s, what the {} takes; its OCP trips "
+                                            "when the output has been at the current limit that long",
+                                            config_.name, config_.ocp_delay_s, dialect_.max_ocp_delay_s, dialect_.name));
 }
 
 hal::Status DcSupply::remember(hal::Status s) {
@@ -118,10 +125,17 @@ hal::Outcome DcSupply::init() {
   return hal::Outcome::success();
 }
 
+// OVP first; then the current limit (the last one set, or ocp_a), so that no OCP is ever armed
+// against a limit above it; then the OCP as the model has it: its own level at ocp_a, or (the
+// E36312A, whose OCP is the limit itself) the time in constant current it may last, longer than
+// the motor's inrush.
 hal::Status DcSupply::arm_protection() {
+  const std::string limit = scpi::format_number(limit_a_.value_or(config_.ocp_a));
+  const bool level = dialect_.ocp_kind == OcpKind::level;
   for (auto [tmpl, v] : {std::pair{dialect_.set_ovp, scpi::format_number(config_.ovp_v)},
-                         std::pair{dialect_.enable_ovp, std::string()},
-                         std::pair{dialect_.set_ocp, scpi::format_number(config_.ocp_a)},
+                         std::pair{dialect_.enable_ovp, std::string()}, std::pair{dialect_.set_current, limit},
+                         std::pair{level ? dialect_.set_ocp : dialect_.set_ocp_delay,
+                                   scpi::format_number(level ? config_.ocp_a : config_.ocp_delay_s)},
                          std::pair{dialect_.enable_ocp, std::string()}}) {
     if (tmpl.empty()) continue;
     if (hal::Status s = run(tmpl, v); s != hal::Status::ok) return s;
@@ -153,7 +167,9 @@ hal::Status DcSupply::apply_current_limit(double amps) {
     return refuse(hal::Status::out_of_range,
                   fmt::format("refused, outside 0..{:g} A (the OCP armed at init)", config_.ocp_a));
   if (hal::Status s = ensure_armed(); s != hal::Status::ok) return s;
-  return run(dialect_.set_current, scpi::format_number(amps));
+  hal::Status s = run(dialect_.set_current, scpi::format_number(amps));
+  if (s == hal::Status::ok) limit_a_ = amps;
+  return s;
 }
 
 hal::Status DcSupply::switch_output(bool on) {

@@ -141,7 +141,8 @@ HardwareRigConfig parse_rig_config(const toml::table& rig, const std::string& wh
   (void)function_generator_dialect(c.shaker.dialect);  // throws listing the known dialects
 
   TableReader p(rig["supply"].as_table(), where + " [rig.supply]");
-  p.known({"address", "dialect", "name", "channel", "max_voltage_v", "ovp_v", "ocp_a", "reply_timeout_ms"});
+  p.known({"address", "dialect", "name", "channel", "max_voltage_v", "ovp_v", "ocp_a", "ocp_delay_s",
+           "reply_timeout_ms"});
   c.supply_address = p.text("address", "", true);
   c.supply.dialect = p.text("dialect", c.supply.dialect);
   c.supply.name = p.text("name", c.supply.name);
@@ -149,6 +150,7 @@ HardwareRigConfig parse_rig_config(const toml::table& rig, const std::string& wh
   c.supply.max_voltage_v = p.number("max_voltage_v", c.supply.max_voltage_v, 0, 60);
   c.supply.ovp_v = p.number("ovp_v", c.supply.ovp_v, 0.01, 66);
   c.supply.ocp_a = p.number("ocp_a", c.supply.ocp_a, 0.001, 10);
+  c.supply.ocp_delay_s = p.number("ocp_delay_s", c.supply.ocp_delay_s, 0, 10);  // the dialect's own range is checked by DcSupply
   c.supply.timing.reply_timeout = Millis(static_cast<long>(p.number("reply_timeout_ms", 500, 10, 60000)));
   (void)supply_dialect(c.supply.dialect);
 

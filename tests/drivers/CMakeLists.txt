@@ -7,6 +7,8 @@ rheovane_add_test(drivers_scpi_conformance_test LABEL unit TIMEOUT 60
   SOURCES scpi_conformance_test.cpp DEPS ${RHEOVANE_DRIVER_TEST_DEPS})
 rheovane_add_test(drivers_generator_load_test LABEL unit TIMEOUT 60
   SOURCES generator_load_test.cpp DEPS ${RHEOVANE_DRIVER_TEST_DEPS})
+rheovane_add_test(drivers_supply_protection_test LABEL unit TIMEOUT 60
+  SOURCES supply_protection_test.cpp DEPS ${RHEOVANE_DRIVER_TEST_DEPS})
 rheovane_add_test(drivers_scpi_fault_test LABEL unit TIMEOUT 60
   SOURCES scpi_fault_test.cpp DEPS ${RHEOVANE_DRIVER_TEST_DEPS})
 rheovane_add_test(drivers_outcome_detail_test LABEL unit TIMEOUT 60

@@ -1,8 +1,13 @@
 #pragma once
 // The vane motor's dc supply as a hal::MotorSupply. The command set is table-driven: a
 // dialect is a row of command templates ({ch} = channel, {v} = value), so Keysight E36xx or
-// Aim-TTi supplies are added by data, not code. OVP/OCP are armed at init.
+// Aim-TTi supplies are added by data, not code. OVP, the current limit and OCP are set at init
+// and after every reconnect, in that order, as each model's OCP works (docs/DRIVERS.md):
+// a separate trip level (DP832, MX) sits at ocp_a, at or above the current limit, so the
+// limit's constant current holds the motor's inrush below it; where the OCP is the current
+// limit itself (E36312A) it gets a delay (ocp_delay_s) longer than the inrush.
 #include <memory>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -11,6 +16,12 @@
 #include "rheovane/hal/instruments.hpp"
 
 namespace rheovane::drivers {
+
+// How a model's over-current protection decides to trip.
+enum class OcpKind {
+  level,             // a trip level of its own (set_ocp), compared with the output current
+  at_current_limit,  // no level: trips when the output has been in constant current for the delay
+};
 
 struct SupplyDialect {
   std::string name;        // "rigol-dp832"
@@ -22,6 +33,9 @@ struct SupplyDialect {
   std::string voltage_unit, current_unit;  // suffix on measurement replies ("V", "A") or empty
   bool has_error_queue = true;
   bool clear_status = true;  // *CLS at init
+  OcpKind ocp_kind = OcpKind::level;
+  std::string set_ocp_delay;     // at_current_limit: the time in CC before the trip; empty: none
+  double max_ocp_delay_s = 0.0;  // the longest delay the model takes
 };
 const std::vector<SupplyDialect>& supply_dialects();
 const SupplyDialect& supply_dialect(const std::string& name);  // throws, listing known names
@@ -34,7 +48,8 @@ struct DcSupplyConfig {
   int channel = 1;
   double max_voltage_v = 6.0;  // software limit; setpoints above are refused
   double ovp_v = 3.5;
-  double ocp_a = 1.0;
+  double ocp_a = 1.0;         // the trip current; also the current limit until set_current_limit()
+  double ocp_delay_s = 0.1;   // at_current_limit models: longer than the motor's inrush
   ScpiTiming timing;
 };
 
@@ -75,6 +90,7 @@ class DcSupply final : public hal::MotorSupply {
   std::string last_error_;
   std::string detail_;  // what failed, without the instrument and endpoint (they are added once)
   int armed_at_reconnects_ = -1;  // session reconnect count when OVP/OCP were last armed
+  std::optional<double> limit_a_;  // the last current limit set; sent again when re-arming
 };
 
 }  // namespace rheovane::drivers

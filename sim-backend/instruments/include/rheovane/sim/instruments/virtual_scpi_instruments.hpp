@@ -2,6 +2,7 @@
 // Device models of the two SCPI instruments: a Keysight 33500B-class function generator
 // driving the emulated amplifier + shaker, and a Rigol DP832 supplying the vane motor. Their
 // setpoints are applied to the virtual rig through the RigHost.
+#include <chrono>
 #include <deque>
 #include <mutex>
 #include <optional>
@@ -64,16 +65,34 @@ class VirtualFunctionGenerator final : public ScpiDevice {
   std::deque<std::string> log_;
 };
 
+// Which supply the model answers as: the DP832's separate OCP level, which trips at once when
+// the output current exceeds it; or the E36312A's OCP, which has no level of its own and trips
+// when the output has been in constant current (at the CURR setting) for longer than its delay.
+enum class SupplyModel { rigol_dp832, keysight_e36312a };
+
+// The motor as a load at switch-on: for `inrush_s` it draws `factor` times its running current
+// (what the rig measures), clamped by the supply's current limit.
+struct InrushModel {
+  double factor = 4.0;
+  double inrush_s = 0.03;
+};
+
 class VirtualDcSupply final : public ScpiDevice {
  public:
   explicit VirtualDcSupply(RigHost* rig, int motor_channel = 1,
                            protocols::scpi::Identity id = {"RIGOL TECHNOLOGIES", "DP832", "DP8C000000000",
                                                            "00.01.14"});
+  VirtualDcSupply(RigHost* rig, SupplyModel model, InrushModel inrush = {}, int motor_channel = 1);
   struct Channel {
-    double voltage_v = 0.0, current_a = 0.0;
+    double voltage_v = 0.0;
+    double current_a = 3.0;  // the limit it powers up with: the full rating [U]
     double ovp_v = 33.0, ocp_a = 3.3;
+    double ocp_delay_s = 0.0;  // E36312A: time in constant current before the OCP trips [U: power-on value]
     bool ovp_on = false, ocp_on = false, output = false, tripped = false;
     double max_v = 30.0, max_a = 3.0;
+    double on_since = -1.0;    // own time the output went on (the inrush starts)
+    double cc_since = -1.0;    // own time the output went into constant current, -1: not in CC
+    double cc_known_until = -1.0;  // the CC episode lasts at least until then (an inrush's end)
   };
   Channel channel(int n) const;
 
@@ -83,11 +102,18 @@ class VirtualDcSupply final : public ScpiDevice {
 
  private:
   int resolve_channel(int suffix, const protocols::scpi::Command& c, std::size_t param_index) const;
+  bool setting(const protocols::scpi::Command& c, std::string& reply, int& touched);
   void apply_to_rig(int ch);
+  // The OCP against the load's current now (the inrush after switch-on, then the rig's).
+  void update_protection(int ch);
+  double own_now() const;
   Channel& at(int ch);
 
   RigHost* rig_;
   int motor_channel_;
+  SupplyModel model_ = SupplyModel::rigol_dp832;
+  InrushModel inrush_;
+  std::chrono::steady_clock::time_point origin_ = std::chrono::steady_clock::now();
   mutable std::mutex mutex_;
   Channel ch_[3];
   int selected_ = 1;
