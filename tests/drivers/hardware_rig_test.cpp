@@ -52,7 +52,7 @@ TEST(HardwareRig, ConfigErrorsNameTheKey) {
   EXPECT_THROW(drivers::make_scpi_link("gpib://7"), std::invalid_argument);
 }
 
-TEST(HardwareRig, TheRemovedIld1401WordsOptionIsAConfigErrorSayingWhatToDo) {
+TEST(HardwareRig, TheRemovedIld1401WordsOptionIsAConfigErrorNamingTheWayOut) {
   // 12-bit words only come with the ILD1401 protocol's other frames: the option could only
   // fail at start-up or scale Delta Z wrong, so it is refused with the way out.
   auto cfg = toml::parse("[rig.shaker]\naddress = \"tcp://1.2.3.4:5025\"\ncalibration = [[10.0, 0.01], [100.0, 0.01]]\n"
