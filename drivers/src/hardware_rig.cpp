@@ -141,7 +141,8 @@ HardwareRigConfig parse_rig_config(const toml::table& rig, const std::string& wh
   (void)function_generator_dialect(c.shaker.dialect);  // throws listing the known dialects
 
   TableReader p(rig["supply"].as_table(), where + " [rig.supply]");
-  p.known({"address", "dialect", "name", "channel", "max_voltage_v", "ovp_v", "ocp_a", "reply_timeout_ms"});
+  p.known({"address", "dialect", "name", "channel", "max_voltage_v", "ovp_v", "ocp_a", "ocp_delay_s",
+           "reply_timeout_ms"});
   c.supply_address = p.text("address", "", true);
   c.supply.dialect = p.text("dialect", c.supply.dialect);
   c.supply.name = p.text("name", c.supply.name);
@@ -149,6 +150,7 @@ HardwareRigConfig parse_rig_config(const toml::table& rig, const std::string& wh
   c.supply.max_voltage_v = p.number("max_voltage_v", c.supply.max_voltage_v, 0, 60);
   c.supply.ovp_v = p.number("ovp_v", c.supply.ovp_v, 0.01, 66);
   c.supply.ocp_a = p.number("ocp_a", c.supply.ocp_a, 0.001, 10);
+  c.supply.ocp_delay_s = p.number("ocp_delay_s", c.supply.ocp_delay_s, 0, 10);  // the dialect's own range is checked by DcSupply
   c.supply.timing.reply_timeout = Millis(static_cast<long>(p.number("reply_timeout_ms", 500, 10, 60000)));
   (void)supply_dialect(c.supply.dialect);
 
@@ -162,7 +164,10 @@ HardwareRigConfig parse_rig_config(const toml::table& rig, const std::string& wh
   c.laser.reference_mm = l.number("reference_mm", c.laser.measuring_range_mm / 2, 0, c.laser.measuring_range_mm);
   c.laser.sign = l.number("sign", c.laser.sign, -1, 1) < 0 ? -1.0 : 1.0;
   c.laser.scan_rate_hz = l.number("scan_rate_hz", c.laser.scan_rate_hz, 50, 1500);
-  c.laser.ild1401_words = l.table() && (*l.table())["ild1401_words"].value_or(false);
+  if (l.table() && l.table()->contains("ild1401_words"))
+    throw std::invalid_argument(l.where() + ".ild1401_words: removed: the driver speaks the ILD1402 protocol "
+                                            "only and refuses a sensor that runs the ILD1401 protocol (---R) at "
+                                            "start-up; switch the sensor to the ILD1402 protocol and delete this key");
   c.laser.stall_timeout = Millis(static_cast<long>(l.number("stall_timeout_ms", 200, 10, 10000)));
 
   TableReader e(rig["encoder"].as_table(), where + " [rig.encoder]");
