@@ -151,13 +151,10 @@ void add_watch_command(CLI::App& app, GlobalOptions& g, int& exit_code) {
         const json st = ws.call("sweep.status");
         if (st.value("state", "") != "running") {
           const json last = st.value("run", json::object());
-          std::cerr << "rheovane watch: no sweep is running, so there is nothing to wait for"
+          std::cerr << "rheovane watch: no sweep is running"
                     << (last.contains("id") ? " (the last run, " + last.value("id", "") + ", ended " + last.value("state", "?") + ")"
                                             : std::string())
-                    << "\n";
-          ws.close();
-          exit_code = exit_code::ok;
-          return;
+                    << "; waiting for the next one to start and finish (Ctrl-C to stop)\n";
         }
       }
       if (!g.json_output) {

@@ -3,7 +3,7 @@
 the material the rig holds is said and another refused, ranges sweep downwards and say where
 they end, stalled points print as stalled, errors come as JSON under --json, an unknown command
 names the commands, a server that is not rheovaned is named as such, `watch --until-finished`
-with no sweep says so and returns. Talks to 127.0.0.1 only.
+with no sweep says what it waits for, `plot` draws runs and points. Talks to 127.0.0.1 only.
 """
 import argparse
 import http.server
@@ -110,10 +110,11 @@ class CliAsANewUser(unittest.TestCase):
         self.assertIn("not rheovaned", r.stderr)
         self.assertNotIn("<body>", r.stderr)
 
-    def test_watch_until_finished_with_no_sweep_says_so_and_returns(self):
-        r = self.cli("watch", "--until-finished")
+    def test_watch_until_finished_with_no_sweep_says_what_it_waits_for(self):
+        r = self.cli("watch", "--until-finished", "--duration", "1")
         self.assertEqual(r.returncode, 0, r.stderr)
         self.assertIn("no sweep is running", r.stderr)
+        self.assertIn("waiting for the next one to start and finish", r.stderr)
 
     def test_plot_draws_a_run_its_points_and_an_overlay(self):
         runs = []
