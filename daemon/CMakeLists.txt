@@ -3,7 +3,7 @@ file(GLOB RHEOVANE_DAEMON_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/
 list(FILTER RHEOVANE_DAEMON_SOURCES EXCLUDE REGEX ".*/main\\.cpp$")
 rheovane_add_layer(daemon SOURCES ${RHEOVANE_DAEMON_SOURCES}
   DEPS rheovane::hal rheovane::protocols rheovane::analysis rheovane::sim rheovane::drivers rheovane::guard
-       Boost::system spdlog::spdlog tomlplusplus::tomlplusplus rheovane::hdf5 rheovane::keys OpenSSL::Crypto)
+       Boost::system spdlog::spdlog tomlplusplus::tomlplusplus rheovane::hdf5 rheovane::keys OpenSSL::SSL OpenSSL::Crypto)
 target_compile_definitions(rheovane_daemon PUBLIC RHEOVANE_VERSION="${PROJECT_VERSION}")
 if(TARGET rheovane_virtual_instruments AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/wire_rig.cpp)
   target_link_libraries(rheovane_daemon PUBLIC rheovane::virtual_instruments)

@@ -12,7 +12,7 @@ PACKAGES=(
   libspdlog-dev libfmt-dev
   nlohmann-json3-dev
   libcli11-dev
-  libssl-dev
+  libssl-dev openssl
   libtomlplusplus-dev
   libsystemd-dev
   libgtest-dev libgmock-dev googletest

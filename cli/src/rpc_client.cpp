@@ -7,11 +7,14 @@
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
+#include <boost/beast/ssl.hpp>
 #include <charconv>
 #include <cstdlib>
 #include <fstream>
+#include <optional>
 
 #include "rheovane/protocols/token_paths.hpp"
+#include "tls_client.hpp"
 
 namespace rheovane::cli {
 namespace {
@@ -76,8 +79,9 @@ DaemonUrl parse_daemon_url(const std::string& url) {
   if (const auto scheme_end = rest.find("://"); scheme_end != std::string_view::npos) {
     parsed.scheme = std::string(rest.substr(0, scheme_end));
     rest.remove_prefix(scheme_end + 3);
-    if (parsed.scheme != "http" && parsed.scheme != "ws") {
-      throw std::invalid_argument("invalid daemon URL '" + url + "': use http://host:port (or ws://host:port/ws)");
+    if (parsed.scheme != "http" && parsed.scheme != "ws" && !is_tls_scheme(parsed.scheme)) {
+      throw std::invalid_argument("invalid daemon URL '" + url +
+                                  "': use http://host:port or https://host:port (or ws://, wss://host:port/ws)");
     }
   }
   const auto path_start = rest.find('/');
@@ -104,16 +108,27 @@ DaemonUrl parse_daemon_url(const std::string& url) {
   return parsed;
 }
 
+// Plain TCP, or TLS over it for an https:// URL; the TLS stream is made anew for each connection
+// (an SSL session cannot be reused after its socket closed).
 struct RpcClient::Connection {
   net::io_context ioc{1};
-  beast::tcp_stream stream{ioc};
+  beast::tcp_stream plain{ioc};
+  std::shared_ptr<net::ssl::context> tls_context;  // set for https://
+  std::optional<beast::ssl_stream<beast::tcp_stream>> tls;
   beast::flat_buffer buffer;
   bool open = false;
 
+  beast::tcp_stream& tcp() { return tls ? beast::get_lowest_layer(*tls) : plain; }
+  // f(stream) on the stream requests go over.
+  template <class F>
+  auto with_stream(F&& f) {
+    return tls ? f(*tls) : f(plain);
+  }
+
   void close() {
     error_code ignored;
-    stream.socket().shutdown(tcp::socket::shutdown_both, ignored);
-    stream.close();
+    tcp().socket().shutdown(tcp::socket::shutdown_both, ignored);
+    tcp().close();
     buffer.clear();
     open = false;
   }
@@ -122,6 +137,7 @@ struct RpcClient::Connection {
 RpcClient::RpcClient(std::string url, std::chrono::milliseconds timeout)
     : url_(std::move(url)), endpoint_(parse_daemon_url(url_)), timeout_(timeout), connection_(std::make_unique<Connection>()) {
   if (endpoint_.path.empty() || endpoint_.path == "/") endpoint_.path = "/rpc";
+  if (is_tls_scheme(endpoint_.scheme)) connection_->tls_context = make_client_tls_context(url_);
   token_ = find_token(endpoint_);
 }
 
@@ -138,6 +154,33 @@ std::string find_token(const DaemonUrl& url) {
 
 RpcClient::~RpcClient() = default;
 
+// A fresh connection to one of `endpoints`, with the TLS handshake for https://, by `deadline`.
+void RpcClient::connect(const tcp_endpoints& endpoints, std::chrono::steady_clock::time_point deadline) {
+  auto& c = *connection_;
+  if (c.tls_context) {
+    c.tls.emplace(c.ioc, *c.tls_context);
+    if (!expect_host(c.tls->native_handle(), endpoint_.host)) {
+      throw ConnectionError("cannot check the TLS certificate of " + url_ + " against host '" + endpoint_.host + "'");
+    }
+  }
+  c.tcp().expires_at(deadline);
+  auto ec = run_to_completion(c.ioc, [&](auto handler) { c.tcp().async_connect(endpoints, std::move(handler)); });
+  if (ec) {
+    c.close();
+    throw ConnectionError("cannot reach rheovaned at " + url_ + " (" + reason_text(ec, timeout_) + "): " + start_hint);
+  }
+  if (c.tls) {
+    ec = run_to_completion(c.ioc, [&](auto handler) { c.tls->async_handshake(net::ssl::stream_base::client, std::move(handler)); });
+    if (ec) {
+      const auto why = ec == beast::error::timeout ? "no TLS handshake within " + std::to_string(timeout_.count()) + " ms"
+                                                   : tls_failure_text(c.tls->native_handle(), ec, url_);
+      c.close();
+      throw ConnectionError(why);
+    }
+  }
+  c.open = true;
+}
+
 // One HTTP exchange; retries once, on a fresh connection, only when a kept-alive connection
 // turns out to have been closed by the daemon (so the request cannot have been processed).
 RpcClient::Reply RpcClient::post_json(const std::string& body, const std::string& method) {
@@ -153,13 +196,7 @@ RpcClient::Reply RpcClient::post_json(const std::string& body, const std::string
       error_code ec;
       const auto endpoints = resolver.resolve(endpoint.host, std::to_string(endpoint.port), ec);
       if (ec) throw ConnectionError("cannot reach rheovaned at " + url + " (" + reason_text(ec, timeout) + "): check the URL");
-      c.stream.expires_at(deadline);
-      ec = run_to_completion(c.ioc, [&](auto handler) { c.stream.async_connect(endpoints, std::move(handler)); });
-      if (ec) {
-        c.close();
-        throw ConnectionError("cannot reach rheovaned at " + url + " (" + reason_text(ec, timeout) + "): " + start_hint);
-      }
-      c.open = true;
+      connect(endpoints, deadline);
     }
     http::request<http::string_body> request{http::verb::post, endpoint.path, 11};
     request.set(http::field::host, endpoint.host + ":" + std::to_string(endpoint.port));
@@ -172,9 +209,12 @@ RpcClient::Reply RpcClient::post_json(const std::string& body, const std::string
 
     http::response_parser<http::string_body> parser;
     parser.body_limit(64 * 1024 * 1024);
-    c.stream.expires_at(deadline);
-    auto ec = run_to_completion(c.ioc, [&](auto handler) { http::async_write(c.stream, request, std::move(handler)); });
-    if (!ec) ec = run_to_completion(c.ioc, [&](auto handler) { http::async_read(c.stream, c.buffer, parser, std::move(handler)); });
+    c.tcp().expires_at(deadline);
+    auto ec = c.with_stream([&](auto& stream) {
+      auto e = run_to_completion(c.ioc, [&](auto handler) { http::async_write(stream, request, std::move(handler)); });
+      if (!e) e = run_to_completion(c.ioc, [&](auto handler) { http::async_read(stream, c.buffer, parser, std::move(handler)); });
+      return e;
+    });
     if (!ec) {
       auto response = parser.release();
       if (!response.keep_alive()) c.close();
@@ -187,7 +227,8 @@ RpcClient::Reply RpcClient::post_json(const std::string& body, const std::string
                             std::to_string(timeout.count()) + " ms: the daemon may be busy; retry with a longer timeout");
     }
     throw ConnectionError("lost the connection to rheovaned at " + url + " during '" + method + "' (" +
-                          reason_text(ec, timeout) + "): " + start_hint);
+                          reason_text(ec, timeout) + "): " + start_hint +
+                          (c.tls ? std::string() : " (a daemon with [server] tls_cert speaks https:// only)"));
   }
 }
 

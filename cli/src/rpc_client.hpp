@@ -8,6 +8,7 @@
 #include <stdexcept>
 #include <string>
 
+#include <boost/asio/ip/tcp.hpp>
 #include <nlohmann/json.hpp>
 
 namespace rheovane::cli {
@@ -41,7 +42,8 @@ class ProtocolError : public ConnectionError {
   using ConnectionError::ConnectionError;
 };
 
-// "http://127.0.0.1:7410", "127.0.0.1:7410", "ws://127.0.0.1:7410/ws", "localhost" -> parts.
+// "http://127.0.0.1:7410", "https://lab-pc:7410", "127.0.0.1:7410", "ws://127.0.0.1:7410/ws",
+// "localhost" -> parts.
 struct DaemonUrl {
   std::string scheme = "http";
   std::string host = "127.0.0.1";
@@ -59,7 +61,8 @@ std::string find_token(const DaemonUrl& url);
 
 class RpcClient {
  public:
-  // Presents find_token(url) unless set_token() says otherwise.
+  // Presents find_token(url) unless set_token() says otherwise. An https:// URL speaks TLS and
+  // checks the daemon's certificate and host name (tls_client.hpp: --cafile / RHEOVANE_CAFILE).
   RpcClient(std::string url, std::chrono::milliseconds timeout);
   ~RpcClient();
   RpcClient(const RpcClient&) = delete;
@@ -82,6 +85,8 @@ class RpcClient {
     std::string body;
   };
   Reply post_json(const std::string& body, const std::string& method);
+  using tcp_endpoints = boost::asio::ip::tcp::resolver::results_type;
+  void connect(const tcp_endpoints& endpoints, std::chrono::steady_clock::time_point deadline);
 
   std::string url_;
   DaemonUrl endpoint_;

@@ -3,6 +3,8 @@
 // stream is never left in Beast's "operation aborted" state.
 #include "ws_client.hpp"
 
+#include "tls_client.hpp"
+
 #include <boost/asio/connect.hpp>
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/beast/core.hpp>
@@ -24,6 +26,11 @@ using clock = std::chrono::steady_clock;
 struct WsClient::Impl {
   Impl(std::string u, std::chrono::milliseconds t) : url(std::move(u)), endpoint(parse_daemon_url(url)), timeout(t) {
     if (endpoint.path.empty() || endpoint.path == "/") endpoint.path = "/ws";
+    if (is_tls_scheme(endpoint.scheme)) {
+      throw ConnectionError("the CLI's WebSocket client (rheovane watch) speaks plain ws:// only, and " + url +
+                            " asks for TLS: watch on the daemon's machine, or through an SSH tunnel to its loopback "
+                            "port (docs/SECURITY.md)");
+    }
   }
 
   // Runs the io_context until `done` or the deadline; returns whether `done`.

@@ -11,6 +11,7 @@
 
 #include "rheovane/daemon/config_keys.hpp"
 #include "auth_config.hpp"
+#include "tls_context.hpp"
 
 namespace rheovane::daemon {
 namespace {
@@ -48,6 +49,23 @@ std::string text(const toml::table& t, std::string_view key, const std::string& 
   return *v;
 }
 
+// [server] tls_cert / tls_key: both or neither, and checked here (readable, PEM, the key the
+// certificate's) so a wrong file stops the start with the config's name in the message.
+void parse_server_tls(const toml::table& t, ServerOptions& s, const std::string& origin) {
+  s.tls_cert = text(t, "server.tls_cert", s.tls_cert, origin);
+  s.tls_key = text(t, "server.tls_key", s.tls_key, origin);
+  if (!s.tls()) return;
+  if (s.tls_cert.empty() || s.tls_key.empty()) {
+    throw ConfigError(origin + ": [server] has " + (s.tls_cert.empty() ? "tls_key but no tls_cert" : "tls_cert but no tls_key") +
+                      ": TLS needs both, the certificate and its private key (PEM files); give both or remove the other");
+  }
+  try {
+    (void)load_tls_context(s.tls_cert, s.tls_key);
+  } catch (const std::runtime_error& e) {
+    throw ConfigError(origin + ": " + e.what());
+  }
+}
+
 void parse_server(const toml::table& t, DaemonConfig& c, const std::string& origin) {
   c.server.address = text(t, "server.address", c.server.address, origin);
   c.server.port = static_cast<std::uint16_t>(number(t, "server.port", c.server.port, 0, 65535, origin));
@@ -60,6 +78,7 @@ void parse_server(const toml::table& t, DaemonConfig& c, const std::string& orig
   r.max_batch = static_cast<std::size_t>(integer(t, "server.rpc_max_batch", static_cast<long long>(r.max_batch), 1, 1000000, origin));
   r.max_reply_bytes = static_cast<std::size_t>(
       integer(t, "server.rpc_max_reply_bytes", static_cast<long long>(r.max_reply_bytes), 1024, 1LL << 32, origin));
+  parse_server_tls(t, c.server, origin);
 }
 
 void parse_limits(const toml::table& t, RigLimits& l, const std::string& origin) {
@@ -113,7 +132,8 @@ Declarations& declarations() {
 }
 
 void declare_own_keys(keys::KnownKeys& k) {
-  k.declare("server", {"address", "port", "threads", "timeout_s", "rpc_max_depth", "rpc_max_batch", "rpc_max_reply_bytes"});
+  k.declare("server", {"address", "port", "threads", "timeout_s", "rpc_max_depth", "rpc_max_batch", "rpc_max_reply_bytes",
+                       "tls_cert", "tls_key"});
   k.declare("storage", {"runs_dir"});
   k.declare("log", {"level", "file"});
   k.declare("limits", {"min_frequency_hz", "max_frequency_hz", "min_amplitude_mm", "max_amplitude_mm", "max_acceleration_m_s2",

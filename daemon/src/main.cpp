@@ -23,6 +23,7 @@
 #include "rheovane/daemon/sweep_engine.hpp"
 #include "rheovane/daemon/watchdog.hpp"
 #include "rheovane/sim/scene.hpp"
+#include "tls_context.hpp"
 #include "token_command.hpp"
 
 namespace {
@@ -134,11 +135,16 @@ int main(int argc, char** argv) {
     server->start();
     access.announce(server->port(), rig->description());
     // One line on stdout that scripts can wait for (the bound port matters with --port 0).
-    std::printf("rheovaned listening on http://%s:%u (POST /rpc, WebSocket /ws)\n", config.server.address.c_str(),
-                static_cast<unsigned>(server->port()));
+    const bool tls = config.server.tls();
+    std::printf("rheovaned listening on %s://%s:%u (POST /rpc, WebSocket /ws%s)\n", tls ? "https" : "http",
+                config.server.address.c_str(), static_cast<unsigned>(server->port()), tls ? ", TLS only" : "");
     std::fflush(stdout);
+    const auto server_answers = [&, tls] {
+      const auto probe = tls ? daemon::tls_server_answers : daemon::http_server_answers;
+      return probe(config.server.address, server->port(), std::chrono::seconds(2));
+    };
     daemon::SystemdWatchdog watchdog({{"sweep engine", [&engine] { return !engine.status().is_null(); }},
-                                      {"rpc server", [&] { return daemon::http_server_answers(config.server.address, server->port(), std::chrono::seconds(2)); }}});
+                                      {"rpc server", server_answers}});
     watchdog.ready("serving on port " + std::to_string(server->port()));
 
     int received = 0;

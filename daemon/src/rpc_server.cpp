@@ -1,5 +1,6 @@
-// The JSON-RPC transport on Boost.Beast, after Beast's "advanced server" example: a listener, one
-// http_session per connection on its own strand, upgraded to a websocket_session on /ws. All
+// The JSON-RPC transport on Boost.Beast, after Beast's "advanced server (flex)" example: a
+// listener, one http_session per connection on its own strand, upgraded to a websocket_session on
+// /ws; both are templates on the stream, plain TCP or TLS ([server] tls_cert). All
 // Beast code of the daemon lives in this file (it compiles slowly); what is answered is decided
 // by http_routes (pure) and the Dispatcher (pure).
 #include "rheovane/daemon/rpc_server.hpp"
@@ -27,6 +28,7 @@
 
 #include "rpc_session.hpp"
 #include "rpc_websocket_session.hpp"
+#include "tls_context.hpp"
 
 namespace rheovane::daemon {
 namespace {
@@ -37,11 +39,14 @@ using namespace rpc_detail;
 // http_session: one request at a time (no pipelining), each read under the idle timeout and the
 // body limit; /ws upgrades hand the socket to a WebSocketSession.
 
+// Stream: PlainStream, or TlsStream when [server] tls_cert is set (then the TLS handshake comes
+// first, under the header timeout, and a client that does not speak TLS is closed).
+template <class Stream>
 class HttpSession final : public Session {
  public:
-  HttpSession(tcp::socket&& socket, ServerState& state, ConnectionLimiter::Slot slot)
-      : peer_(peer_of(socket)),
-        stream_(std::move(socket)),
+  HttpSession(Stream&& stream, std::string peer, ServerState& state, ConnectionLimiter::Slot slot)
+      : peer_(std::move(peer)),
+        stream_(std::move(stream)),
         state_(state),
         slot_(std::move(slot)),
         bucket_(state.options.rate_per_s, state.options.rate_burst) {}
@@ -50,21 +55,46 @@ class HttpSession final : public Session {
     if (!state_.track(shared_from_this())) return;
     // The acceptor hands us a socket on our own strand; start there so every handler of this
     // session runs serialised without locks.
-    net::dispatch(stream_.get_executor(), beast::bind_front_handler(&HttpSession::do_read, self<HttpSession>()));
+    net::dispatch(stream_.get_executor(), beast::bind_front_handler(&HttpSession::start, self<HttpSession>()));
   }
 
   void shutdown() override {
     net::post(stream_.get_executor(), [session = self<HttpSession>()] {
       session->closing_ = true;
       error_code ignored;
-      session->stream_.socket().shutdown(tcp::socket::shutdown_both, ignored);
-      session->stream_.close();
+      session->tcp_layer().socket().shutdown(tcp::socket::shutdown_both, ignored);
+      session->tcp_layer().close();
     });
   }
 
-  void force_close() override { stream_.close(); }
+  void force_close() override { tcp_layer().close(); }
 
  private:
+  beast::tcp_stream& tcp_layer() { return beast::get_lowest_layer(stream_); }
+
+  void start() {
+    if constexpr (is_tls_stream<Stream>) {
+      tcp_layer().expires_after(std::chrono::seconds(state_.options.header_timeout_s));
+      stream_.async_handshake(net::ssl::stream_base::server,
+                              beast::bind_front_handler(&HttpSession::on_handshake, self<HttpSession>()));
+    } else {
+      do_read();
+    }
+  }
+
+  // A client that does not speak TLS (plain http:// to an https port) fails here and is closed
+  // without an answer: nothing readable can be sent to it over a TLS-only port.
+  void on_handshake(error_code ec) {
+    if (ec) {
+      if (ec != net::error::operation_aborted && ec != beast::error::timeout) {
+        log_throttled(state_.last_flood_log_ms, "TLS handshake with " + peer_ + " failed (" + ec.message() +
+                                                    "); a client of this port must use https:// or wss://");
+      }
+      return tcp_layer().close();
+    }
+    do_read();
+  }
+
   // Two clocks: the idle timeout until a request's first byte, then the header timeout until
   // its headers are complete (a slowloris client trickling header bytes is cut at that).
   void do_read() {
@@ -72,7 +102,7 @@ class HttpSession final : public Session {
     parser_.emplace();
     parser_->body_limit(state_.options.body_limit);
     if (buffer_.size() > 0) return read_header();
-    stream_.expires_after(std::chrono::seconds(state_.options.timeout_s));
+    tcp_layer().expires_after(std::chrono::seconds(state_.options.timeout_s));
     stream_.async_read_some(buffer_.prepare(4096), [session = self<HttpSession>()](error_code ec, std::size_t bytes) {
       if (ec == net::error::eof) ec = http::error::end_of_stream;
       if (ec) return session->on_read(ec, 0);
@@ -82,7 +112,7 @@ class HttpSession final : public Session {
   }
 
   void read_header() {
-    stream_.expires_after(std::chrono::seconds(state_.options.header_timeout_s));
+    tcp_layer().expires_after(std::chrono::seconds(state_.options.header_timeout_s));
     http::async_read_header(stream_, buffer_, *parser_,
                             beast::bind_front_handler(&HttpSession::on_header, self<HttpSession>()));
   }
@@ -103,7 +133,7 @@ class HttpSession final : public Session {
   }
 
   void read_body() {
-    stream_.expires_after(std::chrono::seconds(state_.options.timeout_s));
+    tcp_layer().expires_after(std::chrono::seconds(state_.options.timeout_s));
     http::async_read(stream_, buffer_, *parser_, beast::bind_front_handler(&HttpSession::on_read, self<HttpSession>()));
   }
 
@@ -121,7 +151,8 @@ class HttpSession final : public Session {
     std::string token;
     if (auto refusal = admit(request, ctx, token)) return send(*refusal, request.version(), request.keep_alive());
     if (websocket::is_upgrade(request) && request.target() == http_routes::websocket_path) {
-      std::make_shared<WebSocketSession>(stream_.release_socket(), state_, peer_, std::move(token), std::move(slot_))
+      tcp_layer().expires_never();  // the WebSocket session keeps its own timeouts
+      std::make_shared<BasicWebSocketSession<Stream>>(std::move(stream_), state_, peer_, std::move(token), std::move(slot_))
           ->run(std::move(request));
       return;
     }
@@ -158,7 +189,7 @@ class HttpSession final : public Session {
     const Lane lane = http_routes::is_safety_request(request.body()) ? Lane::priority : Lane::normal;
     http_routes::Request view{std::string(request.method_string()), std::string(request.target()),
                               std::string(request[http::field::content_type]), std::move(request.body())};
-    stream_.expires_never();  // a long handler is not an idle client; send() sets the write's timeout
+    tcp_layer().expires_never();  // a long handler is not an idle client; send() sets the write's timeout
     const bool queued = state_.workers.submit(lane, [session = self<HttpSession>(), view = std::move(view),
                                                      ctx = std::move(ctx), version, keep_alive] {
       auto reply = http_routes::route(view, session->state_.dispatcher, ctx);
@@ -184,7 +215,7 @@ class HttpSession final : public Session {
     response->body() = reply.body;
     response->prepare_payload();
     response_ = response;
-    stream_.expires_after(std::chrono::seconds(state_.options.timeout_s));
+    tcp_layer().expires_after(std::chrono::seconds(state_.options.timeout_s));
     http::async_write(stream_, *response,
                       beast::bind_front_handler(&HttpSession::on_write, self<HttpSession>(), response->need_eof()));
   }
@@ -206,10 +237,10 @@ class HttpSession final : public Session {
 
   void drain() {
     error_code ignored;
-    stream_.socket().shutdown(tcp::socket::shutdown_send, ignored);
+    tcp_layer().socket().shutdown(tcp::socket::shutdown_send, ignored);
     drain_buffer_.resize(64 * 1024);
     drain_budget_ = 4 * state_.options.body_limit + (1 << 20);
-    stream_.expires_after(std::chrono::seconds(2));
+    tcp_layer().expires_after(std::chrono::seconds(2));
     do_drain();
   }
 
@@ -219,18 +250,28 @@ class HttpSession final : public Session {
   }
 
   void on_drain(error_code ec, std::size_t bytes) {
-    if (ec || closing_ || bytes >= drain_budget_) return stream_.close();
+    if (ec || closing_ || bytes >= drain_budget_) return tcp_layer().close();
     drain_budget_ -= bytes;
     do_drain();
   }
 
+  // The end of a connection: TLS says so first (close_notify, bounded by a short timeout), then
+  // the TCP send side is shut.
   void close_send() {
-    error_code ignored;
-    stream_.socket().shutdown(tcp::socket::shutdown_send, ignored);
+    if constexpr (is_tls_stream<Stream>) {
+      tcp_layer().expires_after(std::chrono::seconds(2));
+      stream_.async_shutdown([session = self<HttpSession>()](error_code) {
+        error_code ignored;
+        session->tcp_layer().socket().shutdown(tcp::socket::shutdown_send, ignored);
+      });
+    } else {
+      error_code ignored;
+      tcp_layer().socket().shutdown(tcp::socket::shutdown_send, ignored);
+    }
   }
 
   std::string peer_;
-  beast::tcp_stream stream_;
+  Stream stream_;
   ServerState& state_;
   ConnectionLimiter::Slot slot_;
   TokenBucket bucket_;
@@ -248,7 +289,9 @@ class HttpSession final : public Session {
 
 class Listener : public std::enable_shared_from_this<Listener> {
  public:
-  Listener(net::io_context& ioc, ServerState& state) : ioc_(ioc), acceptor_(net::make_strand(ioc)), state_(state) {}
+  // tls: the server context when [server] tls_cert is set, else null (plain HTTP).
+  Listener(net::io_context& ioc, ServerState& state, std::shared_ptr<TlsContext> tls)
+      : ioc_(ioc), acceptor_(net::make_strand(ioc)), state_(state), tls_(std::move(tls)) {}
 
   // Throws std::runtime_error with what went wrong and what to do.
   std::uint16_t listen(const std::string& address_text, std::uint16_t port) {
@@ -305,7 +348,16 @@ class Listener : public std::enable_shared_from_this<Listener> {
     }
     Admission why = Admission::admitted;
     if (auto slot = state_.limiter.admit(address_of(socket), why)) {
-      std::make_shared<HttpSession>(std::move(socket), state_, std::move(slot))->run();
+      auto peer = peer_of(socket);
+      if (tls_) {
+        std::make_shared<HttpSession<TlsStream>>(TlsStream(std::move(socket), tls_->ssl), std::move(peer), state_,
+                                                 std::move(slot))
+            ->run();
+      } else {
+        std::make_shared<HttpSession<PlainStream>>(PlainStream(std::move(socket)), std::move(peer), state_,
+                                                   std::move(slot))
+            ->run();
+      }
     } else {
       refuse_connection(socket, why);
     }
@@ -331,6 +383,7 @@ class Listener : public std::enable_shared_from_this<Listener> {
   net::io_context& ioc_;
   tcp::acceptor acceptor_;
   ServerState& state_;
+  std::shared_ptr<TlsContext> tls_;
 };
 
 }  // namespace
@@ -388,7 +441,12 @@ void RpcServer::start() {
     throw std::invalid_argument("RpcServer: threads, workers, queue_limit, body_limit, the timeouts, the connection "
                                 "limits and rate_per_s must all be at least 1");
   }
-  impl_->listener = std::make_shared<Listener>(impl_->ioc, impl_->state);
+  if (options.tls_cert.empty() != options.tls_key.empty()) {
+    throw std::runtime_error("[server] tls_cert and tls_key go together: give both (the certificate and its private "
+                             "key, PEM) or neither");
+  }
+  auto tls = options.tls() ? load_tls_context(options.tls_cert, options.tls_key) : nullptr;
+  impl_->listener = std::make_shared<Listener>(impl_->ioc, impl_->state, std::move(tls));
   impl_->bound_port = impl_->listener->listen(options.address, options.port);
   impl_->state.port = impl_->bound_port;
   impl_->started = true;

@@ -11,11 +11,14 @@
 #include <boost/asio/strand.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
+#include <boost/beast/ssl.hpp>
 #include <boost/beast/websocket.hpp>
+#include <boost/beast/websocket/ssl.hpp>
 #include <chrono>
 #include <memory>
 #include <mutex>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include <spdlog/spdlog.h>
@@ -33,6 +36,13 @@ namespace websocket = beast::websocket;
 namespace net = boost::asio;
 using tcp = net::ip::tcp;
 using error_code = beast::error_code;
+
+// The two streams a session runs on: plain TCP, or TLS over TCP ([server] tls_cert). The sessions
+// are templates on it, so both share one code path; only the TLS handshake and close differ.
+using PlainStream = beast::tcp_stream;
+using TlsStream = beast::ssl_stream<beast::tcp_stream>;
+template <class Stream>
+inline constexpr bool is_tls_stream = std::is_same_v<Stream, TlsStream>;
 
 inline std::string endpoint_text(const tcp::endpoint& endpoint) {
   const auto address = endpoint.address();
@@ -81,7 +91,14 @@ class Session : public std::enable_shared_from_this<Session> {
   }
 };
 
-class WebSocketSession;
+// What broadcast() and send_to() need of a WebSocket session, whatever its stream.
+class WebSocketSession : public Session {
+ public:
+  // The CallContext.peer of this session's requests (set at construction, never changed).
+  [[nodiscard]] virtual const std::string& peer() const = 0;
+  // Thread-safe, never blocks.
+  virtual void send_notification(const std::shared_ptr<const std::string>& text) = 0;
+};
 
 struct ServerState {
   ServerState(const jsonrpc::Dispatcher& d, ServerOptions o)

@@ -14,13 +14,15 @@ namespace rheovane::daemon::rpc_detail {
 // client that stops reading never blocks the broadcaster; replies are never dropped, instead
 // reading pauses while the queue is full.
 
-class WebSocketSession final : public Session {
+// Stream: PlainStream or TlsStream (wss; the TLS handshake is done before the upgrade request).
+template <class Stream>
+class BasicWebSocketSession final : public WebSocketSession {
  public:
   // token: the bearer token of the handshake, checked again for every message (a token revoked
   // while the session is open stops working at once).
-  WebSocketSession(tcp::socket&& socket, ServerState& state, std::string peer, std::string token,
-                   ConnectionLimiter::Slot slot)
-      : ws_(std::move(socket)),
+  BasicWebSocketSession(Stream&& stream, ServerState& state, std::string peer, std::string token,
+                        ConnectionLimiter::Slot slot)
+      : ws_(std::move(stream)),
         state_(state),
         peer_(std::move(peer)),
         token_(std::move(token)),
@@ -32,24 +34,22 @@ class WebSocketSession final : public Session {
     // Registered before the handshake reply goes out, so a client that has seen the handshake
     // complete is guaranteed to receive the next broadcast.
     if (!state_.track_websocket(self<WebSocketSession>(), shared_from_this())) return;
-    net::dispatch(ws_.get_executor(), beast::bind_front_handler(&WebSocketSession::on_run, self<WebSocketSession>()));
+    net::dispatch(ws_.get_executor(), beast::bind_front_handler(&BasicWebSocketSession::on_run, self<BasicWebSocketSession>()));
   }
 
-  // The CallContext.peer of this session's requests (set at construction, never changed).
-  [[nodiscard]] const std::string& peer() const { return peer_; }
+  [[nodiscard]] const std::string& peer() const override { return peer_; }
 
-  // Thread-safe, never blocks.
-  void send_notification(const std::shared_ptr<const std::string>& text) {
+  void send_notification(const std::shared_ptr<const std::string>& text) override {
     if (pending_notifications_.fetch_add(1) >= state_.options.queue_limit) {
       pending_notifications_.fetch_sub(1);
       state_.dropped.fetch_add(1);
       return;
     }
-    net::post(ws_.get_executor(), [session = self<WebSocketSession>(), text] { session->enqueue(text, true); });
+    net::post(ws_.get_executor(), [session = self<BasicWebSocketSession>(), text] { session->enqueue(text, true); });
   }
 
   void shutdown() override {
-    net::post(ws_.get_executor(), [session = self<WebSocketSession>()] { session->close_politely(); });
+    net::post(ws_.get_executor(), [session = self<BasicWebSocketSession>()] { session->close_politely(); });
   }
 
   void force_close() override { beast::get_lowest_layer(ws_).close(); }
@@ -71,7 +71,7 @@ class WebSocketSession final : public Session {
     ws_.set_option(websocket::stream_base::decorator(
         [](websocket::response_type& res) { res.set(http::field::server, "rheovaned"); }));
     ws_.read_message_max(state_.options.body_limit);
-    ws_.async_accept(upgrade_, beast::bind_front_handler(&WebSocketSession::on_accept, self<WebSocketSession>()));
+    ws_.async_accept(upgrade_, beast::bind_front_handler(&BasicWebSocketSession::on_accept, self<BasicWebSocketSession>()));
   }
 
   void on_accept(error_code ec) {
@@ -83,7 +83,7 @@ class WebSocketSession final : public Session {
   }
 
   void do_read() {
-    ws_.async_read(buffer_, beast::bind_front_handler(&WebSocketSession::on_read, self<WebSocketSession>()));
+    ws_.async_read(buffer_, beast::bind_front_handler(&BasicWebSocketSession::on_read, self<BasicWebSocketSession>()));
   }
 
   void on_read(error_code ec, std::size_t /*bytes*/) {
@@ -105,7 +105,7 @@ class WebSocketSession final : public Session {
     state_.identify(token_, ctx);  // a revoked token leaves no identity: the authorizer says -32004
     const Lane lane = http_routes::is_safety_request(request) ? Lane::priority : Lane::normal;
     // One message in flight per session: the next is read when this one is answered.
-    const bool queued = state_.workers.submit(lane, [session = self<WebSocketSession>(), request = std::move(request), ctx] {
+    const bool queued = state_.workers.submit(lane, [session = self<BasicWebSocketSession>(), request = std::move(request), ctx] {
       auto reply = session->state_.dispatcher.handle(request, ctx);
       net::post(session->ws_.get_executor(), [session, reply = std::move(reply)]() mutable { session->answered(std::move(reply)); });
     });
@@ -143,7 +143,7 @@ class WebSocketSession final : public Session {
     writing_ = true;
     ws_.text(true);
     ws_.async_write(net::buffer(*queue_.front().text),
-                    beast::bind_front_handler(&WebSocketSession::on_write, self<WebSocketSession>()));
+                    beast::bind_front_handler(&BasicWebSocketSession::on_write, self<BasicWebSocketSession>()));
   }
 
   void on_write(error_code ec, std::size_t /*bytes*/) {
@@ -173,12 +173,12 @@ class WebSocketSession final : public Session {
     if (!accepted_ || close_sent_) return;  // before the handshake, on_accept sees closing_ and comes back
     close_sent_ = true;
     ws_.async_close(websocket::close_code::going_away,
-                    beast::bind_front_handler(&WebSocketSession::on_close, self<WebSocketSession>()));
+                    beast::bind_front_handler(&BasicWebSocketSession::on_close, self<BasicWebSocketSession>()));
   }
 
   void on_close(error_code /*ec*/) { drop_queue(); }
 
-  websocket::stream<beast::tcp_stream> ws_;
+  websocket::stream<Stream> ws_;
   ServerState& state_;
   std::string peer_;
   std::string token_;

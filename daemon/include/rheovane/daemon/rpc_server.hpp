@@ -1,6 +1,6 @@
 #pragma once
-// The JSON-RPC transport: HTTP (POST /rpc) and WebSocket (/ws) on Boost.Beast, one strand
-// per connection, bounded write queues, timeouts. All method logic lives in the Dispatcher.
+// The JSON-RPC transport: HTTP (POST /rpc) and WebSocket (/ws) on Boost.Beast, optionally over
+// TLS (https, wss), one strand per connection, bounded write queues, timeouts. All method logic lives in the Dispatcher.
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -43,6 +43,11 @@ struct ServerOptions {
   Authenticate authenticate;          // empty: no authentication (the CallContext has no identity)
   OnRefused on_refused;               // empty: refusals are only logged
   int stop_grace_ms = 1000;           // stop(): how long sessions may close politely before being cut
+  // [server] tls_cert / tls_key (PEM files, both or neither): with them every connection speaks
+  // TLS (1.2 at least) and nothing else; start() throws naming a file it cannot use.
+  std::string tls_cert;
+  std::string tls_key;
+  [[nodiscard]] bool tls() const { return !tls_cert.empty() || !tls_key.empty(); }
 };
 
 // The dispatcher must outlive the server. Paths: POST /rpc (JSON-RPC over HTTP), GET /ws
