@@ -8,8 +8,11 @@
 #include <boost/asio/connect.hpp>
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/beast/core.hpp>
+#include <boost/beast/ssl.hpp>
 #include <boost/beast/websocket.hpp>
+#include <boost/beast/websocket/ssl.hpp>
 #include <deque>
+#include <optional>
 
 namespace rheovane::cli {
 namespace {
@@ -20,17 +23,44 @@ namespace net = boost::asio;
 using tcp = net::ip::tcp;
 using error_code = beast::error_code;
 using clock = std::chrono::steady_clock;
+using PlainWs = websocket::stream<beast::tcp_stream>;
+using TlsWs = websocket::stream<beast::ssl_stream<beast::tcp_stream>>;
 
 }  // namespace
 
 struct WsClient::Impl {
   Impl(std::string u, std::chrono::milliseconds t) : url(std::move(u)), endpoint(parse_daemon_url(url)), timeout(t) {
     if (endpoint.path.empty() || endpoint.path == "/") endpoint.path = "/ws";
-    if (is_tls_scheme(endpoint.scheme)) {
-      throw ConnectionError("the CLI's WebSocket client (rheovane watch) speaks plain ws:// only, and " + url +
-                            " asks for TLS: watch on the daemon's machine, or through an SSH tunnel to its loopback "
-                            "port (docs/SECURITY.md)");
+    if (is_tls_scheme(endpoint.scheme)) {  // wss:// or https://: the same checks as RpcClient's
+      tls_context = make_client_tls_context(url);
+      tls.emplace(ioc, *tls_context);
+      if (!expect_host(tls->next_layer().native_handle(), endpoint.host)) {
+        throw ConnectionError("cannot check the TLS certificate of " + url + " against host '" + endpoint.host + "'");
+      }
+    } else {
+      plain.emplace(ioc);
     }
+  }
+
+  // f(websocket stream), whichever this connection has.
+  template <class F>
+  decltype(auto) with_ws(F&& f) {
+    return tls ? f(*tls) : f(*plain);
+  }
+  beast::tcp_stream& tcp_layer() { return tls ? beast::get_lowest_layer(*tls) : beast::get_lowest_layer(*plain); }
+
+  // wss: the TLS handshake between the TCP connect and the WebSocket upgrade.
+  void tls_handshake() {
+    if (!tls) return;
+    bool done = false;
+    error_code ec;
+    tcp_layer().expires_after(timeout);
+    tls->next_layer().async_handshake(net::ssl::stream_base::client, [&](error_code e) {
+      ec = e;
+      done = true;
+    });
+    run_until(done, clock::now() + timeout + std::chrono::seconds(1));
+    if (ec) throw ConnectionError(tls_failure_text(tls->next_layer().native_handle(), ec, url));
   }
 
   // Runs the io_context until `done` or the deadline; returns whether `done`.
@@ -47,10 +77,10 @@ struct WsClient::Impl {
     error_code ec;
     const auto endpoints = resolver.resolve(endpoint.host, std::to_string(endpoint.port), ec);
     if (ec) throw ConnectionError("cannot reach rheovaned at " + url + " (" + ec.message() + "): check the URL");
-    auto& tcp_layer = beast::get_lowest_layer(ws);
-    tcp_layer.expires_after(timeout);
+    auto& socket_layer = tcp_layer();
+    socket_layer.expires_after(timeout);
     bool done = false;
-    tcp_layer.async_connect(endpoints, [&](error_code e, const tcp::endpoint&) {
+    socket_layer.async_connect(endpoints, [&](error_code e, const tcp::endpoint&) {
       ec = e;
       done = true;
     });
@@ -60,23 +90,29 @@ struct WsClient::Impl {
       throw ConnectionError("cannot reach rheovaned at " + url + " (" + why +
                             "): is the daemon running? start it with 'rheovaned --emulate scenes/surrogate-steel.toml'");
     }
+    tls_handshake();
     done = false;
-    if (auto token = find_token(endpoint); !token.empty()) {
-      ws.set_option(websocket::stream_base::decorator([token](websocket::request_type& request) {
-        request.set(beast::http::field::authorization, "Bearer " + token);
-      }));
-    }
-    ws.async_handshake(endpoint.host + ":" + std::to_string(endpoint.port), endpoint.path, [&](error_code e) {
-      ec = e;
-      done = true;
+    const auto token = find_token(endpoint);
+    with_ws([&](auto& ws) {
+      if (!token.empty()) {
+        ws.set_option(websocket::stream_base::decorator([token](websocket::request_type& request) {
+          request.set(beast::http::field::authorization, "Bearer " + token);
+        }));
+      }
+      ws.async_handshake(endpoint.host + ":" + std::to_string(endpoint.port), endpoint.path, [&](error_code e) {
+        ec = e;
+        done = true;
+      });
     });
     run_until(done, clock::now() + timeout + std::chrono::seconds(1));
     if (ec) throw ConnectionError("rheovaned at " + url + " refused the WebSocket handshake on " + endpoint.path + ": " + ec.message());
     // From here on, Beast's websocket timeouts apply, not the tcp_stream's.
-    tcp_layer.expires_never();
-    ws.set_option(websocket::stream_base::timeout::suggested(beast::role_type::client));
-    ws.read_message_max(64 * 1024 * 1024);
-    ws.text(true);
+    socket_layer.expires_never();
+    with_ws([](auto& ws) {
+      ws.set_option(websocket::stream_base::timeout::suggested(beast::role_type::client));
+      ws.read_message_max(64 * 1024 * 1024);
+      ws.text(true);
+    });
     open = true;
   }
 
@@ -86,16 +122,18 @@ struct WsClient::Impl {
     if (!read_pending) {
       read_pending = true;
       read_done = false;
-      ws.async_read(buffer, [this](error_code e, std::size_t) {
-        read_ec = e;
-        read_done = true;
+      with_ws([this](auto& ws) {
+        ws.async_read(buffer, [this](error_code e, std::size_t) {
+          read_ec = e;
+          read_done = true;
+        });
       });
     }
     if (!run_until(read_done, deadline)) return std::nullopt;
     read_pending = false;
     if (read_ec) {
       open = false;
-      const auto reason = ws.reason();
+      const auto reason = with_ws([](auto& ws) { return ws.reason(); });
       throw ConnectionError("rheovaned at " + url + " closed the WebSocket (" + read_ec.message() +
                             (reason.code != websocket::close_code::none ? ", close code " + std::to_string(reason.code) : "") +
                             (reason.reason.empty() ? std::string() : ": " + std::string(reason.reason.c_str())) + ")");
@@ -109,13 +147,15 @@ struct WsClient::Impl {
     if (!open) throw ConnectionError("the WebSocket connection to " + url + " is closed");
     bool done = false;
     error_code ec;
-    ws.async_write(net::buffer(text), [&](error_code e, std::size_t) {
-      ec = e;
-      done = true;
+    with_ws([&](auto& ws) {
+      ws.async_write(net::buffer(text), [&](error_code e, std::size_t) {
+        ec = e;
+        done = true;
+      });
     });
     if (!run_until(done, clock::now() + timeout)) {
       // A write we cannot finish leaves the stream unusable: cut it.
-      beast::get_lowest_layer(ws).close();
+      tcp_layer().close();
       run_until(done, clock::now() + std::chrono::seconds(1));
       open = false;
       throw ConnectionError("could not send to rheovaned at " + url + " within " + std::to_string(timeout.count()) + " ms");
@@ -128,14 +168,14 @@ struct WsClient::Impl {
 
   void close_politely(std::chrono::milliseconds limit) {
     if (!open) {
-      beast::get_lowest_layer(ws).close();
+      tcp_layer().close();
       return;
     }
     open = false;
     bool done = false;
-    ws.async_close(websocket::close_code::normal, [&](error_code) { done = true; });
+    with_ws([&](auto& ws) { ws.async_close(websocket::close_code::normal, [&](error_code) { done = true; }); });
     run_until(done, clock::now() + limit);
-    beast::get_lowest_layer(ws).close();
+    tcp_layer().close();
     // Let the cancelled operations finish while their handlers (and `done`) are still alive.
     run_until(done, clock::now() + std::chrono::milliseconds(100));
     if (read_pending) run_until(read_done, clock::now() + std::chrono::milliseconds(100));
@@ -145,7 +185,9 @@ struct WsClient::Impl {
   DaemonUrl endpoint;
   std::chrono::milliseconds timeout;
   net::io_context ioc{1};
-  websocket::stream<beast::tcp_stream> ws{ioc};
+  std::shared_ptr<net::ssl::context> tls_context;  // set for wss:// (and https://)
+  std::optional<PlainWs> plain;                    // exactly one of these two is set
+  std::optional<TlsWs> tls;
   beast::flat_buffer buffer;
   std::deque<std::string> inbox;  // messages read by call() that were not its reply
   bool open = false;

@@ -13,7 +13,8 @@ namespace rheovane::cli {
 
 class WsClient {
  public:
-  // url: "ws://127.0.0.1:7410/ws" or "http://127.0.0.1:7410" (the path defaults to /ws).
+  // url: "ws://127.0.0.1:7410/ws" or "http://127.0.0.1:7410" (the path defaults to /ws);
+  // "wss://" or "https://" speak TLS, with RpcClient's certificate checks (tls_client.hpp).
   // Connects and completes the handshake within `timeout`; throws ConnectionError.
   WsClient(std::string url, std::chrono::milliseconds timeout);
   ~WsClient();

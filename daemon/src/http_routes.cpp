@@ -135,6 +135,27 @@ bool is_safety_request(std::string_view body) {
   return false;
 }
 
+std::string_view peek_method(std::string_view body) {
+  constexpr std::size_t small = 4096;
+  if (body.size() > small) return {};
+  const auto key = body.find("\"method\"");
+  if (key == std::string_view::npos) return {};
+  auto rest = body.substr(key + 8);
+  const auto open = rest.find_first_not_of(" \t\r\n:");
+  if (open == std::string_view::npos || rest[open] != '"' || rest.substr(0, open).find(':') == std::string_view::npos) return {};
+  rest.remove_prefix(open + 1);
+  const auto close = rest.find_first_of("\"\\");
+  if (close == std::string_view::npos || rest[close] != '"') return {};
+  return rest.substr(0, close);
+}
+
+bool is_quick_read(std::string_view body) {
+  const auto first = body.find_first_not_of(" \t\r\n");
+  if (first == std::string_view::npos || body[first] != '{') return false;  // a batch is not quick
+  const auto method = peek_method(body);
+  return method == "rig.status" || method == "sweep.status" || method == "live.status";
+}
+
 bool is_api_target(std::string_view target) {
   const auto path = path_of(std::string(target));
   return path == rpc_path || path == websocket_path;

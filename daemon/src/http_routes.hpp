@@ -50,6 +50,12 @@ std::string bearer_token(std::string_view authorization);
 // to the priority lane. A textual test, so it costs no parse; a false positive only puts one
 // small request on the short lane, a batch (over 4 KiB) never goes there.
 bool is_safety_request(std::string_view body);
+// True for a small single request (not a batch) of a read that answers from memory, never
+// waiting on an instrument or the disk (rig.status, sweep.status, live.status): the quick lane.
+bool is_quick_read(std::string_view body);
+// The "method" of a small request (4 KiB at most), without parsing it: for the request-timing log
+// and the lanes. Empty when there is none, the body is larger, or the name holds an escape.
+std::string_view peek_method(std::string_view body);
 
 // /rpc and /ws (query ignored): the paths that need an allowed Origin and a token.
 bool is_api_target(std::string_view target);

@@ -101,11 +101,15 @@ class HttpSession final : public Session {
     if (closing_) return;
     parser_.emplace();
     parser_->body_limit(state_.options.body_limit);
-    if (buffer_.size() > 0) return read_header();
+    if (buffer_.size() > 0) {
+      first_byte_ = RequestStages::Clock::now();
+      return read_header();
+    }
     tcp_layer().expires_after(std::chrono::seconds(state_.options.timeout_s));
     stream_.async_read_some(buffer_.prepare(4096), [session = self<HttpSession>()](error_code ec, std::size_t bytes) {
       if (ec == net::error::eof) ec = http::error::end_of_stream;
       if (ec) return session->on_read(ec, 0);
+      session->first_byte_ = RequestStages::Clock::now();
       session->buffer_.commit(bytes);
       session->read_header();
     });
@@ -186,25 +190,45 @@ class HttpSession final : public Session {
   void dispatch(http::request<http::string_body>& request, jsonrpc::CallContext ctx) {
     const unsigned version = request.version();
     const bool keep_alive = request.keep_alive();
-    const Lane lane = http_routes::is_safety_request(request.body()) ? Lane::priority : Lane::normal;
+    const Lane lane = lane_for(request.body());
+    stages_.reset();
+    if (RequestStages::wanted(request.body())) {
+      stages_.emplace();
+      stages_->method = http_routes::peek_method(request.body());
+      stages_->lane = lane;
+      stages_->first_byte = first_byte_;
+      stages_->read_done = RequestStages::Clock::now();
+    }
+    const bool timed = stages_.has_value();
     http_routes::Request view{std::string(request.method_string()), std::string(request.target()),
                               std::string(request[http::field::content_type]), std::move(request.body())};
     tcp_layer().expires_never();  // a long handler is not an idle client; send() sets the write's timeout
     const bool queued = state_.workers.submit(lane, [session = self<HttpSession>(), view = std::move(view),
-                                                     ctx = std::move(ctx), version, keep_alive] {
+                                                     ctx = std::move(ctx), version, keep_alive, timed] {
+      const auto started = timed ? RequestStages::Clock::now() : RequestStages::Clock::time_point{};
       auto reply = http_routes::route(view, session->state_.dispatcher, ctx);
-      net::post(session->stream_.get_executor(), [session, reply = std::move(reply), version, keep_alive] {
-        session->send(reply, version, keep_alive);
+      const auto handled = timed ? RequestStages::Clock::now() : RequestStages::Clock::time_point{};
+      net::post(session->stream_.get_executor(), [session, reply = std::move(reply), version, keep_alive, started,
+                                                  handled]() mutable {
+        if (session->stages_) {
+          session->stages_->started = started;
+          session->stages_->handled = handled;
+        }
+        session->send(std::move(reply), version, keep_alive);
       });
     });
     if (!queued) {
+      stages_.reset();
       send(http_routes::overloaded("every request worker is busy and the queue is full ([server] workers, "
                                    "worker_queue_limit)"),
            version, keep_alive);
     }
   }
 
-  void send(const http_routes::Reply& reply, unsigned version, bool keep_alive) {
+  // Takes the reply by value: a batch's body of several MiB is moved into the response, not
+  // copied on the I/O thread.
+  void send(http_routes::Reply reply, unsigned version, bool keep_alive) {
+    if (stages_) stages_->sending = RequestStages::Clock::now();
     auto response = std::make_shared<http::response<http::string_body>>(static_cast<http::status>(reply.status), version);
     response->set(http::field::server, "rheovaned");
     if (!reply.content_type.empty()) response->set(http::field::content_type, reply.content_type);
@@ -212,7 +236,7 @@ class HttpSession final : public Session {
     if (!reply.www_authenticate.empty()) response->set(http::field::www_authenticate, reply.www_authenticate);
     if (!reply.retry_after.empty()) response->set(http::field::retry_after, reply.retry_after);
     response->keep_alive(keep_alive && !state_.stopping);
-    response->body() = reply.body;
+    response->body() = std::move(reply.body);
     response->prepare_payload();
     response_ = response;
     tcp_layer().expires_after(std::chrono::seconds(state_.options.timeout_s));
@@ -222,6 +246,11 @@ class HttpSession final : public Session {
 
   void on_write(bool close, error_code ec, std::size_t /*bytes*/) {
     response_.reset();
+    if (stages_ && !ec) {
+      stages_->written = RequestStages::Clock::now();
+      stages_->log(peer_);
+    }
+    stages_.reset();
     if (ec) return;
     if (close) return draining_ ? drain() : close_send();
     do_read();
@@ -278,6 +307,8 @@ class HttpSession final : public Session {
   beast::flat_buffer buffer_;
   std::optional<http::request_parser<http::string_body>> parser_;
   std::shared_ptr<void> response_;
+  RequestStages::Clock::time_point first_byte_;  // of the request being read
+  std::optional<RequestStages> stages_;           // the request in flight, when timed
   std::vector<char> drain_buffer_;
   std::size_t drain_budget_ = 0;
   bool draining_ = false;

@@ -72,6 +72,42 @@ inline void log_throttled(std::atomic<std::int64_t>& last_ms, const std::string&
   spdlog::warn("rpc server: {}", text);
 }
 
+// The lane a request's handler runs on (rpc_workers.hpp): safety first, then quick reads.
+inline Lane lane_for(std::string_view body) {
+  if (http_routes::is_safety_request(body)) return Lane::priority;
+  return http_routes::is_quick_read(body) ? Lane::quick : Lane::normal;
+}
+
+inline const char* lane_name(Lane lane) {
+  return lane == Lane::priority ? "priority" : lane == Lane::quick ? "quick" : "normal";
+}
+
+// Where one small request's time went, stage by stage, for the debug log ("rpc timing" lines,
+// which bench/rpc/priority_path.py --stages reads): the I/O thread reading it, the wait for a
+// worker of its lane, the handler, the hop back to the I/O thread, the write of the reply.
+struct RequestStages {
+  using Clock = std::chrono::steady_clock;
+  std::string method;
+  Lane lane = Lane::normal;
+  Clock::time_point first_byte, read_done, started, handled, sending, written;
+
+  // Only small requests are timed (a batch's stages are its own business) and only when the log
+  // shows debug lines: otherwise this costs one level check per request.
+  static bool wanted(std::string_view body) {
+    return spdlog::should_log(spdlog::level::debug) && !http_routes::peek_method(body).empty();
+  }
+  void log(const std::string& peer) const {
+    const auto ms = [](Clock::time_point from, Clock::time_point to) {
+      return std::chrono::duration<double, std::milli>(to - from).count();
+    };
+    spdlog::debug("rpc timing {} lane={} peer={}: read {:.3f} queue {:.3f} handler {:.3f} to_io {:.3f} write {:.3f} "
+                  "total {:.3f} ms",
+                  method, lane_name(lane), peer, ms(first_byte, read_done),
+                  ms(read_done, started), ms(started, handled), ms(handled, sending), ms(sending, written),
+                  ms(first_byte, written));
+  }
+};
+
 // ---------------------------------------------------------------------------------------------
 // Shared state: what sessions need from the server, and the registry that lets broadcast() and
 // stop() reach live sessions without keeping them alive (weak_ptrs).

@@ -103,7 +103,7 @@ class BasicWebSocketSession final : public WebSocketSession {
     }
     jsonrpc::CallContext ctx{"websocket", peer_, "", ""};
     state_.identify(token_, ctx);  // a revoked token leaves no identity: the authorizer says -32004
-    const Lane lane = http_routes::is_safety_request(request) ? Lane::priority : Lane::normal;
+    const Lane lane = lane_for(request);
     // One message in flight per session: the next is read when this one is answered.
     const bool queued = state_.workers.submit(lane, [session = self<BasicWebSocketSession>(), request = std::move(request), ctx] {
       auto reply = session->state_.dispatcher.handle(request, ctx);

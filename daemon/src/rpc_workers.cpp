@@ -1,11 +1,14 @@
-// The handler pool of the RPC server: two FIFO queues, each with its own threads.
+// The handler pool of the RPC server: three FIFO queues, each with its own threads.
 #include "rpc_workers.hpp"
 
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <cstring>
 #include <exception>
 
+#include <pthread.h>
+#include <sched.h>
 #include <sys/resource.h>
 #include <sys/syscall.h>
 #include <unistd.h>
@@ -26,10 +29,31 @@ void lower_this_threads_priority() {
   }
 }
 
+// The safety lane (sweep.abort, sweep.pause, rig.reset) runs under SCHED_FIFO at the lowest
+// real-time priority where the daemon may (CAP_SYS_NICE, as for the acquisition readers, which
+// stay above it at priority 50): an idle lane thread otherwise waits for a CPU like any other
+// thread when the machine is loaded, and that wake-up was the abort's remaining tail
+// (docs/performance/rpc.md). Its handlers are short and block on the disk, not the CPU; a flood
+// of them is bounded by the operator role and the per-connection rate limit.
+constexpr int safety_lane_fifo_priority = 1;
+
+void raise_this_threads_priority() {
+  sched_param param{};
+  param.sched_priority = safety_lane_fifo_priority;
+  if (const int rc = ::pthread_setschedparam(::pthread_self(), SCHED_FIFO, &param); rc != 0) {
+    spdlog::debug("rpc worker: the safety lane keeps SCHED_OTHER (SCHED_FIFO refused: {}); grant CAP_SYS_NICE for it",
+                  std::strerror(rc));
+  }
+}
+
 }  // namespace
 
 WorkerPool::WorkerPool(int workers, std::size_t queue_limit) : queue_limit_(queue_limit) {
-  threads_.emplace_back([this] { run(priority_); });
+  threads_.emplace_back([this] {
+    raise_this_threads_priority();
+    run(priority_);
+  });
+  threads_.emplace_back([this] { run(quick_); });
   for (int i = 0; i < std::max(1, workers); ++i) {
     threads_.emplace_back([this] {
       lower_this_threads_priority();
@@ -44,11 +68,11 @@ bool WorkerPool::submit(Lane lane, Job job) {
   {
     const std::lock_guard lock(mutex_);
     if (stopping_) return false;
-    Queue& queue = lane == Lane::priority ? priority_ : normal_;
-    if (lane == Lane::normal && queue.jobs.size() >= queue_limit_) return false;
+    Queue& queue = queue_of(lane);
+    if (lane != Lane::priority && queue.jobs.size() >= queue_limit_) return false;
     queue.jobs.push_back(std::move(job));
   }
-  (lane == Lane::priority ? priority_ : normal_).ready.notify_one();
+  queue_of(lane).ready.notify_one();
   return true;
 }
 
@@ -77,9 +101,11 @@ void WorkerPool::stop() {
     if (stopping_ && threads_.empty()) return;
     stopping_ = true;
     normal_.jobs.clear();
+    quick_.jobs.clear();
     priority_.jobs.clear();
   }
   normal_.ready.notify_all();
+  quick_.ready.notify_all();
   priority_.ready.notify_all();
   for (auto& t : threads_) {
     if (t.joinable() && t.get_id() != std::this_thread::get_id()) t.join();
@@ -89,7 +115,7 @@ void WorkerPool::stop() {
 
 std::size_t WorkerPool::queued() const {
   const std::lock_guard lock(mutex_);
-  return normal_.jobs.size() + priority_.jobs.size();
+  return normal_.jobs.size() + quick_.jobs.size() + priority_.jobs.size();
 }
 
 }  // namespace rheovane::daemon

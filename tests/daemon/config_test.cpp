@@ -53,7 +53,7 @@ TEST(Config, TablesOfOtherReadersAreAcceptedOnceDeclared) {
   EXPECT_NO_THROW(parse_config("[rig]\nshaker = \"tcp://10.0.0.2:5025\"\n", "t.toml"));
   EXPECT_THROW(parse_config("[guard]\nheartbeat_s = 1\n", "t.toml"), ConfigError);
   declare_config_keys("guard", {"heartbeat_s"});
-  declare_config_keys("server", {"tls_cert"});  // an addition to a table this file reads
-  EXPECT_NO_THROW(parse_config("[guard]\nheartbeat_s = 1\n[server]\ntls_cert = \"c.pem\"\n", "t.toml"));
+  declare_config_keys("server", {"motd"});  // an addition to a table this file reads
+  EXPECT_NO_THROW(parse_config("[guard]\nheartbeat_s = 1\n[server]\nmotd = \"hello\"\n", "t.toml"));
   EXPECT_THROW(parse_config("[guard]\nheartbeat = 1\n", "t.toml"), ConfigError);
 }

@@ -4,10 +4,13 @@
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 
+#include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <future>
 
 #include "http_routes.hpp"
+#include "rpc_workers.hpp"
 #include "rheovane/daemon/audit.hpp"
 #include "rheovane/daemon/auth.hpp"
 
@@ -151,6 +154,18 @@ TEST(Transport, BearerTokensAndTheSafetyLane) {
   EXPECT_FALSE(http_routes::is_safety_request(std::string(5000, ' ') + R"("sweep.abort")"));
 }
 
+TEST(Transport, TheQuickLaneTakesSmallSingleReadsFromMemoryOnly) {
+  EXPECT_EQ(http_routes::peek_method(R"({"jsonrpc":"2.0","id":1,"method" : "rig.status"})"), "rig.status");
+  EXPECT_EQ(http_routes::peek_method(R"({"id":1,"params":{"x":"method"}})"), "");
+  EXPECT_EQ(http_routes::peek_method(R"({"method":"rig\u002estatus"})"), "");  // an escape: not guessed
+  EXPECT_TRUE(http_routes::is_quick_read(R"({"jsonrpc":"2.0","id":1,"method":"rig.status"})"));
+  EXPECT_TRUE(http_routes::is_quick_read(R"( {"method":"sweep.status","id":2})"));
+  EXPECT_FALSE(http_routes::is_quick_read(R"([{"method":"rig.status","id":1}])"));  // a batch
+  EXPECT_FALSE(http_routes::is_quick_read(R"({"method":"run.list","id":1})"));     // reads the disk
+  EXPECT_FALSE(http_routes::is_quick_read(R"({"method":"sweep.start","id":1})"));
+  EXPECT_FALSE(http_routes::is_quick_read(R"({"method":"rig.status","pad":")" + std::string(5000, 'x') + "\"}"));
+}
+
 TEST(AuditJournal, EntriesAreAppendedNumberedAcrossReopensAndFiltered) {
   const auto file = temp_dir() / "audit.jsonl";
   {
@@ -171,6 +186,34 @@ TEST(AuditJournal, EntriesAreAppendedNumberedAcrossReopensAndFiltered) {
   struct stat st {};
   ASSERT_EQ(::stat(file.c_str(), &st), 0);
   EXPECT_EQ(st.st_mode & 0777, 0600U);
+}
+
+}  // namespace
+}  // namespace rheovane::daemon
+
+namespace rheovane::daemon {
+namespace {
+
+// The lanes do not share threads: with every normal worker held by a long job (a 10 000-call
+// batch), a quick read and a safety request still run at once.
+TEST(Transport, QuickAndPriorityJobsRunWhileEveryNormalWorkerIsBusy) {
+  WorkerPool pool(1, 4);
+  std::promise<void> release;
+  auto released = release.get_future().share();
+  std::promise<void> normal_started;
+  ASSERT_TRUE(pool.submit(Lane::normal, [&] {
+    normal_started.set_value();
+    released.wait();
+  }));
+  normal_started.get_future().wait();
+  for (const Lane lane : {Lane::quick, Lane::priority}) {
+    std::promise<void> ran;
+    auto done = ran.get_future();
+    ASSERT_TRUE(pool.submit(lane, [&] { ran.set_value(); }));
+    EXPECT_EQ(done.wait_for(std::chrono::seconds(5)), std::future_status::ready);
+  }
+  release.set_value();
+  pool.stop();
 }
 
 }  // namespace

@@ -6,8 +6,8 @@ dir, and the daemon on the emulated rig is started with it. Checks:
   - an https JSON-RPC call with a token is answered (Python ssl trusting that certificate only),
     one without a token gets 401;
   - plain http to the TLS port gets no HTTP or JSON-RPC answer, and the daemon keeps serving;
-  - the CLI with --cafile (or RHEOVANE_CAFILE) works over https://, without it refuses with a
-    message about the certificate and --cafile;
+  - the CLI with --cafile (or RHEOVANE_CAFILE) works over https:// (and `watch` over wss://),
+    without it refuses with a message about the certificate and --cafile;
   - a wss:// WebSocket upgrade with the token works and answers a JSON-RPC call;
   - the config errors: one of the two keys alone, a missing file, a key of another certificate.
 """
@@ -151,6 +151,14 @@ class Tls(unittest.TestCase):
         r = self.cli("--cafile", other_cert, "status")
         self.assertNotEqual(r.returncode, 0)
         self.assertIn("not trusted", r.stderr)
+
+    def test_cli_watch_streams_over_wss(self):
+        r = self.cli("--cafile", self.cert, "watch", "--duration", "1")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("watching", r.stdout)
+        r = self.cli("watch", "--duration", "1")
+        self.assertNotEqual(r.returncode, 0)
+        self.assertIn("--cafile", r.stderr)
 
     def test_wss_upgrade_with_a_token_works(self):
         raw = socket.create_connection(("127.0.0.1", self.port), timeout=10)

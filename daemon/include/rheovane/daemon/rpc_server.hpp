@@ -32,8 +32,10 @@ struct ServerOptions {
   int timeout_s = 30;                 // idle timeout: an HTTP connection waiting for its next request
   int header_timeout_s = 10;          // from a request's first byte to the end of its headers (slowloris)
   int ws_idle_timeout_s = 300;        // a WebSocket with no traffic (pings answered count) is closed
-  int threads = 1;                    // I/O threads (accept, read, write; never a handler)
-  int workers = 4;                    // handler threads; one more serves the safety methods only
+  // I/O threads (accept, read, write; never a handler). Two: while one reads or writes a batch of
+  // several MiB, the other serves a small request (bench/rpc/priority_path.py --stages).
+  int threads = 2;
+  int workers = 4;                    // handler threads; one more each for quick reads and for safety methods
   std::size_t worker_queue_limit = 256;       // requests waiting for a worker before 503 / -32007
   std::size_t max_connections = 512;          // open connections in total (HTTP and WebSocket)
   std::size_t max_connections_per_address = 64;  // from one client address
