@@ -11,11 +11,14 @@
 #include <boost/asio/strand.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
+#include <boost/beast/ssl.hpp>
 #include <boost/beast/websocket.hpp>
+#include <boost/beast/websocket/ssl.hpp>
 #include <chrono>
 #include <memory>
 #include <mutex>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include <spdlog/spdlog.h>
@@ -33,6 +36,13 @@ namespace websocket = beast::websocket;
 namespace net = boost::asio;
 using tcp = net::ip::tcp;
 using error_code = beast::error_code;
+
+// The two streams a session runs on: plain TCP, or TLS over TCP ([server] tls_cert). The sessions
+// are templates on it, so both share one code path; only the TLS handshake and close differ.
+using PlainStream = beast::tcp_stream;
+using TlsStream = beast::ssl_stream<beast::tcp_stream>;
+template <class Stream>
+inline constexpr bool is_tls_stream = std::is_same_v<Stream, TlsStream>;
 
 inline std::string endpoint_text(const tcp::endpoint& endpoint) {
   const auto address = endpoint.address();
@@ -62,6 +72,42 @@ inline void log_throttled(std::atomic<std::int64_t>& last_ms, const std::string&
   spdlog::warn("rpc server: {}", text);
 }
 
+// The lane a request's handler runs on (rpc_workers.hpp): safety first, then quick reads.
+inline Lane lane_for(std::string_view body) {
+  if (http_routes::is_safety_request(body)) return Lane::priority;
+  return http_routes::is_quick_read(body) ? Lane::quick : Lane::normal;
+}
+
+inline const char* lane_name(Lane lane) {
+  return lane == Lane::priority ? "priority" : lane == Lane::quick ? "quick" : "normal";
+}
+
+// Where one small request's time went, stage by stage, for the debug log ("rpc timing" lines,
+// which bench/rpc/priority_path.py --stages reads): the I/O thread reading it, the wait for a
+// worker of its lane, the handler, the hop back to the I/O thread, the write of the reply.
+struct RequestStages {
+  using Clock = std::chrono::steady_clock;
+  std::string method;
+  Lane lane = Lane::normal;
+  Clock::time_point first_byte, read_done, started, handled, sending, written;
+
+  // Only small requests are timed (a batch's stages are its own business) and only when the log
+  // shows debug lines: otherwise this costs one level check per request.
+  static bool wanted(std::string_view body) {
+    return spdlog::should_log(spdlog::level::debug) && !http_routes::peek_method(body).empty();
+  }
+  void log(const std::string& peer) const {
+    const auto ms = [](Clock::time_point from, Clock::time_point to) {
+      return std::chrono::duration<double, std::milli>(to - from).count();
+    };
+    spdlog::debug("rpc timing {} lane={} peer={}: read {:.3f} queue {:.3f} handler {:.3f} to_io {:.3f} write {:.3f} "
+                  "total {:.3f} ms",
+                  method, lane_name(lane), peer, ms(first_byte, read_done),
+                  ms(read_done, started), ms(started, handled), ms(handled, sending), ms(sending, written),
+                  ms(first_byte, written));
+  }
+};
+
 // ---------------------------------------------------------------------------------------------
 // Shared state: what sessions need from the server, and the registry that lets broadcast() and
 // stop() reach live sessions without keeping them alive (weak_ptrs).
@@ -81,7 +127,14 @@ class Session : public std::enable_shared_from_this<Session> {
   }
 };
 
-class WebSocketSession;
+// What broadcast() and send_to() need of a WebSocket session, whatever its stream.
+class WebSocketSession : public Session {
+ public:
+  // The CallContext.peer of this session's requests (set at construction, never changed).
+  [[nodiscard]] virtual const std::string& peer() const = 0;
+  // Thread-safe, never blocks.
+  virtual void send_notification(const std::shared_ptr<const std::string>& text) = 0;
+};
 
 struct ServerState {
   ServerState(const jsonrpc::Dispatcher& d, ServerOptions o)
