@@ -5,6 +5,8 @@
 #include <spdlog/spdlog.h>
 
 #include <csignal>
+#include <fstream>
+#include <sstream>
 #include <cstdio>
 #include <iostream>
 #include <pthread.h>
@@ -126,6 +128,12 @@ int main(int argc, char** argv) {
           if (server) server->broadcast(jsonrpc::make_notification(method, params));
         },
         acquisition);
+    if (!scene_path.empty()) {
+      std::ifstream scene_file(scene_path);
+      std::ostringstream text;
+      text << scene_file.rdbuf();
+      engine.set_scene_text(text.str());
+    }
     auto broadcast = [&server](const std::string& method, const jsonrpc::json& params) {
       if (server) server->broadcast(jsonrpc::make_notification(method, params));
     };

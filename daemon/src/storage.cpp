@@ -110,6 +110,7 @@ void RunWriter::create(const RunRecord& run) {
     h5::Handle instrument = h5::create_group(entry_.id(), "instrument", "NXinstrument");
     h5::write_string(instrument.id(), "name", run.rig);
     h5::write_string(instrument.id(), "scene", run.scene);
+    if (!run.scene_text.empty()) h5::write_string(instrument.id(), "scene_text", run.scene_text);
   }
   {
     h5::Handle user = h5::create_group(entry_.id(), "user", "NXuser");
@@ -298,6 +299,10 @@ json read_run_file(const std::filesystem::path& path, bool with_points) {
   j["material"] = h5::read_attr_string(entry.id(), "material").value_or("");
   j["amplitude_mm"] = h5::read_attr_double(entry.id(), "amplitude_mm").value_or(0.0);
   j["scene"] = h5::read_attr_string(entry.id(), "scene").value_or("");
+  if (with_points && h5::exists(entry.id(), "instrument")) {
+    h5::Handle instrument = h5::open_group(entry.id(), "instrument");
+    if (auto text = h5::read_string(instrument.id(), "scene_text")) j["scene_text"] = *text;
+  }
   j["requested_by"] = h5::read_attr_string(entry.id(), "requested_by").value_or("");
   j["requested_via"] = h5::read_attr_string(entry.id(), "requested_via").value_or("");
   j["started_by"] = h5::read_attr_string(entry.id(), "started_by").value_or("");

@@ -86,6 +86,7 @@ std::optional<std::string> SweepEngine::start(const SweepPlan& plan, const Reque
   run.id = store_.new_run_id();
   run.plan = plan;
   run.scene = scene_;
+  run.scene_text = scene_text_;
   run.rig = rig_.description();
   run.requested_by = who.peer;
   run.requested_via = who.transport;

@@ -78,10 +78,12 @@ class CliAsANewUser(unittest.TestCase):
         self.assertIn("stop 135 Hz is not on the 10 Hz grid from 100 Hz: the last point is 130 Hz", r.stderr)
 
     def test_a_stalled_point_prints_as_stalled_not_as_zero_plus_minus_zero(self):
-        r = self.cli("sweep", "--amplitude-mm", "0.026", "--freq", "40,50", "--dwell", "0.5", "--settle", "0.1")
+        # Far below f1 (97.8 Hz), after a settle long enough for a vane still turning from an
+        # earlier test's sweep to come to rest: its encoder count stops changing.
+        r = self.cli("sweep", "--amplitude-mm", "0.026", "--freq", "30,35,40", "--dwell", "1", "--settle", "3")
         self.assertEqual(r.returncode, 0, r.stderr)
         self.assertNotIn("0.00000      0.00000", r.stdout)
-        self.assertIn("stalled", r.stdout)
+        self.assertIn("stalled", r.stdout, r.stdout)
 
     def test_errors_under_json_are_json(self):
         r = self.cli("--json", "show", "run-that-does-not-exist")
@@ -143,6 +145,18 @@ class CliAsANewUser(unittest.TestCase):
         r = self.cli("plot", runs[0]["file"], "--what", "spectrum", "--point", "99", "-o", os.path.join(out, "x.png"))
         self.assertEqual(r.returncode, 2)
         self.assertIn("no point 99", r.stderr)
+
+    def test_the_run_file_keeps_the_scenes_text_and_sub_second_times(self):
+        import h5py
+        r = self.cli("--json", "sweep", "--amplitude-mm", "0.026", "--freq", "100", "--dwell", "0.3", "--settle", "0.1")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        run = json.loads(r.stdout)
+        with open(os.path.join(ARGS.source_dir, "scenes", "surrogate-steel.toml")) as f:
+            scene = f.read()
+        self.assertEqual(run.get("scene_text"), scene)
+        with h5py.File(run["file"]) as h:
+            self.assertEqual(h["entry/instrument/scene_text"][()].decode(), scene)
+        self.assertRegex(run["start_time"], r"^\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d\.\d{3}Z$")
 
     def test_help_shows_the_defaults(self):
         r = self.cli("sweep", "--help")

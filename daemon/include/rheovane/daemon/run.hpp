@@ -95,6 +95,7 @@ struct RunRecord {
   json fault;                 // the interlock that tripped: {interlock, value, threshold, unit, detail}; null if none
   SweepPlan plan;
   std::string scene;
+  std::string scene_text;  // the scene file's own text (emulated rigs), so the run says what ran
   std::string rig;
   std::string requested_by;   // peer address
   std::string requested_via;  // http | websocket | in-process

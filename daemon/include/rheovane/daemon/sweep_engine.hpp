@@ -55,6 +55,9 @@ class SweepEngine {
               acq::LoopOptions acquisition = {});
   ~SweepEngine();  // aborts a running sweep and joins
 
+  // The emulated rig's scene file text, stored in every run file with the scene's path.
+  void set_scene_text(std::string text) { scene_text_ = std::move(text); }
+
   // Starts a sweep; returns the run id, or nullopt when one is already running.
   std::optional<std::string> start(const SweepPlan& plan, const Requester& who);
   // Requests an abort; false when no sweep is running. The sweep stops within one chunk.
@@ -112,6 +115,7 @@ class SweepEngine {
   std::unique_ptr<acq::AcquisitionLoop> loop_;
   std::size_t points_sent_to_storage_ = 0;
   std::string scene_;
+  std::string scene_text_;
   Notify notify_;
 
   std::timed_mutex rig_mutex_;  // serialises instrument access between the sweep and the supervisor
