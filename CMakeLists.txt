@@ -27,3 +27,18 @@ endif()
 if(RHEOVANE_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+
+# cmake --install build/release [--prefix /usr/local]: the programs, the scenes, the config, the
+# systemd unit, the Python client and bash completion (docs/SAFETY.md says how to enable the unit).
+include(GNUInstallDirs)
+install(TARGETS rheovaned rheovane rheovane-guard rheovane-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+if(TARGET rheovane-rig)
+  install(TARGETS rheovane-rig RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endif()
+install(DIRECTORY scenes/ DESTINATION ${CMAKE_INSTALL_DATADIR}/rheovane/scenes FILES_MATCHING PATTERN "*.toml")
+install(FILES config/rheovaned.toml DESTINATION ${CMAKE_INSTALL_DATADIR}/rheovane/config)
+install(FILES packaging/systemd/rheovaned.service DESTINATION ${CMAKE_INSTALL_DATADIR}/rheovane/systemd)
+install(FILES clients/python/rheovane_client.py clients/python/example_sweep_plot.py
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/rheovane/python)
+install(FILES packaging/bash-completion/rheovane DESTINATION ${CMAKE_INSTALL_DATADIR}/bash-completion/completions)
+install(FILES docs/SAFETY.md docs/SECURITY.md docs/DRIVERS.md README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})

@@ -32,4 +32,12 @@ echo
 echo "== rheovane runs"
 "$BIN/cli/rheovane" --url "$URL" runs
 echo
-echo "(daemon log: $LOG; run files in $RUNS_DIR/, readable with h5dump or h5py)"
+RUN_FILE="$("$BIN/cli/rheovane" --url "$URL" --json runs | awk -F'"' '/"file"/ {print $4; exit}')"
+if [ -n "$RUN_FILE" ]; then
+  echo "== rheovane plot $RUN_FILE -o ${RUN_FILE%.h5}.png"
+  "$BIN/cli/rheovane" --url "$URL" plot "$RUN_FILE" -o "${RUN_FILE%.h5}.png"
+  echo
+fi
+echo "(daemon log: $LOG; run files in $RUNS_DIR/, readable with h5dump, h5py or 'rheovane plot')"
+echo "(the daemon stops with this script; start your own with: $BIN/daemon/rheovaned --emulate $SCENE,"
+echo " then 'rheovane --url http://127.0.0.1:7410 status' from $BIN/cli)"
