@@ -39,3 +39,14 @@ class DaemonProcess:
         except subprocess.TimeoutExpired:
             self.proc.kill()
             raise
+
+
+class EmulatedDaemon(DaemonProcess):
+    """rheovaned on an emulated rig (a scene file), on a free loopback port, writing to runs_dir."""
+
+    def __init__(self, daemon, scene, runs_dir, stop_timeout_s=15):
+        self.stop_timeout_s = stop_timeout_s
+        self.proc = subprocess.Popen(
+            [daemon, "--emulate", scene, "--port", "0", "--runs-dir", runs_dir, "--log-level", "warn"],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        self.await_listening()

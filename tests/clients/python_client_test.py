@@ -13,17 +13,11 @@ import unittest
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, ".."))
-from rheovane_testlib import DaemonProcess  # noqa: E402
+from rheovane_testlib import EmulatedDaemon  # noqa: E402
 
 ARGS = None
 
 
-class Daemon(DaemonProcess):
-    def __init__(self, daemon, scene, runs_dir):
-        self.proc = subprocess.Popen(
-            [daemon, "--emulate", scene, "--port", "0", "--runs-dir", runs_dir, "--log-level", "warn"],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        self.await_listening()
 
 
 class PythonClient(unittest.TestCase):
@@ -34,7 +28,7 @@ class PythonClient(unittest.TestCase):
         import rheovane_client as rc  # noqa: F401
         cls.tmp = tempfile.TemporaryDirectory(prefix="rheovane-pyclient-")
         scene = os.path.join(ARGS.source_dir, "scenes", "surrogate-steel.toml")
-        cls.daemon = Daemon(ARGS.daemon, scene, os.path.join(cls.tmp.name, "runs"))
+        cls.daemon = EmulatedDaemon(ARGS.daemon, scene, os.path.join(cls.tmp.name, "runs"))
         cls.client = rc.Client(cls.daemon.url)
 
     @classmethod

@@ -16,17 +16,11 @@ import threading
 import unittest
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-from rheovane_testlib import DaemonProcess  # noqa: E402
+from rheovane_testlib import EmulatedDaemon  # noqa: E402
 
 ARGS = None
 
 
-class Daemon(DaemonProcess):
-    def __init__(self, daemon, scene, runs_dir):
-        self.proc = subprocess.Popen(
-            [daemon, "--emulate", scene, "--port", "0", "--runs-dir", runs_dir, "--log-level", "warn"],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        self.await_listening()
 
 
 class NotRheovaned(http.server.BaseHTTPRequestHandler):
@@ -47,7 +41,7 @@ class CliAsANewUser(unittest.TestCase):
     def setUpClass(cls):
         cls.tmp = tempfile.TemporaryDirectory(prefix="rheovane-cli-")
         scene = os.path.join(ARGS.source_dir, "scenes", "surrogate-steel.toml")
-        cls.daemon = Daemon(ARGS.daemon, scene, os.path.join(cls.tmp.name, "runs"))
+        cls.daemon = EmulatedDaemon(ARGS.daemon, scene, os.path.join(cls.tmp.name, "runs"))
 
     @classmethod
     def tearDownClass(cls):

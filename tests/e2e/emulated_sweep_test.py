@@ -21,7 +21,7 @@ import urllib.request
 import h5py
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-from rheovane_testlib import DaemonProcess, auth_headers, local_token  # noqa: E402
+from rheovane_testlib import EmulatedDaemon, auth_headers, local_token  # noqa: E402
 
 ARGS = None
 
@@ -30,14 +30,6 @@ def theory_f1(a_mm):
     return math.sqrt(9.81 / (a_mm * 1e-3)) / (2 * math.pi)
 
 
-class Daemon(DaemonProcess):
-    stop_timeout_s = 10
-
-    def __init__(self, daemon, scene, runs_dir):
-        self.proc = subprocess.Popen(
-            [daemon, "--emulate", scene, "--port", "0", "--runs-dir", runs_dir, "--log-level", "warn"],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        self.await_listening()
 
 
 class WebSocket:
@@ -112,7 +104,7 @@ class EmulatedSweep(unittest.TestCase):
         cls.tmp = tempfile.TemporaryDirectory(prefix="rheovane-e2e-")
         cls.runs = os.path.join(cls.tmp.name, "runs")
         scene = os.path.join(ARGS.source_dir, "scenes", "surrogate-steel.toml")
-        cls.daemon = Daemon(ARGS.daemon, scene, cls.runs)
+        cls.daemon = EmulatedDaemon(ARGS.daemon, scene, cls.runs, stop_timeout_s=10)
 
     @classmethod
     def tearDownClass(cls):
@@ -279,7 +271,7 @@ class WireEmulatedSweep(unittest.TestCase):
     def test_sweep_through_the_real_drivers(self):
         with tempfile.TemporaryDirectory(prefix="rheovane-e2e-wire-") as tmp:
             scene = os.path.join(ARGS.source_dir, "scenes", "wire-glass.toml")
-            daemon = Daemon(ARGS.daemon, scene, os.path.join(tmp, "runs"))
+            daemon = EmulatedDaemon(ARGS.daemon, scene, os.path.join(tmp, "runs"))
             try:
                 status = rpc(daemon.url, "rig.status")["result"]
                 self.assertTrue(status["shaker"]["endpoint"].startswith("tcp://127.0.0.1:"), status)
