@@ -17,6 +17,8 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
+#include "exit_codes.hpp"
+#include "guarded.hpp"
 #include "h5_file.hpp"
 #include "rheovane/analysis/omega.hpp"
 #include "rheovane/analysis/peaks.hpp"
@@ -134,11 +136,6 @@ std::vector<int> point_indices(const H5File& f) {
 }
 
 // ---------------------------------------------------------------------------------- output
-
-struct Csv {
-  std::ostream& out;
-  explicit Csv(std::ostream& o) : out(o) { out << std::setprecision(17); }
-};
 
 std::string num(double v) {
   if (std::isnan(v)) return "nan";
@@ -529,13 +526,7 @@ int guarded(std::ostream& out, std::ostream& err, bool as_json, F&& body) {
   try {
     return body();
   } catch (const std::exception& e) {
-    constexpr int usage = 2;  // exit_code::usage: bad input file or options
-    if (as_json) {
-      out << nlohmann::json{{"error", {{"message", e.what()}, {"exit_code", usage}}}}.dump(2) << "\n";
-    } else {
-      err << "rheovane analyze: " << e.what() << "\n";
-    }
-    return usage;
+    return report_failure(out, err, as_json, "rheovane analyze", e.what(), exit_code::usage);  // bad input or options
   }
 }
 

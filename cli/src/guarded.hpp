@@ -19,17 +19,23 @@ inline bool& json_errors() {
   return on;
 }
 
-// Reports one failure: a line on stderr, or under --json an object on stdout
+// Reports one failure: a line on `err` after `who`, or as JSON an object on `out`
 // {"error": {"message", "exit_code", "rpc_code"?}}. Returns the exit code.
-inline int report_failure(const std::string& message, int exit, std::optional<int> rpc_code = std::nullopt) {
-  if (json_errors()) {
+inline int report_failure(std::ostream& out, std::ostream& err, bool as_json, const char* who, const std::string& message,
+                          int exit, std::optional<int> rpc_code = std::nullopt) {
+  if (as_json) {
     nlohmann::json e = {{"message", message}, {"exit_code", exit}};
     if (rpc_code) e["rpc_code"] = *rpc_code;
-    std::cout << nlohmann::json{{"error", e}}.dump(2) << "\n";
+    out << nlohmann::json{{"error", e}}.dump(2) << "\n";
   } else {
-    std::cerr << "rheovane: " << message << "\n";
+    err << who << ": " << message << "\n";
   }
   return exit;
+}
+
+// The same for the daemon commands, on stdout/stderr, as JSON under --json.
+inline int report_failure(const std::string& message, int exit, std::optional<int> rpc_code = std::nullopt) {
+  return report_failure(std::cout, std::cerr, json_errors(), "rheovane", message, exit, rpc_code);
 }
 
 // Runs one daemon interaction, mapping failures to exit codes and messages (report_failure).

@@ -96,12 +96,16 @@ void vertical_line(double x, Range y, PLINT colour, PLINT style) {
   pllsty(1);
 }
 
+// A translucent band in `colour` (its own RGB, a quarter opaque) across the frame's height.
 void band(double x0, double x1, Range y, PLINT colour) {
   const PLFLT xs[4] = {x0, x1, x1, x0}, ys[4] = {y.lo, y.lo, y.hi, y.hi};
-  plscol0a(colour, 230, 159, 0, 0.25);
+  PLINT r = 0, g = 0, b = 0;
+  PLFLT alpha = 1.0;
+  plgcol0a(colour, &r, &g, &b, &alpha);
+  plscol0a(colour, r, g, b, 0.25);
   plcol0(colour);
   plfill(4, xs, ys);
-  plscol0a(colour, 230, 159, 0, 1.0);
+  plscol0a(colour, r, g, b, alpha);
 }
 
 struct LegendEntry {
@@ -241,11 +245,8 @@ void draw_spectrum(const plot::PointSpectrum& s, int point) {
 
 void draw_log(const Series& s, int point) {
   if (s.t.size() < 2) throw std::invalid_argument("point " + std::to_string(point) + " has fewer than 2 valid " + s.name + " samples");
-  Range x, y;
-  for (std::size_t i = 0; i < s.t.size(); ++i) {
-    x.add(s.t[i]);
-    y.add(s.v[i]);
-  }
+  Range x;
+  for (double t : s.t) x.add(t);
   const bool theta = s.name == "theta";
   std::vector<double> v = s.v;
   if (!theta) std::transform(v.begin(), v.end(), v.begin(), [](double m) { return m * 1e3; });  // mm
