@@ -15,6 +15,8 @@ Each timed call opens its connection first (timed apart, "connect"), then sends 
 (its "rpc timing" lines: read, queue, handler, to_io, write).
 
   /usr/bin/python3 bench/rpc/priority_path.py --daemon build/ci/daemon/rheovaned --trials 60
+  /usr/bin/python3 bench/rpc/priority_path.py --daemon build/ci/daemon/rheovaned --scene scenes/wire-faults.toml \
+      --trials 100 --stages [--probe-nice -10]     # the issue's own condition
 """
 import argparse
 import http.client
@@ -108,6 +110,10 @@ def main():
     ap.add_argument("--flooder-threads", action="store_true",
                     help="flooders as threads of this process, parsing their replies (the bench before 2026-12-17)")
     ap.add_argument("--stages", action="store_true", help="print the daemon's own per-stage times (log level debug)")
+    ap.add_argument("--probe-nice", type=int, default=None,
+                    help="nice of the timed client (set after the daemon and flooders start): with -10, the "
+                         "client's own wake-up behind the flooders (2 CPU-bound processes at nice 0) leaves "
+                         "the figure, which then times the daemon as a client on another machine would see it")
     a = ap.parse_args()
     with tempfile.TemporaryDirectory(prefix="rheovane-priority-") as tmp:
         tokens = os.path.join(tmp, "tokens")
@@ -147,6 +153,8 @@ def main():
                        for _ in range(a.flooders)]
         for t in threads:
             t.start()
+        if a.probe_nice is not None:
+            os.setpriority(os.PRIO_PROCESS, 0, a.probe_nice)
         time.sleep(1.0)
         abort_ms, status_ms, connect_ms, aborted = [], [], [], 0
         abort_req_ms, status_req_ms = [], []

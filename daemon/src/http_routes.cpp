@@ -156,6 +156,17 @@ bool is_quick_read(std::string_view body) {
   return method == "rig.status" || method == "sweep.status" || method == "live.status";
 }
 
+bool is_memory_read(std::string_view body) {
+  constexpr std::size_t small = 512;
+  if (body.size() > small || body.find('\\') != std::string_view::npos) return false;
+  const auto first = body.find_first_not_of(" \t\r\n");
+  if (first == std::string_view::npos || body[first] != '{') return false;
+  const auto key = body.find("\"method\"");
+  if (key == std::string_view::npos || body.find("\"method\"", key + 1) != std::string_view::npos) return false;
+  const auto method = peek_method(body);
+  return method == "rig.status" || method == "live.status";
+}
+
 bool is_api_target(std::string_view target) {
   const auto path = path_of(std::string(target));
   return path == rpc_path || path == websocket_path;

@@ -53,6 +53,13 @@ bool is_safety_request(std::string_view body);
 // True for a small single request (not a batch) of a read that answers from memory, never
 // waiting on an instrument or the disk (rig.status, sweep.status, live.status): the quick lane.
 bool is_quick_read(std::string_view body);
+// True for a single request of a read whose answer is a bounded copy of memory (rig.status,
+// live.status: a few mutex-guarded fields, well under a millisecond): it is answered on the I/O
+// thread that read it, with no hop to a worker and back (two thread wake-ups, most of its p99
+// under load). Stricter than is_quick_read, because a misjudged request would run a handler that
+// may block on the I/O thread: at most 512 bytes, no backslash (no escaped key can spell a second
+// "method"), and the text "method" exactly once.
+bool is_memory_read(std::string_view body);
 // The "method" of a small request (4 KiB at most), without parsing it: for the request-timing log
 // and the lanes. Empty when there is none, the body is larger, or the name holds an escape.
 std::string_view peek_method(std::string_view body);

@@ -426,6 +426,7 @@ struct RpcServer::Impl {
       : state(dispatcher, std::move(options)), ioc(std::max(1, state.options.threads)) {}
 
   void run_io_thread() {
+    raise_this_io_threads_priority();
     for (;;) {
       try {
         ioc.run();

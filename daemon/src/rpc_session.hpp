@@ -75,11 +75,18 @@ inline void log_throttled(std::atomic<std::int64_t>& last_ms, const std::string&
 // The lane a request's handler runs on (rpc_workers.hpp): safety first, then quick reads.
 inline Lane lane_for(std::string_view body) {
   if (http_routes::is_safety_request(body)) return Lane::priority;
+  if (http_routes::is_memory_read(body)) return Lane::io_thread;
   return http_routes::is_quick_read(body) ? Lane::quick : Lane::normal;
 }
 
 inline const char* lane_name(Lane lane) {
-  return lane == Lane::priority ? "priority" : lane == Lane::quick ? "quick" : "normal";
+  switch (lane) {
+    case Lane::priority: return "priority";
+    case Lane::quick: return "quick";
+    case Lane::io_thread: return "io_thread";
+    case Lane::normal: break;
+  }
+  return "normal";
 }
 
 // Where one small request's time went, stage by stage, for the debug log ("rpc timing" lines,

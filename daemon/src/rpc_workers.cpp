@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cstring>
 #include <exception>
 
@@ -48,6 +49,21 @@ void raise_this_threads_priority() {
 
 }  // namespace
 
+// The I/O threads read every request and write every reply, the safety lane's too: at the
+// default priority they wait for a CPU behind the clients that flood the daemon (on the lab PC,
+// processes of the same user), and that wait was most of rig.status's p99 under the 10 000-call
+// batches of the load test (docs/performance/rpc.md). A nice of -10 (CAP_SYS_NICE, as for
+// the safety lane) lets them preempt those clients without a real-time class: their work per
+// wake-up is short (parsing and handlers run on the lanes, except the memory reads).
+void raise_this_io_threads_priority() {
+  constexpr int io_thread_nice = -10;
+  const auto tid = static_cast<id_t>(::syscall(SYS_gettid));
+  if (::setpriority(PRIO_PROCESS, tid, io_thread_nice) != 0) {
+    spdlog::debug("rpc server: an I/O thread keeps the daemon's priority (nice {} refused: {}); grant CAP_SYS_NICE for it",
+                  io_thread_nice, std::strerror(errno));
+  }
+}
+
 WorkerPool::WorkerPool(int workers, std::size_t queue_limit) : queue_limit_(queue_limit) {
   threads_.emplace_back([this] {
     raise_this_threads_priority();
@@ -65,6 +81,7 @@ WorkerPool::WorkerPool(int workers, std::size_t queue_limit) : queue_limit_(queu
 WorkerPool::~WorkerPool() { stop(); }
 
 bool WorkerPool::submit(Lane lane, Job job) {
+  if (lane == Lane::io_thread) return run_here(job);
   {
     const std::lock_guard lock(mutex_);
     if (stopping_) return false;
@@ -73,6 +90,19 @@ bool WorkerPool::submit(Lane lane, Job job) {
     queue.jobs.push_back(std::move(job));
   }
   queue_of(lane).ready.notify_one();
+  return true;
+}
+
+bool WorkerPool::run_here(const Job& job) {
+  {
+    const std::lock_guard lock(mutex_);
+    if (stopping_) return false;
+  }
+  try {
+    job();
+  } catch (const std::exception& e) {
+    spdlog::error("rpc: a job on the I/O thread threw: {}; the thread carries on", e.what());
+  }
   return true;
 }
 

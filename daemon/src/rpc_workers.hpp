@@ -1,7 +1,9 @@
 #pragma once
-// Where JSON-RPC handlers run: never on an I/O thread (a handler may wait on an instrument, the
-// disk or a 10 000-call batch, and the I/O threads must keep accepting, reading and writing).
-// Three lanes, each with threads of its own, so that no queue of one lane can delay another:
+// Where JSON-RPC handlers run: not on an I/O thread (a handler may wait on an instrument, the
+// disk or a 10 000-call batch, and the I/O threads must keep accepting, reading and writing),
+// except the reads that copy a few fields from memory (lane io_thread: run by submit() itself,
+// on the caller's thread). Three lanes, each with threads of its own, so that no queue of one
+// lane can delay another:
 // - normal: a bounded pool at a lower CPU priority (nice 10) takes everything else, batches too;
 // - quick: one thread at the daemon's priority takes small single reads that answer from memory
 //   (rig.status, sweep.status, live.status), so a flood of batches cannot make them wait for a
@@ -17,7 +19,7 @@
 
 namespace rheovane::daemon {
 
-enum class Lane { normal, quick, priority };
+enum class Lane { normal, quick, priority, io_thread };
 
 class WorkerPool {
  public:
@@ -30,7 +32,8 @@ class WorkerPool {
   WorkerPool(const WorkerPool&) = delete;
   WorkerPool& operator=(const WorkerPool&) = delete;
 
-  // False (the job is not run) when the lane's queue is full or the pool is stopping.
+  // False (the job is not run) when the lane's queue is full or the pool is stopping. A job of
+  // lane io_thread runs at once, on the calling thread.
   bool submit(Lane lane, Job job);
   // Discards waiting jobs, lets running ones finish, joins. Idempotent.
   void stop();
@@ -44,7 +47,8 @@ class WorkerPool {
     std::condition_variable ready;
   };
   void run(Queue& queue);
-  Queue& queue_of(Lane lane) { return lane == Lane::priority ? priority_ : lane == Lane::quick ? quick_ : normal_; }
+  bool run_here(const Job& job);
+  Queue& queue_of(Lane lane) { return lane == Lane::priority ? priority_ : lane == Lane::quick ? quick_ : normal_; }  // not io_thread
 
   const std::size_t queue_limit_;
   mutable std::mutex mutex_;
@@ -54,5 +58,8 @@ class WorkerPool {
   bool stopping_ = false;
   std::vector<std::thread> threads_;
 };
+
+// Called by each I/O thread of the RPC server as it starts (nice -10 where the daemon may).
+void raise_this_io_threads_priority();
 
 }  // namespace rheovane::daemon

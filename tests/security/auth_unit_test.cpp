@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <future>
+#include <thread>
 
 #include "http_routes.hpp"
 #include "rpc_workers.hpp"
@@ -164,6 +165,32 @@ TEST(Transport, TheQuickLaneTakesSmallSingleReadsFromMemoryOnly) {
   EXPECT_FALSE(http_routes::is_quick_read(R"({"method":"run.list","id":1})"));     // reads the disk
   EXPECT_FALSE(http_routes::is_quick_read(R"({"method":"sweep.start","id":1})"));
   EXPECT_FALSE(http_routes::is_quick_read(R"({"method":"rig.status","pad":")" + std::string(5000, 'x') + "\"}"));
+}
+
+// Answered on the I/O thread itself: only a read that copies a few fields, and only when no
+// crafted body can make the dispatcher see another method than the text test saw (a second
+// "method" key, spelled plainly or with an escape, would win the real parse).
+TEST(Transport, OnlyBoundedMemoryReadsAreAnsweredOnTheIoThread) {
+  EXPECT_TRUE(http_routes::is_memory_read(R"({"jsonrpc":"2.0","id":1,"method":"rig.status"})"));
+  EXPECT_TRUE(http_routes::is_memory_read(R"( {"method":"live.status","id":2})"));
+  EXPECT_FALSE(http_routes::is_memory_read(R"({"method":"sweep.status","id":1})"));  // the run's points: unbounded
+  EXPECT_FALSE(http_routes::is_memory_read(R"([{"method":"rig.status","id":1}])"));
+  EXPECT_FALSE(http_routes::is_memory_read(R"({"method":"rig.status","method":"sweep.start","id":1})"));
+  EXPECT_FALSE(http_routes::is_memory_read(R"({"method":"rig.status","\u006dethod":"sweep.start","id":1})"));
+  EXPECT_FALSE(http_routes::is_memory_read(R"({"method":"rig.status","id":")" + std::string(600, '7') + "\"}"));
+  EXPECT_FALSE(http_routes::is_memory_read(R"({"method":"sweep.start","id":1})"));
+}
+
+TEST(Transport, AnIoThreadJobRunsAtOnceOnTheCallersThreadAndNotOnceThePoolHasStopped) {
+  WorkerPool pool(1, 4);
+  std::thread::id ran_on;
+  ASSERT_TRUE(pool.submit(Lane::io_thread, [&] { ran_on = std::this_thread::get_id(); }));
+  EXPECT_EQ(ran_on, std::this_thread::get_id());
+  EXPECT_TRUE(pool.submit(Lane::io_thread, [] { throw std::runtime_error("a handler bug"); }));  // contained
+  pool.stop();
+  bool ran = false;
+  EXPECT_FALSE(pool.submit(Lane::io_thread, [&] { ran = true; }));
+  EXPECT_FALSE(ran);
 }
 
 TEST(AuditJournal, EntriesAreAppendedNumberedAcrossReopensAndFiltered) {
