@@ -19,7 +19,8 @@ PACKAGES=(
   libgtest-dev libgmock-dev googletest
   libbenchmark-dev
   python3 python3-scipy python3-h5py python3-numpy python3-websocket python3-matplotlib
-  python3-pyvisa python3-pyvisa-py
+  python3-pyvisa python3-pyvisa-py python3-silx
+  help2man
   clang libclang-rt-14-dev
   lammps
 )

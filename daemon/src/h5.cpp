@@ -161,6 +161,11 @@ hid_t write_doubles(hid_t parent, const std::string& name, const std::vector<dou
   return 0;
 }
 
+void write_long_name(hid_t parent, const std::string& dataset, const std::string& long_name) {
+  Handle ds(check(H5Dopen2(parent, dataset.c_str(), H5P_DEFAULT), "cannot open dataset " + dataset), H5Dclose);
+  write_attr(ds.id(), "long_name", long_name);
+}
+
 void write_bytes(hid_t parent, const std::string& name, const std::vector<std::uint8_t>& v) {
   const hsize_t n = v.size();
   Handle space(H5Screate_simple(1, &n, nullptr), H5Sclose);

@@ -151,6 +151,8 @@ void RunWriter::add_point(const PointResult& point) {
     h5::write_attr(s.id(), "axes", std::string("frequency"));
     h5::write_doubles(s.id(), "frequency", point.spectrum.frequency_hz, "Hz");
     h5::write_doubles(s.id(), "power", point.spectrum.power, "mm^2/Hz");
+    h5::write_long_name(s.id(), "frequency", "frequency (Hz)");
+    h5::write_long_name(s.id(), "power", "PSD of the plate's displacement dz (mm^2/Hz)");
   }
   H5Fflush(file_.id(), H5F_SCOPE_GLOBAL);
 }
@@ -177,6 +179,8 @@ std::filesystem::path RunWriter::finish(const RunRecord& run) {
     h5::write_doubles(data.id(), "frequency", f, "Hz");
     h5::write_doubles(data.id(), "omega", w, "rad/s");
     h5::write_doubles(data.id(), "omega_errors", e, "rad/s");
+    h5::write_long_name(data.id(), "frequency", "shaker frequency f (Hz)");
+    h5::write_long_name(data.id(), "omega", "vane angular velocity omega (rad/s)");
     h5::write_doubles(data.id(), "repeat", rep);
     h5::write_strings(data.id(), "regime", regime);
     h5::write_strings(data.id(), "status", status);

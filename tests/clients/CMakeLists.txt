@@ -10,3 +10,10 @@ add_test(NAME e2e_python_client
           --daemon $<TARGET_FILE:rheovaned> --source-dir ${PROJECT_SOURCE_DIR}
   WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 set_tests_properties(e2e_python_client PROPERTIES LABELS e2e TIMEOUT 300)
+
+# silx (python3-silx) opens a run file and draws omega(f) with its error bars by default.
+add_test(NAME e2e_silx_opens_run_file
+  COMMAND ${RHEOVANE_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/silx_view_test.py
+          --daemon $<TARGET_FILE:rheovaned> --source-dir ${PROJECT_SOURCE_DIR}
+  WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+set_tests_properties(e2e_silx_opens_run_file PROPERTIES LABELS e2e TIMEOUT 300 ENVIRONMENT QT_QPA_PLATFORM=offscreen)

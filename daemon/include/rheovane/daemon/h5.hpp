@@ -47,6 +47,8 @@ bool exists(hid_t parent, const std::string& path);
 std::vector<std::string> child_names(hid_t group);
 
 void write_attr(hid_t obj, const std::string& name, const std::string& value);
+// NeXus's axis label of a field (silx, NeXpy and nexusformat draw it on the plot's axis).
+void write_long_name(hid_t parent, const std::string& dataset, const std::string& long_name);
 void write_attr(hid_t obj, const std::string& name, double value);
 void write_attr(hid_t obj, const std::string& name, std::int64_t value);
 std::optional<std::string> read_attr_string(hid_t obj, const std::string& name);
