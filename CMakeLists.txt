@@ -29,7 +29,7 @@ if(RHEOVANE_BUILD_BENCH)
 endif()
 
 # cmake --install build/release [--prefix /usr/local]: the programs, the scenes, the config, the
-# systemd unit, the Python client and bash completion (docs/SAFETY.md says how to enable the unit).
+# systemd unit, the Python client, bash completion and man pages (docs/SAFETY.md says how to enable the unit).
 include(GNUInstallDirs)
 install(TARGETS rheovaned rheovane rheovane-guard rheovane-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 if(TARGET rheovane-rig)
@@ -42,3 +42,7 @@ install(FILES clients/python/rheovane_client.py clients/python/example_sweep_plo
         DESTINATION ${CMAKE_INSTALL_DATADIR}/rheovane/python)
 install(FILES packaging/bash-completion/rheovane DESTINATION ${CMAKE_INSTALL_DATADIR}/bash-completion/completions)
 install(FILES docs/SAFETY.md docs/SECURITY.md docs/DRIVERS.md README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+foreach(program rheovane rheovane-sim rheovane-guard)
+  target_compile_definitions(${program} PRIVATE RHEOVANE_VERSION="${PROJECT_VERSION}")
+endforeach()
+include(cmake/ManPages.cmake)

@@ -52,6 +52,7 @@ bool is_command(CLI::App& app, const std::string& word) {
 
 int main(int argc, char** argv) {
   CLI::App app{"rheovane: run sweeps on the vane rheometer and look at their results"};
+  app.set_version_flag("--version", "rheovane " RHEOVANE_VERSION);
   app.require_subcommand(1);
   // Every option's --help line shows its default (subcommands inherit this).
   app.option_defaults()->always_capture_default();

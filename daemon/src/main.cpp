@@ -58,6 +58,7 @@ void setup_logging(const daemon::DaemonConfig& config) {
 
 int main(int argc, char** argv) {
   CLI::App app{"rheovaned: experiment control and data acquisition for the vibrated-granular vane rheometer"};
+  app.set_version_flag("--version", "rheovaned " RHEOVANE_VERSION);
   std::string config_path, scene_path, transport, address, log_level, runs_dir, token_file;
   int port = -1;
   app.add_option("--config", config_path, "TOML configuration file (see config/rheovaned.toml)")->check(CLI::ExistingFile);

@@ -152,6 +152,7 @@ int act(const Args& args, const drivers::HardwareRigConfig& rig, Ending why, Ste
 
 int main(int argc, char** argv) {
   CLI::App app{"rheovane-guard: switches the shaker and the motor supply off when rheovaned dies"};
+  app.set_version_flag("--version", "rheovane-guard " RHEOVANE_VERSION);
   Args args;
   app.add_option("--config", args.config, "rheovaned's config file; its [rig.shaker] and [rig.supply] are used")
       ->required()

@@ -26,6 +26,7 @@ std::string fmt_settled(double t) {
 
 int main(int argc, char** argv) {
   CLI::App app{"Run a DEM scene of rheovane (reduced units d, m, t0; rig scenes take SI inputs)"};
+  app.set_version_flag("--version", "rheovane-sim " RHEOVANE_VERSION);
   std::string scene_path, out_path, lammps_path;
   std::uint64_t steps = 0;
   double time = -1.0;
