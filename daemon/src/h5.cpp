@@ -7,13 +7,48 @@ namespace rheovane::daemon::h5 {
 namespace {
 
 // HDF5 prints its own error stack to stderr by default; we report through exceptions instead.
-struct SilenceHdf5 {
-  SilenceHdf5() { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); }
+// The setting is per thread in a thread-safe libhdf5 (Debian's), so each thread that opens or
+// creates an object silences its own stack first.
+void silence_this_thread() {
+  thread_local const bool silenced = [] { return H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr) >= 0; }();
+  (void)silenced;
+}
+
+// No H5close at exit: every file is closed by its Handle before main returns, and a file whose
+// close failed (a full disk, a file-size limit) made libhdf5 1.10's exit handler crash in
+// H5F__close_cb while it tried to flush that file again (the daemon died with SIGSEGV after
+// SIGTERM instead of exiting 0). Must run before any other HDF5 call: a static initializer.
+struct NoCloseAtExit {
+  NoCloseAtExit() {
+    H5dont_atexit();
+    silence_this_thread();
+  }
 };
-const SilenceHdf5 silence_once;
+const NoCloseAtExit no_close_at_exit;
+
+// The most specific entry of HDF5's error stack ("file write failed: ... errno = 27, error
+// message = 'File too large'"): what the user needs to act on, which the API's own failure
+// ("cannot write omega") does not say.
+herr_t take_innermost(unsigned n, const H5E_error2_t* e, void* out) {
+  if (n == 0 && e && e->desc) *static_cast<std::string*>(out) = e->desc;
+  return 1;  // one entry is enough
+}
+
+std::string hdf5_cause() {
+  std::string cause;
+  H5Ewalk2(H5E_DEFAULT, H5E_WALK_UPWARD, take_innermost, &cause);
+  H5Eclear2(H5E_DEFAULT);
+  return cause;
+}
+
+Error failure(const std::string& what) {
+  const std::string cause = hdf5_cause();
+  return Error("HDF5: " + what + (cause.empty() ? "" : " (" + cause + ")"));
+}
 
 hid_t check(hid_t id, const std::string& what) {
-  if (id < 0) throw Error("HDF5: " + what);
+  silence_this_thread();  // for the next call on this thread (a writer's thread opens no file)
+  if (id < 0) throw failure(what);
   return id;
 }
 
@@ -36,21 +71,34 @@ Handle& Handle::operator=(Handle&& o) noexcept {
   return *this;
 }
 
+void Handle::close(const std::string& what) {
+  const hid_t id = id_;
+  id_ = H5I_INVALID_HID;
+  if (id >= 0 && closer_ && closer_(id) < 0) throw failure(what);
+}
+
+void flush(hid_t file, const std::string& what) {
+  if (H5Fflush(file, H5F_SCOPE_GLOBAL) < 0) throw failure(what);
+}
+
 void Handle::reset() {
   if (id_ >= 0 && closer_) closer_(id_);
   id_ = H5I_INVALID_HID;
 }
 
 Handle create_file(const std::string& path) {
+  silence_this_thread();
   return {check(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), "cannot create file " + path),
           H5Fclose};
 }
 
 Handle open_file_readonly(const std::string& path) {
+  silence_this_thread();
   return {check(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), "cannot open file " + path), H5Fclose};
 }
 
 Handle open_file_readwrite(const std::string& path) {
+  silence_this_thread();
   return {check(H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT), "cannot open file " + path + " for writing"), H5Fclose};
 }
 

@@ -118,7 +118,7 @@ void RunWriter::create(const RunRecord& run) {
     h5::write_string(user.id(), "connection", run.requested_via);
   }
   points_ = h5::create_group(entry_.id(), "points", "NXcollection");
-  H5Fflush(file_.id(), H5F_SCOPE_GLOBAL);
+  h5::flush(file_.id(), "cannot write the run file's header to " + part_.string());
 }
 
 RunWriter::~RunWriter() = default;
@@ -154,7 +154,7 @@ void RunWriter::add_point(const PointResult& point) {
     h5::write_long_name(s.id(), "frequency", "frequency (Hz)");
     h5::write_long_name(s.id(), "power", "PSD of the plate's displacement dz (mm^2/Hz)");
   }
-  H5Fflush(file_.id(), H5F_SCOPE_GLOBAL);
+  h5::flush(file_.id(), "cannot write point " + std::to_string(p.index) + " to " + part_.string());
 }
 
 std::filesystem::path RunWriter::finish(const RunRecord& run) {
@@ -205,8 +205,10 @@ std::filesystem::path RunWriter::finish(const RunRecord& run) {
   if (!run.fault.is_null()) h5::write_string(entry_.id(), "fault", run.fault.dump());
   points_.reset();
   entry_.reset();
-  H5Fflush(file_.id(), H5F_SCOPE_GLOBAL);
-  file_.reset();
+  // Renamed to .h5 only once all of it is on the disk: a file that could not be written whole
+  // stays .h5.part, with the points written before the failure readable in it.
+  h5::flush(file_.id(), "cannot write the end of the run to " + part_.string());
+  file_.close("cannot close " + part_.string());
   sync_path(part_, O_RDONLY);
   std::filesystem::rename(part_, final_);
   sync_path(final_.parent_path(), O_RDONLY | O_DIRECTORY);

@@ -28,6 +28,9 @@ class Handle {
   Handle& operator=(const Handle&) = delete;
   ~Handle() { reset(); }
   void reset();
+  // reset(), but a failure to close (the data HDF5 still held could not be written) throws Error
+  // naming `what` and HDF5's own cause.
+  void close(const std::string& what);
   [[nodiscard]] hid_t id() const { return id_; }
   [[nodiscard]] bool valid() const { return id_ >= 0; }
 
@@ -36,6 +39,9 @@ class Handle {
   Closer closer_ = nullptr;
 };
 
+// Writes what HDF5 holds for the file to the disk; throws Error with the cause (a full disk, a
+// file-size limit) instead of letting a later close fail where nobody looks.
+void flush(hid_t file, const std::string& what);
 Handle create_file(const std::string& path);  // truncates
 Handle open_file_readonly(const std::string& path);
 Handle open_file_readwrite(const std::string& path);
