@@ -1,10 +1,10 @@
 #pragma once
-// The contact force of the seed's model for one touching pair (or grain and wall), written once and
-// instantiated per effect set: linear spring-dashpot normal force at the half-step velocity, and with
-// Friction the tangential spring with history, projected onto the tangent plane and capped at
-// mu |F_n| (exactly the LAMMPS gran/hooke/history arithmetic with gamma_t = 0). Internal header.
+// The contact law for one touching pair (or grain and wall), written once and instantiated per effect
+// set, and the grain-wall contact geometry. Internal header.
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstddef>
 
 #include "rheovane/dem/contact_law.hpp"
 #include "rheovane/dem/geometry.hpp"
@@ -18,16 +18,40 @@ struct ContactOut {
   double dissipated = 0.0;  // energy lost this step (dashpot power * dt + Coulomb slip)
 };
 
-// The coefficients of one contact type, as plain values (lanes of the batched loop take them apart).
-struct Coeffs {
+// The contact law as an evaluator type (in the manner of HOOMD's pair evaluators): it owns its
+// parameters and packs them into kParams numbers per pair class, which the batched force loop gathers
+// into lanes without naming them, so a different law only changes this type. HookeHistory is the
+// seed's model: a linear spring-dashpot normal force at the half-step velocity, and with Friction the
+// tangential spring with history, projected onto the tangent plane and capped at mu |F_n| (exactly the
+// LAMMPS gran/hooke/history arithmetic with gamma_t = 0).
+struct HookeHistory {
+  static constexpr std::size_t kParams = 4;
+  using Packed = std::array<double, kParams>;
   double kn, kt, gamma_n, mu;
-};
-inline Coeffs coeffs(const ContactParams& p) { return {p.kn, p.kt, p.gamma_n, p.mu}; }
 
-// d = x_i - x_j (minimum image), vr = v_i - v_j, ws = r_i w_i + r_j w_j.
+  static Packed pack(const ContactParams& p) { return {p.kn, p.kt, p.gamma_n, p.mu}; }
+  // Lane k of the packed parameter columns (param[q][k] is parameter q of entry k).
+  static HookeHistory lane(const double* const* param, std::size_t k) {
+    return {param[0][k], param[1][k], param[2][k], param[3][k]};
+  }
+  static HookeHistory of(const ContactParams& p) { return {p.kn, p.kt, p.gamma_n, p.mu}; }
+  // Spring energy held in a tangential history (lost when the contact breaks).
+  double history_energy(const Vec3& h) const { return 0.5 * kt * (h.x * h.x + h.y * h.y + h.z * h.z); }
+
+  // d = x_i - x_j (minimum image), vr = v_i - v_j, ws = r_i w_i + r_j w_j; sh the history (updated).
+  template <bool Friction, bool Rotation, bool Ledger>
+  [[gnu::always_inline]] ContactOut operator()(const Vec3& d, double rsq, double radsum, const Vec3& vr,
+                                               const Vec3& ws, double meff, double dt, Vec3& sh) const;
+};
+
+// The law the engine runs (one evaluator per build; the batch has a column per packed parameter).
+using ContactLaw = HookeHistory;
+
 template <bool Friction, bool Rotation, bool Ledger>
-[[gnu::always_inline]] inline ContactOut contact_force(const Vec3& d, double rsq, double radsum, const Vec3& vr,
-                                                       const Vec3& ws, double meff, Coeffs p, double dt, Vec3& sh) {
+[[gnu::always_inline]] inline ContactOut HookeHistory::operator()(const Vec3& d, double rsq, double radsum,
+                                                                  const Vec3& vr, const Vec3& ws, double meff,
+                                                                  double dt, Vec3& sh) const {
+  const HookeHistory& p = *this;
   ContactOut out;
   const double r = std::sqrt(rsq);
   const double rinv = 1.0 / r;

@@ -10,9 +10,9 @@ namespace rheovane::dem {
 double System::current_energy() const {
   double e = 0.0;
   const Vec3 g = cfg_.gravity;
-  for (std::size_t i = 0; i < n_free_; ++i) {
-    e += 0.5 * mass_[i] * norm2(vel_[i]) - mass_[i] * dot(g, pos_[i]);
-    if (cfg_.effects.rotations) e += 0.5 / inv_inertia_[i] * norm2(omega_[i]);
+  for (std::size_t i = 0; i < a_.n_free; ++i) {
+    e += 0.5 * a_.mass[i] * norm2(a_.vel[i]) - a_.mass[i] * dot(g, a_.pos[i]);
+    if (cfg_.effects.rotations) e += 0.5 / a_.inv_inertia[i] * norm2(a_.omega[i]);
   }
   for (const Body& b : bodies_) {
     if (b.driven || !b.moves_freely()) continue;
@@ -23,16 +23,16 @@ double System::current_energy() const {
   const ContactTable& ct = cfg_.contacts;
   for_each_listed_pair([&](std::size_t i, std::uint32_t j, std::uint32_t s, const Vec3& d) {
     // Touching as the force loop defines it; the square root only for pairs that touch.
-    const double rs = radius_[i] + radius_[j], r2 = norm2(d);
+    const double rs = a_.radius[i] + a_.radius[j], r2 = norm2(d);
     if (r2 >= rs * rs) return;
     const double ov = rs - std::sqrt(r2);
-    const ContactParams& p = ct.of(cls_[i], cls_[j]);
+    const ContactParams& p = ct.of(a_.cls[i], a_.cls[j]);
     e += 0.5 * p.kn * ov * ov;
     if (cfg_.effects.friction) e += 0.5 * p.kt * norm2(nl_.shear[s]);
   });
   for_each_wall_contact([&](std::size_t w, std::size_t i, double h) {
-    e += 0.5 * ct.wall.kn * (radius_[i] - h) * (radius_[i] - h);
-    if (cfg_.effects.friction) e += 0.5 * ct.wall.kt * norm2(wall_shear_[w * pos_.size() + i]);
+    e += 0.5 * ct.wall.kn * (a_.radius[i] - h) * (a_.radius[i] - h);
+    if (cfg_.effects.friction) e += 0.5 * ct.wall.kt * norm2(a_.wall_shear[w * a_.pos.size() + i]);
   });
   return e;
 }
@@ -50,18 +50,18 @@ Snapshot System::snapshot() const {
   s.drive_z = drive_.z(t_);
   s.max_overlap = max_overlap_last_ / cfg_.watchdogs.reference_diameter;
   double etra = 0.0, erot = 0.0;
-  for (std::size_t i = 0; i < n_free_; ++i) {
-    etra += 0.5 * mass_[i] * norm2(vel_[i]);
-    erot += 0.5 / inv_inertia_[i] * norm2(omega_[i]);
+  for (std::size_t i = 0; i < a_.n_free; ++i) {
+    etra += 0.5 * a_.mass[i] * norm2(a_.vel[i]);
+    erot += 0.5 / a_.inv_inertia[i] * norm2(a_.omega[i]);
   }
   std::size_t contacts = 0;
   for_each_listed_pair([&](std::size_t i, std::uint32_t j, std::uint32_t, const Vec3& d) {
-    const double rs = radius_[i] + radius_[j];
+    const double rs = a_.radius[i] + a_.radius[j];
     if (norm2(d) >= rs * rs) return;
-    contacts += (i < n_free_ ? 1u : 0u) + (j < n_free_ ? 1u : 0u);
+    contacts += (i < a_.n_free ? 1u : 0u) + (j < a_.n_free ? 1u : 0u);
   });
-  if (n_free_ > 0) {
-    const auto n = static_cast<double>(n_free_);
+  if (a_.n_free > 0) {
+    const auto n = static_cast<double>(a_.n_free);
     s.e_tra_per_grain = etra / n;
     s.e_rot_per_grain = erot / n;
     s.coordination = static_cast<double>(contacts) / n;

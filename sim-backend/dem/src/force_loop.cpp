@@ -14,6 +14,8 @@
 namespace rheovane::dem {
 namespace {
 
+using detail::ContactLaw;
+
 // The contact law over entries [0, n) of a batch; one lane per pair (see contact_batch.hpp).
 template <bool Friction, bool Rotation, bool Ledger>
 [[gnu::always_inline]] inline void evaluate_lanes(detail::ContactBatch& b, std::size_t n, double dt) {
@@ -30,10 +32,6 @@ template <bool Friction, bool Rotation, bool Ledger>
   const double* __restrict const wy = b.col(C::wy);
   const double* __restrict const wz = b.col(C::wz);
   const double* __restrict const meff = b.col(C::meff);
-  const double* __restrict const kn = b.col(C::kn);
-  const double* __restrict const kt = b.col(C::kt);
-  const double* __restrict const gn = b.col(C::gamma_n);
-  const double* __restrict const mu = b.col(C::mu);
   double* __restrict const shx = b.col(C::shx);
   double* __restrict const shy = b.col(C::shy);
   double* __restrict const shz = b.col(C::shz);
@@ -45,12 +43,14 @@ template <bool Friction, bool Rotation, bool Ledger>
   double* __restrict const tz = b.col(C::tz);
   double* __restrict const diss = b.col(C::dissipated);
   double* __restrict const ov = b.col(C::overlap);
+  const double* param[ContactLaw::kParams];
+  for (std::size_t q = 0; q < ContactLaw::kParams; ++q) param[q] = b.col(C::params + q);
 #pragma omp simd
   for (std::size_t k = 0; k < n; ++k) {
     Vec3 sh{shx[k], shy[k], shz[k]};
-    const detail::ContactOut c = detail::contact_force<Friction, Rotation, Ledger>(
-        {dx[k], dy[k], dz[k]}, rsq[k], radsum[k], {vx[k], vy[k], vz[k]}, {wx[k], wy[k], wz[k]}, meff[k],
-        {kn[k], kt[k], gn[k], mu[k]}, dt, sh);
+    const ContactLaw law = ContactLaw::lane(param, k);
+    const detail::ContactOut c = law.template operator()<Friction, Rotation, Ledger>(
+        {dx[k], dy[k], dz[k]}, rsq[k], radsum[k], {vx[k], vy[k], vz[k]}, {wx[k], wy[k], wz[k]}, meff[k], dt, sh);
     fx[k] = c.force.x;
     fy[k] = c.force.y;
     fz[k] = c.force.z;
@@ -83,184 +83,230 @@ template <bool Friction, bool Rotation, bool Ledger>
 }
 #endif
 
-}  // namespace
-
-template <bool Friction, bool Rotation, bool Ledger>
-void System::compute_forces(int thread, int nthreads) {
-  using C = detail::ContactBatch;
-  // A thread adds straight into the shared sums for the atoms of its own rows and into its ghost
-  // buffer for partners in other threads' rows (collected, and zeroed, by their owners).
-  Vec3* const f = force_.data();
-  Vec3* const tq = torque_.data();
-  Vec3* const gf = nthreads > 1 ? thread_force_[thread].data() : f;
-  Vec3* const gt = nthreads > 1 ? thread_torque_[thread].data() : tq;
-  ThreadAcc& acc = acc_[thread];
-  const double dt = cfg_.dt;
-  const ContactTable& table = cfg_.contacts;
-  const Vec3* const x = pos_.data();
-  const Vec3* const v = vel_.data();
-  const Vec3* const w = omega_.data();
-  const double* const rad = radius_.data();
-  const double* const mm = meff_mass_.data();
-  const std::uint8_t* const cls = cls_.data();
-  Vec3* const shear = nl_.shear.data();
-  std::uint8_t* const held = nl_.held.data();
-  double max_ov = 0.0, diss_b = 0.0, diss_g = 0.0;
-  const std::size_t begin = row_split_[static_cast<std::size_t>(thread)];
-  const std::size_t end = row_split_[static_cast<std::size_t>(thread) + 1];
-  const std::size_t own = end - begin;
-  if (inner_stale_) build_inner(thread, begin, end);
-  const std::uint32_t* const irow = inner_[thread].row.data();
-  const InnerSlot* const isl = inner_[thread].slot.data();
-  detail::ContactBatch& b = batch_[thread];
-  std::vector<std::uint32_t>& b_sel = sel_[thread];
-  constexpr std::size_t kChunk = 64;  // entries per evaluation: the columns stay in L1
-  const bool wide = simd_wide_;
-  b.row_atom.clear();
-  b.row_first.clear();
-  std::size_t n = 0;
-
-  // Scatter in row order, exactly as the one-pair-at-a-time loop summed: a row's own force is summed
-  // over its pairs first and added once; partners receive theirs pair by pair.
-  auto flush = [&] {
-    if (n == 0) return;
-#if defined(__x86_64__) && defined(__GNUC__)
-    if (wide) evaluate_batch_avx2<Friction, Rotation, Ledger>(b, n, dt);
-    else evaluate_batch<Friction, Rotation, Ledger>(b, n, dt);
-#else
-    evaluate_batch<Friction, Rotation, Ledger>(b, n, dt);
-#endif
-    const double *bfx = b.col(C::fx), *bfy = b.col(C::fy), *bfz = b.col(C::fz);
-    const double *btx = b.col(C::tx), *bty = b.col(C::ty), *btz = b.col(C::tz);
-    const double *bsx = b.col(C::shx), *bsy = b.col(C::shy), *bsz = b.col(C::shz);
-    const double *bdiss = b.col(C::dissipated), *bov = b.col(C::overlap), *brs = b.col(C::radsum);
-    const std::size_t rows = b.row_atom.size();
-    for (std::size_t r = 0; r < rows; ++r) {
-      const std::uint32_t i = b.row_atom[r];
-      const std::size_t e0 = b.row_first[r], e1 = r + 1 < rows ? b.row_first[r + 1] : n;
-      const double radi = rad[i];
-      Vec3 fi{}, ti{};
-      for (std::size_t e = e0; e < e1; ++e) {
-        const bool broken = (b.flags[e] & C::kBroken) != 0;
-        if constexpr (Ledger) {
-          const double de = broken ? b.broken_energy[e] : bdiss[e];
-          if (b.flags[e] & C::kBoundary) diss_b += de; else diss_g += de;
-        }
-        if (broken) continue;
-        const std::uint32_t j = b.j[e];
-        if constexpr (Friction) shear[b.slot[e]] = {bsx[e], bsy[e], bsz[e]};
-        max_ov = std::max(max_ov, bov[e]);
-        const Vec3 fc{bfx[e], bfy[e], bfz[e]};
-        const bool mine = j - begin < own;
-        fi += fc;
-        (mine ? f : gf)[j] -= fc;
-        if constexpr (Rotation) {
-          const double radj = brs[e] - radi;
-          ti.x -= radi * btx[e]; ti.y -= radi * bty[e]; ti.z -= radi * btz[e];
-          Vec3& tj = (mine ? tq : gt)[j];
-          tj.x -= radj * btx[e]; tj.y -= radj * bty[e]; tj.z -= radj * btz[e];
-        }
-      }
-      f[i] += fi;
-      if constexpr (Rotation) tq[i] += ti;
-    }
-    n = 0;
-    b.row_atom.clear();
-    b.row_first.clear();
-  };
-
-  // 1. A flat, branch-free scan over the thread's inner slots picks those that touch (or still hold
-  //    history): no per-row loop whose trip count the branch predictor would have to guess.
-  const std::size_t slots = irow[end - begin];
-  if (b_sel.size() < slots) b_sel.resize(slots);
-  std::uint32_t* const sel = b_sel.data();
-  std::size_t kept = 0;
-  for (std::size_t k = 0; k < slots; ++k) {
-    const InnerSlot& is = isl[k];
-    const Vec3 xi = x[is.i], xj = x[is.j];
-    const double ddx = xi.x - xj.x + is.sx, ddy = xi.y - xj.y + is.sy, ddz = xi.z - xj.z;
-    bool keep = ddx * ddx + ddy * ddy + ddz * ddz < is.rs * is.rs;
-    if constexpr (Friction) keep = keep | (held[is.s] != 0);
-    sel[kept] = static_cast<std::uint32_t>(k);
-    kept += keep ? 1u : 0u;
-  }
-  // 2. Gather the kept slots row by row into the batch columns; evaluate and scatter a chunk at a
-  //    time, always at a row boundary.
-  b.ensure(kChunk + inner_[thread].longest_row);
-  std::uint32_t row = std::numeric_limits<std::uint32_t>::max();
+// One row's gather into the batch: the row atom's data is loaded once, then each kept slot's pair
+// geometry, kinematics, history and the contact law's packed parameters go into entry e.
+struct PairGather {
+  const Vec3 *x, *v, *w;
+  const double *rad, *mm;
+  const std::uint8_t* cls;
+  Vec3* shear;
+  std::uint8_t* held;
+  const ContactParams* table;  // per ordered pair of atom classes
+  const double* law;           // ContactLaw::kParams packed values per pair of classes
   Vec3 xi{}, vi{}, wi{};
   double radi = 0.0, mi = 0.0;
   int ci = 0;
-  double* const cap = b.data.data();
-  const std::size_t stride = b.capacity;
-  auto col = [cap, stride](C::Column c) { return cap + c * stride; };
-  for (std::size_t q = 0; q < kept; ++q, ++n) {
-    const InnerSlot& is = isl[sel[q]];
-    if (is.i != row) {
-      if (n >= kChunk) flush();
-      row = is.i;
-      b.row_atom.push_back(row);
-      b.row_first.push_back(static_cast<std::uint32_t>(n));
-      xi = x[row];
-      vi = v[row];
-      radi = rad[row];
-      mi = mm[row];
-      ci = cls[row];
-      if constexpr (Rotation) wi = {radi * w[row].x, radi * w[row].y, radi * w[row].z};
-    }
+
+  template <bool Rotation>
+  void row(std::uint32_t i) {
+    xi = x[i];
+    vi = v[i];
+    radi = rad[i];
+    mi = mm[i];
+    ci = cls[i];
+    if constexpr (Rotation) wi = {radi * w[i].x, radi * w[i].y, radi * w[i].z};
+  }
+
+  // `is` is an inner slot: partner j, slot s, periodic shift (sx, sy), radius sum rs.
+  template <bool Friction, bool Rotation, bool Ledger, class Slot>
+  [[gnu::always_inline]] void pair(const Slot& is, detail::ContactBatch& b, std::size_t e) {
+    using C = detail::ContactBatch;
+    const std::uint32_t j = is.j, s = is.s;
+    const double sx = is.sx, sy = is.sy, rs = is.rs;
+    double* const cap = b.data.data();
+    const std::size_t stride = b.capacity;
+    auto col = [cap, stride](std::size_t c) { return cap + c * stride; };
     // The scan's arithmetic again, for the kept slots only: the same bits, without storing the
     // geometry of every candidate.
-    const std::uint32_t j = is.j, s = is.s;
-    const double gdx = xi.x - x[j].x + is.sx, gdy = xi.y - x[j].y + is.sy, gdz = xi.z - x[j].z;
-    const PairGeometry g{gdx, gdy, gdz, gdx * gdx + gdy * gdy + gdz * gdz, is.rs, j, s};
-    const ContactParams& p = table.of(ci, cls[j]);
+    const double gdx = xi.x - x[j].x + sx, gdy = xi.y - x[j].y + sy, gdz = xi.z - x[j].z;
+    const double rsq = gdx * gdx + gdy * gdy + gdz * gdz;
+    const auto pair_class = static_cast<std::size_t>(ci * kAtomClasses + cls[j]);
+    const ContactParams& p = table[pair_class];
     std::uint8_t fl = p.boundary ? C::kBoundary : 0;
-    if (g.rsq >= g.radsum * g.radsum) {
+    if (rsq >= rs * rs) {
       // Contact broken: LAMMPS zeroes the history; its stored spring energy is lost.
       fl |= C::kBroken;
-      if constexpr (Ledger) {
-        const Vec3& h = shear[s];
-        b.broken_energy[n] = 0.5 * p.kt * (h.x * h.x + h.y * h.y + h.z * h.z);
-      }
+      if constexpr (Ledger) b.broken_energy[e] = ContactLaw::of(p).history_energy(shear[s]);
       shear[s] = Vec3{};
       held[s] = 0;
     } else if constexpr (Friction) {
       held[s] = 1;
     }
-    b.flags[n] = fl;
-    b.j[n] = j;
-    b.slot[n] = s;
-    col(C::dx)[n] = g.dx;
-    col(C::dy)[n] = g.dy;
-    col(C::dz)[n] = g.dz;
-    col(C::rsq)[n] = g.rsq;
-    col(C::radsum)[n] = g.radsum;
+    b.flags[e] = fl;
+    b.j[e] = j;
+    b.slot[e] = s;
+    col(C::dx)[e] = gdx;
+    col(C::dy)[e] = gdy;
+    col(C::dz)[e] = gdz;
+    col(C::rsq)[e] = rsq;
+    col(C::radsum)[e] = rs;
     const double mj = mm[j];
     // Equal masses (nearly every grain-grain contact) need no division.
-    col(C::meff)[n] = mi == mj ? 0.5 * mi : mi * mj / (mi + mj);
-    col(C::vx)[n] = vi.x - v[j].x;
-    col(C::vy)[n] = vi.y - v[j].y;
-    col(C::vz)[n] = vi.z - v[j].z;
+    col(C::meff)[e] = mi == mj ? 0.5 * mi : mi * mj / (mi + mj);
+    col(C::vx)[e] = vi.x - v[j].x;
+    col(C::vy)[e] = vi.y - v[j].y;
+    col(C::vz)[e] = vi.z - v[j].z;
     if constexpr (Rotation) {
-      const double radj = g.radsum - radi;
-      col(C::wx)[n] = wi.x + radj * w[j].x;
-      col(C::wy)[n] = wi.y + radj * w[j].y;
-      col(C::wz)[n] = wi.z + radj * w[j].z;
+      const double radj = rs - radi;
+      col(C::wx)[e] = wi.x + radj * w[j].x;
+      col(C::wy)[e] = wi.y + radj * w[j].y;
+      col(C::wz)[e] = wi.z + radj * w[j].z;
     }
-    col(C::kn)[n] = p.kn;
-    col(C::kt)[n] = p.kt;
-    col(C::gamma_n)[n] = p.gamma_n;
-    col(C::mu)[n] = p.mu;
+    const double* const packed = law + pair_class * ContactLaw::kParams;
+    for (std::size_t k = 0; k < ContactLaw::kParams; ++k) col(C::params + k)[e] = packed[k];
     if constexpr (Friction) {
-      col(C::shx)[n] = shear[s].x;
-      col(C::shy)[n] = shear[s].y;
-      col(C::shz)[n] = shear[s].z;
+      col(C::shx)[e] = shear[s].x;
+      col(C::shy)[e] = shear[s].y;
+      col(C::shz)[e] = shear[s].z;
     }
   }
-  flush();
-  acc.max_overlap = max_ov;
-  acc.diss_boundary += diss_b;
-  acc.diss_bulk += diss_g;
+};
+
+constexpr std::size_t kChunk = 64;  // entries per evaluation: the columns stay in L1
+
+}  // namespace
+
+// A thread adds straight into the shared sums for the atoms of its own rows and into its ghost buffer
+// for partners in other threads' rows (collected, and zeroed, by their owners).
+struct System::ForceSums {
+  Vec3* f;   // force sums of the thread's own rows' atoms (and of every atom on one thread)
+  Vec3* tq;  // torque sums, likewise
+  Vec3* gf;  // ghost force sums (partners in other threads' rows)
+  Vec3* gt;
+  std::size_t begin = 0, own = 0;  // the thread's rows [begin, begin + own)
+  int thread = 0;
+  detail::ContactBatch* batch = nullptr;
+  std::size_t n = 0;  // entries gathered into the batch
+  double max_ov = 0.0, diss_b = 0.0, diss_g = 0.0;
+};
+
+template <bool Friction, bool Rotation, bool Ledger>
+void System::compute_forces(int thread, int nthreads) {
+  ForceSums fs{a_.force.data(), a_.torque.data(), nullptr, nullptr};
+  fs.gf = nthreads > 1 ? thread_force_[thread].data() : fs.f;
+  fs.gt = nthreads > 1 ? thread_torque_[thread].data() : fs.tq;
+  fs.begin = row_split_[static_cast<std::size_t>(thread)];
+  fs.own = row_split_[static_cast<std::size_t>(thread) + 1] - fs.begin;
+  fs.thread = thread;
+  fs.batch = &batch_[thread];
+  if (inner_stale_) build_inner(thread, fs.begin, fs.begin + fs.own);
+  const std::size_t kept = scan_inner(thread, Friction);
+  fs.batch->ensure(kChunk + inner_[thread].longest_row, law_param_count_);
+  gather_rows<Friction, Rotation, Ledger>(fs, kept);
+  ThreadAcc& acc = acc_[thread];
+  acc.max_overlap = fs.max_ov;
+  acc.diss_boundary += fs.diss_b;
+  acc.diss_bulk += fs.diss_g;
+}
+
+// A flat, branch-free scan over the thread's inner slots picks those that touch (or still hold
+// history) into sel_: no per-row loop whose trip count the branch predictor would have to guess.
+std::size_t System::scan_inner(int thread, bool friction) {
+  const InnerList& in = inner_[thread];
+  const std::size_t slots = in.row.back();
+  std::vector<std::uint32_t>& b_sel = sel_[thread];
+  if (b_sel.size() < slots) b_sel.resize(slots);
+  std::uint32_t* const sel = b_sel.data();
+  const Vec3* const x = a_.pos.data();
+  const InnerSlot* const isl = in.slot.data();
+  const std::uint8_t* const held = nl_.held.data();
+  auto scan = [=]<bool Friction>() {
+    std::size_t kept = 0;
+    for (std::size_t k = 0; k < slots; ++k) {
+      const InnerSlot& is = isl[k];
+      const Vec3 xi = x[is.i], xj = x[is.j];
+      const double ddx = xi.x - xj.x + is.sx, ddy = xi.y - xj.y + is.sy, ddz = xi.z - xj.z;
+      bool keep = ddx * ddx + ddy * ddy + ddz * ddz < is.rs * is.rs;
+      if constexpr (Friction) keep = keep | (held[is.s] != 0);
+      sel[kept] = static_cast<std::uint32_t>(k);
+      kept += keep ? 1u : 0u;
+    }
+    return kept;
+  };
+  return friction ? scan.template operator()<true>() : scan.template operator()<false>();
+}
+
+// Gathers the kept slots row by row into the batch columns (geometry, kinematics, history, the law's
+// packed parameters); evaluates and scatters a chunk at a time, always at a row boundary.
+template <bool Friction, bool Rotation, bool Ledger>
+void System::gather_rows(ForceSums& fs, std::size_t kept) {
+  detail::ContactBatch& b = *fs.batch;
+  const InnerSlot* const isl = inner_[fs.thread].slot.data();
+  const std::uint32_t* const sel = sel_[fs.thread].data();
+  PairGather g{a_.pos.data(), a_.vel.data(), a_.omega.data(), a_.radius.data(), a_.meff_mass.data(),
+               a_.cls.data(), nl_.shear.data(), nl_.held.data(), cfg_.contacts.pair.data(), law_params_.data()};
+  b.row_atom.clear();
+  b.row_first.clear();
+  std::uint32_t row = std::numeric_limits<std::uint32_t>::max();
+  for (std::size_t q = 0; q < kept; ++q, ++fs.n) {
+    const InnerSlot& is = isl[sel[q]];
+    if (is.i != row) {
+      if (fs.n >= kChunk) flush_batch<Friction, Rotation, Ledger>(fs);
+      row = is.i;
+      b.row_atom.push_back(row);
+      b.row_first.push_back(static_cast<std::uint32_t>(fs.n));
+      g.template row<Rotation>(row);
+    }
+    g.pair<Friction, Rotation, Ledger>(is, b, fs.n);
+  }
+  flush_batch<Friction, Rotation, Ledger>(fs);
+}
+
+// Evaluates the gathered entries, then scatters in row order, exactly as the one-pair-at-a-time loop
+// summed: a row's own force is summed over its pairs first and added once; partners receive theirs
+// pair by pair.
+template <bool Friction, bool Rotation, bool Ledger>
+void System::flush_batch(ForceSums& fs) {
+  using C = detail::ContactBatch;
+  detail::ContactBatch& b = *fs.batch;
+  const std::size_t n = fs.n;
+  if (n == 0) return;
+#if defined(__x86_64__) && defined(__GNUC__)
+  if (simd_wide_) evaluate_batch_avx2<Friction, Rotation, Ledger>(b, n, cfg_.dt);
+  else evaluate_batch<Friction, Rotation, Ledger>(b, n, cfg_.dt);
+#else
+  evaluate_batch<Friction, Rotation, Ledger>(b, n, cfg_.dt);
+#endif
+  const double *bfx = b.col(C::fx), *bfy = b.col(C::fy), *bfz = b.col(C::fz);
+  const double *btx = b.col(C::tx), *bty = b.col(C::ty), *btz = b.col(C::tz);
+  const double *bsx = b.col(C::shx), *bsy = b.col(C::shy), *bsz = b.col(C::shz);
+  const double *bdiss = b.col(C::dissipated), *bov = b.col(C::overlap), *brs = b.col(C::radsum);
+  const double* const rad = a_.radius.data();
+  Vec3* const shear = nl_.shear.data();
+  Vec3 *const f = fs.f, *const tq = fs.tq, *const gf = fs.gf, *const gt = fs.gt;
+  const std::size_t rows = b.row_atom.size();
+  for (std::size_t r = 0; r < rows; ++r) {
+    const std::uint32_t i = b.row_atom[r];
+    const std::size_t e0 = b.row_first[r], e1 = r + 1 < rows ? b.row_first[r + 1] : n;
+    const double radi = rad[i];
+    Vec3 fi{}, ti{};
+    for (std::size_t e = e0; e < e1; ++e) {
+      const bool broken = (b.flags[e] & C::kBroken) != 0;
+      if constexpr (Ledger) {
+        const double de = broken ? b.broken_energy[e] : bdiss[e];
+        if (b.flags[e] & C::kBoundary) fs.diss_b += de; else fs.diss_g += de;
+      }
+      if (broken) continue;
+      const std::uint32_t j = b.j[e];
+      if constexpr (Friction) shear[b.slot[e]] = {bsx[e], bsy[e], bsz[e]};
+      fs.max_ov = std::max(fs.max_ov, bov[e]);
+      const Vec3 fc{bfx[e], bfy[e], bfz[e]};
+      const bool mine = j - fs.begin < fs.own;
+      fi += fc;
+      (mine ? f : gf)[j] -= fc;
+      if constexpr (Rotation) {
+        const double radj = brs[e] - radi;
+        ti.x -= radi * btx[e]; ti.y -= radi * bty[e]; ti.z -= radi * btz[e];
+        Vec3& tj = (mine ? tq : gt)[j];
+        tj.x -= radj * btx[e]; tj.y -= radj * bty[e]; tj.z -= radj * btz[e];
+      }
+    }
+    f[i] += fi;
+    if constexpr (Rotation) tq[i] += ti;
+  }
+  fs.n = 0;
+  b.row_atom.clear();
+  b.row_first.clear();
 }
 
 // Rows [begin, end): keeps the slots within radsum + inner skin now, or holding history (a contact
@@ -268,8 +314,8 @@ void System::compute_forces(int thread, int nthreads) {
 // can tell when one has moved half the inner skin.
 void System::build_inner(int thread, std::size_t begin, std::size_t end) {
   InnerList& in = inner_[thread];
-  const Vec3* const x = pos_.data();
-  const double* const rad = radius_.data();
+  const Vec3* const x = a_.pos.data();
+  const double* const rad = a_.radius.data();
   const std::uint32_t* const rows = nl_.row_start.data();
   const std::uint32_t* const jl = nl_.partner.data();
   const std::int16_t* const ixl = nl_.image_x.data();
@@ -298,7 +344,7 @@ void System::build_inner(int thread, std::size_t begin, std::size_t end) {
     }
     in.row[i - begin + 1] = n;
     in.longest_row = std::max<std::size_t>(in.longest_row, n - in.row[i - begin]);
-    pos_at_inner_[i] = xi;
+    a_.pos_at_inner[i] = xi;
   }
 }
 
@@ -306,7 +352,7 @@ void System::build_inner(int thread, std::size_t begin, std::size_t end) {
 // touching pair (the contact law); the weights come from the list just built, so the split follows the
 // bed as it settles or dilates. Deterministic: the same state gives the same split.
 void System::balance_rows(int nthreads) {
-  const std::size_t n = pos_.size();
+  const std::size_t n = a_.pos.size();
   const auto T = static_cast<std::size_t>(nthreads);
   row_split_.assign(T + 1, n);
   row_split_[0] = 0;
@@ -319,9 +365,9 @@ void System::balance_rows(int nthreads) {
     double cost = 2.0;
     for (std::uint32_t s = nl_.row_start[i]; s < nl_.row_start[i + 1]; ++s) {
       const std::uint32_t j = nl_.partner[s];
-      const double dx = pos_[i].x - pos_[j].x + nl_.shift_x(s), dy = pos_[i].y - pos_[j].y + nl_.shift_y(s),
-                   dz = pos_[i].z - pos_[j].z;
-      const double rsq = dx * dx + dy * dy + dz * dz, rs = radius_[i] + radius_[j], rr = rs + reach_extra;
+      const double dx = a_.pos[i].x - a_.pos[j].x + nl_.shift_x(s), dy = a_.pos[i].y - a_.pos[j].y + nl_.shift_y(s),
+                   dz = a_.pos[i].z - a_.pos[j].z;
+      const double rsq = dx * dx + dy * dy + dz * dz, rs = a_.radius[i] + a_.radius[j], rr = rs + reach_extra;
       cost += 0.25 + (rsq < rr * rr ? 1.0 : 0.0) + (rsq < rs * rs ? 3.0 : 0.0);
     }
     w[i + 1] = w[i] + cost;
@@ -334,6 +380,41 @@ void System::balance_rows(int nthreads) {
   }
 }
 
+// The atoms (but the bottom plate's) within radius + skin of wall w now, or holding history with it,
+// in atom order. Until the next neighbour build no atom moves half the skin, and until the wall has
+// moved half the skin along its normal (refresh_moved_walls) no other atom can reach it, so its
+// history stays zero and skipping it changes no bit.
+void System::build_wall_list(std::size_t w) {
+  WallList& list = wall_lists_[w];
+  list.atoms.clear();
+  const Wall& wall = walls_[w];
+  const double zw = wall_z(w);
+  const std::size_t n = a_.size();
+  const Vec3* const hist = a_.wall_shear.data() + w * n;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (a_.cls[i] == static_cast<std::uint8_t>(AtomClass::bottom)) continue;
+    Vec3 d;
+    double h = 0.0;
+    const bool near = detail::wall_contact_vector(wall, zw, a_.pos[i], a_.radius[i] + cfg_.skin, d, h);
+    if (near || norm2(hist[i]) != 0.0) list.atoms.push_back(static_cast<std::uint32_t>(i));
+  }
+  list.z_at_build = zw;
+}
+
+void System::build_wall_lists() {
+  wall_lists_.resize(walls_.size());
+  for (std::size_t w = 0; w < walls_.size(); ++w) build_wall_list(w);
+}
+
+// A cylinder's distance to a grain does not depend on its height; the other walls' change at most by
+// their own displacement.
+void System::refresh_moved_walls() {
+  for (std::size_t w = 0; w < walls_.size(); ++w) {
+    if (walls_[w].shape == WallShape::cylinder) continue;
+    if (!(std::fabs(wall_z(w) - wall_lists_[w].z_at_build) < 0.5 * cfg_.skin)) build_wall_list(w);
+  }
+}
+
 template <bool Friction, bool Rotation, bool Ledger>
 void System::wall_forces(int thread, std::size_t begin, std::size_t end) {
   ThreadAcc& acc = acc_[thread];
@@ -341,9 +422,10 @@ void System::wall_forces(int thread, std::size_t begin, std::size_t end) {
   acc.drive_power = 0.0;
   if (walls_.empty()) return;
   const ContactParams& p = cfg_.contacts.wall;
+  const ContactLaw law = ContactLaw::of(p);
   const double dt = cfg_.dt;
   // Walls act on free grains and on body members (a glued block on an incline), not on the driven plate.
-  const std::size_t n = pos_.size();
+  const std::size_t n = a_.pos.size();
   double max_ov = acc.max_overlap, diss = 0.0;
   for (std::size_t wi = 0; wi < walls_.size(); ++wi) {
     const Wall& wall = walls_[wi];
@@ -352,30 +434,34 @@ void System::wall_forces(int thread, std::size_t begin, std::size_t end) {
     if (wall.driven) vw.z = drive_.v(t_);
     if (wall.body >= 0) vw = {0.0, 0.0, bodies_[wall.body].vel.z};
     Vec3 reaction{};
-    Vec3* const hist = wall_shear_.data() + wi * n;
-    for (std::size_t i = begin; i < end; ++i) {
-      if (cls_[i] == static_cast<std::uint8_t>(AtomClass::bottom)) continue;
+    Vec3* const hist = a_.wall_shear.data() + wi * n;
+    // Only the wall's candidates can touch it (see build_wall_list); they are in atom order, so the
+    // sums are formed as in a walk over every atom.
+    const std::vector<std::uint32_t>& cand = wall_lists_[wi].atoms;
+    const auto first = std::lower_bound(cand.begin(), cand.end(), begin);
+    const auto last = std::lower_bound(first, cand.end(), end);
+    for (auto it = first; it != last; ++it) {
+      const std::size_t i = *it;
       Vec3 d;
       double h = 0.0;
-      const double radi = radius_[i];
-      if (!detail::wall_contact_vector(wall, zw, pos_[i], radi, d, h)) {
+      const double radi = a_.radius[i];
+      if (!detail::wall_contact_vector(wall, zw, a_.pos[i], radi, d, h)) {
         if constexpr (Friction) {
-          if constexpr (Ledger) diss += 0.5 * p.kt * norm2(hist[i]);
+          if constexpr (Ledger) diss += law.history_energy(hist[i]);
           hist[i] = Vec3{};
         }
         continue;
       }
       const double rsq = norm2(d);
-      const Vec3 vr = vel_[i] - vw;
+      const Vec3 vr = a_.vel[i] - vw;
       Vec3 ws{};
-      if constexpr (Rotation) ws = radi * omega_[i];
+      if constexpr (Rotation) ws = radi * a_.omega[i];
       // A wall is a particle of radius 0 and infinite mass (LAMMPS fix wall/gran: meff = m).
       const detail::ContactOut c =
-          detail::contact_force<Friction, Rotation, Ledger>(d, rsq, radi, vr, ws, meff_mass_[i],
-                                                            detail::coeffs(p), dt, hist[i]);
+          law.template operator()<Friction, Rotation, Ledger>(d, rsq, radi, vr, ws, a_.meff_mass[i], dt, hist[i]);
       max_ov = std::max(max_ov, radi - h);
-      force_[i] += c.force;
-      if constexpr (Rotation) torque_[i] -= radi * c.tor;
+      a_.force[i] += c.force;
+      if constexpr (Rotation) a_.torque[i] -= radi * c.tor;
       reaction -= c.force;
       if (wall.driven) acc.drive_power += dot(c.force, vw);
       if constexpr (Ledger) diss += c.dissipated;

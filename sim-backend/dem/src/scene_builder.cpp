@@ -230,6 +230,84 @@ double material_mass(const std::string& name) {
   throw std::invalid_argument("unknown material '" + name + "': use one of steel, glass, delrin");
 }
 
+// The rig's vane as glued grains: a box of length x height x thickness, centred on the axis.
+struct VaneShape {
+  double length = 0, height = 0, thickness = 0, centre_z = 0;
+  std::vector<Vec3> offsets;
+};
+VaneShape rig_vane_shape(const toml::table& t, const Units& u) {
+  VaneShape v;
+  v.length = u.length_from_si(scene_value(t, "rig.vane_length_m", 0.035, 0.0, 1.0));
+  v.height = u.length_from_si(scene_value(t, "rig.vane_height_m", 0.015, 0.0, 1.0));
+  v.thickness = u.length_from_si(scene_value(t, "rig.vane_thickness_m", 0.006, 0.0, 1.0));
+  v.centre_z = u.length_from_si(scene_value(t, "rig.vane_center_height_m", 0.020, 0.0, 10.0));
+  auto count_along = [](double len) { return std::max(1, static_cast<int>(std::ceil(len - 1.0 - 1e-9)) + 1); };
+  const int nl = count_along(v.length), nh = count_along(v.height), nt = count_along(v.thickness);
+  auto coord = [](int k, int cnt, double len) { return cnt == 1 ? 0.0 : -0.5 * (len - 1.0) + k * (len - 1.0) / (cnt - 1); };
+  for (int a = 0; a < nl; ++a)
+    for (int b = 0; b < nh; ++b)
+      for (int k = 0; k < nt; ++k)
+        v.offsets.push_back({coord(a, nl, v.length), coord(k, nt, v.thickness), coord(b, nh, v.height)});
+  return v;
+}
+
+// Grains on a lattice inside the container, above the floor, outside the vane (when there is one).
+// Returns the height of the top layer.
+double fill_rig(System& sys, Rng& rng, const toml::table& t, std::size_t n, double radius_cyl, double slope,
+                const VaneShape* vane) {
+  const double spacing = scene_value(t, "rig.fill_spacing", 1.05, 1.0, 10.0);
+  std::size_t placed = 0;
+  double z_top = 0.0;
+  const int nr = static_cast<int>(std::floor(radius_cyl / spacing)) + 1;
+  for (int layer = 0; placed < n; ++layer) {
+    const double z = 0.6 + spacing * layer;
+    for (int iy = -nr; iy <= nr && placed < n; ++iy) {
+      for (int ix = -nr; ix <= nr && placed < n; ++ix) {
+        Vec3 p{ix * spacing + rng.symmetric(0.02), iy * spacing + rng.symmetric(0.02), z};
+        const double rho = std::sqrt(p.x * p.x + p.y * p.y);
+        if (rho > radius_cyl - 0.55) continue;
+        if ((p.z - slope * rho) / std::sqrt(1.0 + slope * slope) < 0.55) continue;
+        bool clash = false;
+        if (vane) {
+          for (const Vec3& o : vane->offsets) {
+            if (norm2(p - Vec3{o.x, o.y, o.z + vane->centre_z}) < spacing * spacing) { clash = true; break; }
+          }
+        }
+        if (clash) continue;
+        sys.add_grain(p, {rng.symmetric(0.1), rng.symmetric(0.1), 0.0}, 0.5, 1.0);
+        ++placed;
+        z_top = std::max(z_top, z);
+      }
+    }
+    if (layer > 100000) throw std::invalid_argument("container too small for the requested grains");
+  }
+  return z_top;
+}
+
+// The vane as a body turning freely about the axis under the motor torque (Plexiglas unless given).
+void add_rig_vane(const toml::table& t, const VaneShape& shape, DemScene& s) {
+  const Units& u = s.units;
+  System& sys = *s.system;
+  Body vane;
+  vane.name = "vane";
+  vane.offsets = shape.offsets;
+  vane.ref = {0.0, 0.0, shape.centre_z};
+  // Plexiglas box (1180 kg/m^3) unless given; the motor's rotor inertia can be added here.
+  const double vol = scene_value(t, "rig.vane_length_m", 0.035, 0, 1) * scene_value(t, "rig.vane_height_m", 0.015, 0, 1) *
+                     scene_value(t, "rig.vane_thickness_m", 0.006, 0, 1);
+  const double mv = 1180.0 * vol;
+  const double l_si = scene_value(t, "rig.vane_length_m", 0.035, 0, 1), w_si = scene_value(t, "rig.vane_thickness_m", 0.006, 0, 1);
+  const double inertia_si = scene_value(t, "rig.vane_inertia_kg_m2", mv * (l_si * l_si + w_si * w_si) / 12.0, 1e-15, 1.0);
+  vane.mass = u.mass_from_si(mv);
+  vane.inertia_z = u.inertia_from_si(inertia_si);
+  vane.free_rotation_z = true;
+  vane.gravity = false;
+  s.vane = sys.add_body(vane);
+  const double tau3 = scene_value(t, "rig.torque_at_3v_nm", 6e-3, 0.0, 10.0);
+  s.torque_per_volt = u.torque_from_si(tau3 / 3.0);
+  sys.body(s.vane).external_torque = s.torque_per_volt * scene_value(t, "rig.motor_voltage_v", 0.0, -50.0, 50.0);
+}
+
 DemScene build_rig(const toml::table& t, std::uint64_t seed, int threads) {
   DemScene s;
   s.geometry = "rig";
@@ -255,68 +333,12 @@ DemScene build_rig(const toml::table& t, std::uint64_t seed, int threads) {
   s.system = std::make_unique<System>(cfg);
   System& sys = *s.system;
 
-  // Vane: a box of glued grains (length x height x thickness), rotating about the axis.
-  const double vl = u.length_from_si(scene_value(t, "rig.vane_length_m", 0.035, 0.0, 1.0));
-  const double vh = u.length_from_si(scene_value(t, "rig.vane_height_m", 0.015, 0.0, 1.0));
-  const double vt = u.length_from_si(scene_value(t, "rig.vane_thickness_m", 0.006, 0.0, 1.0));
-  const double vz = u.length_from_si(scene_value(t, "rig.vane_center_height_m", 0.020, 0.0, 10.0));
-  std::vector<Vec3> vane_offsets;
-  auto count_along = [](double len) { return std::max(1, static_cast<int>(std::ceil(len - 1.0 - 1e-9)) + 1); };
-  const int nl = count_along(vl), nh = count_along(vh), nt = count_along(vt);
-  auto coord = [](int k, int cnt, double len) { return cnt == 1 ? 0.0 : -0.5 * (len - 1.0) + k * (len - 1.0) / (cnt - 1); };
-  for (int a = 0; a < nl; ++a)
-    for (int b = 0; b < nh; ++b)
-      for (int k = 0; k < nt; ++k) vane_offsets.push_back({coord(a, nl, vl), coord(k, nt, vt), coord(b, nh, vh)});
-
-  // Grains on a lattice inside the container, above the floor, outside the vane.
-  const double spacing = scene_value(t, "rig.fill_spacing", 1.05, 1.0, 10.0);
-  std::size_t placed = 0;
-  double z_top = 0.0;
-  const int nr = static_cast<int>(std::floor(radius_cyl / spacing)) + 1;
-  for (int layer = 0; placed < n; ++layer) {
-    const double z = 0.6 + spacing * layer;
-    for (int iy = -nr; iy <= nr && placed < n; ++iy) {
-      for (int ix = -nr; ix <= nr && placed < n; ++ix) {
-        Vec3 p{ix * spacing + rng.symmetric(0.02), iy * spacing + rng.symmetric(0.02), z};
-        const double rho = std::sqrt(p.x * p.x + p.y * p.y);
-        if (rho > radius_cyl - 0.55) continue;
-        if ((p.z - slope * rho) / std::sqrt(1.0 + slope * slope) < 0.55) continue;
-        bool clash = false;
-        if (vane_on) {
-          for (const Vec3& o : vane_offsets) {
-            if (norm2(p - Vec3{o.x, o.y, o.z + vz}) < spacing * spacing) { clash = true; break; }
-          }
-        }
-        if (clash) continue;
-        sys.add_grain(p, {rng.symmetric(0.1), rng.symmetric(0.1), 0.0}, 0.5, 1.0);
-        ++placed;
-        z_top = std::max(z_top, z);
-      }
-    }
-    if (layer > 100000) throw std::invalid_argument("container too small for the requested grains");
-  }
+  const VaneShape vane = rig_vane_shape(t, u);
+  const double vz = vane.centre_z, vh = vane.height;
+  const double z_top = fill_rig(sys, rng, t, n, radius_cyl, slope, vane_on ? &vane : nullptr);
   sys.add_wall({WallShape::funnel, 0.0, 0.0, slope, true, -1, "conical floor"});
   sys.add_wall({WallShape::cylinder, 0.0, radius_cyl, 0.0, true, -1, "cylinder"});
-  if (vane_on) {
-    Body vane;
-    vane.name = "vane";
-    vane.offsets = vane_offsets;
-    vane.ref = {0.0, 0.0, vz};
-    // Plexiglas box (1180 kg/m^3) unless given; the motor's rotor inertia can be added here.
-    const double vol = scene_value(t, "rig.vane_length_m", 0.035, 0, 1) * scene_value(t, "rig.vane_height_m", 0.015, 0, 1) *
-                       scene_value(t, "rig.vane_thickness_m", 0.006, 0, 1);
-    const double mv = 1180.0 * vol;
-    const double l_si = scene_value(t, "rig.vane_length_m", 0.035, 0, 1), w_si = scene_value(t, "rig.vane_thickness_m", 0.006, 0, 1);
-    const double inertia_si = scene_value(t, "rig.vane_inertia_kg_m2", mv * (l_si * l_si + w_si * w_si) / 12.0, 1e-15, 1.0);
-    vane.mass = u.mass_from_si(mv);
-    vane.inertia_z = u.inertia_from_si(inertia_si);
-    vane.free_rotation_z = true;
-    vane.gravity = false;
-    s.vane = sys.add_body(vane);
-    const double tau3 = scene_value(t, "rig.torque_at_3v_nm", 6e-3, 0.0, 10.0);
-    s.torque_per_volt = u.torque_from_si(tau3 / 3.0);
-    sys.body(s.vane).external_torque = s.torque_per_volt * scene_value(t, "rig.motor_voltage_v", 0.0, -50.0, 50.0);
-  }
+  if (vane_on) add_rig_vane(t, vane, s);
   if (top_on) {
     Body top;
     top.name = "top plate";
@@ -333,7 +355,7 @@ DemScene build_rig(const toml::table& t, std::uint64_t seed, int threads) {
   read_run(t, s, cfg.dt, u.t0_s);
   s.notes.push_back("rig: " + std::to_string(n) + " grains of " + material + ", d = " + fmt(d_si) + " m, m = " +
                     fmt(m_si) + " kg, t0 = " + fmt(u.t0_s) + " s, dt = " + fmt(cfg.dt) + " t0 = " +
-                    fmt(u.time_to_si(cfg.dt)) + " s, vane of " + std::to_string(vane_offsets.size()) + " grains");
+                    fmt(u.time_to_si(cfg.dt)) + " s, vane of " + std::to_string(vane.offsets.size()) + " grains");
   return s;
 }
 

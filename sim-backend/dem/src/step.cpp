@@ -24,250 +24,299 @@ inline void split(std::size_t n, int t, int nt, std::size_t& begin, std::size_t&
 
 }  // namespace
 
+// Shared by the threads of a run; the flags are written by the serial thread, each on its own line.
+struct System::RunShared {
+  alignas(64) bool stop = false;
+  alignas(64) bool rebuild = false;  // a neighbour build is under way (begun by the serial thread)
+  double half_skin2 = 0.0;           // (skin / 2)^2: the neighbour list's displacement bound
+  double half_inner2 = 0.0;          // the inner list's
+  bool first_forces = false;         // run(0): forces only, nothing moves
+};
+
+// The step, in the manner of LAMMPS's Verlet::run. Each phase is a function; the barriers between
+// them (spinning ones: see spin_barrier.hpp) are here, where they can be seen. Each thread owns the
+// same range of free grains (drift, kicks) in every phase and the atoms of its rows (forces, ghost
+// sums, walls), so phases on the same range need no barrier between them.
 template <bool Friction, bool Rotation, bool Ledger>
 void System::run_impl(std::uint64_t steps) {
-  // Four barriers per step (spinning ones: see spin_barrier.hpp). Each thread owns the same range of
-  // free grains (drift, kicks) in every phase and the atoms of its rows (forces, ghost sums, walls), so
-  // phases on the same range need no barrier between them.
+  RunShared shared;
+  shared.first_forces = steps == 0;
+  shared.half_skin2 = 0.25 * cfg_.skin * cfg_.skin;
+  prepare_run();
+  shared.half_inner2 = 0.2401 * inner_skin_ * inner_skin_;  // (0.49 inner skin)^2: a margin for rounding
   const int T = cfg_.threads;
-  const double dt = cfg_.dt;
-  const double half_skin2 = 0.25 * cfg_.skin * cfg_.skin;
-  const bool first_forces = steps == 0;
-  // Shared by the threads, written by one: on a cache line of its own.
-  struct alignas(64) PaddedFlag {
-    bool value = false;
-  } stop_flag, rebuild_flag;
-  bool& stop = stop_flag.value;
-  bool& rebuild = rebuild_flag.value;  // a neighbour build is under way (begun by the serial thread)
-  // The inner list (see kInnerSkinFraction) is rebuilt after every neighbour build and when grains
-  // may have moved half of its skin. It stays valid from one run() to the next: free grains only
-  // move inside a run, and body members' displacement is measured every step (select_effects marks
-  // it stale).
+#pragma omp parallel num_threads(T) if (T > 1)
+  {
+    StepThread st;
+    st.threads = T;
+#ifdef _OPENMP
+    st.thread = omp_get_thread_num();
+#endif
+    const std::uint64_t step_count = shared.first_forces ? 1 : steps;
+    for (std::uint64_t step = 0; step < step_count; ++step) {
+      if (shared.first_forces) {
+        initial_forces(st);
+        sync(st);
+      } else {
+        initial_integrate<Rotation>(st);  // (the previous step's deferred second half kick first)
+        sync(st);
+        if (st.serial()) decide_rebuild(shared);
+        sync(st);
+        if (shared.stop) break;
+        if (shared.rebuild && !build_neighbors(st, shared)) break;
+      }
+      forces<Friction, Rotation, Ledger>(st);  // two phases: pairs, then ghost sums and walls
+      sync(st);
+      // Every thread reads the overlap watchdog's verdict from the same maxima, so the others go on to
+      // their second half kick without waiting for the serial bookkeeping (no barrier after it).
+      const bool overlap_stop = !(max_overlap_now() <= cfg_.watchdogs.overlap_stop * cfg_.watchdogs.reference_diameter);
+      if (st.serial()) reduce<Ledger>(shared.first_forces, overlap_stop);
+      if (overlap_stop) break;
+      if (!shared.first_forces) final_integrate<Rotation>(st, step + 1 < step_count);
+    }
+  }
+}
+
+// The inner list (see kInnerSkinFraction) is rebuilt after every neighbour build and when grains may
+// have moved half of its skin. It stays valid from one run() to the next: free grains only move
+// inside a run, and body members' displacement is measured every step (select_effects marks it stale).
+void System::prepare_run() {
+  const auto T = static_cast<std::size_t>(cfg_.threads);
   inner_skin_ = kInnerSkinFraction * cfg_.skin;
-  const double half_inner2 = 0.2401 * inner_skin_ * inner_skin_;  // (0.49 inner skin)^2: a margin for rounding
-  if (inner_.size() != static_cast<std::size_t>(T) || pos_at_inner_.size() != pos_.size()) {
-    inner_.resize(static_cast<std::size_t>(T));
-    pos_at_inner_.resize(pos_.size());
+  if (inner_.size() != T || a_.pos_at_inner.size() != a_.size()) {
+    inner_.resize(T);
+    a_.pos_at_inner.resize(a_.size());
     inner_stale_ = true;
   }
   if (inner_stale_) inner_travel_ = 0.0;
-  if (row_split_.size() != static_cast<std::size_t>(T) + 1) balance_rows(T);
-  barrier_.reset(T);
-#pragma omp parallel num_threads(T) if (T > 1)
-  {
-    int thread = 0;
-#ifdef _OPENMP
-    thread = omp_get_thread_num();
-#endif
-    ThreadAcc& acc = acc_[thread];
-    const std::size_t n = pos_.size();
-    std::size_t b = 0, e = 0, ab = 0, ae = 0;
-    // Each thread integrates the free grains of its own rows, so a grain's data stays in one core's
-    // cache through the whole step; only row-boundary neighbours are read across (the split moves
-    // only at a neighbour build, between this step's drift and its second kick).
-    auto own_grains = [&] {
-      b = std::min(row_split_[static_cast<std::size_t>(thread)], n_free_);
-      e = std::min(row_split_[static_cast<std::size_t>(thread) + 1], n_free_);
-    };
-    split(n, thread, T, ab, ae);
-    const std::uint64_t step_count = first_forces ? 1 : steps;
-    bool kick_pending = false;  // per thread: this thread's grains await their second half kick
-    for (std::uint64_t step = 0; step < step_count; ++step) {
-      if (first_forces) {
-        const Vec3 g = cfg_.gravity;
-        for (std::size_t i = ab; i < ae; ++i) {
-          force_[i] = i < n_free_ ? mass_[i] * g : Vec3{};
-          torque_[i] = {};
-        }
-        if (T > 1) barrier_.arrive_and_wait();
-      } else {
-        // 1. Half kick and drift of free grains (their force sum restarts from gravity here);
-        //    displacement since the last build. The previous step's second half kick, when it was
-        //    deferred, is applied first in the same pass (the same operations in the same order, one
-        //    trip through the arrays instead of two).
-        double max_d2 = 0.0, max_v2 = 0.0;
-        const Vec3 g = cfg_.gravity;
-        own_grains();
-        auto kick_drift = [&]<bool SecondKickFirst>() {
-          Vec3* __restrict const xs = pos_.data();
-          Vec3* __restrict const vs = vel_.data();
-          Vec3* __restrict const fs = force_.data();
-          Vec3* __restrict const ws = omega_.data();
-          Vec3* __restrict const ts = torque_.data();
-          const Vec3* __restrict const x0 = pos_at_build_.data();
-          const double* __restrict const im = inv_mass_.data();
-          const double* __restrict const ii = inv_inertia_.data();
-          const double* __restrict const ms = mass_.data();
-          double md2 = 0.0, mv2 = 0.0;
-          for (std::size_t i = b; i < e; ++i) {
-            const double s = 0.5 * dt * im[i];
-            Vec3 vi = vs[i];
-            if constexpr (SecondKickFirst) vi += s * fs[i];
-            vi += s * fs[i];
-            vs[i] = vi;
-            xs[i] += dt * vi;
-            fs[i] = ms[i] * g;
-            if constexpr (Rotation) {
-              const double sr = 0.5 * dt * ii[i];
-              Vec3 wi = ws[i];
-              if constexpr (SecondKickFirst) wi += sr * ts[i];
-              wi += sr * ts[i];
-              ws[i] = wi;
-              ts[i] = {};
-            }
-            const double d2 = norm2(xs[i] - x0[i]);
-            const double v2 = norm2(vi);
-            if (d2 > md2 || std::isnan(d2)) md2 = d2;
-            if (v2 > mv2 || std::isnan(v2)) mv2 = v2;
-          }
-          max_d2 = md2;
-          max_v2 = mv2;
-        };
-        if (kick_pending) kick_drift.template operator()<true>();
-        else kick_drift.template operator()<false>();
-        kick_pending = false;
-        acc.max_disp2 = max_d2;
-        acc.max_v2 = max_v2;
-        if (T > 1) barrier_.arrive_and_wait();
-        // 2. Bodies, time, the neighbour list (one thread: the last, whose rows hold the body members,
-        //    so their data is already in its cache); body members' forces restart at zero.
-        if (thread == T - 1) {
-          bodies_first_half();
-          t_ += dt;
-          ++step_;
-          place_body_members(t_);
-          double d2 = 0.0, v2 = 0.0, i2 = 0.0;
-          for (const ThreadAcc& a : acc_) {
-            if (a.max_disp2 > d2 || std::isnan(a.max_disp2)) d2 = a.max_disp2;
-            if (a.max_v2 > v2 || std::isnan(a.max_v2)) v2 = a.max_v2;
-          }
-          // A free grain moved exactly dt |v| in this step's drift, so the sum of dt * max |v| bounds
-          // every free grain's path since the inner list was built; body members are measured.
-          inner_travel_ += dt * std::sqrt(v2);
-          for (std::size_t k = n_free_; k < n; ++k) {
-            force_[k] = {};
-            torque_[k] = {};
-            const double dk = norm2(pos_[k] - pos_at_build_[k]);
-            if (dk > d2 || std::isnan(dk)) d2 = dk;
-            i2 = std::max(i2, norm2(pos_[k] - pos_at_inner_[k]));
-            const double vk = norm2(vel_[k]);
-            if (vk > v2 || std::isnan(vk)) v2 = vk;
-          }
-          try {
-            if (!(v2 * dt * dt < half_skin2)) {
-              std::size_t worst = 0;
-              double wv = -1.0;
-              for (std::size_t k = 0; k < n; ++k) {
-                const double vk = norm2(vel_[k]);
-                if (vk > wv || std::isnan(vk)) { wv = vk; worst = k; }
-              }
-              std::ostringstream os;
-              os << "atom " << tag_[worst] << (worst < n_free_ ? " (grain)" : " (body member)") << " moves |v|*dt = "
-                 << std::sqrt(wv) * dt << " per step at step " << step_ << " (t = " << t_
-                 << "), more than half the neighbour skin (" << 0.5 * cfg_.skin
-                 << "): contacts could be missed. Lower dt, the driving (F, A*f) or enlarge [dem] skin.";
-              stop_reason_ = os.str();
-            } else if (!(d2 < half_skin2)) {
-              begin_rebuild(true);
-              rebuild = true;
-              inner_stale_ = true;
-            } else if (!(std::max(inner_travel_ * inner_travel_, i2) < half_inner2)) {
-              inner_stale_ = true;  // NaN displacements reach the neighbour build above first
-            }
-            if (inner_stale_) inner_travel_ = 0.0;
-          } catch (const DemRefusal& ex) {
-            stop_reason_ = ex.what();
-          }
-          stop = !stop_reason_.empty();
-        }
-        if (T > 1) barrier_.arrive_and_wait();
-        if (stop) break;
-        if (rebuild) {
-          // 2b. Every thread builds the neighbour rows of its atoms; the last one assembles the list.
-          nl_.build_rows(row_split_[static_cast<std::size_t>(thread)], row_split_[static_cast<std::size_t>(thread) + 1],
-                         parts_[static_cast<std::size_t>(thread)]);
-          if (T > 1) barrier_.arrive_and_wait();
-          if (thread == T - 1) {
-            try {
-              end_rebuild(parts_);
-              balance_rows(T);
-            } catch (const DemRefusal& ex) {
-              stop_reason_ = ex.what();
-              stop = true;
-            }
-            rebuild = false;
-          }
-          if (T > 1) barrier_.arrive_and_wait();
-          if (stop) break;
-        }
+  if (row_split_.size() != T + 1) balance_rows(cfg_.threads);
+  refresh_moved_walls();  // set_drive may have moved a wall between runs
+  barrier_.reset(cfg_.threads);
+}
+
+// Each thread integrates the free grains of its own rows, so a grain's data stays in one core's cache
+// through the whole step; only row-boundary neighbours are read across (the split moves only at a
+// neighbour build, between this step's drift and its second kick).
+void System::own_grains(StepThread& st) const {
+  st.grains_begin = std::min(row_split_[static_cast<std::size_t>(st.thread)], a_.n_free);
+  st.grains_end = std::min(row_split_[static_cast<std::size_t>(st.thread) + 1], a_.n_free);
+}
+
+// run(0): the force sums start from gravity (free grains) and zero (body members).
+void System::initial_forces(const StepThread& st) {
+  std::size_t ab = 0, ae = 0;
+  split(a_.size(), st.thread, st.threads, ab, ae);
+  const Vec3 g = cfg_.gravity;
+  for (std::size_t i = ab; i < ae; ++i) {
+    a_.force[i] = i < a_.n_free ? a_.mass[i] * g : Vec3{};
+    a_.torque[i] = {};
+  }
+}
+
+// 1. Initial integrate: half kick and drift of this thread's free grains (their force sum restarts
+//    from gravity here), and the largest displacement since the last build and speed. The previous
+//    step's second half kick, when it was deferred, is applied first in the same pass (the same
+//    operations in the same order, one trip through the arrays instead of two).
+template <bool Rotation>
+void System::initial_integrate(StepThread& st) {
+  own_grains(st);
+  auto kick_drift = [&]<bool SecondKickFirst>() {
+    const double dt = cfg_.dt;
+    const Vec3 g = cfg_.gravity;
+    Vec3* __restrict const xs = a_.pos.data();
+    Vec3* __restrict const vs = a_.vel.data();
+    Vec3* __restrict const fs = a_.force.data();
+    Vec3* __restrict const ws = a_.omega.data();
+    Vec3* __restrict const ts = a_.torque.data();
+    const Vec3* __restrict const x0 = a_.pos_at_build.data();
+    const double* __restrict const im = a_.inv_mass.data();
+    const double* __restrict const ii = a_.inv_inertia.data();
+    const double* __restrict const ms = a_.mass.data();
+    double md2 = 0.0, mv2 = 0.0;
+    for (std::size_t i = st.grains_begin; i < st.grains_end; ++i) {
+      const double s = 0.5 * dt * im[i];
+      Vec3 vi = vs[i];
+      if constexpr (SecondKickFirst) vi += s * fs[i];
+      vi += s * fs[i];
+      vs[i] = vi;
+      xs[i] += dt * vi;
+      fs[i] = ms[i] * g;
+      if constexpr (Rotation) {
+        const double sr = 0.5 * dt * ii[i];
+        Vec3 wi = ws[i];
+        if constexpr (SecondKickFirst) wi += sr * ts[i];
+        wi += sr * ts[i];
+        ws[i] = wi;
+        ts[i] = {};
       }
-      // 3. Contact forces; then each thread's rows collect the other threads' ghost contributions
-      //    (zeroing them for the next step) and the wall forces.
-      compute_forces<Friction, Rotation, Ledger>(thread, T);
-      if (T > 1) barrier_.arrive_and_wait();
-      const std::size_t rb = row_split_[static_cast<std::size_t>(thread)];
-      const std::size_t re = row_split_[static_cast<std::size_t>(thread) + 1];
-      if (T > 1) {
-        for (int t = 0; t < T; ++t) {
-          if (t == thread) continue;
-          Vec3* const gf = thread_force_[t].data();
-          Vec3* const gt = thread_torque_[t].data();
-          for (std::size_t i = rb; i < re; ++i) {
-            force_[i] += gf[i];
-            gf[i] = {};
-            if constexpr (Rotation) {
-              torque_[i] += gt[i];
-              gt[i] = {};
-            }
-          }
-        }
-      }
-      wall_forces<Friction, Rotation, Ledger>(thread, rb, re);
-      if (T > 1) barrier_.arrive_and_wait();
-      // 4. Bodies' forces and second half kick, watchdogs, ledger (the last thread). Every thread reads the
-      //    overlap watchdog's verdict from the same maxima, so the others go on to the second half
-      //    kick of their grains without waiting for this bookkeeping (no barrier after it).
-      const bool overlap_stop = !(max_overlap_now() <= cfg_.watchdogs.overlap_stop * cfg_.watchdogs.reference_diameter);
-      if (thread == T - 1) {
-        inner_stale_ = false;  // every thread rebuilt its rows in compute_forces if it was stale
-        collect_body_forces();
-        if (!first_forces) bodies_second_half();
-        watchdog_after_forces();
-        if (Ledger && !overlap_stop) {
-          // Power put in by the driven plate/container and by external forces, trapezoid in time.
-          double p_in = 0.0;
-          for (const ThreadAcc& a : acc_) p_in += a.drive_power;
-          for (const Body& body : bodies_) {
-            if (body.driven) {
-              for (std::size_t k = 0; k < body.size(); ++k) p_in -= dot(force_[body.first + k], vel_[body.first + k]);
-            } else if (body.moves_freely()) {
-              p_in += dot(body.external_force, body.vel) + body.external_torque * body.omega;
-            }
-          }
-          if (!first_forces) ledger_.injected += 0.5 * dt * (power_in_prev_ + p_in);
-          power_in_prev_ = p_in;
-          for (ThreadAcc& a : acc_) {
-            if (!first_forces) {
-              ledger_.dissipated_boundary += a.diss_boundary;
-              ledger_.dissipated_bulk += a.diss_bulk;
-            }
-            a.diss_boundary = a.diss_bulk = 0.0;
-          }
-        }
-      }
-      if (overlap_stop) break;
-      // 5. Second half kick of this thread's free grains (their sums were collected by this thread in 3);
-      //    deferred into the next step's first pass unless this is the run's last step.
-      if (!first_forces && step + 1 < step_count) {
-        kick_pending = true;
-      } else if (!first_forces) {
-        own_grains();
-        for (std::size_t i = b; i < e; ++i) {
-          vel_[i] += (0.5 * dt * inv_mass_[i]) * force_[i];
-          if constexpr (Rotation) omega_[i] += (0.5 * dt * inv_inertia_[i]) * torque_[i];
-        }
+      const double d2 = norm2(xs[i] - x0[i]);
+      const double v2 = norm2(vi);
+      if (d2 > md2 || std::isnan(d2)) md2 = d2;
+      if (v2 > mv2 || std::isnan(v2)) mv2 = v2;
+    }
+    ThreadAcc& acc = acc_[st.thread];
+    acc.max_disp2 = md2;
+    acc.max_v2 = mv2;
+  };
+  if (st.kick_pending) kick_drift.template operator()<true>();
+  else kick_drift.template operator()<false>();
+  st.kick_pending = false;
+}
+
+// 2. Decide rebuild (the serial thread: the last, whose rows hold the body members, so their data is
+//    already in its cache): bodies' first half, time, body members placed (their forces restart at
+//    zero), and whether the neighbour list or only the inner list must be rebuilt.
+void System::decide_rebuild(RunShared& shared) {
+  const double dt = cfg_.dt;
+  bodies_first_half();
+  t_ += dt;
+  ++step_;
+  place_body_members(t_);
+  double d2 = 0.0, v2 = 0.0, i2 = 0.0;
+  for (const ThreadAcc& a : acc_) {
+    if (a.max_disp2 > d2 || std::isnan(a.max_disp2)) d2 = a.max_disp2;
+    if (a.max_v2 > v2 || std::isnan(a.max_v2)) v2 = a.max_v2;
+  }
+  // A free grain moved exactly dt |v| in this step's drift, so the sum of dt * max |v| bounds every
+  // free grain's path since the inner list was built; body members are measured.
+  inner_travel_ += dt * std::sqrt(v2);
+  for (std::size_t k = a_.n_free; k < a_.size(); ++k) {
+    a_.force[k] = {};
+    a_.torque[k] = {};
+    const double dk = norm2(a_.pos[k] - a_.pos_at_build[k]);
+    if (dk > d2 || std::isnan(dk)) d2 = dk;
+    i2 = std::max(i2, norm2(a_.pos[k] - a_.pos_at_inner[k]));
+    const double vk = norm2(a_.vel[k]);
+    if (vk > v2 || std::isnan(vk)) v2 = vk;
+  }
+  try {
+    if (!(v2 * dt * dt < shared.half_skin2)) {
+      stop_reason_ = fast_atom_message();
+    } else if (!(d2 < shared.half_skin2)) {
+      begin_rebuild(true);
+      shared.rebuild = true;
+      inner_stale_ = true;
+    } else if (!(std::max(inner_travel_ * inner_travel_, i2) < shared.half_inner2)) {
+      inner_stale_ = true;  // NaN displacements reach the neighbour build above first
+    }
+    if (inner_stale_) inner_travel_ = 0.0;
+    if (!shared.rebuild) refresh_moved_walls();  // a build makes new wall lists itself
+  } catch (const DemRefusal& ex) {
+    stop_reason_ = ex.what();
+  }
+  shared.stop = !stop_reason_.empty();
+}
+
+std::string System::fast_atom_message() const {
+  std::size_t worst = 0;
+  double wv = -1.0;
+  for (std::size_t k = 0; k < a_.size(); ++k) {
+    const double vk = norm2(a_.vel[k]);
+    if (vk > wv || std::isnan(vk)) { wv = vk; worst = k; }
+  }
+  std::ostringstream os;
+  os << "atom " << a_.tag[worst] << (worst < a_.n_free ? " (grain)" : " (body member)") << " moves |v|*dt = "
+     << std::sqrt(wv) * cfg_.dt << " per step at step " << step_ << " (t = " << t_
+     << "), more than half the neighbour skin (" << 0.5 * cfg_.skin
+     << "): contacts could be missed. Lower dt, the driving (F, A*f) or enlarge [dem] skin.";
+  return os.str();
+}
+
+// 3. Build: every thread builds the neighbour rows of its atoms; the serial thread assembles the list
+//    and splits the rows anew. False when the run must stop (an atom drifted too far).
+bool System::build_neighbors(const StepThread& st, RunShared& shared) {
+  const auto t = static_cast<std::size_t>(st.thread);
+  nl_.build_rows(row_split_[t], row_split_[t + 1], parts_[t]);
+  sync(st);
+  if (st.serial()) {
+    try {
+      end_rebuild(parts_);
+      balance_rows(st.threads);
+    } catch (const DemRefusal& ex) {
+      stop_reason_ = ex.what();
+      shared.stop = true;
+    }
+    shared.rebuild = false;
+  }
+  sync(st);
+  return !shared.stop;
+}
+
+// 4. Forces: contact forces of this thread's rows; then (after a barrier) its rows collect the other
+//    threads' ghost contributions, zeroing them for the next step, and the wall forces.
+template <bool Friction, bool Rotation, bool Ledger>
+void System::forces(const StepThread& st) {
+  compute_forces<Friction, Rotation, Ledger>(st.thread, st.threads);
+  sync(st);
+  const std::size_t rb = row_split_[static_cast<std::size_t>(st.thread)];
+  const std::size_t re = row_split_[static_cast<std::size_t>(st.thread) + 1];
+  if (st.threads > 1) collect_ghosts<Rotation>(rb, re, st.thread);
+  wall_forces<Friction, Rotation, Ledger>(st.thread, rb, re);
+}
+
+template <bool Rotation>
+void System::collect_ghosts(std::size_t begin, std::size_t end, int thread) {
+  for (int t = 0; t < cfg_.threads; ++t) {
+    if (t == thread) continue;
+    Vec3* const gf = thread_force_[t].data();
+    Vec3* const gt = thread_torque_[t].data();
+    for (std::size_t i = begin; i < end; ++i) {
+      a_.force[i] += gf[i];
+      gf[i] = {};
+      if constexpr (Rotation) {
+        a_.torque[i] += gt[i];
+        gt[i] = {};
       }
     }
+  }
+}
+
+// 5. Reduce (the serial thread): bodies' forces and second half kick, watchdogs, the ledger.
+template <bool Ledger>
+void System::reduce(bool first_forces, bool overlap_stop) {
+  inner_stale_ = false;  // every thread rebuilt its rows in compute_forces if it was stale
+  collect_body_forces();
+  if (!first_forces) bodies_second_half();
+  watchdog_after_forces();
+  if (Ledger && !overlap_stop) account_energy(first_forces);
+}
+
+// Power put in by the driven plate/container and by external forces (trapezoid in time), and the
+// energy the threads' contacts dissipated this step.
+void System::account_energy(bool first_forces) {
+  double p_in = 0.0;
+  for (const ThreadAcc& a : acc_) p_in += a.drive_power;
+  for (const Body& body : bodies_) {
+    if (body.driven) {
+      for (std::size_t k = 0; k < body.size(); ++k) p_in -= dot(a_.force[body.first + k], a_.vel[body.first + k]);
+    } else if (body.moves_freely()) {
+      p_in += dot(body.external_force, body.vel) + body.external_torque * body.omega;
+    }
+  }
+  if (!first_forces) ledger_.injected += 0.5 * cfg_.dt * (power_in_prev_ + p_in);
+  power_in_prev_ = p_in;
+  for (ThreadAcc& a : acc_) {
+    if (!first_forces) {
+      ledger_.dissipated_boundary += a.diss_boundary;
+      ledger_.dissipated_bulk += a.diss_bulk;
+    }
+    a.diss_boundary = a.diss_bulk = 0.0;
+  }
+}
+
+// 6. Final integrate: the second half kick of this thread's free grains (their sums were collected by
+//    this thread in 4), deferred into the next step's initial integrate unless this is the last step.
+template <bool Rotation>
+void System::final_integrate(StepThread& st, bool deferred) {
+  if (deferred) {
+    st.kick_pending = true;
+    return;
+  }
+  own_grains(st);
+  const double dt = cfg_.dt;
+  for (std::size_t i = st.grains_begin; i < st.grains_end; ++i) {
+    a_.vel[i] += (0.5 * dt * a_.inv_mass[i]) * a_.force[i];
+    if constexpr (Rotation) a_.omega[i] += (0.5 * dt * a_.inv_inertia[i]) * a_.torque[i];
   }
 }
 
@@ -300,16 +349,16 @@ void System::refuse_overlap() {
   double worst = -1.0;
   std::string who;
   for_each_listed_pair([&](std::size_t i, std::uint32_t j, std::uint32_t, const Vec3& d) {
-    const double ov = radius_[i] + radius_[j] - std::sqrt(norm2(d));
+    const double ov = a_.radius[i] + a_.radius[j] - std::sqrt(norm2(d));
     if (ov > worst || std::isnan(ov)) {
       worst = ov;
-      who = "atoms " + std::to_string(tag_[i]) + " and " + std::to_string(tag_[j]);
+      who = "atoms " + std::to_string(a_.tag[i]) + " and " + std::to_string(a_.tag[j]);
     }
   });
   for_each_wall_contact([&](std::size_t w, std::size_t i, double h) {
-    if (radius_[i] - h > worst) {
-      worst = radius_[i] - h;
-      who = "grain " + std::to_string(tag_[i]) + " and wall '" + walls_[w].name + "'";
+    if (a_.radius[i] - h > worst) {
+      worst = a_.radius[i] - h;
+      who = "grain " + std::to_string(a_.tag[i]) + " and wall '" + walls_[w].name + "'";
     }
   });
   std::ostringstream os;

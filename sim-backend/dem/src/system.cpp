@@ -2,6 +2,8 @@
 // sequence is in step.cpp, the force loop in force_loop.cpp, the energy and snapshots in energy.cpp.
 #include "rheovane/dem/system.hpp"
 
+#include "contact_kernel.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <numeric>
@@ -16,13 +18,6 @@ bool cpu_has_avx2() {
 #else
   return false;
 #endif
-}
-
-// Reorders v[0, n) by new_to_old through a caller-kept scratch buffer (no allocation once grown).
-template <class T>
-void permute(std::vector<T>& v, const std::vector<std::uint32_t>& new_to_old, std::size_t n, std::vector<T>& tmp) {
-  tmp.assign(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(n));
-  for (std::size_t k = 0; k < n; ++k) v[k] = tmp[new_to_old[k]];
 }
 
 std::string fmt(double v) {
@@ -45,13 +40,13 @@ System::~System() = default;
 std::size_t System::add_grain(Vec3 pos, Vec3 vel, double radius, double mass) {
   if (finalized_) throw DemRefusal("add_grain after finalize()");
   if (!(radius > 0.0) || !(mass > 0.0) || !finite(pos) || !finite(vel)) {
-    throw DemRefusal("grain " + std::to_string(n_free_) + " needs a finite position and velocity and radius, mass > 0");
+    throw DemRefusal("grain " + std::to_string(a_.n_free) + " needs a finite position and velocity and radius, mass > 0");
   }
-  pos_.push_back(pos);
-  vel_.push_back(vel);
-  radius_.push_back(radius);
-  mass_.push_back(mass);
-  return n_free_++;
+  a_.pos.push_back(pos);
+  a_.vel.push_back(vel);
+  a_.radius.push_back(radius);
+  a_.mass.push_back(mass);
+  return a_.n_free++;
 }
 
 int System::add_body(Body body) {
@@ -94,9 +89,9 @@ void System::place_body_members(double t) {
       const Vec3& o = b.offsets[k];
       const Vec3 r{c * o.x - s * o.y, s * o.x + c * o.y, o.z};
       const std::size_t a = b.first + k;
-      pos_[a] = b.ref + r;
-      vel_[a] = b.vel + Vec3{-b.omega * r.y, b.omega * r.x, 0.0};
-      omega_[a] = {0.0, 0.0, b.omega};
+      a_.pos[a] = b.ref + r;
+      a_.vel[a] = b.vel + Vec3{-b.omega * r.y, b.omega * r.x, 0.0};
+      a_.omega[a] = {0.0, 0.0, b.omega};
     }
   }
 }
@@ -105,8 +100,8 @@ std::vector<TimestepCheck> System::check_timestep() const {
   std::vector<TimestepCheck> out;
   const ContactTable& ct = cfg_.contacts;
   double m_grain = 0.0;
-  for (std::size_t i = 0; i < n_free_; ++i) m_grain = m_grain == 0.0 ? mass_[i] : std::min(m_grain, mass_[i]);
-  if (n_free_ == 0) return out;
+  for (std::size_t i = 0; i < a_.n_free; ++i) m_grain = m_grain == 0.0 ? a_.mass[i] : std::min(m_grain, a_.mass[i]);
+  if (a_.n_free == 0) return out;
   auto add = [&](const std::string& name, const ContactParams& p, double meff) {
     TimestepCheck c;
     c.contact = name;
@@ -149,41 +144,41 @@ void System::finalize() {
   // Members of bodies follow the free grains.
   for (std::size_t b = 0; b < bodies_.size(); ++b) {
     Body& body = bodies_[b];
-    body.first = pos_.size();
+    body.first = a_.pos.size();
     for (std::size_t k = 0; k < body.size(); ++k) {
-      pos_.push_back({});
-      vel_.push_back({});
-      radius_.push_back(body.member_radius);
-      mass_.push_back(body.member_mass);
+      a_.pos.push_back({});
+      a_.vel.push_back({});
+      a_.radius.push_back(body.member_radius);
+      a_.mass.push_back(body.member_mass);
     }
   }
-  const std::size_t n = pos_.size();
-  force_.assign(n, {});
-  torque_.assign(n, {});
-  omega_.assign(n, {});
-  inv_mass_.resize(n);
-  inv_inertia_.resize(n);
-  meff_mass_.resize(n);
-  cls_.assign(n, static_cast<std::uint8_t>(AtomClass::grain));
-  body_of_.assign(n, -1);
-  tag_.resize(n);
-  std::iota(tag_.begin(), tag_.end(), 0u);
+  const std::size_t n = a_.pos.size();
+  a_.force.assign(n, {});
+  a_.torque.assign(n, {});
+  a_.omega.assign(n, {});
+  a_.inv_mass.resize(n);
+  a_.inv_inertia.resize(n);
+  a_.meff_mass.resize(n);
+  a_.cls.assign(n, static_cast<std::uint8_t>(AtomClass::grain));
+  a_.body_of.assign(n, -1);
+  a_.tag.resize(n);
+  std::iota(a_.tag.begin(), a_.tag.end(), 0u);
   for (std::size_t i = 0; i < n; ++i) {
-    inv_mass_[i] = 1.0 / mass_[i];
-    inv_inertia_[i] = 1.0 / (0.4 * mass_[i] * radius_[i] * radius_[i]);
-    meff_mass_[i] = mass_[i];
+    a_.inv_mass[i] = 1.0 / a_.mass[i];
+    a_.inv_inertia[i] = 1.0 / (0.4 * a_.mass[i] * a_.radius[i] * a_.radius[i]);
+    a_.meff_mass[i] = a_.mass[i];
   }
   for (std::size_t b = 0; b < bodies_.size(); ++b) {
     const Body& body = bodies_[b];
     for (std::size_t k = 0; k < body.size(); ++k) {
       const std::size_t a = body.first + k;
-      cls_[a] = static_cast<std::uint8_t>(body.member_class);
-      body_of_[a] = static_cast<std::int32_t>(b);
+      a_.cls[a] = static_cast<std::uint8_t>(body.member_class);
+      a_.body_of[a] = static_cast<std::int32_t>(b);
       // LAMMPS: fix rigid members count with the body's mass, fix move grains with their own.
-      meff_mass_[a] = body.member_class == AtomClass::bottom ? body.member_mass : body.mass;
+      a_.meff_mass[a] = body.member_class == AtomClass::bottom ? body.member_mass : body.mass;
     }
   }
-  wall_shear_.assign(walls_.size() * n, {});
+  a_.wall_shear.assign(walls_.size() * n, {});
 
   std::ostringstream refused;
   for (const TimestepCheck& c : check_timestep()) {
@@ -198,6 +193,19 @@ void System::finalize() {
                      "Lower dt (or set dt = \"auto\"), or lower the restitution coefficient.");
   }
 
+  allocate_thread_scratch();
+  place_body_members(t_);
+  rebuild_neighbors(false);
+  finalized_ = true;
+
+  select_effects(cfg_.effects);
+  run(0);  // first forces, and the ledger's starting energy
+  ledger_.energy_start = current_energy();
+  ledger_.energy = ledger_.energy_start;
+}
+
+// Per-thread accumulators, ghost sums and force-loop scratch, and the contact law's packed table.
+void System::allocate_thread_scratch() {
   const int T = cfg_.threads;
   acc_.assign(static_cast<std::size_t>(T), ThreadAcc{});
   for (ThreadAcc& a : acc_) a.wall_reaction.assign(walls_.size(), {});
@@ -207,18 +215,17 @@ void System::finalize() {
   parts_.assign(static_cast<std::size_t>(T), NeighborList::RowPart{});
   sel_.assign(static_cast<std::size_t>(T), std::vector<std::uint32_t>(64));
   simd_wide_ = cfg_.wide_simd && cpu_has_avx2();
+  law_param_count_ = detail::ContactLaw::kParams;
+  law_params_.clear();
+  for (const ContactParams& p : cfg_.contacts.pair) {
+    const detail::ContactLaw::Packed packed = detail::ContactLaw::pack(p);
+    law_params_.insert(law_params_.end(), packed.begin(), packed.end());
+  }
+  const std::size_t n = a_.size();
   for (int t = 0; t < T && T > 1; ++t) {
     thread_force_[t].assign(n, {});
     thread_torque_[t].assign(n, {});
   }
-  place_body_members(t_);
-  rebuild_neighbors(false);
-  finalized_ = true;
-
-  select_effects(cfg_.effects);
-  run(0);  // first forces, and the ledger's starting energy
-  ledger_.energy_start = current_energy();
-  ledger_.energy = ledger_.energy_start;
 }
 
 void System::select_effects(Effects e) {
@@ -232,9 +239,9 @@ void System::select_effects(Effects e) {
   if (e.friction && !cfg_.effects.friction) {
     std::fill(nl_.shear.begin(), nl_.shear.end(), Vec3{});
     std::fill(nl_.held.begin(), nl_.held.end(), 0);
-    std::fill(wall_shear_.begin(), wall_shear_.end(), Vec3{});
+    std::fill(a_.wall_shear.begin(), a_.wall_shear.end(), Vec3{});
   }
-  if (!e.rotations) std::fill(omega_.begin(), omega_.begin() + static_cast<std::ptrdiff_t>(n_free_), Vec3{});
+  if (!e.rotations) std::fill(a_.omega.begin(), a_.omega.begin() + static_cast<std::ptrdiff_t>(a_.n_free), Vec3{});
   cfg_.effects = e;
   run_fn_ = table[key];
   inner_stale_ = true;  // which slots hold history decides what the inner list must keep
@@ -249,15 +256,15 @@ void System::run(std::uint64_t steps) {
 
 void System::rebuild_neighbors(bool allow_sort) {
   begin_rebuild(allow_sort);
-  nl_.build_rows(0, pos_.size(), parts_[0]);
+  nl_.build_rows(0, a_.pos.size(), parts_[0]);
   end_rebuild(std::span<NeighborList::RowPart>(parts_.data(), 1));
 }
 
 void System::begin_rebuild(bool allow_sort) {
-  for (std::size_t i = 0; i < pos_.size(); ++i) {
-    if (!finite(pos_[i]) || !finite(vel_[i])) {
+  for (std::size_t i = 0; i < a_.pos.size(); ++i) {
+    if (!finite(a_.pos[i]) || !finite(a_.vel[i])) {
       std::ostringstream os;
-      os << "non-finite position or velocity of atom " << tag_[i] << " at step " << step_ << " (t = " << t_
+      os << "non-finite position or velocity of atom " << a_.tag[i] << " at step " << step_ << " (t = " << t_
          << "): the run diverged; lower dt or the driving";
       throw DemRefusal(os.str());
     }
@@ -268,46 +275,32 @@ void System::begin_rebuild(bool allow_sort) {
     rebuilds_since_sort_ = 0;
     sorted = true;
   }
-  nl_.prepare(pos_, radius_, body_of_, cfg_.box, cfg_.skin, cfg_.effects.friction,
+  nl_.prepare(a_.pos, a_.radius, a_.body_of, cfg_.box, cfg_.skin, cfg_.effects.friction,
               sorted ? std::span<const std::uint32_t>(renumber_) : std::span<const std::uint32_t>());
 }
 
 void System::end_rebuild(std::span<NeighborList::RowPart> parts) {
   nl_.assemble(parts);
-  pos_at_build_ = pos_;
+  a_.pos_at_build = a_.pos;
+  build_wall_lists();
   ++rebuilds_;
 }
 
 void System::spatial_sort() {
   // Free grains in cell order (from the last build's binning): neighbours then sit close in memory.
   const auto cells = nl_.cell_of();
-  if (cells.size() != pos_.size() || n_free_ < 2) return;
-  const std::size_t n = pos_.size();
+  if (cells.size() != a_.pos.size() || a_.n_free < 2) return;
+  const std::size_t n = a_.pos.size();
   std::vector<std::uint32_t>& count = sort_count_;
   count.assign(nl_.cell_count() + 1, 0);
-  for (std::size_t i = 0; i < n_free_; ++i) ++count[cells[i] + 1];
+  for (std::size_t i = 0; i < a_.n_free; ++i) ++count[cells[i] + 1];
   for (std::size_t c = 0; c + 1 < count.size(); ++c) count[c + 1] += count[c];
   perm_.resize(n);
-  for (std::size_t i = 0; i < n_free_; ++i) perm_[count[cells[i]]++] = static_cast<std::uint32_t>(i);
-  for (std::size_t i = n_free_; i < n; ++i) perm_[i] = static_cast<std::uint32_t>(i);
+  for (std::size_t i = 0; i < a_.n_free; ++i) perm_[count[cells[i]]++] = static_cast<std::uint32_t>(i);
+  for (std::size_t i = a_.n_free; i < n; ++i) perm_[i] = static_cast<std::uint32_t>(i);
   renumber_.resize(n);
   for (std::size_t k = 0; k < n; ++k) renumber_[perm_[k]] = static_cast<std::uint32_t>(k);
-  permute(pos_, perm_, n_free_, sort_vec_);
-  permute(vel_, perm_, n_free_, sort_vec_);
-  permute(force_, perm_, n_free_, sort_vec_);
-  permute(omega_, perm_, n_free_, sort_vec_);
-  permute(torque_, perm_, n_free_, sort_vec_);
-  permute(radius_, perm_, n_free_, sort_dbl_);
-  permute(mass_, perm_, n_free_, sort_dbl_);
-  permute(inv_mass_, perm_, n_free_, sort_dbl_);
-  permute(inv_inertia_, perm_, n_free_, sort_dbl_);
-  permute(meff_mass_, perm_, n_free_, sort_dbl_);
-  permute(tag_, perm_, n_free_, sort_u32_);
-  for (std::size_t w = 0; w < walls_.size(); ++w) {
-    sort_vec_.assign(wall_shear_.begin() + static_cast<std::ptrdiff_t>(w * n),
-                     wall_shear_.begin() + static_cast<std::ptrdiff_t>(w * n + n_free_));
-    for (std::size_t k = 0; k < n_free_; ++k) wall_shear_[w * n + k] = sort_vec_[perm_[k]];
-  }
+  a_.permute_grains(std::span<const std::uint32_t>(perm_.data(), a_.n_free));
 }
 
 void System::collect_body_forces() {
@@ -318,9 +311,9 @@ void System::collect_body_forces() {
     double tz = body.external_torque;
     for (std::size_t k = 0; k < body.size(); ++k) {
       const std::size_t a = body.first + k;
-      f += force_[a];
-      const Vec3 r = pos_[a] - body.ref;
-      tz += r.x * force_[a].y - r.y * force_[a].x + torque_[a].z;
+      f += a_.force[a];
+      const Vec3 r = a_.pos[a] - body.ref;
+      tz += r.x * a_.force[a].y - r.y * a_.force[a].x + a_.torque[a].z;
     }
     for (std::size_t w = 0; w < walls_.size(); ++w) {
       if (walls_[w].body != static_cast<int>(b)) continue;
@@ -364,8 +357,8 @@ void System::bodies_second_half() {
       const Vec3& o = b.offsets[k];
       const Vec3 r{c * o.x - s * o.y, s * o.x + c * o.y, o.z};
       const std::size_t a = b.first + k;
-      vel_[a] = b.vel + Vec3{-b.omega * r.y, b.omega * r.x, 0.0};
-      omega_[a] = {0.0, 0.0, b.omega};
+      a_.vel[a] = b.vel + Vec3{-b.omega * r.y, b.omega * r.x, 0.0};
+      a_.omega[a] = {0.0, 0.0, b.omega};
     }
   }
 }
@@ -375,24 +368,17 @@ void System::warn(std::string message) {
 }
 
 std::size_t System::memory_bytes() const {
-  std::size_t b = 0;
-  const std::size_t n = pos_.size();
-  b += n * (7 * sizeof(Vec3) + 5 * sizeof(double) + 1 + 4 + 4);
-  b += wall_shear_.capacity() * sizeof(Vec3);
+  std::size_t b = a_.bytes() + nl_.bytes();
   for (const auto& v : thread_force_) b += v.capacity() * sizeof(Vec3);
   for (const auto& v : thread_torque_) b += v.capacity() * sizeof(Vec3);
-  b += nl_.bytes();
   // The force loop's per-thread lists and scratch.
-  b += pos_at_inner_.capacity() * sizeof(Vec3) + row_weight_.capacity() * sizeof(double);
+  b += row_weight_.capacity() * sizeof(double);
   for (const InnerList& in : inner_) b += in.slot.capacity() * sizeof(InnerSlot) + in.row.capacity() * 4;
   for (const auto& v : sel_) b += v.capacity() * 4;
-  for (const detail::ContactBatch& cb : batch_) {
-    b += cb.data.capacity() * sizeof(double) + (cb.j.capacity() + cb.slot.capacity()) * 4 + cb.flags.capacity() +
-         cb.broken_energy.capacity() * sizeof(double) + (cb.row_atom.capacity() + cb.row_first.capacity()) * 4;
-  }
+  for (const detail::ContactBatch& cb : batch_) b += cb.bytes();
   for (const NeighborList::RowPart& p : parts_) b += NeighborList::bytes(p);
-  b += (sort_count_.capacity() + sort_u32_.capacity() + perm_.capacity() + renumber_.capacity()) * 4 +
-       sort_vec_.capacity() * sizeof(Vec3) + sort_dbl_.capacity() * sizeof(double);
+  for (const WallList& w : wall_lists_) b += w.atoms.capacity() * 4;
+  b += (sort_count_.capacity() + perm_.capacity() + renumber_.capacity()) * 4;
   return b;
 }
 

@@ -2,7 +2,10 @@
 // A thread's candidate contacts gathered into structure-of-arrays columns, so that the contact law
 // runs over many pairs at once in SIMD lanes instead of one dependent chain (sqrt, 1/r, the Coulomb
 // cap) per pair. The force loop gathers whole rows, evaluates, then scatters in the original order,
-// so every sum is formed exactly as before and results stay bitwise identical. Used by System only.
+// so every sum is formed exactly as before and results stay bitwise identical. The contact law's own
+// parameters take `law_params` columns from `params` on, filled without the loop naming them. Used by
+// System only.
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -11,14 +14,15 @@ namespace rheovane::dem::detail {
 
 // One per thread, each on its own cache lines: the force loop appends to its row lists at every row.
 struct alignas(64) ContactBatch {
-  // Inputs: geometry, kinematics, parameters, the shear history (updated in place).
+  // Inputs: geometry, kinematics, the shear history (updated in place), then the law's parameters.
   // Outputs: force on i, torque factor, dissipated energy, overlap.
   enum Column : std::size_t {
-    dx, dy, dz, rsq, radsum, vx, vy, vz, wx, wy, wz, meff, kn, kt, gamma_n, mu, shx, shy, shz,
-    fx, fy, fz, tx, ty, tz, dissipated, overlap, column_count
+    dx, dy, dz, rsq, radsum, vx, vy, vz, wx, wy, wz, meff, shx, shy, shz,
+    fx, fy, fz, tx, ty, tz, dissipated, overlap, params
   };
   static constexpr std::uint8_t kBroken = 1, kBoundary = 2;
 
+  std::size_t law_params = 0;
   std::size_t capacity = 0;
   std::vector<double> data;            // column-major, stride = capacity
   std::vector<std::uint32_t> j, slot;  // per entry
@@ -26,17 +30,23 @@ struct alignas(64) ContactBatch {
   std::vector<double> broken_energy;   // spring energy a broken contact lost (ledger)
   std::vector<std::uint32_t> row_atom, row_first;  // rows with at least one entry, in order
 
-  double* col(Column c) { return data.data() + c * capacity; }
+  std::size_t column_count() const { return params + law_params; }
+  double* col(std::size_t c) { return data.data() + c * capacity; }
 
   // Only ever called with the batch empty (after a flush), so nothing needs copying.
-  void ensure(std::size_t n) {
-    if (n <= capacity) return;
-    capacity = n + n / 2 + 16;
-    data.assign(capacity * column_count, 0.0);
+  void ensure(std::size_t n, std::size_t parameter_columns) {
+    if (n <= capacity && parameter_columns == law_params) return;
+    law_params = parameter_columns;
+    capacity = std::max(capacity, n + n / 2 + 16);
+    data.assign(capacity * column_count(), 0.0);
     j.resize(capacity);
     slot.resize(capacity);
     flags.resize(capacity);
     broken_energy.resize(capacity);
+  }
+  std::size_t bytes() const {
+    return data.capacity() * sizeof(double) + (j.capacity() + slot.capacity()) * 4 + flags.capacity() +
+           broken_energy.capacity() * sizeof(double) + (row_atom.capacity() + row_first.capacity()) * 4;
   }
 };
 

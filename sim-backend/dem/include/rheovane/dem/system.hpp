@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "rheovane/dem/atom_store.hpp"
 #include "rheovane/dem/contact_batch.hpp"
 #include "rheovane/dem/contact_law.hpp"
 #include "rheovane/dem/geometry.hpp"
@@ -110,8 +111,8 @@ class System {
   std::uint64_t step_count() const { return step_; }
   Snapshot snapshot() const;
   EnergyLedger ledger() const;
-  std::size_t grain_count() const { return n_free_; }
-  std::size_t atom_count() const { return pos_.size(); }
+  std::size_t grain_count() const { return a_.n_free; }
+  std::size_t atom_count() const { return a_.size(); }
   const Body& body(int b) const { return bodies_[b]; }
   Body& body(int b) { return bodies_[b]; }
   std::size_t body_count() const { return bodies_.size(); }
@@ -119,11 +120,11 @@ class System {
   std::size_t wall_count() const { return walls_.size(); }
   const Drive& drive() const { return drive_; }
   const SystemConfig& config() const { return cfg_; }
-  std::span<const Vec3> positions() const { return pos_; }
-  std::span<const Vec3> velocities() const { return vel_; }
-  std::span<const Vec3> spins() const { return omega_; }
-  std::span<const double> radii() const { return radius_; }
-  std::span<const std::uint32_t> tags() const { return tag_; }
+  std::span<const Vec3> positions() const { return a_.pos; }
+  std::span<const Vec3> velocities() const { return a_.vel; }
+  std::span<const Vec3> spins() const { return a_.omega; }
+  std::span<const double> radii() const { return a_.radius; }
+  std::span<const std::uint32_t> tags() const { return a_.tag; }
   const std::vector<std::string>& warnings() const { return warnings_; }
   std::uint64_t rebuilds() const { return rebuilds_; }
   std::size_t memory_bytes() const;
@@ -136,16 +137,65 @@ class System {
 
  private:
   void place_body_members(double t);
+  void allocate_thread_scratch();
   void rebuild_neighbors(bool allow_sort);
   // rebuild_neighbors in stages, for the step's threads: checks, sort and cells (one thread), rows
   // (NeighborList::build_rows, every thread into parts_), the list itself (one thread).
   void begin_rebuild(bool allow_sort);
   void end_rebuild(std::span<NeighborList::RowPart> parts);
   void spatial_sort();
+
+  // The phases of a step, in the manner of LAMMPS's Verlet::run (step.cpp strings them together with
+  // the barriers between them): initial integrate, decide rebuild, build, forces, reduce, final
+  // integrate. StepThread is one thread's view of a run, RunShared what its threads share.
+  struct StepThread {
+    int thread = 0, threads = 1;
+    std::size_t grains_begin = 0, grains_end = 0;  // the free grains of this thread's rows
+    bool kick_pending = false;  // its grains await their second half kick (deferred into the next drift)
+    bool serial() const { return thread == threads - 1; }  // the one doing the serial bookkeeping
+  };
+  struct RunShared;  // step.cpp
+  void prepare_run();
+  void sync(const StepThread& st) {
+    if (st.threads > 1) barrier_.arrive_and_wait();
+  }
+  void own_grains(StepThread& st) const;
+  void initial_forces(const StepThread& st);
+  template <bool Rotation>
+  void initial_integrate(StepThread& st);
+  void decide_rebuild(RunShared& shared);
+  std::string fast_atom_message() const;
+  bool build_neighbors(const StepThread& st, RunShared& shared);
+  template <bool Friction, bool Rotation, bool Ledger>
+  void forces(const StepThread& st);
+  template <bool Rotation>
+  void collect_ghosts(std::size_t begin, std::size_t end, int thread);
+  template <bool Ledger>
+  void reduce(bool first_forces, bool overlap_stop);
+  void account_energy(bool first_forces);
+  template <bool Rotation>
+  void final_integrate(StepThread& st, bool deferred);
+
+  // The force loop (force_loop.cpp): inner list, flat scan, gather into lanes, evaluate, scatter.
+  struct ForceSums;  // one thread's targets and running sums in the force loop
   template <bool Friction, bool Rotation, bool Ledger>
   void compute_forces(int thread, int nthreads);
+  std::size_t scan_inner(int thread, bool friction);
+  template <bool Friction, bool Rotation, bool Ledger>
+  void gather_rows(ForceSums& fs, std::size_t kept);
+  template <bool Friction, bool Rotation, bool Ledger>
+  void flush_batch(ForceSums& fs);
   template <bool Friction, bool Rotation, bool Ledger>
   void wall_forces(int thread, std::size_t begin, std::size_t end);
+  // Per wall, the atoms that can touch it before the next neighbour build (force_loop.cpp).
+  struct WallList {
+    std::vector<std::uint32_t> atoms;
+    double z_at_build = 0.0;  // the wall's height when the list was built
+  };
+  std::vector<WallList> wall_lists_;
+  void build_wall_list(std::size_t w);
+  void build_wall_lists();
+  void refresh_moved_walls();
   void collect_body_forces();
   void bodies_first_half();
   void bodies_second_half();
@@ -173,25 +223,14 @@ class System {
   std::uint64_t rebuilds_since_sort_ = 0;
   alignas(64) Drive drive_{};
 
-  // Per-atom arrays; free grains occupy [0, n_free_), body members follow in body order.
-  std::size_t n_free_ = 0;
-  std::vector<Vec3> pos_, vel_, force_, omega_, torque_, pos_at_build_;
-  std::vector<double> radius_, mass_, inv_mass_, inv_inertia_, meff_mass_;
-  std::vector<std::uint8_t> cls_;
-  std::vector<std::int32_t> body_of_;
-  std::vector<std::uint32_t> tag_;
-
+  AtomStore a_;  // per-atom columns (free grains first, then body members)
   std::vector<Body> bodies_;
   std::vector<Wall> walls_;
-  std::vector<Vec3> wall_shear_;  // [wall * atoms + atom]
 
   NeighborList nl_;
   std::vector<NeighborList::RowPart> parts_;  // per thread, for parallel neighbour builds
   std::vector<std::uint32_t> renumber_, perm_;
-  // Spatial-sort scratch, kept so that a sort allocates nothing once the buffers have grown.
-  std::vector<std::uint32_t> sort_count_, sort_u32_;
-  std::vector<Vec3> sort_vec_;
-  std::vector<double> sort_dbl_;
+  std::vector<std::uint32_t> sort_count_;  // spatial-sort scratch (no allocation once grown)
 
   // Per-thread scratch: force/torque buffers for threads > 0, and reductions (padded).
   struct alignas(64) ThreadAcc {
@@ -208,10 +247,9 @@ class System {
   // Per-thread ghost sums (threads > 1): force and torque on atoms of other threads' rows.
   std::vector<std::vector<Vec3>> thread_force_, thread_torque_;
   std::vector<detail::ContactBatch> batch_;  // per-thread gathered contacts of the force loop
-  struct PairGeometry {
-    double dx, dy, dz, rsq, radsum;
-    std::uint32_t j, s;
-  };
+  // The contact law's packed parameters per ordered pair of atom classes (ContactLaw::pack).
+  std::vector<double> law_params_;
+  std::size_t law_param_count_ = 0;
   std::vector<std::vector<std::uint32_t>> sel_;  // per-thread kept inner slots of one row
   bool simd_wide_ = false;  // evaluate contacts 4 lanes wide (AVX2), chosen at finalize
   // Inner list: per thread, the slots of its rows whose pair was within radsum + inner skin (or held
@@ -229,7 +267,6 @@ class System {
     std::size_t longest_row = 0;
   };
   std::vector<InnerList> inner_;
-  std::vector<Vec3> pos_at_inner_;
   alignas(64) bool inner_stale_ = true;  // serial bookkeeping writes these (see t_)
   double inner_skin_ = 0.0;
   // Inner skin as a fraction of the neighbour skin: 0.1-0.2 measured alike under callgrind and in
