@@ -4,8 +4,9 @@
 //   probe     probe-velocity standard error against trajectory length and wall time
 //   rig       rig-scene cost per simulated second against grain count
 //   memory    bytes per grain
+//   observables  cost of the ledger and of sampling each observable every 0.05 t0, driven seed box
 //   seedsweep the seed's probe velocity against f/f1, short trajectories
-// Usage: dem_tradeoffs_bench [contact|effects|probe|rig|memory|seedsweep|all] (each takes seconds).
+// Usage: dem_tradeoffs_bench [contact|effects|probe|rig|memory|observables|seedsweep|all] (each takes seconds).
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -14,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "rheovane/dem/observables.hpp"
 #include "rheovane/dem/scene_builder.hpp"
 #include "rheovane/dem/scene_values.hpp"
 #include "rheovane/dem/system.hpp"
@@ -119,7 +121,7 @@ void probe_table() {
 }
 
 void rig_table() {
-  std::printf("\n### Rig scene cost per simulated second against grain count (steel, dt = 5e-4 t0 = 32 us)\n\n");
+  std::printf("\n### Rig scene cost per simulated second against grain count (steel, the scene's dt)\n\n");
   std::printf("| grains | atoms | wall s per simulated s | CPU s per simulated s | set-up + 0.1 s settling, wall s |\n|---|---|---|---|---|\n");
   for (int n : {300, 600, 1200, 2600}) {
     toml::table t = toml::parse_file(std::string(RHEOVANE_SOURCE_DIR) + "/scenes/dem-rig-steel.toml");
@@ -136,6 +138,52 @@ void rig_table() {
     s.system->run(steps);
     std::printf("| %d | %zu | %.1f | %.1f | %.2f |\n", n, s.system->atom_count(), tm.wall() / sim_s, tm.cpu() / sim_s, setup_s);
   }
+}
+
+// The ledger's cost and each observable's, as shares of the step's own cost, on the driven seed box
+// (e = 0.9, f = 2.4/t0, settled 1 t0). Alternating blocks of the same run (ledger on and off; sampled
+// and not), so a loaded machine slows both sides alike; process CPU time.
+void observables_table() {
+  DemScene s = build_dem_scene(seed_box({"contact.e_g=0.9", "contact.e_b=0.9", "drive.frequency=2.4",
+                                         "run.settle_time=1.0"}), 1);
+  settle_and_start_drive(s);
+  System& sys = *s.system;
+  const auto block = static_cast<std::uint64_t>(std::llround(0.05 / sys.config().dt));  // one sample interval
+  double on = 0.0, off = 0.0;
+  constexpr int kBlocks = 200;
+  for (int k = 0; k < kBlocks; ++k) {
+    sys.select_effects({true, true, k % 2 == 0});
+    Timer tm;
+    sys.run(block);
+    (k % 2 == 0 ? on : off) += tm.cpu();
+  }
+  sys.select_effects({true, true, true});
+  std::printf("\n### Cost of the ledger and of each observable (driven seed box, sampled every 0.05 t0 = %llu steps)\n\n",
+              static_cast<unsigned long long>(block));
+  std::printf("ledger: %.1f%% of the step without it (%d blocks each, CPU %.3f s on, %.3f s off)\n\n",
+              100.0 * (on - off) / off, kBlocks / 2, on, off);
+  std::printf("| observable | one sample, us (CPU) | cost vs the steps between samples |\n|---|---|---|\n");
+  const std::vector<std::string> all = s.observables;
+  double run_cpu = 0.0;
+  int run_blocks = 0;
+  for (const std::string& name : std::vector<std::string>{"(time, drive only)", "probe", "top_plate", "coordination",
+                                                           "energies", "dissipation", "ledger", "overlap", "(all)"}) {
+    s.observables = name == "(all)" ? all : name[0] == '(' ? std::vector<std::string>{} : std::vector<std::string>{name};
+    Recorder rec(s);
+    double sample_cpu = 0.0;
+    for (int k = 0; k < 10; ++k) {
+      Timer run;
+      sys.run(block);
+      run_cpu += run.cpu();
+      ++run_blocks;
+      Timer tm;
+      for (int r = 0; r < 10; ++r) rec.sample(s);
+      sample_cpu += tm.cpu() / 10.0;
+    }
+    const double per_sample = sample_cpu / 10.0, per_block = run_cpu / run_blocks;
+    std::printf("| %s | %.1f | %.2f%% |\n", name.c_str(), 1e6 * per_sample, 100.0 * per_sample / per_block);
+  }
+  s.observables = all;
 }
 
 void memory_table() {
@@ -196,6 +244,7 @@ int main(int argc, char** argv) {
   if (what == "probe" || what == "all") probe_table();
   if (what == "rig" || what == "all") rig_table();
   if (what == "memory" || what == "all") memory_table();
+  if (what == "observables" || what == "all") observables_table();
   if (what == "seedsweep" || what == "all") {
     // seedsweep [f/f1,f/f1,...] [key=value ...]
     std::vector<double> ratios{0.5, 1.0, 2.0, 4.0, 8.0};

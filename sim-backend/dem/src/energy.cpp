@@ -1,6 +1,7 @@
 // What the step measures between runs: the system's energy (kinetic, rotational, potential, elastic
 // springs), the ledger with it, and the snapshot of observables (coordination, energies per grain).
 #include <cmath>
+#include <limits>
 
 #include "rheovane/dem/system.hpp"
 #include "system_walk.hpp"
@@ -43,30 +44,37 @@ EnergyLedger System::ledger() const {
   return l;
 }
 
-Snapshot System::snapshot() const {
+Snapshot System::snapshot(unsigned parts) const {
   Snapshot s;
   s.t = t_;
   s.step = step_;
   s.drive_z = drive_.z(t_);
   s.max_overlap = max_overlap_last_ / cfg_.watchdogs.reference_diameter;
-  double etra = 0.0, erot = 0.0;
-  for (std::size_t i = 0; i < a_.n_free; ++i) {
-    etra += 0.5 * a_.mass[i] * norm2(a_.vel[i]);
-    erot += 0.5 / a_.inv_inertia[i] * norm2(a_.omega[i]);
-  }
-  std::size_t contacts = 0;
-  for_each_listed_pair([&](std::size_t i, std::uint32_t j, std::uint32_t, const Vec3& d) {
-    const double rs = a_.radius[i] + a_.radius[j];
-    if (norm2(d) >= rs * rs) return;
-    contacts += (i < a_.n_free ? 1u : 0u) + (j < a_.n_free ? 1u : 0u);
-  });
-  if (a_.n_free > 0) {
-    const auto n = static_cast<double>(a_.n_free);
+  const auto n = static_cast<double>(a_.n_free);
+  if ((parts & SnapshotParts::kinetic) && a_.n_free > 0) {
+    double etra = 0.0, erot = 0.0;
+    for (std::size_t i = 0; i < a_.n_free; ++i) {
+      etra += 0.5 * a_.mass[i] * norm2(a_.vel[i]);
+      erot += 0.5 / a_.inv_inertia[i] * norm2(a_.omega[i]);
+    }
     s.e_tra_per_grain = etra / n;
     s.e_rot_per_grain = erot / n;
+  }
+  if ((parts & SnapshotParts::contacts) && a_.n_free > 0) {
+    std::size_t contacts = 0;
+    for_each_listed_pair([&](std::size_t i, std::uint32_t j, std::uint32_t, const Vec3& d) {
+      const double rs = a_.radius[i] + a_.radius[j];
+      if (norm2(d) >= rs * rs) return;
+      contacts += (i < a_.n_free ? 1u : 0u) + (j < a_.n_free ? 1u : 0u);
+    });
     s.coordination = static_cast<double>(contacts) / n;
   }
-  s.ledger = ledger();
+  if (parts & SnapshotParts::energy) {
+    s.ledger = ledger();
+  } else {
+    s.ledger = ledger_;
+    s.ledger.energy = std::numeric_limits<double>::quiet_NaN();
+  }
   return s;
 }
 

@@ -49,7 +49,10 @@ void Recorder::sample(const DemScene& scene) {
   }
   const bool need_snapshot = on("coordination") || on("energies") || on("dissipation") || on("ledger") || on("overlap");
   if (!need_snapshot) return;
-  const Snapshot s = sys.snapshot();
+  // Only the walks these observables need: the ledger's counters and the overlap come for free.
+  const unsigned parts = (on("coordination") ? SnapshotParts::contacts : 0u) |
+                         (on("energies") ? SnapshotParts::kinetic : 0u) | (on("ledger") ? SnapshotParts::energy : 0u);
+  const Snapshot s = sys.snapshot(parts);
   if (on("coordination")) col("coordination", "1").values.push_back(s.coordination);
   if (on("energies")) {
     col("e_tra_per_grain", "m d^2/t0^2").values.push_back(s.e_tra_per_grain);

@@ -80,6 +80,15 @@ struct Snapshot {
   EnergyLedger ledger{};
 };
 
+// What System::snapshot measures, as flags: a sample computes only what its observables need (the
+// contact walk and the energy walk each cost about as much as 50 steps' worth of bookkeeping).
+struct SnapshotParts {
+  static constexpr unsigned kinetic = 1;   // e_tra_per_grain, e_rot_per_grain
+  static constexpr unsigned contacts = 2;  // coordination
+  static constexpr unsigned energy = 4;    // ledger.energy (the ledger's counters always come)
+  static constexpr unsigned all = 7;
+};
+
 class System {
  public:
   explicit System(SystemConfig cfg);
@@ -109,7 +118,8 @@ class System {
   // Observables.
   double time() const { return t_; }
   std::uint64_t step_count() const { return step_; }
-  Snapshot snapshot() const;
+  // Without SnapshotParts::energy, ledger.energy is NaN (not measured); fields of other parts left out are 0.
+  Snapshot snapshot(unsigned parts = SnapshotParts::all) const;
   EnergyLedger ledger() const;
   std::size_t grain_count() const { return a_.n_free; }
   std::size_t atom_count() const { return a_.size(); }
