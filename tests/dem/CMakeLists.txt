@@ -7,6 +7,7 @@ rheovane_add_test(dem_vibrated_plate_test LABEL physics SOURCES vibrated_plate_t
 rheovane_add_test(dem_hard_cases_test LABEL physics SOURCES hard_cases_test.cpp DEPS rheovane::dem)
 rheovane_add_test(dem_reproducibility_test LABEL physics SOURCES reproducibility_test.cpp DEPS rheovane::dem)
 rheovane_add_test(dem_rig_test LABEL physics SOURCES dem_rig_test.cpp DEPS rheovane::dem)
+rheovane_add_test(dem_atom_store_test LABEL unit SOURCES atom_store_test.cpp DEPS rheovane::dem)
 # The standalone tool end to end, on the seed box: NAME, EXPECT (a regex its output must match), ARGS.
 function(rheovane_sim_test name)
   cmake_parse_arguments(T "" "EXPECT" "ARGS" ${ARGN})
