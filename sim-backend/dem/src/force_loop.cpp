@@ -183,15 +183,15 @@ struct System::ForceSums {
 template <bool Friction, bool Rotation, bool Ledger>
 void System::compute_forces(int thread, int nthreads) {
   ForceSums fs{a_.force.data(), a_.torque.data(), nullptr, nullptr};
-  fs.gf = nthreads > 1 ? thread_force_[thread].data() : fs.f;
-  fs.gt = nthreads > 1 ? thread_torque_[thread].data() : fs.tq;
-  fs.begin = row_split_[static_cast<std::size_t>(thread)];
-  fs.own = row_split_[static_cast<std::size_t>(thread) + 1] - fs.begin;
+  fs.gf = nthreads > 1 ? fe_.thread_force[thread].data() : fs.f;
+  fs.gt = nthreads > 1 ? fe_.thread_torque[thread].data() : fs.tq;
+  fs.begin = fe_.row_split[static_cast<std::size_t>(thread)];
+  fs.own = fe_.row_split[static_cast<std::size_t>(thread) + 1] - fs.begin;
   fs.thread = thread;
-  fs.batch = &batch_[thread];
-  if (inner_stale_) build_inner(thread, fs.begin, fs.begin + fs.own);
+  fs.batch = &fe_.batch[thread];
+  if (fe_.inner_stale) build_inner(thread, fs.begin, fs.begin + fs.own);
   const std::size_t kept = scan_inner(thread, Friction);
-  fs.batch->ensure(kChunk + inner_[thread].longest_row, law_param_count_);
+  fs.batch->ensure(kChunk + fe_.inner[thread].longest_row, fe_.law_param_count);
   gather_rows<Friction, Rotation, Ledger>(fs, kept);
   ThreadAcc& acc = acc_[thread];
   acc.max_overlap = fs.max_ov;
@@ -200,11 +200,11 @@ void System::compute_forces(int thread, int nthreads) {
 }
 
 // A flat, branch-free scan over the thread's inner slots picks those that touch (or still hold
-// history) into sel_: no per-row loop whose trip count the branch predictor would have to guess.
+// history) into fe_.sel: no per-row loop whose trip count the branch predictor would have to guess.
 std::size_t System::scan_inner(int thread, bool friction) {
-  const InnerList& in = inner_[thread];
+  const InnerList& in = fe_.inner[thread];
   const std::size_t slots = in.row.back();
-  std::vector<std::uint32_t>& b_sel = sel_[thread];
+  std::vector<std::uint32_t>& b_sel = fe_.sel[thread];
   if (b_sel.size() < slots) b_sel.resize(slots);
   std::uint32_t* const sel = b_sel.data();
   const Vec3* const x = a_.pos.data();
@@ -231,10 +231,10 @@ std::size_t System::scan_inner(int thread, bool friction) {
 template <bool Friction, bool Rotation, bool Ledger>
 void System::gather_rows(ForceSums& fs, std::size_t kept) {
   detail::ContactBatch& b = *fs.batch;
-  const InnerSlot* const isl = inner_[fs.thread].slot.data();
-  const std::uint32_t* const sel = sel_[fs.thread].data();
+  const InnerSlot* const isl = fe_.inner[fs.thread].slot.data();
+  const std::uint32_t* const sel = fe_.sel[fs.thread].data();
   PairGather g{a_.pos.data(), a_.vel.data(), a_.omega.data(), a_.radius.data(), a_.meff_mass.data(),
-               a_.cls.data(), nl_.shear.data(), nl_.held.data(), cfg_.contacts.pair.data(), law_params_.data()};
+               a_.cls.data(), nl_.shear.data(), nl_.held.data(), cfg_.contacts.pair.data(), fe_.law_params.data()};
   b.row_atom.clear();
   b.row_first.clear();
   std::uint32_t row = std::numeric_limits<std::uint32_t>::max();
@@ -262,7 +262,7 @@ void System::flush_batch(ForceSums& fs) {
   const std::size_t n = fs.n;
   if (n == 0) return;
 #if defined(__x86_64__) && defined(__GNUC__)
-  if (simd_wide_) evaluate_batch_avx2<Friction, Rotation, Ledger>(b, n, cfg_.dt);
+  if (fe_.simd_wide) evaluate_batch_avx2<Friction, Rotation, Ledger>(b, n, cfg_.dt);
   else evaluate_batch<Friction, Rotation, Ledger>(b, n, cfg_.dt);
 #else
   evaluate_batch<Friction, Rotation, Ledger>(b, n, cfg_.dt);
@@ -313,7 +313,7 @@ void System::flush_batch(ForceSums& fs) {
 // that broke since the last step still has to be zeroed). Each atom's position is recorded so the step
 // can tell when one has moved half the inner skin.
 void System::build_inner(int thread, std::size_t begin, std::size_t end) {
-  InnerList& in = inner_[thread];
+  InnerList& in = fe_.inner[thread];
   const Vec3* const x = a_.pos.data();
   const double* const rad = a_.radius.data();
   const std::uint32_t* const rows = nl_.row_start.data();
@@ -322,7 +322,7 @@ void System::build_inner(int thread, std::size_t begin, std::size_t end) {
   const std::int16_t* const iyl = nl_.image_y.data();
   const std::uint8_t* const held = nl_.held.data();
   const double lx = nl_.period_x, ly = nl_.period_y;
-  const double sk = inner_skin_;
+  const double sk = fe_.inner_skin;
   in.row.resize(end - begin + 1);
   in.longest_row = 0;
   const std::size_t slots = begin < end ? rows[end] - rows[begin] : 0;
@@ -354,11 +354,11 @@ void System::build_inner(int thread, std::size_t begin, std::size_t end) {
 void System::balance_rows(int nthreads) {
   const std::size_t n = a_.pos.size();
   const auto T = static_cast<std::size_t>(nthreads);
-  row_split_.assign(T + 1, n);
-  row_split_[0] = 0;
+  fe_.row_split.assign(T + 1, n);
+  fe_.row_split[0] = 0;
   if (T == 1) return;
   const double reach_extra = kInnerSkinFraction * cfg_.skin;
-  std::vector<double>& w = row_weight_;
+  std::vector<double>& w = fe_.row_weight;
   w.resize(n + 1);
   w[0] = 0.0;
   for (std::size_t i = 0; i < n; ++i) {
@@ -376,7 +376,7 @@ void System::balance_rows(int nthreads) {
   for (std::size_t t = 1; t < T; ++t) {
     const double target = w[n] * static_cast<double>(t) / static_cast<double>(T);
     while (i < n && w[i + 1] <= target) ++i;
-    row_split_[t] = std::max(i, row_split_[t - 1]);
+    fe_.row_split[t] = std::max(i, fe_.row_split[t - 1]);
   }
 }
 
@@ -385,7 +385,7 @@ void System::balance_rows(int nthreads) {
 // moved half the skin along its normal (refresh_moved_walls) no other atom can reach it, so its
 // history stays zero and skipping it changes no bit.
 void System::build_wall_list(std::size_t w) {
-  WallList& list = wall_lists_[w];
+  WallList& list = fe_.wall_lists[w];
   list.atoms.clear();
   const Wall& wall = walls_[w];
   const double zw = wall_z(w);
@@ -402,7 +402,7 @@ void System::build_wall_list(std::size_t w) {
 }
 
 void System::build_wall_lists() {
-  wall_lists_.resize(walls_.size());
+  fe_.wall_lists.resize(walls_.size());
   for (std::size_t w = 0; w < walls_.size(); ++w) build_wall_list(w);
 }
 
@@ -411,7 +411,7 @@ void System::build_wall_lists() {
 void System::refresh_moved_walls() {
   for (std::size_t w = 0; w < walls_.size(); ++w) {
     if (walls_[w].shape == WallShape::cylinder) continue;
-    if (!(std::fabs(wall_z(w) - wall_lists_[w].z_at_build) < 0.5 * cfg_.skin)) build_wall_list(w);
+    if (!(std::fabs(wall_z(w) - fe_.wall_lists[w].z_at_build) < 0.5 * cfg_.skin)) build_wall_list(w);
   }
 }
 
@@ -437,7 +437,7 @@ void System::wall_forces(int thread, std::size_t begin, std::size_t end) {
     Vec3* const hist = a_.wall_shear.data() + wi * n;
     // Only the wall's candidates can touch it (see build_wall_list); they are in atom order, so the
     // sums are formed as in a walk over every atom.
-    const std::vector<std::uint32_t>& cand = wall_lists_[wi].atoms;
+    const std::vector<std::uint32_t>& cand = fe_.wall_lists[wi].atoms;
     const auto first = std::lower_bound(cand.begin(), cand.end(), begin);
     const auto last = std::lower_bound(first, cand.end(), end);
     for (auto it = first; it != last; ++it) {

@@ -43,7 +43,7 @@ void System::run_impl(std::uint64_t steps) {
   shared.first_forces = steps == 0;
   shared.half_skin2 = 0.25 * cfg_.skin * cfg_.skin;
   prepare_run();
-  shared.half_inner2 = 0.2401 * inner_skin_ * inner_skin_;  // (0.49 inner skin)^2: a margin for rounding
+  shared.half_inner2 = 0.2401 * fe_.inner_skin * fe_.inner_skin;  // (0.49 inner skin)^2: a margin for rounding
   const int T = cfg_.threads;
 #pragma omp parallel num_threads(T) if (T > 1)
   {
@@ -82,14 +82,14 @@ void System::run_impl(std::uint64_t steps) {
 // inside a run, and body members' displacement is measured every step (select_effects marks it stale).
 void System::prepare_run() {
   const auto T = static_cast<std::size_t>(cfg_.threads);
-  inner_skin_ = kInnerSkinFraction * cfg_.skin;
-  if (inner_.size() != T || a_.pos_at_inner.size() != a_.size()) {
-    inner_.resize(T);
+  fe_.inner_skin = kInnerSkinFraction * cfg_.skin;
+  if (fe_.inner.size() != T || a_.pos_at_inner.size() != a_.size()) {
+    fe_.inner.resize(T);
     a_.pos_at_inner.resize(a_.size());
-    inner_stale_ = true;
+    fe_.inner_stale = true;
   }
-  if (inner_stale_) inner_travel_ = 0.0;
-  if (row_split_.size() != T + 1) balance_rows(cfg_.threads);
+  if (fe_.inner_stale) fe_.inner_travel = 0.0;
+  if (fe_.row_split.size() != T + 1) balance_rows(cfg_.threads);
   refresh_moved_walls();  // set_drive may have moved a wall between runs
   barrier_.reset(cfg_.threads);
 }
@@ -98,8 +98,8 @@ void System::prepare_run() {
 // through the whole step; only row-boundary neighbours are read across (the split moves only at a
 // neighbour build, between this step's drift and its second kick).
 void System::own_grains(StepThread& st) const {
-  st.grains_begin = std::min(row_split_[static_cast<std::size_t>(st.thread)], a_.n_free);
-  st.grains_end = std::min(row_split_[static_cast<std::size_t>(st.thread) + 1], a_.n_free);
+  st.grains_begin = std::min(fe_.row_split[static_cast<std::size_t>(st.thread)], a_.n_free);
+  st.grains_end = std::min(fe_.row_split[static_cast<std::size_t>(st.thread) + 1], a_.n_free);
 }
 
 // run(0): the force sums start from gravity (free grains) and zero (body members).
@@ -179,7 +179,7 @@ void System::decide_rebuild(RunShared& shared) {
   }
   // A free grain moved exactly dt |v| in this step's drift, so the sum of dt * max |v| bounds every
   // free grain's path since the inner list was built; body members are measured.
-  inner_travel_ += dt * std::sqrt(v2);
+  fe_.inner_travel += dt * std::sqrt(v2);
   for (std::size_t k = a_.n_free; k < a_.size(); ++k) {
     a_.force[k] = {};
     a_.torque[k] = {};
@@ -195,11 +195,11 @@ void System::decide_rebuild(RunShared& shared) {
     } else if (!(d2 < shared.half_skin2)) {
       begin_rebuild(true);
       shared.rebuild = true;
-      inner_stale_ = true;
-    } else if (!(std::max(inner_travel_ * inner_travel_, i2) < shared.half_inner2)) {
-      inner_stale_ = true;  // NaN displacements reach the neighbour build above first
+      fe_.inner_stale = true;
+    } else if (!(std::max(fe_.inner_travel * fe_.inner_travel, i2) < shared.half_inner2)) {
+      fe_.inner_stale = true;  // NaN displacements reach the neighbour build above first
     }
-    if (inner_stale_) inner_travel_ = 0.0;
+    if (fe_.inner_stale) fe_.inner_travel = 0.0;
     if (!shared.rebuild) refresh_moved_walls();  // a build makes new wall lists itself
   } catch (const DemRefusal& ex) {
     stop_reason_ = ex.what();
@@ -226,7 +226,7 @@ std::string System::fast_atom_message() const {
 //    and splits the rows anew. False when the run must stop (an atom drifted too far).
 bool System::build_neighbors(const StepThread& st, RunShared& shared) {
   const auto t = static_cast<std::size_t>(st.thread);
-  nl_.build_rows(row_split_[t], row_split_[t + 1], parts_[t]);
+  nl_.build_rows(fe_.row_split[t], fe_.row_split[t + 1], parts_[t]);
   sync(st);
   if (st.serial()) {
     try {
@@ -248,8 +248,8 @@ template <bool Friction, bool Rotation, bool Ledger>
 void System::forces(const StepThread& st) {
   compute_forces<Friction, Rotation, Ledger>(st.thread, st.threads);
   sync(st);
-  const std::size_t rb = row_split_[static_cast<std::size_t>(st.thread)];
-  const std::size_t re = row_split_[static_cast<std::size_t>(st.thread) + 1];
+  const std::size_t rb = fe_.row_split[static_cast<std::size_t>(st.thread)];
+  const std::size_t re = fe_.row_split[static_cast<std::size_t>(st.thread) + 1];
   if (st.threads > 1) collect_ghosts<Rotation>(rb, re, st.thread);
   wall_forces<Friction, Rotation, Ledger>(st.thread, rb, re);
 }
@@ -258,8 +258,8 @@ template <bool Rotation>
 void System::collect_ghosts(std::size_t begin, std::size_t end, int thread) {
   for (int t = 0; t < cfg_.threads; ++t) {
     if (t == thread) continue;
-    Vec3* const gf = thread_force_[t].data();
-    Vec3* const gt = thread_torque_[t].data();
+    Vec3* const gf = fe_.thread_force[t].data();
+    Vec3* const gt = fe_.thread_torque[t].data();
     for (std::size_t i = begin; i < end; ++i) {
       a_.force[i] += gf[i];
       gf[i] = {};
@@ -274,7 +274,7 @@ void System::collect_ghosts(std::size_t begin, std::size_t end, int thread) {
 // 5. Reduce (the serial thread): bodies' forces and second half kick, watchdogs, the ledger.
 template <bool Ledger>
 void System::reduce(bool first_forces, bool overlap_stop) {
-  inner_stale_ = false;  // every thread rebuilt its rows in compute_forces if it was stale
+  fe_.inner_stale = false;  // every thread rebuilt its rows in compute_forces if it was stale
   collect_body_forces();
   if (!first_forces) bodies_second_half();
   watchdog_after_forces();

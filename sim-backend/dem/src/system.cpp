@@ -209,22 +209,22 @@ void System::allocate_thread_scratch() {
   const int T = cfg_.threads;
   acc_.assign(static_cast<std::size_t>(T), ThreadAcc{});
   for (ThreadAcc& a : acc_) a.wall_reaction.assign(walls_.size(), {});
-  thread_force_.assign(static_cast<std::size_t>(T), {});
-  thread_torque_.assign(static_cast<std::size_t>(T), {});
-  batch_.assign(static_cast<std::size_t>(T), detail::ContactBatch{});
+  fe_.thread_force.assign(static_cast<std::size_t>(T), {});
+  fe_.thread_torque.assign(static_cast<std::size_t>(T), {});
+  fe_.batch.assign(static_cast<std::size_t>(T), detail::ContactBatch{});
   parts_.assign(static_cast<std::size_t>(T), NeighborList::RowPart{});
-  sel_.assign(static_cast<std::size_t>(T), std::vector<std::uint32_t>(64));
-  simd_wide_ = cfg_.wide_simd && cpu_has_avx2();
-  law_param_count_ = detail::ContactLaw::kParams;
-  law_params_.clear();
+  fe_.sel.assign(static_cast<std::size_t>(T), std::vector<std::uint32_t>(64));
+  fe_.simd_wide = cfg_.wide_simd && cpu_has_avx2();
+  fe_.law_param_count = detail::ContactLaw::kParams;
+  fe_.law_params.clear();
   for (const ContactParams& p : cfg_.contacts.pair) {
     const detail::ContactLaw::Packed packed = detail::ContactLaw::pack(p);
-    law_params_.insert(law_params_.end(), packed.begin(), packed.end());
+    fe_.law_params.insert(fe_.law_params.end(), packed.begin(), packed.end());
   }
   const std::size_t n = a_.size();
   for (int t = 0; t < T && T > 1; ++t) {
-    thread_force_[t].assign(n, {});
-    thread_torque_[t].assign(n, {});
+    fe_.thread_force[t].assign(n, {});
+    fe_.thread_torque[t].assign(n, {});
   }
 }
 
@@ -244,7 +244,7 @@ void System::select_effects(Effects e) {
   if (!e.rotations) std::fill(a_.omega.begin(), a_.omega.begin() + static_cast<std::ptrdiff_t>(a_.n_free), Vec3{});
   cfg_.effects = e;
   run_fn_ = table[key];
-  inner_stale_ = true;  // which slots hold history decides what the inner list must keep
+  fe_.inner_stale = true;  // which slots hold history decides what the inner list must keep
 }
 
 void System::run(std::uint64_t steps) {
@@ -369,15 +369,15 @@ void System::warn(std::string message) {
 
 std::size_t System::memory_bytes() const {
   std::size_t b = a_.bytes() + nl_.bytes();
-  for (const auto& v : thread_force_) b += v.capacity() * sizeof(Vec3);
-  for (const auto& v : thread_torque_) b += v.capacity() * sizeof(Vec3);
+  for (const auto& v : fe_.thread_force) b += v.capacity() * sizeof(Vec3);
+  for (const auto& v : fe_.thread_torque) b += v.capacity() * sizeof(Vec3);
   // The force loop's per-thread lists and scratch.
-  b += row_weight_.capacity() * sizeof(double);
-  for (const InnerList& in : inner_) b += in.slot.capacity() * sizeof(InnerSlot) + in.row.capacity() * 4;
-  for (const auto& v : sel_) b += v.capacity() * 4;
-  for (const detail::ContactBatch& cb : batch_) b += cb.bytes();
+  b += fe_.row_weight.capacity() * sizeof(double);
+  for (const InnerList& in : fe_.inner) b += in.slot.capacity() * sizeof(InnerSlot) + in.row.capacity() * 4;
+  for (const auto& v : fe_.sel) b += v.capacity() * 4;
+  for (const detail::ContactBatch& cb : fe_.batch) b += cb.bytes();
   for (const NeighborList::RowPart& p : parts_) b += NeighborList::bytes(p);
-  for (const WallList& w : wall_lists_) b += w.atoms.capacity() * 4;
+  for (const WallList& w : fe_.wall_lists) b += w.atoms.capacity() * 4;
   b += (sort_count_.capacity() + perm_.capacity() + renumber_.capacity()) * 4;
   return b;
 }

@@ -202,7 +202,6 @@ class System {
     std::vector<std::uint32_t> atoms;
     double z_at_build = 0.0;  // the wall's height when the list was built
   };
-  std::vector<WallList> wall_lists_;
   void build_wall_list(std::size_t w);
   void build_wall_lists();
   void refresh_moved_walls();
@@ -254,14 +253,6 @@ class System {
   };
   std::vector<ThreadAcc> acc_;
   SpinBarrier barrier_;
-  // Per-thread ghost sums (threads > 1): force and torque on atoms of other threads' rows.
-  std::vector<std::vector<Vec3>> thread_force_, thread_torque_;
-  std::vector<detail::ContactBatch> batch_;  // per-thread gathered contacts of the force loop
-  // The contact law's packed parameters per ordered pair of atom classes (ContactLaw::pack).
-  std::vector<double> law_params_;
-  std::size_t law_param_count_ = 0;
-  std::vector<std::vector<std::uint32_t>> sel_;  // per-thread kept inner slots of one row
-  bool simd_wide_ = false;  // evaluate contacts 4 lanes wide (AVX2), chosen at finalize
   // Inner list: per thread, the slots of its rows whose pair was within radsum + inner skin (or held
   // history) when it was built, with the periodic shift premultiplied. Rebuilt when an atom has moved
   // more than half the inner skin since; slots outside it cannot touch, so the force loop skips them
@@ -276,21 +267,36 @@ class System {
     std::vector<InnerSlot> slot;
     std::size_t longest_row = 0;
   };
-  std::vector<InnerList> inner_;
-  alignas(64) bool inner_stale_ = true;  // serial bookkeeping writes these (see t_)
-  double inner_skin_ = 0.0;
   // Inner skin as a fraction of the neighbour skin: 0.1-0.2 measured alike under callgrind and in
-  // wall time, 0.3+ worse. balance_rows uses the same reach to count a row's candidates.
+  // wall time, 0.3+ worse (0.25 no better in the driven state). balance_rows uses the same reach to
+  // count a row's candidates.
   static constexpr double kInnerSkinFraction = 0.15;
-  double inner_travel_ = 0.0;  // sum of dt * max |v| of free grains since the inner list was built
   void build_inner(int thread, std::size_t begin, std::size_t end);
-  // Rows of the half list each thread owns in the force loop: [row_split_[t], row_split_[t + 1])
-  // (aligned: the members above are written every step).
-  // Split by estimated work (candidate and touching pairs), not by row count: the dense bottom of a
-  // bed holds three times the contacts per row of its top, and body rows hold few.
-  alignas(64) std::vector<std::size_t> row_split_;
-  std::vector<double> row_weight_;
   void balance_rows(int nthreads);
+
+  // The force engine's state (force_loop.cpp): what the force loop keeps between steps and threads.
+  struct ForceEngine {
+    // Per-thread ghost sums (threads > 1): force and torque on atoms of other threads' rows.
+    std::vector<std::vector<Vec3>> thread_force, thread_torque;
+    std::vector<detail::ContactBatch> batch;  // per-thread gathered contacts
+    // The contact law's packed parameters per ordered pair of atom classes (ContactLaw::pack).
+    std::vector<double> law_params;
+    std::size_t law_param_count = 0;
+    std::vector<std::vector<std::uint32_t>> sel;  // per-thread kept inner slots
+    bool simd_wide = false;  // evaluate contacts 4 lanes wide (AVX2), chosen at finalize
+    std::vector<InnerList> inner;
+    alignas(64) bool inner_stale = true;  // the serial bookkeeping writes these (see t_)
+    double inner_skin = 0.0;
+    double inner_travel = 0.0;  // sum of dt * max |v| of free grains since the inner list was built
+    // Rows of the half list each thread owns in the force loop: [row_split[t], row_split[t + 1])
+    // (aligned: the members above are written every step). Split by estimated work (candidate and
+    // touching pairs), not by row count: the dense bottom of a bed holds three times the contacts per
+    // row of its top, and body rows hold few.
+    alignas(64) std::vector<std::size_t> row_split;
+    std::vector<double> row_weight;
+    std::vector<WallList> wall_lists;  // per wall
+  };
+  ForceEngine fe_;
 
   alignas(64) EnergyLedger ledger_{};  // serial bookkeeping, as t_
   double power_in_prev_ = 0.0;
