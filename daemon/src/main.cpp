@@ -17,6 +17,7 @@
 #include "rheovane/daemon/config.hpp"
 #include "rheovane/daemon/deadman.hpp"
 #include "rheovane/daemon/live_api.hpp"
+#include "rheovane/daemon/queue_api.hpp"
 #include "rheovane/daemon/rig_builder.hpp"
 #include "rheovane/daemon/rpc_server.hpp"
 #include "rheovane/daemon/run_recovery.hpp"
@@ -143,6 +144,8 @@ int main(int argc, char** argv) {
     daemon::register_api(dispatcher, {engine, store, config, supervisor});
     engine.acquisition().set_publisher([&live](daemon::acq::LiveFrame&& f) { live.deliver(std::move(f)); });
     daemon::register_live_api(dispatcher, live, engine);
+    daemon::QueueRunner queue({supervisor, engine, store, config, broadcast}, daemon::load_queue_options(config_path));
+    daemon::register_queue_api(dispatcher, queue);
     daemon::AccessControl access(dispatcher, config, token_file, config_path);
 
     server = std::make_unique<daemon::RpcServer>(dispatcher, config.server);
@@ -165,6 +168,7 @@ int main(int argc, char** argv) {
     sigwait(&signals, &received);
     spdlog::info("signal {}: shutting down", received == SIGINT ? "SIGINT" : "SIGTERM");
     watchdog.stop();
+    queue.shutdown();  // before the sweep is aborted: the plan it ran is kept as interrupted, not aborted
     supervisor.shutdown(received == SIGINT ? "SIGINT" : "SIGTERM");
     engine.acquisition().set_publisher({});  // no frame may reach the hub or the server below
     server->stop();
