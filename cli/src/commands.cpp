@@ -168,43 +168,53 @@ std::vector<double> parse_frequency_spec(const std::string& spec) {
   return parts;  // start, stop, step: the daemon expands and validates them
 }
 
-void add_daemon_commands(CLI::App& app, GlobalOptions& g, int& exit_code) {
-  auto* sweep = app.add_subcommand("sweep", "run a frequency sweep at fixed amplitude and show its results");
+std::function<json()> add_sweep_options(CLI::App* sweep, bool required) {
   auto material = std::make_shared<std::optional<std::string>>();
-  auto amplitude = std::make_shared<double>(0.0);
+  auto amplitude = std::make_shared<std::optional<double>>();
   auto freq = std::make_shared<std::string>();
   auto dwell = std::make_shared<double>(2.0);
   auto settle = std::make_shared<std::optional<double>>();
   auto repeats = std::make_shared<int>(1);
   auto motor_v = std::make_shared<double>(3.0);
-  auto no_wait = std::make_shared<bool>(false);
   sweep->add_option("--material", *material,
                     "steel, glass or delrin: what the rig holds (default: the emulated rig's own; on hardware, steel)")
       ->check(CLI::IsMember({"steel", "glass", "delrin"}));
-  sweep->add_option("--amplitude-mm", *amplitude, "shaker amplitude A, mm")->required()->default_str("");
-  sweep->add_option("--freq", *freq,
-                    "start:stop:step in Hz (upwards or downwards, e.g. 30:700:20 or 700:30:20), or a comma-separated list")
-      ->required();
+  auto* a = sweep->add_option("--amplitude-mm", *amplitude, "shaker amplitude A, mm")->default_str("");
+  auto* f = sweep->add_option("--freq", *freq,
+                              "start:stop:step in Hz (upwards or downwards, e.g. 30:700:20 or 700:30:20), or a comma-separated list");
+  if (required) {
+    a->required();
+    f->required();
+  }
   sweep->add_option("--dwell", *dwell, "acquisition time per point, s");
   sweep->add_option("--settle", *settle, "wait before each acquisition, s (default: the daemon's)");
   sweep->add_option("--repeats", *repeats, "passes over the frequencies");
   sweep->add_option("--motor-voltage", *motor_v, "vane motor voltage, V");
+  return [=] {
+    if (freq->empty()) throw std::invalid_argument("--freq is required: start:stop:step in Hz (e.g. 30:700:20) or a list (e.g. 30,50,70)");
+    json params = {{"dwell_s", *dwell}, {"repeats", *repeats}, {"motor_voltage_v", *motor_v}};
+    if (*amplitude) params["amplitude_mm"] = **amplitude;
+    if (*material) params["material"] = **material;
+    if (*settle) params["settle_s"] = **settle;
+    const auto fs = parse_frequency_spec(*freq);
+    if (freq->find(':') != std::string::npos) {
+      params["start_hz"] = fs[0];
+      params["stop_hz"] = fs[1];
+      params["step_hz"] = fs[2];
+    } else {
+      params["frequencies_hz"] = fs;
+    }
+    return params;
+  };
+}
+
+void add_daemon_commands(CLI::App& app, GlobalOptions& g, int& exit_code) {
+  auto* sweep = app.add_subcommand("sweep", "run a frequency sweep at fixed amplitude and show its results");
+  const auto sweep_params = add_sweep_options(sweep, true);
+  auto no_wait = std::make_shared<bool>(false);
   sweep->add_flag("--no-wait", *no_wait, "print the run id and return once the sweep has started");
   sweep->callback([=, &g, &exit_code] {
-    exit_code = guarded([&] {
-      json params = {{"amplitude_mm", *amplitude}, {"dwell_s", *dwell}, {"repeats", *repeats}, {"motor_voltage_v", *motor_v}};
-      if (*material) params["material"] = **material;
-      if (*settle) params["settle_s"] = **settle;
-      const auto f = parse_frequency_spec(*freq);
-      if (freq->find(':') != std::string::npos) {
-        params["start_hz"] = f[0];
-        params["stop_hz"] = f[1];
-        params["step_hz"] = f[2];
-      } else {
-        params["frequencies_hz"] = f;
-      }
-      return run_sweep(g, params, !*no_wait);
-    });
+    exit_code = guarded([&] { return run_sweep(g, sweep_params(), !*no_wait); });
   });
 
   auto* status = app.add_subcommand("status", "show the daemon's rig and sweep state");

@@ -11,6 +11,7 @@
 #include "exit_codes.hpp"
 #include "guarded.hpp"
 #include "plot_command.hpp"
+#include "queue_command.hpp"
 #include "watch_command.hpp"
 #if __has_include("analyze_command.hpp")
 #include "analyze_command.hpp"
@@ -74,6 +75,7 @@ int main(int argc, char** argv) {
   rheovane::cli::add_watch_command(app, global, exit_code);
   rheovane::cli::add_audit_command(app, global, exit_code);
   rheovane::cli::add_plot_command(app, global, exit_code);
+  rheovane::cli::add_queue_command(app, global, exit_code);
 #ifdef RHEOVANE_HAVE_ANALYZE
   rheovane::cli::add_analyze_command(app, exit_code, global.json_output);
 #endif

@@ -18,9 +18,37 @@ namespace {
 struct RunCurve {
   std::string id;
   double amplitude_mm = 0.0;
-  std::map<double, double> omega;  // frequency -> mean omega over the run's own passes
+  std::map<double, double> omega;      // frequency -> mean omega over the run's own passes
+  std::map<double, double> omega_err;  // its stated error (combined over the passes)
   analysis::Transitions transitions;
+  double peak = 0.0, peak_err = 0.0;  // omega_max for the b A fit (peak_of)
 };
+
+// omega_max as the largest running mean of three neighbouring frequencies. The largest single
+// point is biased upwards by the noise (the maximum of a dozen points on a plateau is about
+// 1.5 point errors high: 4.87 against the surrogate's 4.66 rad/s per mm), three neighbours cost
+// little on a plateau and cut that bias. Its error: the larger of the combined stated errors and
+// the three values' own scatter (stated errors can be too small on a short dwell).
+void peak_of(RunCurve& c) {
+  std::vector<std::pair<double, double>> v;  // omega, error in frequency order
+  for (const auto& [f, w] : c.omega) v.emplace_back(w, c.omega_err[f]);
+  if (v.size() < 3) {
+    c.peak = c.transitions.omega_max;
+    c.peak_err = c.transitions.omega_max_err;
+    return;
+  }
+  for (std::size_t i = 1; i + 1 < v.size(); ++i) {
+    const double m = (v[i - 1].first + v[i].first + v[i + 1].first) / 3.0;
+    if (m <= c.peak) continue;
+    double stated = 0.0, scatter = 0.0;
+    for (std::size_t k = i - 1; k <= i + 1; ++k) {
+      stated += v[k].second * v[k].second;
+      scatter += (v[k].first - m) * (v[k].first - m);
+    }
+    c.peak = m;
+    c.peak_err = std::max(std::sqrt(stated) / 3.0, std::sqrt(scatter / 2.0) / std::sqrt(3.0));
+  }
+}
 
 double plan_number(const json& run, const char* key, double fallback) {
   const json plan = run.value("plan", json::object());
@@ -33,6 +61,7 @@ RunCurve curve_of(const json& run) {
   c.amplitude_mm = plan_number(run, "amplitude_mm", run.value("amplitude_mm", 0.0));
   std::vector<analysis::SweepPoint> points;
   std::map<double, std::pair<double, int>> sums;
+  std::map<double, double> err2;
   for (const auto& p : run.value("points", json::array())) {
     if (p.value("status", "") != "ok" || !p.value("omega_rad_s", json()).is_number()) continue;
     const double f = p["frequency_hz"].get<double>(), w = p["omega_rad_s"].get<double>();
@@ -40,12 +69,17 @@ RunCurve curve_of(const json& run) {
     points.push_back({f, w, e});
     sums[f].first += w;
     sums[f].second += 1;
+    err2[f] += e * e;
   }
   if (points.empty()) throw std::runtime_error(fmt::format("run {} has no measured point", c.id));
-  for (const auto& [f, s] : sums) c.omega[f] = s.first / s.second;
+  for (const auto& [f, s] : sums) {
+    c.omega[f] = s.first / s.second;
+    c.omega_err[f] = std::sqrt(err2[f]) / s.second;
+  }
   analysis::TransitionOptions options;
   options.recovery_fraction = plan_number(run, "recovery_fraction", 0.5);
   c.transitions = analysis::detect_transitions(points, options);
+  if (c.transitions.moving) peak_of(c);
   return c;
 }
 
@@ -168,7 +202,7 @@ json amplitudes_result(const std::vector<json>& runs) {
   std::vector<double> x, f1, f1_err, log_a, log_f1, log_f1_err, a_mm, wmax, wmax_err;
   json per_run = json::array();
   for (const auto& r : runs) {
-    const RunCurve c = curve_of(r);
+    RunCurve c = curve_of(r);
     const auto& t = c.transitions;
     const double theory = analysis::theory_f1_hz(c.amplitude_mm * 1e-3);
     per_run.push_back({{"run_id", c.id},
@@ -178,8 +212,9 @@ json amplitudes_result(const std::vector<json>& runs) {
                        {"f1_err_hz", optional_value(t.f1_err_hz)},
                        {"f2_hz", optional_value(t.f2_hz)},
                        {"f2_err_hz", optional_value(t.f2_err_hz)},
-                       {"omega_max_rad_s", t.moving ? json(t.omega_max) : json()},
-                       {"omega_max_err_rad_s", t.moving ? json(t.omega_max_err) : json()},
+                       {"omega_max_rad_s", t.moving ? json(c.peak) : json()},
+                       {"omega_max_err_rad_s", t.moving ? json(c.peak_err) : json()},
+                       {"omega_max_single_point_rad_s", t.moving ? json(t.omega_max) : json()},
                        {"note", t.note}});
     if (t.f1_hz && t.f1_err_hz && *t.f1_err_hz > 0.0) {
       x.push_back(theory);
@@ -189,10 +224,10 @@ json amplitudes_result(const std::vector<json>& runs) {
       log_f1.push_back(std::log(*t.f1_hz));
       log_f1_err.push_back(*t.f1_err_hz / *t.f1_hz);
     }
-    if (t.moving && t.omega_max_err > 0.0) {
+    if (t.moving && c.peak_err > 0.0) {
       a_mm.push_back(c.amplitude_mm);
-      wmax.push_back(t.omega_max);
-      wmax_err.push_back(t.omega_max_err);
+      wmax.push_back(c.peak);
+      wmax_err.push_back(c.peak_err);
     }
   }
   json result = {{"kind", "amplitudes"}, {"runs", per_run}};
@@ -203,7 +238,7 @@ json amplitudes_result(const std::vector<json>& runs) {
   result["fitted"] = {{"f1_points", f1.size()}, {"omega_max_points", wmax.size()}};
   result["note"] = fmt::format("f1_vs_theory: f1 = slope * sqrt(g/A)/(2 pi), 1 for the law; f1_power_law: ln f1 = intercept + "
                                "slope ln(A/mm), -0.5 for the law; omega_max_vs_amplitude: omega_max = slope * A, slope = b in "
-                               "rad/s per mm; {} of {} runs gave f1, {} gave omega_max",
+                               "rad/s per mm, omega_max the largest mean of three neighbouring frequencies; {} of {} runs gave f1, {} gave omega_max",
                                f1.size(), runs.size(), wmax.size());
   return result;
 }

@@ -12,3 +12,7 @@ rheovane_add_test(daemon_driver_detail_test SERIAL LABEL e2e TIMEOUT 120 SOURCES
 rheovane_add_test(daemon_hostile_input_test LABEL security
   SOURCES hostile_input_test.cpp
   DEPS rheovane::daemon)
+# The plan queue's core without threads or sockets: order, edits, its file, the plan checks, the fits.
+rheovane_add_test(queue_core_test LABEL unit
+  SOURCES queue_core_test.cpp
+  DEPS rheovane::daemon)
