@@ -24,3 +24,11 @@ add_test(NAME e2e_cli_user
           --daemon $<TARGET_FILE:rheovaned> --cli $<TARGET_FILE:rheovane> --source-dir ${PROJECT_SOURCE_DIR}
   WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 set_tests_properties(e2e_cli_user PROPERTIES LABELS e2e TIMEOUT 300)
+# The plan queue: order and edits while it runs, validation at add, an operator step, restart and
+# kill -9, the amplitude series' fits (a scene paced to real time where a plan must be caught
+# running; waits on the daemon's state with deadlines, so it stands parallel load).
+add_test(NAME e2e_queue
+  COMMAND ${RHEOVANE_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/queue_test.py
+          --daemon $<TARGET_FILE:rheovaned> --cli $<TARGET_FILE:rheovane> --source-dir ${PROJECT_SOURCE_DIR}
+  WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+set_tests_properties(e2e_queue PROPERTIES LABELS "e2e;reliability" TIMEOUT 300)
