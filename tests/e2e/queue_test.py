@@ -13,6 +13,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import unittest
 import urllib.request
@@ -48,6 +49,35 @@ def wait_for(what, predicate, timeout_s=30.0):
             return value
         time.sleep(0.05)
     raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
+
+
+class Notifications:
+    """Every notification the daemon pushes on one WebSocket session, collected on a thread."""
+
+    def __init__(self, daemon):
+        import websocket  # python3-websocket
+        self.messages, self.lock = [], threading.Lock()
+        header = ["Authorization: " + auth_headers(daemon.url)["Authorization"]]
+        self.ws = websocket.create_connection(daemon.url.replace("http://", "ws://") + "/ws", header=header, timeout=30,
+                                              suppress_origin=True)
+        self.thread = threading.Thread(target=self.read, daemon=True)
+        self.thread.start()
+
+    def read(self):
+        try:
+            while True:
+                m = json.loads(self.ws.recv())
+                with self.lock:
+                    self.messages.append(m)
+        except Exception:  # closed: the test is over
+            return
+
+    def events(self, method):
+        with self.lock:
+            return [m["params"] for m in self.messages if m.get("method") == method]
+
+    def close(self):
+        self.ws.close()
 
 
 def sweep_plan(amplitude_mm=0.026, **extra):
@@ -135,6 +165,7 @@ class Queue(unittest.TestCase):
 
     def test_3_an_operator_step_waits_for_continue(self):
         d = self.start()
+        notes = Notifications(d)
         try:
             op = ok(d, "queue.add", {"plan": {"kind": "operator", "message": "load glass beads, then continue"}})["id"]
             after = ok(d, "queue.add", {"plan": sweep_plan()})["id"]
@@ -149,7 +180,15 @@ class Queue(unittest.TestCase):
             self.assertEqual(r.returncode, 0, r.stderr)
             wait_for(after + " complete", lambda: ok(d, "queue.get", {"id": after})["state"] == "complete", timeout_s=30)
             self.assertEqual(ok(d, "queue.get", {"id": op})["state"], "complete")
+            # Every change was announced, in order, to a client that only listens.
+            events = [(n["event"], n["id"]) for n in wait_for("the last notification", lambda: (
+                lambda e: any(n["event"] == "item_finished" and n["id"] == after for n in e) and e)(
+                notes.events("queue.changed")))]
+            expected = [("added", op), ("added", after), ("started", ""), ("item_started", op), ("item_finished", op),
+                        ("item_started", after), ("run_started", after), ("item_finished", after)]
+            self.assertEqual([e for e in events if e in expected], expected, events)
         finally:
+            notes.close()
             self.assertEqual(d.stop(), 0)
 
     def test_4_restart_keeps_the_queue_and_does_not_start_it(self):
@@ -203,6 +242,29 @@ class Queue(unittest.TestCase):
         finally:
             self.assertEqual(d.stop(), 0)
 
+    def test_5b_stop_now_aborts_the_running_plan_and_leaves_the_rig_safe(self):
+        d = self.start()
+        try:
+            long = ok(d, "queue.add", {"plan": sweep_plan(frequencies_hz=[100, 120, 140, 160, 180, 200], dwell_s=1.0)})["id"]
+            rest = ok(d, "queue.add", {"plan": sweep_plan()})["id"]
+            ok(d, "queue.start")
+            wait_for("a point of " + long, lambda: ok(d, "sweep.status").get("progress", {}).get("done", 0) >= 1)
+            r = self.cli(d, "queue", "stop", "--now")
+            self.assertEqual(r.returncode, 0, r.stderr)
+            was = wait_for(long + " to end", lambda: (lambda i: i["state"] not in ("running", "pending") and i)(
+                ok(d, "queue.get", {"id": long})))
+            self.assertEqual(was["state"], "aborted", was)
+            self.assertEqual(ok(d, "run.get", {"id": was["run_ids"][0]})["state"], "aborted")
+            q = ok(d, "queue.list")
+            self.assertEqual(q["state"], "stopped")
+            self.assertEqual([i["id"] for i in q["pending"]], [rest])
+            rig = ok(d, "rig.status")
+            self.assertFalse(rig["shaker"].get("output_on", False))
+            self.assertFalse(rig["motor"].get("output_on", False))
+            ok(d, "queue.clear")
+        finally:
+            self.assertEqual(d.stop(), 0)
+
     def test_6_the_amplitude_series_recovers_b_and_the_square_root_law(self):
         scene = os.path.join(ARGS.source_dir, "scenes", "surrogate-steel.toml")
         d = self.start(scene=scene, runs=os.path.join(self.tmp.name, "series"))
@@ -229,6 +291,35 @@ class Queue(unittest.TestCase):
             self.assertLess(abs(p["slope"] + 0.5), 3 * p["slope_err_scaled"])
             self.assertEqual(len(done["run_ids"]), 3)
             self.check_result_file(done)
+        finally:
+            self.assertEqual(d.stop(), 0)
+
+    def test_7_repeats_give_the_average_normalised_curve_and_its_spread(self):
+        scene = os.path.join(ARGS.source_dir, "scenes", "surrogate-steel.toml")
+        d = self.start(scene=scene, runs=os.path.join(self.tmp.name, "repeats"))
+        try:
+            r = self.cli(d, "queue", "add", "--count", "4", "--amplitude-mm", "0.026", "--freq", "60:400:20", "--dwell", "1",
+                         "--settle", "0.5")
+            self.assertEqual(r.returncode, 0, r.stderr)
+            item = r.stdout.strip()
+            self.assertEqual(ok(d, "queue.get", {"id": item})["kind"], "repeats")
+            ok(d, "queue.start")
+            done = wait_for("the repeats", lambda: (lambda i: i["state"] not in ("pending", "running") and i)(
+                ok(d, "queue.get", {"id": item})), timeout_s=60)
+            self.assertEqual(done["state"], "complete", done["message"])
+            res = done["result"]
+            self.assertEqual(res["realizations"], 4)
+            self.assertEqual(len(done["run_ids"]), 4)
+            top = max(res["curve"], key=lambda row: row["omega_over_omega_max"] or 0)
+            self.assertGreater(top["omega_over_omega_max"], 0.9)
+            self.assertIsNotNone(top["omega_over_omega_max_std"])
+            spread = res["relative_spread_flowing"]
+            print(f"repeats: f1 = {res['f1_hz']['mean']:.1f} +- {res['f1_hz']['std']:.1f} Hz, spread where it flows "
+                  f"{100 * spread:.1f} %")
+            self.assertTrue(0.0 < spread < 0.2, spread)  # the surrogate's 8 % fluctuations, averaged over the dwell
+            import h5py
+            with h5py.File(done["result_file"], "r") as f:
+                self.assertEqual(len(f["entry/data/omega_over_omega_max"]), len(res["curve"]))
         finally:
             self.assertEqual(d.stop(), 0)
 
