@@ -14,6 +14,14 @@ namespace {
 
 using nlohmann::json;
 
+// 30, not 30.0: a number as the technician typed it.
+std::string num(const json& v) {
+  if (!v.is_number()) return v.dump();
+  std::ostringstream os;
+  os << v.get<double>();
+  return os.str();
+}
+
 // One line for a plan: what it sweeps, or what the operator is asked.
 std::string describe(const json& item) {
   const json plan = item.value("plan", json::object());
@@ -24,13 +32,13 @@ std::string describe(const json& item) {
   if (p.contains("material")) os << p["material"].get<std::string>() << " ";
   if (kind == "amplitudes") {
     os << "A =";
-    for (const auto& a : plan.value("amplitudes_mm", json::array())) os << " " << a.dump();
+    for (const auto& a : plan.value("amplitudes_mm", json::array())) os << " " << num(a);
     os << " mm";
   } else {
-    os << "A = " << p.value("amplitude_mm", json()).dump() << " mm";
+    os << "A = " << num(p.value("amplitude_mm", json())) << " mm";
   }
   if (p.contains("start_hz")) {
-    os << ", " << p["start_hz"].dump() << ":" << p.value("stop_hz", json()).dump() << ":" << p.value("step_hz", json(10)).dump() << " Hz";
+    os << ", " << num(p["start_hz"]) << ":" << num(p.value("stop_hz", json())) << ":" << num(p.value("step_hz", json(10))) << " Hz";
   } else if (p.contains("frequencies_hz")) {
     os << ", " << p["frequencies_hz"].size() << " frequencies";
   }
@@ -48,7 +56,7 @@ void print_item(const std::string& place, const json& i) {
   const std::string message = i.value("message", "");
   if (!runs.empty()) std::cout << "        runs: " << runs.size() << " (last " << runs.back().get<std::string>() << ")\n";
   if (!message.empty() && i.value("kind", "") != "operator") std::cout << "        " << message << "\n";
-  if (i.value("state", "") == "waiting") std::cout << "        waiting for you: " << message << ", then 'rheovane queue continue'\n";
+  if (i.value("state", "") == "waiting") std::cout << "        waiting for you (\"" << message << "\"): 'rheovane queue continue' once it is done\n";
 }
 
 void print_queue(const json& q) {

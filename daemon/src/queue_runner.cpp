@@ -86,10 +86,12 @@ json QueueRunner::summary_locked(std::size_t history) const {
             {"operator_steps", operator_steps},
             {"file", file_.string()}};
   j["estimate_note"] = fmt::format("settle + dwell per point x repeats of the pending plans and the current one{}",
-                                   operator_steps ? fmt::format("; the {} operator steps are not counted (as long as the "
-                                                                "person takes)",
-                                                                operator_steps)
-                                                  : std::string());
+                                   operator_steps == 0   ? std::string()
+                                   : operator_steps == 1 ? std::string("; the operator step is not counted (it takes as "
+                                                                       "long as the person does)")
+                                                         : fmt::format("; the {} operator steps are not counted (they take "
+                                                                       "as long as the person does)",
+                                                                       operator_steps));
   return j;
 }
 

@@ -112,6 +112,10 @@ SAMPLE_PARAMS = {
     "token.revoke": {"name": "admin-tok"},
     "audit.list": {"limit": 5},
     "live.subscribe": {"rate_hz": 1},
+    "queue.add": {"plan": {"kind": "operator", "message": "load glass beads, then continue"}},
+    "queue.get": {"id": "q-1"},
+    "queue.move": {"id": "q-1", "position": 0},
+    "queue.remove": {"id": "q-1"},
 }
 # A sweep long enough (28 points x 5 s of rig time) that it is still running when it is aborted.
 LONG_SWEEP = {"material": "steel", "amplitude_mm": 0.026, "start_hz": 60, "stop_hz": 600, "step_hz": 20, "dwell_s": 5,
@@ -120,7 +124,10 @@ ROLE_RANK = {"observer": 1, "operator": 2, "admin": 3}
 NEEDED = {"rig.status": "observer", "sweep.status": "observer", "run.list": "observer", "run.get": "observer",
           "rpc.discover": "observer", "live.subscribe": "observer", "live.unsubscribe": "observer",
           "live.status": "observer", "sweep.start": "operator", "sweep.abort": "operator",
-          "sweep.pause": "operator", "sweep.resume": "operator", "rig.reset": "operator", "audit.list": "operator"}
+          "sweep.pause": "operator", "sweep.resume": "operator", "rig.reset": "operator", "audit.list": "operator",
+          "queue.list": "observer", "queue.get": "observer", "queue.add": "operator", "queue.move": "operator",
+          "queue.remove": "operator", "queue.clear": "operator", "queue.start": "operator", "queue.stop": "operator",
+          "queue.continue": "operator"}
 
 
 class Daemon(DaemonProcess):
@@ -178,12 +185,14 @@ class Access(unittest.TestCase):
         return http_rpc(self.d.url, method, params, token, origin)
 
     def state(self):
-        """What a refused call must not change: the sweep, the runs, the tokens."""
+        """What a refused call must not change: the sweep, the runs, the tokens, the plan queue."""
         _, sweep = self.call("sweep.status", token=self.admin)
         _, runs = self.call("run.list", token=self.admin)
         _, tokens = self.call("token.list", token=self.admin)
+        _, queue = self.call("queue.list", token=self.admin)
         return (sweep["result"]["state"], sweep["result"].get("run", {}).get("id"),
-                len(runs["result"]["runs"]), sorted(t["name"] for t in tokens["result"]["tokens"]))
+                len(runs["result"]["runs"]), sorted(t["name"] for t in tokens["result"]["tokens"]),
+                queue["result"]["state"], [i["id"] for i in queue["result"]["pending"]])
 
     def wait_idle(self):
         for _ in range(400):
