@@ -38,7 +38,8 @@ std::string describe(const json& item) {
     os << "A = " << num(p.value("amplitude_mm", json())) << " mm";
   }
   if (p.contains("start_hz")) {
-    os << ", " << num(p["start_hz"]) << ":" << num(p.value("stop_hz", json())) << ":" << num(p.value("step_hz", json(10))) << " Hz";
+    os << ", " << num(p["start_hz"]) << ":" << num(p.value("stop_hz", json())) << ":" << num(p.value("step_hz", json(10)))
+       << " Hz";
   } else if (p.contains("frequencies_hz")) {
     os << ", " << p["frequencies_hz"].size() << " frequencies";
   }
@@ -48,15 +49,17 @@ std::string describe(const json& item) {
 
 void print_item(const std::string& place, const json& i) {
   char line[160];
-  std::snprintf(line, sizeof line, "  %-5s %-7s %-10s %-11s %12s  ", place.c_str(), i.value("id", "").c_str(),
-                i.value("kind", "").c_str(), i.value("state", "").c_str(),
-                i.value("kind", "") == "operator" ? "-" : (std::to_string(std::lround(i.value("estimate_s", 0.0))) + " s").c_str());
+  std::snprintf(
+      line, sizeof line, "  %-5s %-7s %-10s %-11s %12s  ", place.c_str(), i.value("id", "").c_str(), i.value("kind", "").c_str(),
+      i.value("state", "").c_str(),
+      i.value("kind", "") == "operator" ? "-" : (std::to_string(std::lround(i.value("estimate_s", 0.0))) + " s").c_str());
   std::cout << line << describe(i) << "  (" << i.value("added_by", "") << ")\n";
   const auto runs = i.value("run_ids", json::array());
   const std::string message = i.value("message", "");
   if (!runs.empty()) std::cout << "        runs: " << runs.size() << " (last " << runs.back().get<std::string>() << ")\n";
   if (!message.empty() && i.value("kind", "") != "operator") std::cout << "        " << message << "\n";
-  if (i.value("state", "") == "waiting") std::cout << "        waiting for you (\"" << message << "\"): 'rheovane queue continue' once it is done\n";
+  if (i.value("state", "") == "waiting")
+    std::cout << "        waiting for you (\"" << message << "\"): 'rheovane queue continue' once it is done\n";
 }
 
 void print_queue(const json& q) {
@@ -93,18 +96,21 @@ json plan_from_options(const std::function<json()>& sweep_params, const std::str
   json params = sweep_params();
   if (!amplitudes.empty()) {
     if (params.contains("amplitude_mm")) {
-      throw std::invalid_argument("give either --amplitude-mm (one sweep) or --amplitudes-mm (one sweep per amplitude), not both");
+      throw std::invalid_argument(
+          "give either --amplitude-mm (one sweep) or --amplitudes-mm (one sweep per amplitude), not both");
     }
     return {{"kind", "amplitudes"}, {"amplitudes_mm", amplitudes}, {"params", params}};
   }
-  if (!params.contains("amplitude_mm")) throw std::invalid_argument("--amplitude-mm is required (or --amplitudes-mm for a series)");
+  if (!params.contains("amplitude_mm"))
+    throw std::invalid_argument("--amplitude-mm is required (or --amplitudes-mm for a series)");
   if (count > 1) return {{"kind", "repeats"}, {"count", count}, {"params", params}};
   return {{"kind", "sweep"}, {"params", params}};
 }
 
 void add_add_command(CLI::App* queue, GlobalOptions& g, int& exit_code) {
-  auto* add = queue->add_subcommand("add", "add a plan: a sweep (the options of 'sweep'), --count N repeats of it, an "
-                                           "amplitude series (--amplitudes-mm), or an operator step (--operator TEXT)");
+  auto* add = queue->add_subcommand("add",
+                                    "add a plan: a sweep (the options of 'sweep'), --count N repeats of it, an "
+                                    "amplitude series (--amplitudes-mm), or an operator step (--operator TEXT)");
   const auto sweep_params = add_sweep_options(add, false);
   auto count = std::make_shared<int>(1);
   auto amplitudes = std::make_shared<std::vector<double>>();
@@ -112,11 +118,13 @@ void add_add_command(CLI::App* queue, GlobalOptions& g, int& exit_code) {
   auto position = std::make_shared<std::optional<int>>();
   add->add_option("--count", *count, "run the sweep this many times: the average curve and its spread (repeats plan)")
       ->check(CLI::Range(1, 100));
-  add->add_option("--amplitudes-mm", *amplitudes, "one sweep per amplitude, then f1(A) and omega_max = b A fitted "
-                                                  "(comma-separated, 3 at least, e.g. 0.02,0.026,0.035)")
+  add->add_option("--amplitudes-mm", *amplitudes,
+                  "one sweep per amplitude, then f1(A) and omega_max = b A fitted "
+                  "(comma-separated, 3 at least, e.g. 0.02,0.026,0.035)")
       ->delimiter(',');
   add->add_option("--operator", *message, "a step that waits for a person, e.g. \"load glass beads, then continue\"");
-  add->add_option("--position", *position, "place among the pending plans, 0 = next (default: the end)")->check(CLI::NonNegativeNumber);
+  add->add_option("--position", *position, "place among the pending plans, 0 = next (default: the end)")
+      ->check(CLI::NonNegativeNumber);
   on_run(add, g, exit_code, [=](RpcClient& client) {
     json params = {{"plan", plan_from_options(sweep_params, *message, *count, *amplitudes)}};
     if (*position) params["position"] = **position;

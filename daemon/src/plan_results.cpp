@@ -1,12 +1,12 @@
 // The results of the repeats and amplitudes plans, from their runs' points: transitions are found
 // again from each run's omega(f) with analysis::detect_transitions (so every run is judged the
 // same way and omega_max has its error), then averaged (repeats) or fitted (amplitudes).
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 #include <map>
 #include <stdexcept>
-
-#include <fmt/format.h>
 
 #include "rheovane/analysis/fits.hpp"
 #include "rheovane/analysis/transitions.hpp"
@@ -236,10 +236,11 @@ json amplitudes_result(const std::vector<json>& runs) {
   result["f1_power_law"] = fit_json(analysis::fit_line(log_a, log_f1, log_f1_err));
   result["omega_max_vs_amplitude"] = fit_json(analysis::fit_proportional(a_mm, wmax, wmax_err));
   result["fitted"] = {{"f1_points", f1.size()}, {"omega_max_points", wmax.size()}};
-  result["note"] = fmt::format("f1_vs_theory: f1 = slope * sqrt(g/A)/(2 pi), 1 for the law; f1_power_law: ln f1 = intercept + "
-                               "slope ln(A/mm), -0.5 for the law; omega_max_vs_amplitude: omega_max = slope * A, slope = b in "
-                               "rad/s per mm, omega_max the largest mean of three neighbouring frequencies; {} of {} runs gave f1, {} gave omega_max",
-                               f1.size(), runs.size(), wmax.size());
+  result["note"] = fmt::format(
+      "f1_vs_theory: f1 = slope * sqrt(g/A)/(2 pi), 1 for the law; f1_power_law: ln f1 = intercept + "
+      "slope ln(A/mm), -0.5 for the law; omega_max_vs_amplitude: omega_max = slope * A, slope = b in "
+      "rad/s per mm, omega_max the largest mean of three neighbouring frequencies; {} of {} runs gave f1, {} gave omega_max",
+      f1.size(), runs.size(), wmax.size());
   return result;
 }
 

@@ -1,10 +1,10 @@
 // A plan's checks at queue.add: its kind, its own keys, every sweep it will run (through
 // parse_sweep_params, so the messages are sweep.start's), and the plan's size as a whole.
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 #include <set>
-
-#include <fmt/format.h>
 
 #include "rheovane/daemon/api.hpp"
 #include "rheovane/daemon/plan_kinds.hpp"
@@ -65,8 +65,9 @@ PlanKind require_kind(const json& plan) {
 
 const json& require_params(const json& plan, const std::vector<std::string>& sweep_param_names) {
   if (!plan.contains("params") || !plan.at("params").is_object()) {
-    throw RpcError(code::invalid_params, "invalid parameter 'plan.params': expected sweep.start's parameters as an object, e.g. "
-                                         "{\"amplitude_mm\":0.026,\"start_hz\":30,\"stop_hz\":700,\"step_hz\":20}");
+    throw RpcError(code::invalid_params,
+                   "invalid parameter 'plan.params': expected sweep.start's parameters as an object, e.g. "
+                   "{\"amplitude_mm\":0.026,\"start_hz\":30,\"stop_hz\":700,\"step_hz\":20}");
   }
   if (!sweep_param_names.empty()) refuse_unknown(plan.at("params"), sweep_param_names, "plan.params");
   return plan.at("params");
@@ -81,8 +82,9 @@ void add_sweep(ExpandedPlan& e, json params, const DaemonConfig& config) {
 
 void expand_amplitudes(ExpandedPlan& e, const json& plan, const json& params, const DaemonConfig& config) {
   if (params.contains("amplitude_mm")) {
-    throw RpcError(code::invalid_params, "invalid parameter 'plan.params.amplitude_mm': an amplitudes plan takes its amplitudes "
-                                         "from 'plan.amplitudes_mm'; leave amplitude_mm out of params");
+    throw RpcError(code::invalid_params,
+                   "invalid parameter 'plan.params.amplitude_mm': an amplitudes plan takes its amplitudes "
+                   "from 'plan.amplitudes_mm'; leave amplitude_mm out of params");
   }
   const json list = plan.value("amplitudes_mm", json());
   const auto max = static_cast<std::size_t>(config.limits.max_repeats);
@@ -93,9 +95,11 @@ void expand_amplitudes(ExpandedPlan& e, const json& plan, const json& params, co
   }
   std::set<double> seen;
   for (const auto& a : list) {
-    if (!a.is_number()) throw RpcError(code::invalid_params, "invalid parameter 'plan.amplitudes_mm': every entry must be a number (mm)");
+    if (!a.is_number())
+      throw RpcError(code::invalid_params, "invalid parameter 'plan.amplitudes_mm': every entry must be a number (mm)");
     if (!seen.insert(a.get<double>()).second) {
-      throw RpcError(code::invalid_params, fmt::format("invalid parameter 'plan.amplitudes_mm': {} mm is given twice", a.get<double>()));
+      throw RpcError(code::invalid_params,
+                     fmt::format("invalid parameter 'plan.amplitudes_mm': {} mm is given twice", a.get<double>()));
     }
     json p = params;
     p["amplitude_mm"] = a;
@@ -138,14 +142,16 @@ std::string duration_text(double seconds) {
 ExpandedPlan expand_plan(const json& plan, const DaemonConfig& config, const std::vector<std::string>& sweep_param_names) {
   ExpandedPlan e;
   e.kind = require_kind(plan);
-  const auto& keys = std::find_if(kind_keys().begin(), kind_keys().end(), [&](const KindKeys& k) { return k.kind == e.kind; })->keys;
+  const auto& keys =
+      std::find_if(kind_keys().begin(), kind_keys().end(), [&](const KindKeys& k) { return k.kind == e.kind; })->keys;
   refuse_unknown(plan, keys, "plan");
   switch (e.kind) {
     case PlanKind::operator_step: {
       const json m = plan.value("message", json());
       if (!m.is_string() || m.get<std::string>().empty() || m.get<std::string>().size() > 2000) {
-        throw RpcError(code::invalid_params, "invalid parameter 'plan.message': expected what the person is to do, as text of "
-                                             "1 to 2000 characters, e.g. \"load glass beads, then continue\"");
+        throw RpcError(code::invalid_params,
+                       "invalid parameter 'plan.message': expected what the person is to do, as text of "
+                       "1 to 2000 characters, e.g. \"load glass beads, then continue\"");
       }
       e.instruction = m.get<std::string>();
       return e;

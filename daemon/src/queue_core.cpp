@@ -1,11 +1,11 @@
 #include "rheovane/daemon/queue_core.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <array>
 #include <stdexcept>
 #include <utility>
-
-#include <fmt/format.h>
 
 #include "rheovane/protocols/jsonrpc.hpp"
 
@@ -93,8 +93,8 @@ QueueItem item_from_json(const json& j, const std::string& where) {
   if (!k) throw std::runtime_error(fmt::format("{}: kind '{}' is not one of sweep, operator, repeats, amplitudes", at, kind));
   const auto s = parse_item_state(state);
   if (!s) {
-    throw std::runtime_error(fmt::format(
-        "{}: state '{}' is not one of pending, running, waiting, complete, failed, aborted, interrupted", at, state));
+    throw std::runtime_error(
+        fmt::format("{}: state '{}' is not one of pending, running, waiting, complete, failed, aborted, interrupted", at, state));
   }
   item.kind = *k;
   item.state = *s;
@@ -153,9 +153,8 @@ std::size_t PlanQueue::pending_index(const std::string& id, const char* action) 
 void PlanQueue::move(const std::string& id, std::size_t position) {
   const std::size_t from = pending_index(id, "moved");
   if (position >= pending_.size()) {
-    throw RpcError(code::invalid_params,
-                   fmt::format("invalid parameter 'position': {} is past the end of the queue (0 to {})", position,
-                               pending_.size() - 1));
+    throw RpcError(code::invalid_params, fmt::format("invalid parameter 'position': {} is past the end of the queue (0 to {})",
+                                                     position, pending_.size() - 1));
   }
   QueueItem item = std::move(pending_[from]);
   pending_.erase(pending_.begin() + static_cast<std::ptrdiff_t>(from));
@@ -229,7 +228,8 @@ PlanQueue PlanQueue::from_json(const json& j, const std::string& where, std::siz
   if (!j.is_object() || j.value("format", "") != "rheovane-queue") {
     throw std::runtime_error(where + ": not a rheovane queue file (no \"format\": \"rheovane-queue\")");
   }
-  if (j.value("version", 0) != 1) throw std::runtime_error(where + ": queue file version " + j.value("version", json()).dump() + ", this daemon reads 1");
+  if (j.value("version", 0) != 1)
+    throw std::runtime_error(where + ": queue file version " + j.value("version", json()).dump() + ", this daemon reads 1");
   PlanQueue q(max_items, max_history);
   try {
     q.next_id_ = j.at("next_id").get<std::size_t>();
@@ -252,7 +252,8 @@ PlanQueue PlanQueue::from_json(const json& j, const std::string& where, std::siz
     q.trim_history();
   }
   for (const auto& i : q.pending_) {
-    if (i.state != ItemState::pending) throw std::runtime_error(fmt::format("{}: pending item {} has state {}", where, i.id, to_string(i.state)));
+    if (i.state != ItemState::pending)
+      throw std::runtime_error(fmt::format("{}: pending item {} has state {}", where, i.id, to_string(i.state)));
   }
   return q;
 }

@@ -1,9 +1,9 @@
 #include "rheovane/daemon/queue_runner.hpp"
 
-#include <chrono>
-
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
+
+#include <chrono>
 
 #include "rheovane/protocols/jsonrpc.hpp"
 
@@ -14,16 +14,19 @@ using jsonrpc::RpcError;
 namespace code = jsonrpc::code;
 using namespace std::chrono_literals;
 
-constexpr auto run_poll = 20ms;   // how often a running sweep's end is looked for
-constexpr auto idle_poll = 200ms; // how often a waiting queue looks at the rig again
+constexpr auto run_poll = 20ms;    // how often a running sweep's end is looked for
+constexpr auto idle_poll = 200ms;  // how often a waiting queue looks at the rig again
 
 }  // namespace
 
 std::string_view to_string(QueueRunState s) {
   switch (s) {
-    case QueueRunState::stopped: return "stopped";
-    case QueueRunState::running: return "running";
-    case QueueRunState::stopping: return "stopping";
+    case QueueRunState::stopped:
+      return "stopped";
+    case QueueRunState::running:
+      return "running";
+    case QueueRunState::stopping:
+      return "stopping";
   }
   return "?";
 }
@@ -40,6 +43,16 @@ QueueRunner::QueueRunner(Context ctx, QueueOptions options)
 
 QueueRunner::~QueueRunner() { shutdown(); }
 
+void QueueRunner::set_sweep_param_names(std::vector<std::string> names) {
+  std::lock_guard lock(mutex_);
+  sweep_param_names_ = std::move(names);
+}
+
+std::vector<std::string> QueueRunner::sweep_param_names() const {
+  std::lock_guard lock(mutex_);
+  return sweep_param_names_;
+}
+
 void QueueRunner::shutdown() {
   {
     std::lock_guard lock(mutex_);
@@ -53,10 +66,14 @@ void QueueRunner::changed_locked(const std::string& event, const std::string& id
   try {
     save_queue(file_, queue_);
   } catch (const QueueFileError& e) {
-    spdlog::error("queue: {} (the queue in memory is unchanged; it will be saved again at the next change)", e.what());
+    spdlog::error("queue: {} (the change is kept in memory; the file is written again at the next change)", e.what());
   }
   if (!ctx_.notify) return;
-  json n = {{"event", event}, {"id", id}, {"by", by}, {"state", std::string(to_string(state_))}, {"reason", state_reason_},
+  json n = {{"event", event},
+            {"id", id},
+            {"by", by},
+            {"state", std::string(to_string(state_))},
+            {"reason", state_reason_},
             {"pending", queue_.pending().size()}};
   const QueueItem* item = id.empty() ? nullptr : queue_.find(id);
   if (item) n["item_state"] = std::string(to_string(item->state));
@@ -96,7 +113,7 @@ json QueueRunner::summary_locked(std::size_t history) const {
 }
 
 json QueueRunner::add(const json& plan, std::optional<std::size_t> position, const std::string& by) {
-  const ExpandedPlan e = expand_plan(plan, ctx_.config, sweep_param_names_);
+  const ExpandedPlan e = expand_plan(plan, ctx_.config, sweep_param_names());
   QueueItem item;
   item.kind = e.kind;
   item.plan = plan;
@@ -152,8 +169,9 @@ json QueueRunner::clear(const std::string& by) {
 
 json QueueRunner::start(const std::string& by) {
   if (ctx_.supervisor.state() == RigState::faulted) {
-    throw RpcError(rig_state_error, "the rig is faulted: check it, clear the fault with rig.reset ('rheovane reset'), then "
-                                    "start the queue");
+    throw RpcError(rig_state_error,
+                   "the rig is faulted: check it, clear the fault with rig.reset ('rheovane reset'), then "
+                   "start the queue");
   }
   std::lock_guard lock(mutex_);
   if (state_ == QueueRunState::running) return {{"state", "running"}, {"note", "the queue was already running"}};
@@ -250,7 +268,7 @@ void QueueRunner::main_loop() {
     const Ended ended = execute(item);
     lock.lock();
     if (ended.outcome == Outcome::stopped_by_shutdown) break;
-    const ItemState end = ended.outcome == Outcome::complete ? ItemState::complete
+    const ItemState end = ended.outcome == Outcome::complete  ? ItemState::complete
                           : ended.outcome == Outcome::aborted ? ItemState::aborted
                                                               : ItemState::failed;
     queue_.finish_current(end, ended.message, utc_now_iso8601());
@@ -269,7 +287,7 @@ QueueRunner::Ended QueueRunner::execute(const QueueItem& item) {
   if (item.kind == PlanKind::operator_step) return wait_for_operator(item);
   ExpandedPlan plan;
   try {
-    plan = expand_plan(item.plan, ctx_.config, sweep_param_names_);  // the config may have changed since queue.add
+    plan = expand_plan(item.plan, ctx_.config, sweep_param_names());  // the config may have changed since queue.add
   } catch (const std::exception& e) {
     return {Outcome::failed, std::string("the plan is no longer valid: ") + e.what()};
   }
@@ -297,7 +315,8 @@ QueueRunner::Ended QueueRunner::run_sweeps(const QueueItem& item, const Expanded
         wake_.wait_for(lock, run_poll);
       }
       if (quit_) return {Outcome::stopped_by_shutdown, ""};
-      if (abort_requested_) return {Outcome::aborted, "the queue was stopped now" + (abort_by_.empty() ? "" : " by " + abort_by_)};
+      if (abort_requested_)
+        return {Outcome::aborted, "the queue was stopped now" + (abort_by_.empty() ? "" : " by " + abort_by_)};
     }
     try {
       id = ctx_.supervisor.start_sweep(plan.sweeps[i], {"queue " + item.id, "queue", item.added_by});

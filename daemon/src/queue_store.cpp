@@ -1,15 +1,14 @@
 #include "rheovane/daemon/queue_store.hpp"
 
 #include <fcntl.h>
+#include <fmt/format.h>
+#include <toml++/toml.h>
 #include <unistd.h>
 
 #include <cerrno>
 #include <cstring>
 #include <fstream>
 #include <sstream>
-
-#include <fmt/format.h>
-#include <toml++/toml.h>
 
 #include "rheovane/daemon/config.hpp"
 
@@ -39,9 +38,10 @@ void sync_directory(const fs::path& dir) {
 }
 
 std::string what_to_do(const fs::path& file) {
-  return fmt::format("rheovaned did not start, so nothing in it is lost: repair the file, or move it aside "
-                     "(mv {0} {0}.bad) to start with an empty queue",
-                     file.string());
+  return fmt::format(
+      "rheovaned did not start, so nothing in it is lost: repair the file, or move it aside "
+      "(mv {0} {0}.bad) to start with an empty queue",
+      file.string());
 }
 
 }  // namespace
@@ -75,7 +75,9 @@ PlanQueue load_queue(const fs::path& file, const QueueOptions& options) {
   std::error_code ec;
   if (!fs::exists(file, ec)) return PlanQueue(options.max_items, options.max_history);
   std::ifstream in(file);
-  if (!in) throw QueueFileError(fmt::format("queue file {}: cannot be read ({}); {}", file.string(), std::strerror(errno), what_to_do(file)));
+  if (!in)
+    throw QueueFileError(
+        fmt::format("queue file {}: cannot be read ({}); {}", file.string(), std::strerror(errno), what_to_do(file)));
   std::stringstream ss;
   ss << in.rdbuf();
   try {
@@ -97,7 +99,8 @@ void save_queue(const fs::path& file, const PlanQueue& queue) {
   ::close(fd);
   if (!written || ::rename(temporary.c_str(), file.c_str()) != 0) {
     ::unlink(temporary.c_str());
-    throw QueueFileError(fmt::format("cannot write the queue file '{}': {}", file.string(), std::strerror(written ? errno : error)));
+    throw QueueFileError(
+        fmt::format("cannot write the queue file '{}': {}", file.string(), std::strerror(written ? errno : error)));
   }
   sync_directory(file.parent_path());
 }

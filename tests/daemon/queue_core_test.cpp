@@ -1,6 +1,8 @@
 // The plan queue without threads or sockets: order, edits, state transitions, the file's round
 // trip (an item current at a crash comes back interrupted), a damaged file refused, the plan
 // checks at queue.add and the amplitude series' fits on made-up runs.
+#include "rheovane/daemon/queue_core.hpp"
+
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -11,7 +13,6 @@
 #include "rheovane/analysis/transitions.hpp"
 #include "rheovane/daemon/api.hpp"
 #include "rheovane/daemon/plan_kinds.hpp"
-#include "rheovane/daemon/queue_core.hpp"
 #include "rheovane/daemon/queue_store.hpp"
 #include "rheovane/protocols/jsonrpc.hpp"
 
@@ -59,7 +60,9 @@ DaemonConfig config() {
   return c;
 }
 
-json sweep_params() { return {{"amplitude_mm", 0.026}, {"start_hz", 60}, {"stop_hz", 200}, {"step_hz", 20}, {"dwell_s", 2}, {"settle_s", 1}}; }
+json sweep_params() {
+  return {{"amplitude_mm", 0.026}, {"start_hz", 60}, {"stop_hz", 200}, {"step_hz", 20}, {"dwell_s", 2}, {"settle_s", 1}};
+}
 
 }  // namespace
 
@@ -152,8 +155,8 @@ TEST(QueueStore, NoFileIsAnEmptyQueueButADamagedOneIsRefusedAndKept) {
   const auto dir = temp_dir("damaged");
   EXPECT_TRUE(load_queue(queue_file_path(dir), {}).pending().empty());
   for (const std::string& text : {std::string("{\"format\": \"rheovane-queue\", \"version\": 1, \"next_id\": 3, \"pend"),
-                                 std::string("{\"format\": \"rheovane-queue\", \"version\": 1, \"next_id\": 3, \"pending\": "
-                                             "[{\"id\": \"q-1\", \"kind\": \"sweap\", \"state\": \"pending\"}]}")}) {
+                                  std::string("{\"format\": \"rheovane-queue\", \"version\": 1, \"next_id\": 3, \"pending\": "
+                                              "[{\"id\": \"q-1\", \"kind\": \"sweap\", \"state\": \"pending\"}]}")}) {
     std::ofstream(queue_file_path(dir)) << text;
     try {
       (void)load_queue(queue_file_path(dir), {});
@@ -211,15 +214,18 @@ TEST(PlanKinds, RefusesUnknownKindsKeysAndMisspeltSweepParameters) {
   EXPECT_NE(message({{"kind", "sweep"}, {"params", sweep_params()}, {"count", 3}}).find("plan.count"), std::string::npos);
   json typo = sweep_params();
   typo["dwel_s"] = 1;
-  EXPECT_NE(message({{"kind", "sweep"}, {"params", typo}}, {"amplitude_mm", "start_hz", "stop_hz", "step_hz", "dwell_s", "settle_s"})
-                .find("did you mean 'dwell_s'"),
-            std::string::npos);
+  EXPECT_NE(
+      message({{"kind", "sweep"}, {"params", typo}}, {"amplitude_mm", "start_hz", "stop_hz", "step_hz", "dwell_s", "settle_s"})
+          .find("did you mean 'dwell_s'"),
+      std::string::npos);
   EXPECT_NE(message({{"kind", "operator"}, {"message", ""}}).find("plan.message"), std::string::npos);
   EXPECT_NE(message({{"kind", "repeats"}, {"params", sweep_params()}, {"count", 1}}).find("count"), std::string::npos);
   json series = sweep_params();
   series.erase("amplitude_mm");
-  EXPECT_NE(message({{"kind", "amplitudes"}, {"params", series}, {"amplitudes_mm", {0.02, 0.03}}}).find("3 to"), std::string::npos);
-  EXPECT_NE(message({{"kind", "amplitudes"}, {"params", sweep_params()}, {"amplitudes_mm", {0.02, 0.03, 0.04}}}).find("leave amplitude_mm out"),
+  EXPECT_NE(message({{"kind", "amplitudes"}, {"params", series}, {"amplitudes_mm", {0.02, 0.03}}}).find("3 to"),
+            std::string::npos);
+  EXPECT_NE(message({{"kind", "amplitudes"}, {"params", sweep_params()}, {"amplitudes_mm", {0.02, 0.03, 0.04}}})
+                .find("leave amplitude_mm out"),
             std::string::npos);
   // Each amplitude of a series is checked: 0.5 mm at 200 Hz is far above the plate's acceleration limit.
   EXPECT_NE(message({{"kind", "amplitudes"}, {"params", series}, {"amplitudes_mm", {0.02, 0.03, 0.5}}}).find("invalid parameter"),

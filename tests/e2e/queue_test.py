@@ -112,14 +112,14 @@ class Queue(unittest.TestCase):
         d = self.start()
         try:
             added = []
-            for i in range(4):
-                r = self.cli(d, "queue", "add", "--amplitude-mm", "0.026", "--freq", "100,130,160", "--dwell", "0.4",
-                             "--settle", "0.2")
+            for i in range(4):  # the first long enough (~4 s) to be edited around while it runs
+                freq = "100,120,140,160,180,200" if i == 0 else "100,130,160"
+                r = self.cli(d, "queue", "add", "--amplitude-mm", "0.026", "--freq", freq, "--dwell", "0.4", "--settle", "0.2")
                 self.assertEqual(r.returncode, 0, r.stderr)
                 added.append(r.stdout.strip())
             self.assertEqual(added, ["q-1", "q-2", "q-3", "q-4"])
             listing = self.cli(d, "queue")
-            self.assertIn("4 pending; about 7 s of rig time", listing.stdout, listing.stdout)
+            self.assertIn("4 pending; about 9 s of rig time", listing.stdout, listing.stdout)
             self.assertEqual(self.cli(d, "queue", "start").returncode, 0)
             first = wait_for("q-1 running", lambda: (self.current(d) or {}).get("run_ids") and self.current(d))
             self.assertEqual(first["id"], "q-1")

@@ -6,12 +6,11 @@
 // persists it (queue_store.hpp) after every change. Refusals are jsonrpc::RpcError with the code
 // the API answers with and a message that says what to do.
 #include <cstddef>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 namespace rheovane::daemon {
 
@@ -37,10 +36,10 @@ struct QueueItem {
   PlanKind kind = PlanKind::sweep;
   json plan;  // as given to queue.add (validated there)
   ItemState state = ItemState::pending;
-  std::string added_by;  // the token's name (or the peer when no token identified the call)
+  std::string added_by;                        // the token's name (or the peer when no token identified the call)
   std::string added_at, started_at, ended_at;  // ISO 8601, UTC
-  double estimate_s = 0.0;  // rig time it will take (settle + dwell per point); 0 for an operator step
-  std::size_t steps = 0;    // sweeps it runs
+  double estimate_s = 0.0;                     // rig time it will take (settle + dwell per point); 0 for an operator step
+  std::size_t steps = 0;                       // sweeps it runs
   std::vector<std::string> run_ids;
   std::string message;  // why it ended as it did, or what the operator step asks
   json result;          // repeats and amplitudes: the plan's result (null until there is one)

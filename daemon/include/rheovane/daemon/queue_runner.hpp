@@ -48,7 +48,7 @@ class QueueRunner {
   QueueRunner& operator=(const QueueRunner&) = delete;
 
   // The names sweep.start takes, to refuse a misspelt one in a plan's params.
-  void set_sweep_param_names(std::vector<std::string> names) { sweep_param_names_ = std::move(names); }
+  void set_sweep_param_names(std::vector<std::string> names);
 
   // The RPC side; refusals are jsonrpc::RpcError.
   json add(const json& plan, std::optional<std::size_t> position, const std::string& by);
@@ -84,12 +84,13 @@ class QueueRunner {
   // Under mutex_: saves the queue and announces the change.
   void changed_locked(const std::string& event, const std::string& id, const std::string& by);
   json summary_locked(std::size_t history) const;
+  [[nodiscard]] std::vector<std::string> sweep_param_names() const;
 
   Context ctx_;
   std::filesystem::path file_;
-  std::vector<std::string> sweep_param_names_;
 
   mutable std::mutex mutex_;  // guards everything below
+  std::vector<std::string> sweep_param_names_;
   std::condition_variable wake_;
   PlanQueue queue_;
   QueueRunState state_ = QueueRunState::stopped;

@@ -31,7 +31,7 @@ class QueueFileError : public std::runtime_error {
 std::filesystem::path queue_file_path(const std::filesystem::path& runs_dir);
 // The queue in `file`, an empty one when there is no file; throws QueueFileError.
 PlanQueue load_queue(const std::filesystem::path& file, const QueueOptions& options);
-// Throws QueueFileError when the file cannot be written (the queue in memory is unchanged).
+// Throws QueueFileError when the file cannot be written (the queue in memory has the change; the file keeps the one before).
 void save_queue(const std::filesystem::path& file, const PlanQueue& queue);
 
 }  // namespace rheovane::daemon
