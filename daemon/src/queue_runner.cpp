@@ -37,7 +37,9 @@ QueueRunner::QueueRunner(Context ctx, QueueOptions options)
   if (pending > 0 || !queue_.history().empty()) {
     spdlog::info("queue: {} pending plans kept from {} (not started: queue.start runs them)", pending, file_.string());
   }
-  save_queue(file_, queue_);  // an item the daemon died in is saved as interrupted now
+  // An item the daemon died in is saved as interrupted now; without a file there is nothing to
+  // save, and the runs directory stays as it was until the queue is used.
+  if (std::error_code ec; std::filesystem::exists(file_, ec)) save_queue(file_, queue_);
   thread_ = std::thread([this] { main_loop(); });
 }
 
