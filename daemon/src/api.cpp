@@ -1,8 +1,14 @@
 #include "rheovane/daemon/api.hpp"
 
+#include <spdlog/fmt/fmt.h>
+
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <sstream>
+
+#include "rheovane/daemon/adaptive_sweep.hpp"
+#include "rheovane/keys/closest.hpp"
 
 namespace rheovane::daemon {
 namespace {
@@ -21,7 +27,10 @@ std::vector<double> expand_range(double start, double stop, double step) {
   return f;
 }
 
-std::vector<double> parse_frequencies(const json& params, const RigLimits& l) {
+// An adaptive plan's range without a step is its coarse pass: this many points over it.
+constexpr int adaptive_coarse_points = 12;
+
+std::vector<double> parse_frequencies(const json& params, const RigLimits& l, bool adaptive) {
   if (params.contains("frequencies_hz")) {
     const json& list = params.at("frequencies_hz");
     if (!list.is_array() || list.empty()) {
@@ -42,7 +51,9 @@ std::vector<double> parse_frequencies(const json& params, const RigLimits& l) {
   const double lo = -1e9, hi = 1e9;
   const double start = jsonrpc::require_number(params, "start_hz", lo, hi);
   const double stop = jsonrpc::require_number(params, "stop_hz", lo, hi);
-  const double step = jsonrpc::optional_number(params, "step_hz", 10.0, 1e-6, hi);
+  const double step = adaptive && !params.contains("step_hz") && stop != start
+                          ? std::fabs(stop - start) / (adaptive_coarse_points - 1)
+                          : jsonrpc::optional_number(params, "step_hz", 10.0, 1e-6, hi);
   if (!(start > 0.0)) {
     std::ostringstream os;
     os << "invalid parameter 'start_hz': frequency must be > 0 Hz (allowed [" << l.min_frequency_hz << ", "
@@ -129,6 +140,62 @@ void register_supervision(jsonrpc::Dispatcher& d, const ApiContext& ctx) {
        json::array(), {{"name", "result"}, {"schema", {{"type", "object"}}}}});
 }
 
+
+// The adaptive object's keys, refused when unknown like the method's own parameters.
+constexpr std::array<const char*, 4> adaptive_keys{"targets", "tolerance_hz", "max_points", "max_minutes"};
+
+RpcError adaptive_error(const std::string& what) { return RpcError(code::invalid_params, "invalid parameter 'adaptive': " + what); }
+
+void check_adaptive_keys(const json& a) {
+  const std::vector<std::string> known(adaptive_keys.begin(), adaptive_keys.end());
+  for (const auto& [key, value] : a.items()) {
+    if (std::find(known.begin(), known.end(), key) != known.end()) continue;
+    const auto near = keys::closest(key, known);
+    throw adaptive_error(fmt::format("unknown key '{}'{} (known: targets, tolerance_hz, max_points, max_minutes)", key.substr(0, 64),
+                                     near ? " (did you mean '" + *near + "'?)" : std::string()));
+  }
+}
+
+std::vector<TransitionTarget> parse_targets(const json& a) {
+  const json list = a.value("targets", json::array({"f1", "f2"}));
+  if (!list.is_array() || list.empty()) throw adaptive_error("'targets' must be a non-empty array of " + transition_target_names());
+  std::vector<TransitionTarget> out;
+  for (const auto& name : list) {
+    const auto t = name.is_string() ? parse_transition_target(name.get<std::string>()) : std::nullopt;
+    if (!t) throw adaptive_error("target " + name.dump() + " is not one of " + transition_target_names());
+    if (std::find(out.begin(), out.end(), *t) != out.end()) throw adaptive_error("target " + name.dump() + " is given twice");
+    out.push_back(*t);
+  }
+  return out;
+}
+
+// tolerance_hz: one number for every target, or {"f1": 2, "f2": 5}; default 2 Hz.
+double tolerance_for(const json& a, TransitionTarget t) {
+  const auto it = a.find("tolerance_hz");
+  if (it == a.end()) return 2.0;
+  const std::string name(to_string(t));
+  if (it->is_object()) {
+    for (const auto& [key, value] : it->items()) {
+      if (!parse_transition_target(key)) throw adaptive_error("'tolerance_hz' names '" + key + "', not one of " + transition_target_names());
+    }
+    if (!it->contains(name)) throw adaptive_error("'tolerance_hz' gives no tolerance for target " + name);
+    return jsonrpc::require_number(*it, name, -1e12, 1e12);
+  }
+  if (!it->is_number()) throw adaptive_error("'tolerance_hz' must be a number (Hz) or an object {\"f1\": 2, \"f2\": 5}");
+  return it->get<double>();
+}
+
+AdaptiveSpec parse_adaptive(const json& a) {
+  if (!a.is_object()) throw adaptive_error("expected an object, e.g. {\"targets\": [\"f1\", \"f2\"], \"tolerance_hz\": 2, \"max_points\": 60}");
+  check_adaptive_keys(a);
+  AdaptiveSpec spec;
+  for (const TransitionTarget t : parse_targets(a)) spec.targets.push_back({t, tolerance_for(a, t)});
+  // Range checks are check_plan's (limits.cpp); here only what the types must be.
+  spec.max_points = static_cast<int>(jsonrpc::optional_integer(a, "max_points", 60, -1000000, 1000000));
+  spec.max_minutes = jsonrpc::optional_number(a, "max_minutes", 0.0, -1e12, 1e12);
+  return spec;
+}
+
 }  // namespace
 
 SweepPlan parse_sweep_params(const json& params, const DaemonConfig& config) {
@@ -149,7 +216,8 @@ SweepPlan parse_sweep_params(const json& params, const DaemonConfig& config) {
                                              p.material + " scene (e.g. scenes/surrogate-" + p.material + ".toml)");
   }
   p.amplitude_m = jsonrpc::require_number(params, "amplitude_mm", l.min_amplitude_m * 1e3, l.max_amplitude_m * 1e3) * 1e-3;
-  p.frequencies_hz = parse_frequencies(params, l);
+  if (params.contains("adaptive")) p.adaptive = parse_adaptive(params.at("adaptive"));
+  p.frequencies_hz = parse_frequencies(params, l, p.adaptive.has_value());
   p.dwell_s = jsonrpc::optional_number(params, "dwell_s", config.sweep.dwell_s, -1e12, 1e12);
   p.settle_s = jsonrpc::optional_number(params, "settle_s", config.sweep.settle_s, -1e12, 1e12);
   p.repeats = static_cast<int>(jsonrpc::optional_integer(params, "repeats", 1, 1, l.max_repeats));
@@ -180,7 +248,7 @@ void register_api(jsonrpc::Dispatcher& d, ApiContext ctx) {
         return supervised([&] {
           const std::string id = ctx.supervisor.start_sweep(plan, {call.peer, call.transport, call.principal});
           json r = {{"run_id", id},
-                    {"points", plan.frequencies_hz.size() * static_cast<std::size_t>(plan.repeats)},
+                    {"points", planned_points(plan)},
                     {"material", plan.material},
                     {"material_from", params.contains("material") ? "as given"
                                       : ctx.config.rig_material ? "the emulated rig's, " + ctx.config.rig_material_origin
@@ -188,6 +256,9 @@ void register_api(jsonrpc::Dispatcher& d, ApiContext ctx) {
                     {"first_hz", plan.frequencies_hz.front()},
                     {"last_hz", plan.frequencies_hz.back()}};
           if (const std::string note = range_note(params, plan); !note.empty()) r["note"] = note;
+          if (plan.adaptive) {
+            r["adaptive"] = {{"coarse_points", plan.frequencies_hz.size()}, {"max_points", plan.adaptive->max_points}};
+          }
           return r;
         });
       },
@@ -204,7 +275,11 @@ void register_api(jsonrpc::Dispatcher& d, ApiContext ctx) {
                     param("motor_voltage_v", "number", "vane motor voltage, V (default 3)"),
                     param("motor_current_limit_a", "number", "motor supply current limit, A"),
                     param("recovery_fraction", "number", "f2 at this fraction of omega_max (default 0.5)"),
-                    param("psd_nperseg", "integer", "Welch segment length for the Delta Z spectra")}),
+                    param("psd_nperseg", "integer", "Welch segment length for the Delta Z spectra"),
+                    param("adaptive", "object",
+                          "find transitions with as few points as possible: {targets: [f1, f_max, f2], tolerance_hz: "
+                          "2 or {f1: 2, f2: 5}, max_points: 60, max_minutes: rig-time budget}; the range (12 points "
+                          "over it unless step_hz is given) or list is the coarse pass")}),
        {{"name", "started"}, {"schema", {{"type", "object"}}}}});
 
   d.add(

@@ -15,8 +15,58 @@ std::string range(double lo, double hi, const char* unit) {
 }
 
 // Size (points x repeats) and duration ((settle + dwell) x points x repeats), from [limits].
+// The adaptive plan's own bounds: what it looks for, its tolerance, its budgets.
+template <typename Add>
+void check_adaptive(const SweepPlan& p, const AdaptiveSpec& a, const RigLimits& l, Add&& add) {
+  std::ostringstream os;
+  if (a.targets.empty()) add("adaptive", "the adaptive plan has no targets: give some of " + transition_target_names());
+  double lo = 0.0, hi = 0.0;
+  if (!p.frequencies_hz.empty()) {
+    lo = *std::min_element(p.frequencies_hz.begin(), p.frequencies_hz.end());
+    hi = *std::max_element(p.frequencies_hz.begin(), p.frequencies_hz.end());
+  }
+  for (const auto& t : a.targets) {
+    if (!(t.tolerance_hz >= 0.05 && t.tolerance_hz <= std::max(0.05, hi - lo))) {
+      os.str("");
+      os << "tolerance " << t.tolerance_hz << " Hz for " << to_string(t.target) << " must be in [0.05, " << hi - lo
+         << "] Hz (the coarse pass spans " << lo << " to " << hi << " Hz)";
+      add("adaptive", os.str());
+    }
+  }
+  if (p.frequencies_hz.size() < 3) add("adaptive", "the coarse pass needs at least 3 frequencies to bracket a transition");
+  if (a.max_points < static_cast<int>(p.frequencies_hz.size()) || a.max_points > static_cast<int>(l.max_points)) {
+    os.str("");
+    os << "max_points " << a.max_points << " must be in [" << p.frequencies_hz.size() << " (the coarse pass), "
+       << l.max_points << " ([limits] max_points)]";
+    add("adaptive", os.str());
+  }
+  if (!(a.max_minutes >= 0.0 && a.max_minutes <= l.max_run_hours * 60.0)) {
+    os.str("");
+    os << "max_minutes " << a.max_minutes << " must be in (0, " << l.max_run_hours * 60.0
+       << "] ([limits] max_run_hours); leave it out for no rig-time budget";
+    add("adaptive", os.str());
+  }
+  if (p.repeats != 1) {
+    add("repeats", "an adaptive plan repeats points itself where the error bars demand it: leave 'repeats' out");
+  }
+}
+
 template <typename Add>
 void check_plan_size(const SweepPlan& p, const RigLimits& l, Add&& add) {
+  if (p.adaptive) {
+    // Bounded by its budgets: at most max_points points, and max_minutes of rig time when given.
+    const double points = p.adaptive->max_points;
+    const double hours = p.adaptive->max_minutes > 0.0
+                             ? p.adaptive->max_minutes / 60.0
+                             : points * (std::max(p.settle_s, 0.0) + std::max(p.dwell_s, 0.0)) / 3600.0;
+    if (hours > l.max_run_hours) {
+      std::ostringstream os;
+      os << "the adaptive plan may take " << hours << " h (" << points << " points at most), above [limits] max_run_hours = "
+         << l.max_run_hours << " h: lower max_points or give max_minutes";
+      add("adaptive", os.str());
+    }
+    return;
+  }
   const double points = static_cast<double>(p.frequencies_hz.size()) * std::max(p.repeats, 1);
   if (points > static_cast<double>(l.max_points)) {
     std::ostringstream os;
@@ -49,6 +99,7 @@ std::vector<LimitViolation> check_plan(const SweepPlan& p, const RigLimits& l) {
   }
   if (p.frequencies_hz.empty()) add("frequencies_hz", "the sweep has no frequencies: give start:stop:step or a list");
   check_plan_size(p, l, add);
+  if (p.adaptive) check_adaptive(p, *p.adaptive, l, add);
   for (double f : p.frequencies_hz) {
     if (!(f > 0.0)) {
       os.str("");

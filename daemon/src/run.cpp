@@ -2,6 +2,7 @@
 
 #include <spdlog/fmt/fmt.h>
 
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cstdio>
@@ -64,6 +65,46 @@ double number_or_nan(const json& j, const char* key) {
   return (it == j.end() || !it->is_number()) ? std::numeric_limits<double>::quiet_NaN() : it->get<double>();
 }
 
+constexpr std::array<std::pair<TransitionTarget, std::string_view>, 3> target_names{{
+    {TransitionTarget::f1, "f1"},
+    {TransitionTarget::f_max, "f_max"},
+    {TransitionTarget::f2, "f2"},
+}};
+
+json adaptive_to_json(const AdaptiveSpec& a) {
+  json targets = json::array(), tolerance = json::object();
+  for (const auto& t : a.targets) {
+    targets.push_back(std::string(to_string(t.target)));
+    tolerance[std::string(to_string(t.target))] = t.tolerance_hz;
+  }
+  json j = {{"targets", targets}, {"tolerance_hz", tolerance}, {"max_points", a.max_points}};
+  if (a.max_minutes > 0.0) j["max_minutes"] = a.max_minutes;
+  return j;
+}
+
+// Reads what adaptive_to_json wrote (a run file, a journal): names it does not know are skipped,
+// since the plan was validated when the run started.
+AdaptiveSpec adaptive_from_json(const json& j) {
+  AdaptiveSpec a;
+  const json tolerance = j.value("tolerance_hz", json::object());
+  for (const auto& name : j.value("targets", json::array())) {
+    if (!name.is_string()) continue;
+    const auto t = parse_transition_target(name.get<std::string>());
+    if (!t) continue;
+    const double tol = tolerance.is_number() ? tolerance.get<double>() : tolerance.value(name.get<std::string>(), 0.0);
+    a.targets.push_back({*t, tol});
+  }
+  a.max_points = j.value("max_points", a.max_points);
+  a.max_minutes = j.value("max_minutes", 0.0);
+  return a;
+}
+
+}  // namespace
+
+std::string_view to_string(TransitionTarget t) { return name_of(target_names, t); }
+std::optional<TransitionTarget> parse_transition_target(std::string_view name) { return value_of(target_names, name); }
+std::string transition_target_names() { return known_names(target_names); }
+
 SweepPlan plan_from_json(const json& j) {
   SweepPlan p;
   p.material = j.value("material", p.material);
@@ -76,10 +117,9 @@ SweepPlan plan_from_json(const json& j) {
   p.motor_current_limit_a = j.value("motor_current_limit_a", p.motor_current_limit_a);
   p.recovery_fraction = j.value("recovery_fraction", p.recovery_fraction);
   p.psd_nperseg = j.value("psd_nperseg", p.psd_nperseg);
+  if (const auto it = j.find("adaptive"); it != j.end() && it->is_object()) p.adaptive = adaptive_from_json(*it);
   return p;
 }
-
-}  // namespace
 
 std::string_view to_string(PointStatus s) { return name_of(point_status_names, s); }
 std::string_view to_string(RunState s) { return name_of(run_state_names, s); }
@@ -121,7 +161,7 @@ void from_json(const json& j, RunState& s) {
 }
 
 json plan_to_json(const SweepPlan& p) {
-  return {{"material", p.material},
+  json j = {{"material", p.material},
           {"amplitude_mm", p.amplitude_m * 1e3},
           {"frequencies_hz", p.frequencies_hz},
           {"dwell_s", p.dwell_s},
@@ -131,6 +171,8 @@ json plan_to_json(const SweepPlan& p) {
           {"motor_current_limit_a", p.motor_current_limit_a},
           {"recovery_fraction", p.recovery_fraction},
           {"psd_nperseg", p.psd_nperseg}};
+  if (p.adaptive) j["adaptive"] = adaptive_to_json(*p.adaptive);
+  return j;
 }
 
 json point_summary_json(const PointSummary& p) {
@@ -140,6 +182,7 @@ json point_summary_json(const PointSummary& p) {
           {"status", p.status},
           {"message", p.message},
           {"retries", p.retries},
+          {"reason", p.reason},
           {"omega_rad_s", p.omega_ok ? json(p.omega) : json(nullptr)},
           {"omega_err_rad_s", p.omega_ok ? json(p.omega_err) : json(nullptr)},
           {"stalled", p.stalled},
@@ -186,6 +229,7 @@ json run_summary_json(const RunRecord& r, bool with_points) {
             {"points_done", r.points.size()},
             {"file", r.file}};
   if (!r.fault.is_null()) j["fault"] = r.fault;
+  if (!r.adaptive.is_null()) j["adaptive"] = r.adaptive;
   if (r.state != RunState::running) j["transitions"] = transitions_json(r);
   if (with_points) {
     json pts = json::array();
@@ -201,6 +245,7 @@ json point_record_json(const PointSummary& p) {
           {"frequency_hz", p.frequency_hz},
           {"status", p.status},
           {"message", p.message},
+          {"reason", p.reason},
           {"omega", finite_or_null(p.omega)},
           {"omega_err", finite_or_null(p.omega_err)},
           {"omega_ok", p.omega_ok},
@@ -230,6 +275,7 @@ PointSummary point_record_from_json(const json& j) {
                                     fmt::format("point {}", p.index));
   }
   p.message = j.value("message", "");
+  p.reason = j.value("reason", "");
   p.omega = number_or_nan(j, "omega");
   p.omega_err = number_or_nan(j, "omega_err");
   p.omega_ok = j.value("omega_ok", false);
@@ -274,14 +320,44 @@ RunRecord run_header_from_json(const json& j) {
   return r;
 }
 
+std::vector<analysis::SweepPoint> merge_repeats(std::vector<analysis::SweepPoint> points) {
+  std::stable_sort(points.begin(), points.end(),
+                   [](const analysis::SweepPoint& a, const analysis::SweepPoint& b) { return a.frequency_hz < b.frequency_hz; });
+  std::vector<analysis::SweepPoint> out;
+  for (std::size_t i = 0; i < points.size();) {
+    std::size_t j = i;
+    double sum = 0.0, e2 = 0.0;
+    const double tol = 1e-9 * std::max(1.0, std::fabs(points[i].frequency_hz));
+    for (; j < points.size() && std::fabs(points[j].frequency_hz - points[i].frequency_hz) <= tol; ++j) {
+      sum += points[j].omega;
+      e2 += points[j].omega_err * points[j].omega_err;
+    }
+    const double n = static_cast<double>(j - i), mean = sum / n;
+    double err = std::sqrt(e2) / n;
+    if (j - i >= 2) {
+      double ss = 0.0;
+      for (std::size_t k = i; k < j; ++k) ss += (points[k].omega - mean) * (points[k].omega - mean);
+      err = std::max(err, std::sqrt(ss / (n - 1.0) / n));
+    }
+    out.push_back({points[i].frequency_hz, mean, err});
+    i = j;
+  }
+  return out;
+}
+
+analysis::Transitions plan_transitions(const std::vector<analysis::SweepPoint>& curve, const SweepPlan& plan) {
+  analysis::TransitionOptions options;
+  options.recovery_fraction = plan.recovery_fraction;
+  if (!plan.adaptive) return analysis::detect_transitions(curve, options);
+  return analysis::detect_transitions(merge_repeats(curve), options);
+}
+
 void settle_transitions(RunRecord& r) {
   std::vector<analysis::SweepPoint> curve;
   for (const auto& p : r.points) {
     if (p.omega_ok && p.status != PointStatus::failed) curve.push_back({p.frequency_hz, p.omega, p.omega_err});
   }
-  analysis::TransitionOptions options;
-  options.recovery_fraction = r.plan.recovery_fraction;
-  r.transitions = analysis::detect_transitions(curve, options);
+  r.transitions = plan_transitions(curve, r.plan);
   for (auto& p : r.points) {
     p.regime = p.omega_ok ? analysis::to_string(analysis::classify_point(p.frequency_hz, p.omega, r.transitions)) : "";
   }

@@ -132,6 +132,7 @@ void RunWriter::add_point(const PointResult& point) {
   h5::write_attr(g.id(), "status", std::string(to_string(p.status)));
   h5::write_attr(g.id(), "message", p.message);
   h5::write_attr(g.id(), "retries", static_cast<std::int64_t>(p.retries));
+  h5::write_attr(g.id(), "reason", p.reason);  // why the sweep chose this point
   h5::write_attr(g.id(), "omega_rad_s", p.omega_ok ? p.omega : std::numeric_limits<double>::quiet_NaN());
   h5::write_attr(g.id(), "omega_err_rad_s", p.omega_ok ? p.omega_err : std::numeric_limits<double>::quiet_NaN());
   h5::write_attr(g.id(), "period_doubling_index", p.period_doubling_index);
@@ -157,7 +158,7 @@ void RunWriter::add_point(const PointResult& point) {
 
 std::filesystem::path RunWriter::finish(const RunRecord& run) {
   // A file finished in place may hold a part of an earlier attempt at these.
-  for (const char* name : {"data", "transitions", "end_time", "status", "status_message"})
+  for (const char* name : {"data", "transitions", "end_time", "status", "status_message", "adaptive"})
     h5::remove_if_exists(entry_.id(), name);
   {
     h5::Handle data = h5::create_group(entry_.id(), "data", "NXdata");
@@ -165,8 +166,9 @@ std::filesystem::path RunWriter::finish(const RunRecord& run) {
     h5::write_attr(data.id(), "axes", std::string("frequency"));
     h5::write_attr(data.id(), "frequency_indices", static_cast<std::int64_t>(0));
     std::vector<double> f, w, e, rep;
-    std::vector<std::string> regime, status;
+    std::vector<std::string> regime, status, reason;
     for (const auto& p : run.points) {
+      reason.push_back(p.reason);
       f.push_back(p.frequency_hz);
       w.push_back(p.omega_ok ? p.omega : std::numeric_limits<double>::quiet_NaN());
       e.push_back(p.omega_ok ? p.omega_err : std::numeric_limits<double>::quiet_NaN());
@@ -180,6 +182,7 @@ std::filesystem::path RunWriter::finish(const RunRecord& run) {
     h5::write_doubles(data.id(), "repeat", rep);
     h5::write_strings(data.id(), "regime", regime);
     h5::write_strings(data.id(), "status", status);
+    h5::write_strings(data.id(), "reason", reason);
   }
   {
     h5::Handle t = h5::create_group(entry_.id(), "transitions", "NXcollection");
@@ -199,6 +202,7 @@ std::filesystem::path RunWriter::finish(const RunRecord& run) {
   h5::write_string(entry_.id(), "status_message", run.message);
   h5::write_string(entry_.id(), "ended_by", run.ended_by);
   if (!run.fault.is_null()) h5::write_string(entry_.id(), "fault", run.fault.dump());
+  if (!run.adaptive.is_null()) h5::write_string(entry_.id(), "adaptive", run.adaptive.dump());
   points_.reset();
   entry_.reset();
   H5Fflush(file_.id(), H5F_SCOPE_GLOBAL);
@@ -270,6 +274,7 @@ std::vector<PointSummary> read_point_summaries(hid_t points_group) {
     if (const auto status = h5::read_attr_string(g.id(), "status"))
       p.status = require_point_status(*status, file_of(g.id()) + ": " + name);
     p.message = h5::read_attr_string(g.id(), "message").value_or("");
+    p.reason = h5::read_attr_string(g.id(), "reason").value_or("");
     p.omega = num("omega_rad_s");
     p.omega_err = num("omega_err_rad_s");
     p.omega_ok = std::isfinite(p.omega);
@@ -308,6 +313,7 @@ json read_run_file(const std::filesystem::path& path, bool with_points) {
   j["started_by"] = h5::read_attr_string(entry.id(), "started_by").value_or("");
   j["ended_by"] = h5::read_string(entry.id(), "ended_by").value_or("");
   if (auto fault = h5::read_string(entry.id(), "fault")) j["fault"] = json::parse(*fault, nullptr, false);
+  if (auto adaptive = h5::read_string(entry.id(), "adaptive")) j["adaptive"] = json::parse(*adaptive, nullptr, false);
   j["start_time"] = h5::read_string(entry.id(), "start_time").value_or("");
   j["end_time"] = h5::read_string(entry.id(), "end_time").value_or("");
   j["file"] = path.string();
@@ -333,6 +339,8 @@ json read_run_file(const std::filesystem::path& path, bool with_points) {
       const auto rep = h5::read_doubles(data.id(), "repeat");
       const auto regime = h5::read_strings(data.id(), "regime");
       const auto status = h5::read_strings(data.id(), "status");
+      // Files written before points had a reason have no such dataset.
+      const auto reason = h5::exists(data.id(), "reason") ? h5::read_strings(data.id(), "reason") : std::vector<std::string>{};
       json pts = json::array();
       const bool has_groups = h5::exists(entry.id(), "points");
       h5::Handle groups = has_groups ? h5::open_group(entry.id(), "points") : h5::Handle();
@@ -355,6 +363,7 @@ json read_run_file(const std::filesystem::path& path, bool with_points) {
                        {"repeat", static_cast<int>(rep.at(i))},
                        {"regime", i < regime.size() ? regime[i] : ""},
                        {"status", i < status.size() ? status_of(i) : json("")},
+                       {"reason", i < reason.size() ? reason[i] : ""},
                        {"message", message_of(i)}});
       }
       j["points"] = std::move(pts);

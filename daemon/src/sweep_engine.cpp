@@ -8,6 +8,7 @@
 #include <cmath>
 
 #include "rheovane/analysis/omega.hpp"
+#include "rheovane/daemon/adaptive_sweep.hpp"
 #include "rheovane/analysis/peaks.hpp"
 #include "rheovane/analysis/transitions.hpp"
 #include "rheovane/analysis/welch.hpp"
@@ -97,7 +98,7 @@ std::optional<std::string> SweepEngine::start(const SweepPlan& plan, const Reque
     std::lock_guard lock(state_mutex_);
     snapshot_ = run;
     has_snapshot_ = true;
-    total_points_ = plan.frequencies_hz.size() * static_cast<std::size_t>(plan.repeats);
+    total_points_ = planned_points(plan);
   }
   const std::string id = run.id;
   worker_ = std::thread([this, run = std::move(run)]() mutable { run_sweep(std::move(run)); });
@@ -355,9 +356,7 @@ void SweepEngine::publish_live_point(const RunRecord& run, const PointSummary& d
   for (const auto& p : run.points) {
     if (on_curve(p)) curve.push_back({p.frequency_hz, p.omega, p.omega_err});
   }
-  analysis::TransitionOptions topt;
-  topt.recovery_fraction = run.plan.recovery_fraction;
-  const analysis::Transitions tr = analysis::detect_transitions(curve, topt);
+  const analysis::Transitions tr = plan_transitions(curve, run.plan);
   json point = point_summary_json(done);
   point["regime"] = done.omega_ok ? analysis::to_string(analysis::classify_point(done.frequency_hz, done.omega, tr)) : "";
   {
@@ -384,6 +383,7 @@ void SweepEngine::publish(const RunRecord& run) {
   snapshot_.file = run.file;
   snapshot_.fault = run.fault;
   snapshot_.ended_by = run.ended_by;
+  snapshot_.adaptive = run.adaptive;
   snapshot_.points.clear();
   snapshot_.points = run.points;
 }
@@ -403,9 +403,13 @@ bool SweepEngine::finish_run(RunRecord& run, RunWriter* writer) {
   for (const auto& p : run.points) {
     if (on_curve(p)) curve.push_back({p.frequency_hz, p.omega, p.omega_err});
   }
-  analysis::TransitionOptions topt;
-  topt.recovery_fraction = run.plan.recovery_fraction;
-  run.transitions = analysis::detect_transitions(curve, topt);
+  run.transitions = plan_transitions(curve, run.plan);
+  if (!run.adaptive.is_null()) {
+    // The note says why the adaptive plan stopped, so the run file says it with the transitions.
+    const std::string why = "adaptive: stopped (" + run.adaptive.value("stopped", std::string()) + "): " +
+                            run.adaptive.value("why", std::string());
+    run.transitions.note = run.transitions.note.empty() ? why : why + "; " + run.transitions.note;
+  }
   for (auto& p : run.points) {
     p.regime = p.omega_ok ? analysis::to_string(analysis::classify_point(p.frequency_hz, p.omega, run.transitions)) : "";
   }
@@ -506,12 +510,10 @@ void SweepEngine::close_as_requested(RunRecord& run) {
 }
 
 void SweepEngine::run_points(RunRecord& run, RunPointSink& sink) {
-  std::vector<std::pair<int, double>> plan_points;
-  for (int repeat = 0; repeat < run.plan.repeats; ++repeat) {
-    for (double f : run.plan.frequencies_hz) plan_points.emplace_back(repeat, f);
-  }
+  const std::unique_ptr<PointSource> source = make_point_source(run.plan);
   int index = 0;
-  for (std::size_t k = 0; k < plan_points.size() && !abort_;) {
+  std::optional<PlannedPoint> next = source->next();
+  while (next && !abort_) {
     if (!hold_between_points()) break;
     interrupt_ = false;
     // The supervisor sets its state before it interrupts: one that came between the hold and the
@@ -519,7 +521,8 @@ void SweepEngine::run_points(RunRecord& run, RunPointSink& sink) {
     if (supervision_ && supervision_->holding()) continue;
     PointSummary sm;
     std::optional<acq::PointAnalysis> window;
-    const bool has_window = acquire_point(run, index++, plan_points[k].first, plan_points[k].second, sm, window);
+    const bool has_window = acquire_point(run, index++, next->repeat, next->frequency_hz, sm, window);
+    sm.reason = next->reason;
     sink.expect(sm);
     loop_->store_point(sm.index, std::move(window), has_window);
     ++points_sent_to_storage_;
@@ -529,10 +532,16 @@ void SweepEngine::run_points(RunRecord& run, RunPointSink& sink) {
     notify_("sweep.progress",
             {{"run_id", run.id}, {"done", points_done(run)}, {"total", total_points_}, {"point", point_summary_json(done)}});
     publish_live_point(run, done);
-    if (done.status == PointStatus::failed) throw std::runtime_error(done.message);
-    if (const std::string e = loop_->storage_error(); !e.empty()) throw std::runtime_error("storage: " + e);
-    if (done.status != PointStatus::discarded) ++k;
+    if (done.status != PointStatus::discarded) source->record(done);
+    if (done.status == PointStatus::failed || !loop_->storage_error().empty()) {
+      run.adaptive = source->outcome();
+      if (done.status == PointStatus::failed) throw std::runtime_error(done.message);
+      throw std::runtime_error("storage: " + loop_->storage_error());
+    }
+    // A discarded point is redone: the source hears only of points that count.
+    if (done.status != PointStatus::discarded) next = source->next();
   }
+  run.adaptive = source->outcome();
 }
 
 // While a sweep runs, a point counts as done once the storage thread has written it (journal

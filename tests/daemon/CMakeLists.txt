@@ -12,3 +12,7 @@ rheovane_add_test(daemon_driver_detail_test SERIAL LABEL e2e TIMEOUT 120 SOURCES
 rheovane_add_test(daemon_hostile_input_test LABEL security
   SOURCES hostile_input_test.cpp
   DEPS rheovane::daemon)
+# The adaptive sweep on the surrogate rig through the sweep engine (pace 0, no sockets).
+rheovane_add_test(adaptive_sweep_test LABEL physics TIMEOUT 120
+  SOURCES adaptive_sweep_test.cpp
+  DEPS rheovane::daemon)

@@ -41,6 +41,25 @@ void from_json(const json& j, PointStatus& s);
 void to_json(json& j, RunState s);
 void from_json(const json& j, RunState& s);
 
+// What an adaptive sweep is asked to find: a transition of analysis::Transitions.
+enum class TransitionTarget { f1, f_max, f2 };
+std::string_view to_string(TransitionTarget t);
+std::optional<TransitionTarget> parse_transition_target(std::string_view name);
+std::string transition_target_names();  // "f1, f_max, f2": for messages
+
+// An adaptive sweep (daemon/adaptive_sweep.hpp): the plan's frequencies are the coarse pass;
+// then points go where they most reduce the targets' errors, until each is within its tolerance
+// or a budget (points, rig minutes) is spent.
+struct AdaptiveTargetSpec {
+  TransitionTarget target = TransitionTarget::f1;
+  double tolerance_hz = 2.0;
+};
+struct AdaptiveSpec {
+  std::vector<AdaptiveTargetSpec> targets;
+  int max_points = 60;       // the coarse pass included
+  double max_minutes = 0.0;  // rig time (settle + dwell per point); 0: no budget but [limits]
+};
+
 struct SweepPlan {
   std::string material = "steel";
   double amplitude_m = 0.026e-3;
@@ -52,6 +71,7 @@ struct SweepPlan {
   double motor_current_limit_a = 0.5;
   double recovery_fraction = 0.5;  // f2 at this fraction of omega_max (0.5 experiment, 0.25 sims)
   std::size_t psd_nperseg = 1024;
+  std::optional<AdaptiveSpec> adaptive;  // absent: a uniform sweep over frequencies_hz x repeats
 };
 
 // The scalars of one point: what status, tables and the run's NXdata need.
@@ -62,6 +82,7 @@ struct PointSummary {
   PointStatus status = PointStatus::ok;
   std::string message;
   int retries = 0;  // instrument commands retried for this point (what and why in message)
+  std::string reason;  // why the sweep chose this point ("grid", "coarse pass", "bisect f1 bracket ...")
   double omega = 0.0;
   double omega_err = 0.0;
   bool omega_ok = false;
@@ -105,10 +126,12 @@ struct RunRecord {
   std::vector<PointSummary> points;
   analysis::Transitions transitions;
   double f1_theory_hz = 0.0;
+  json adaptive;     // an adaptive sweep's outcome: why it stopped, each target found or not and why; null otherwise
   std::string file;  // final HDF5 path
 };
 
 json plan_to_json(const SweepPlan& p);
+SweepPlan plan_from_json(const json& j);
 json point_summary_json(const PointSummary& p);
 json transitions_json(const RunRecord& r);
 json run_summary_json(const RunRecord& r, bool with_points);
@@ -121,6 +144,14 @@ json run_header_json(const RunRecord& r);
 RunRecord run_header_from_json(const json& j);
 // f1, f_max, f2 from the points that have an omega, and each point's regime from them.
 void settle_transitions(RunRecord& r);
+// One point per frequency: the mean of its repeats, with error max(their standard error, their
+// combined stated errors). The bootstrap of detect_transitions then varies every point by its
+// error; given raw repeats it varies only the repeated frequencies, which understates the error
+// of a curve whose repeats an adaptive sweep put at a few frequencies only.
+std::vector<analysis::SweepPoint> merge_repeats(std::vector<analysis::SweepPoint> points);
+// The transitions of a run's curve as its plan defines them: an adaptive plan's from the merged
+// repeats (what its stop decision saw), a uniform plan's from the points as they are.
+analysis::Transitions plan_transitions(const std::vector<analysis::SweepPoint>& curve, const SweepPlan& plan);
 
 std::string utc_now_iso8601();
 
