@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -58,6 +59,61 @@ void print_progress(const json& status, bool tty, double elapsed_s) {
   }
 }
 
+// An adaptive sweep's verdict: why it stopped, and each target found (within its tolerance) or why not.
+void print_adaptive(std::ostream& os, const json& a) {
+  os << "adaptive: stopped (" << a.value("stopped", "?") << "): " << a.value("why", "") << "; " << a.value("points", 0)
+     << " points, " << std::lround(a.value("rig_time_s", 0.0)) << " s of rig time\n";
+  for (const auto& t : a.value("targets", json::array())) {
+    os << "  " << t.value("target", "?") << "  " << t.value("status", "?");
+    if (t.value("value_hz", json()).is_number()) {
+      os << "  " << t["value_hz"].get<double>() << " +- " << t.value("error_hz", 0.0) << " Hz";
+    }
+    os << "  (tolerance " << t.value("tolerance_hz", 0.0) << " Hz)";
+    if (t.contains("why")) os << ": " << t["why"].get<std::string>();
+    os << "\n";
+  }
+}
+
+// --tolerance-hz: "2" for every target, or "f1=2,f2=5".
+double tolerance_number(const std::string& text, const std::string& spec) {
+  std::size_t used = 0;
+  double v = 0.0;
+  try {
+    v = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used == 0 || used != text.size()) {
+    throw std::invalid_argument("--tolerance-hz '" + spec + "': '" + text + "' is not a number of Hz (e.g. 2, or f1=2,f2=5)");
+  }
+  return v;
+}
+
+json parse_tolerance(const std::string& spec) {
+  if (spec.find('=') == std::string::npos) return tolerance_number(spec, spec);
+  json out = json::object();
+  std::istringstream in(spec);
+  for (std::string part; std::getline(in, part, ',');) {
+    const auto eq = part.find('=');
+    if (eq == std::string::npos) throw std::invalid_argument("--tolerance-hz '" + spec + "': each part is target=Hz, e.g. f1=2,f2=5");
+    out[part.substr(0, eq)] = tolerance_number(part.substr(eq + 1), spec);
+  }
+  return out;
+}
+
+json adaptive_params(const std::string& targets, const std::optional<std::string>& tolerance, std::optional<int> max_points,
+                     std::optional<double> max_minutes) {
+  json a = json::object();
+  json list = json::array();
+  std::istringstream in(targets);
+  for (std::string t; std::getline(in, t, ',');) list.push_back(t);
+  a["targets"] = list;  // the daemon says which names it knows
+  if (tolerance) a["tolerance_hz"] = parse_tolerance(*tolerance);
+  if (max_points) a["max_points"] = *max_points;
+  if (max_minutes) a["max_minutes"] = *max_minutes;
+  return a;
+}
+
 int run_sweep(GlobalOptions& g, json params, bool wait) {
   RpcClient client(g.url, std::chrono::milliseconds(g.timeout_ms));
   const json started = client.call("sweep.start", params);
@@ -107,6 +163,7 @@ int run_sweep(GlobalOptions& g, json params, bool wait) {
     print_run_header(std::cout, run);
     print_point_table(std::cout, run.value("points", json::array()));
     print_transitions(std::cout, run.value("transitions", json()));
+    if (run.contains("adaptive")) print_adaptive(std::cout, run["adaptive"]);
   }
   return run.value("state", "") == "complete" ? exit_code::ok : exit_code::sweep_failed;
 }
@@ -178,13 +235,24 @@ void add_daemon_commands(CLI::App& app, GlobalOptions& g, int& exit_code) {
   auto repeats = std::make_shared<int>(1);
   auto motor_v = std::make_shared<double>(3.0);
   auto no_wait = std::make_shared<bool>(false);
+  auto adaptive = std::make_shared<std::optional<std::string>>();
+  auto tolerance = std::make_shared<std::optional<std::string>>();
+  auto max_points = std::make_shared<std::optional<int>>();
+  auto max_minutes = std::make_shared<std::optional<double>>();
   sweep->add_option("--material", *material,
                     "steel, glass or delrin: what the rig holds (default: the emulated rig's own; on hardware, steel)")
       ->check(CLI::IsMember({"steel", "glass", "delrin"}));
   sweep->add_option("--amplitude-mm", *amplitude, "shaker amplitude A, mm")->required()->default_str("");
   sweep->add_option("--freq", *freq,
-                    "start:stop:step in Hz (upwards or downwards, e.g. 30:700:20 or 700:30:20), or a comma-separated list")
+                    "start:stop:step in Hz (upwards or downwards, e.g. 30:700:20 or 700:30:20), or a comma-separated list; "
+                    "with --adaptive the coarse pass, and start:stop alone gives it 12 points")
       ->required();
+  sweep->add_option("--adaptive", *adaptive,
+                    "find these transitions with as few points as possible (f1, f_max, f2; e.g. f1,f2): the frequencies "
+                    "are a coarse pass, then points go where they most reduce the errors");
+  sweep->add_option("--tolerance-hz", *tolerance, "adaptive: the error to reach, Hz (2, or per target: f1=2,f2=5)");
+  sweep->add_option("--max-points", *max_points, "adaptive: stop after this many points (default 60)");
+  sweep->add_option("--max-minutes", *max_minutes, "adaptive: stop before this much rig time (settle + dwell), min");
   sweep->add_option("--dwell", *dwell, "acquisition time per point, s");
   sweep->add_option("--settle", *settle, "wait before each acquisition, s (default: the daemon's)");
   sweep->add_option("--repeats", *repeats, "passes over the frequencies");
@@ -195,8 +263,19 @@ void add_daemon_commands(CLI::App& app, GlobalOptions& g, int& exit_code) {
       json params = {{"amplitude_mm", *amplitude}, {"dwell_s", *dwell}, {"repeats", *repeats}, {"motor_voltage_v", *motor_v}};
       if (*material) params["material"] = **material;
       if (*settle) params["settle_s"] = **settle;
-      const auto f = parse_frequency_spec(*freq);
-      if (freq->find(':') != std::string::npos) {
+      if (!*adaptive && (*tolerance || *max_points || *max_minutes)) {
+        throw std::invalid_argument("--tolerance-hz, --max-points and --max-minutes go with --adaptive TARGETS (e.g. --adaptive f1,f2)");
+      }
+      if (*adaptive) {
+        params["adaptive"] = adaptive_params(**adaptive, *tolerance, *max_points, *max_minutes);
+        if (*repeats == 1) params.erase("repeats");  // it repeats points itself; another count is the daemon's to refuse
+      }
+      const bool range_only = *adaptive && std::count(freq->begin(), freq->end(), ':') == 1;
+      const auto f = range_only ? parse_frequency_spec(*freq + ":1") : parse_frequency_spec(*freq);
+      if (range_only) {
+        params["start_hz"] = f[0];
+        params["stop_hz"] = f[1];
+      } else if (freq->find(':') != std::string::npos) {
         params["start_hz"] = f[0];
         params["stop_hz"] = f[1];
         params["step_hz"] = f[2];

@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "rheovane/daemon/adaptive_sweep.hpp"
+#include "rheovane/daemon/api.hpp"
 #include "rheovane/daemon/storage.hpp"
 #include "rheovane/daemon/sweep_engine.hpp"
 #include "rheovane/sim/rig_factory.hpp"
@@ -216,6 +217,40 @@ TEST(AdaptiveSweep, ReasonsAreInTheRunFile) {
   ASSERT_TRUE(back.adaptive);
   EXPECT_EQ(back.adaptive->targets.size(), 2u);
   EXPECT_EQ(back.adaptive->max_points, 20);
+}
+
+// What sweep.start refuses in an adaptive object, and what it makes of a range without a step.
+std::string refusal(const json& params) {
+  try {
+    (void)parse_sweep_params(params, DaemonConfig{});
+  } catch (const jsonrpc::RpcError& e) {
+    EXPECT_EQ(e.code(), jsonrpc::code::invalid_params);
+    return e.what();
+  }
+  return "";
+}
+
+TEST(AdaptiveParams, ValidatedAtStartWithMessagesThatSayWhatToDo) {
+  const json base = {{"amplitude_mm", 0.026}, {"start_hz", 60}, {"stop_hz", 480}};
+  auto with = [&](const json& a) {
+    json p = base;
+    p["adaptive"] = a;
+    return p;
+  };
+  const SweepPlan plan = parse_sweep_params(with({{"targets", {"f1", "f2"}}, {"tolerance_hz", {{"f1", 2}, {"f2", 5}}}}), {});
+  ASSERT_TRUE(plan.adaptive);
+  EXPECT_EQ(plan.frequencies_hz.size(), 12u) << "a range without a step: a 12-point coarse pass";
+  EXPECT_DOUBLE_EQ(plan.adaptive->targets[1].tolerance_hz, 5.0);
+  EXPECT_NE(refusal(with({{"tolerence_hz", 2}})).find("did you mean 'tolerance_hz'"), std::string::npos);
+  EXPECT_NE(refusal(with({{"targets", {"f3"}}})).find("not one of f1, f_max, f2"), std::string::npos);
+  EXPECT_NE(refusal(with({{"targets", {"f1", "f1"}}})).find("twice"), std::string::npos);
+  EXPECT_NE(refusal(with({{"tolerance_hz", 0}})).find("must be in [0.05"), std::string::npos);
+  EXPECT_NE(refusal(with({{"tolerance_hz", {{"f1", 2}}}})).find("no tolerance for target f2"), std::string::npos);
+  EXPECT_NE(refusal(with({{"max_points", 5}})).find("the coarse pass"), std::string::npos);
+  EXPECT_NE(refusal(with({{"max_minutes", -1}})).find("max_minutes"), std::string::npos);
+  json repeated = with(json::object());
+  repeated["repeats"] = 3;
+  EXPECT_NE(refusal(repeated).find("repeats points itself"), std::string::npos);
 }
 
 }  // namespace

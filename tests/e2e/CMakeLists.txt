@@ -24,3 +24,9 @@ add_test(NAME e2e_cli_user
           --daemon $<TARGET_FILE:rheovaned> --cli $<TARGET_FILE:rheovane> --source-dir ${PROJECT_SOURCE_DIR}
   WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 set_tests_properties(e2e_cli_user PROPERTIES LABELS e2e TIMEOUT 300)
+# An adaptive sweep through the daemon and the CLI, the run file read back (pace = 0: not serial).
+add_test(NAME e2e_adaptive_sweep
+  COMMAND ${RHEOVANE_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/adaptive_sweep_test.py
+          --daemon $<TARGET_FILE:rheovaned> --cli $<TARGET_FILE:rheovane> --source-dir ${PROJECT_SOURCE_DIR}
+  WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+set_tests_properties(e2e_adaptive_sweep PROPERTIES LABELS e2e TIMEOUT 120)
