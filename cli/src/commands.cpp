@@ -225,7 +225,61 @@ std::vector<double> parse_frequency_spec(const std::string& spec) {
   return parts;  // start, stop, step: the daemon expands and validates them
 }
 
+// rheovane calibrate: the shaker's mm-per-Vpp table from the laser (calibration.start), waited for.
+void add_calibrate_command(CLI::App& app, GlobalOptions& g, int& exit_code) {
+  auto* cal = app.add_subcommand("calibrate", "measure the shaker's mm-per-Vpp table with the laser (vane off) and write "
+                                              "it to the configured calibration file");
+  auto freq = std::make_shared<std::string>("50:800:50");
+  auto amplitude = std::make_shared<double>(0.01);
+  auto dwell = std::make_shared<double>(1.0);
+  auto settle = std::make_shared<double>(0.5);
+  auto repeats = std::make_shared<int>(3);
+  cal->add_option("--freq", *freq, "start:stop:step in Hz or a comma-separated list (default 50:800:50)");
+  cal->add_option("--amplitude-mm", *amplitude, "commanded amplitude through the current table, mm (default 0.01)");
+  cal->add_option("--dwell", *dwell, "acquisition per point, s");
+  cal->add_option("--settle", *settle, "wait before each acquisition, s");
+  cal->add_option("--repeats", *repeats, "passes; the table's uncertainty is their standard error");
+  cal->callback([=, &g, &exit_code] {
+    exit_code = guarded([&] {
+      json params = {{"amplitude_mm", *amplitude}, {"dwell_s", *dwell}, {"settle_s", *settle}, {"repeats", *repeats}};
+      const auto f = parse_frequency_spec(*freq);
+      if (freq->find(':') != std::string::npos) {
+        params["start_hz"] = f[0];
+        params["stop_hz"] = f[1];
+        params["step_hz"] = f[2];
+      } else {
+        params["frequencies_hz"] = f;
+      }
+      RpcClient client(g.url, std::chrono::milliseconds(g.timeout_ms));
+      const json started = client.call("calibration.start", params);
+      std::cerr << "calibration started: run " << started.value("run_id", "?") << ", " << started.value("points", 0)
+                << " points, driven by " << started.value("driving_table", "?") << "; writes "
+                << started.value("file", "?") << "\n";
+      json st;
+      for (;;) {
+        st = client.call("calibration.status");
+        if (st.value("run_id", "") == started.value("run_id", "") && st.value("state", "running") != "running") break;
+        std::this_thread::sleep_for(std::chrono::milliseconds(200));
+      }
+      if (g.json_output) {
+        std::cout << st.dump(2) << "\n";
+      } else if (st.value("state", "") == "complete") {
+        std::cout << "shaker calibration " << st.value("date", "") << " -> " << st.value("file", "") << "\n"
+                  << "  f (Hz)     mm/Vpp       +-\n";
+        for (const auto& row : st.value("points", json::array())) {
+          std::cout << "  " << row[0].get<double>() << "  " << row[1].get<double>() << "  " << row[2].get<double>() << "\n";
+        }
+        std::cout << st.value("note", "") << "\n";
+      } else {
+        std::cerr << "calibration " << st.value("state", "?") << ": " << st.value("message", "") << "\n";
+      }
+      return st.value("state", "") == "complete" ? exit_code::ok : exit_code::sweep_failed;
+    });
+  });
+}
+
 void add_daemon_commands(CLI::App& app, GlobalOptions& g, int& exit_code) {
+  add_calibrate_command(app, g, exit_code);
   auto* sweep = app.add_subcommand("sweep", "run a frequency sweep at fixed amplitude and show its results");
   auto material = std::make_shared<std::optional<std::string>>();
   auto amplitude = std::make_shared<double>(0.0);

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "rheovane/daemon/adaptive_sweep.hpp"
+#include "rheovane/daemon/calibration.hpp"
 #include "rheovane/keys/closest.hpp"
 
 namespace rheovane::daemon {
@@ -235,7 +236,35 @@ SweepPlan parse_sweep_params(const json& params, const DaemonConfig& config) {
   return p;
 }
 
+namespace {
+
+void register_calibration(jsonrpc::Dispatcher& d, const ApiContext& ctx) {
+  Calibrator* cal = ctx.calibrator;
+  d.add(
+      "calibration.start",
+      [cal, ctx](const json& params, const jsonrpc::CallContext& call) {
+        return cal->start(params, ctx.config, {call.peer, call.transport, call.principal});
+      },
+      {"Calibrate the shaker from the laser: a sweep with the vane off at a fixed commanded amplitude; the measured "
+       "mm-per-Vpp table (with uncertainty and date) is written to the configured file, used from the next start",
+       json::array({param("start_hz", "number", "first frequency, Hz (or give frequencies_hz)"),
+                    param("stop_hz", "number", "last frequency, Hz"), param("step_hz", "number", "frequency step, Hz"),
+                    param("frequencies_hz", "array", "explicit list of frequencies, Hz"),
+                    param("amplitude_mm", "number", "commanded amplitude through the current table, mm (default 0.01)"),
+                    param("dwell_s", "number", "acquisition per point, s (default 1)"),
+                    param("settle_s", "number", "wait before acquiring, s (default 0.5)"),
+                    param("repeats", "integer", "passes: the table's uncertainty is their standard error (default 3)")}),
+       {{"name", "started"}, {"schema", {{"type", "object"}}}}});
+  d.add(
+      "calibration.status", [cal](const json&, const jsonrpc::CallContext&) { return cal->status(); },
+      {"The last shaker calibration (running, complete with its table, or failed with why) and the configured file",
+       json::array(), {{"name", "status"}, {"schema", {{"type", "object"}}}}});
+}
+
+}  // namespace
+
 void register_api(jsonrpc::Dispatcher& d, ApiContext ctx) {
+  if (ctx.calibrator) register_calibration(d, ctx);
   d.add(
       "rig.status", [ctx](const json&, const jsonrpc::CallContext&) { return ctx.supervisor.status(); },
       {"The rig's state and why, its interlocks, and the instruments' cached readbacks with their ages", json::array(),

@@ -29,12 +29,14 @@ constexpr std::array method_access{
     MethodAccess{"live.subscribe", Role::observer, false},
     MethodAccess{"live.unsubscribe", Role::observer, false},
     MethodAccess{"live.status", Role::observer, false},
+    MethodAccess{"calibration.status", Role::observer, false},
     // operator: drives the rig
     MethodAccess{"sweep.start", Role::operator_, true},
     MethodAccess{"sweep.abort", Role::operator_, true},
     MethodAccess{"sweep.pause", Role::operator_, true},
     MethodAccess{"sweep.resume", Role::operator_, true},
     MethodAccess{"rig.reset", Role::operator_, true},
+    MethodAccess{"calibration.start", Role::operator_, true},
     MethodAccess{"audit.list", Role::operator_, false},
     // admin: the daemon itself
     MethodAccess{"token.list", Role::admin, false},

@@ -135,6 +135,7 @@ void declare_own_keys(keys::KnownKeys& k) {
   k.declare("server", {"address", "port", "threads", "timeout_s", "rpc_max_depth", "rpc_max_batch", "rpc_max_reply_bytes",
                        "tls_cert", "tls_key"});
   k.declare("storage", {"runs_dir"});
+  k.declare("shaker", {"calibration_file"});  // calibration.hpp
   k.declare("log", {"level", "file"});
   k.declare("limits", {"min_frequency_hz", "max_frequency_hz", "min_amplitude_mm", "max_amplitude_mm", "max_acceleration_m_s2",
                        "max_motor_voltage_v", "max_motor_current_a", "max_dwell_s", "max_settle_s", "max_repeats",
@@ -201,6 +202,7 @@ DaemonConfig parse_config(std::string_view toml_text, const std::string& origin)
   c.runs_dir = text(t, "storage.runs_dir", c.runs_dir.string(), origin);
   c.log_level = text(t, "log.level", c.log_level, origin);
   c.log_file = text(t, "log.file", "", origin);
+  c.shaker_calibration_file = text(t, "shaker.calibration_file", "", origin);
   parse_limits(t, c.limits, origin);
   parse_sweep(t, c.limits, c.sweep, origin);
   parse_interlocks(t, c, origin);

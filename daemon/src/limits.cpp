@@ -107,6 +107,14 @@ std::vector<LimitViolation> check_plan(const SweepPlan& p, const RigLimits& l) {
       add("frequencies_hz", os.str());
       break;
     }
+    if (l.calibrated_max_hz > 0.0 && (f < l.calibrated_min_hz || f > l.calibrated_max_hz)) {
+      os.str("");
+      os << "frequency " << f << " Hz is outside the shaker calibration, which covers "
+         << range(l.calibrated_min_hz, l.calibrated_max_hz, "Hz") << " (" << l.calibration_origin
+         << "): sweep inside it, or calibrate wider (rheovane calibrate)";
+      add("frequencies_hz", os.str());
+      break;
+    }
     if (f < l.min_frequency_hz || f > l.max_frequency_hz) {
       os.str("");
       os << "frequency " << f << " Hz is outside the shaker's band " << range(l.min_frequency_hz, l.max_frequency_hz, "Hz");

@@ -14,6 +14,7 @@
 #include "rheovane/daemon/access.hpp"
 #include "rheovane/daemon/acq_config.hpp"
 #include "rheovane/daemon/api.hpp"
+#include "rheovane/daemon/calibration.hpp"
 #include "rheovane/daemon/config.hpp"
 #include "rheovane/daemon/deadman.hpp"
 #include "rheovane/daemon/live_api.hpp"
@@ -24,6 +25,7 @@
 #include "rheovane/daemon/supervisor.hpp"
 #include "rheovane/daemon/sweep_engine.hpp"
 #include "rheovane/daemon/watchdog.hpp"
+#include "rheovane/daemon/wire_rig.hpp"
 #include "rheovane/sim/scene.hpp"
 #include "check_command.hpp"
 #include "tls_context.hpp"
@@ -96,10 +98,18 @@ int main(int argc, char** argv) {
     if (scene_path.empty() && !config_path.empty()) deadman = daemon::secure_hardware_rig(config_path, config.runs_dir);
     std::unique_ptr<hal::Rig> rig;
     std::string rig_origin;
+    std::optional<daemon::ShakerCalibrationSetup> calibration;  // wire emulation: the table and its file
     if (!scene_path.empty()) {
       const sim::Scene scene = sim::load_scene(scene_path);
       const auto how = transport.empty() ? daemon::scene_transport(scene) : daemon::parse_transport(transport);
-      rig = daemon::build_emulated_rig(scene, how);
+#ifdef RHEOVANE_HAVE_WIRE_EMULATION
+      if (how == daemon::EmulationTransport::wire) {
+        const auto file = config.shaker_calibration_file.empty() ? config.runs_dir / "shaker-calibration.toml"
+                                                                 : config.shaker_calibration_file;
+        calibration = daemon::wire_calibration_setup(scene, file);
+      }
+#endif
+      rig = daemon::build_emulated_rig(scene, how, calibration ? &calibration->driving : nullptr);
       rig_origin = scene_path;
       config.rig_material = scene.material.name;
       config.rig_material_origin = "scene " + scene_path;
@@ -112,6 +122,14 @@ int main(int argc, char** argv) {
       return 2;
     }
     spdlog::info("rig: {}", rig->description());
+    if (calibration) {
+      // Sweeps are refused outside the band the table covers (-32602 naming it), not at the point.
+      config.limits.calibrated_min_hz = calibration->driving.min_hz();
+      config.limits.calibrated_max_hz = calibration->driving.max_hz();
+      config.limits.calibration_origin = calibration->origin;
+      spdlog::info("shaker calibration: {} ({}-{} Hz); calibration.start writes {}", calibration->origin,
+                   calibration->driving.min_hz(), calibration->driving.max_hz(), calibration->file.string());
+    }
 
     daemon::RunStore store(config.runs_dir);
     (void)daemon::recover_interrupted_runs(store.directory(), daemon::deadman_report_path(store.directory()));
@@ -140,7 +158,8 @@ int main(int argc, char** argv) {
     daemon::Supervisor supervisor(*rig, engine, broadcast, daemon::supervisor_options(config),
                                   [&engine] { return engine.acquisition().monitor(); });
     supervisor.start();
-    daemon::register_api(dispatcher, {engine, store, config, supervisor});
+    daemon::Calibrator calibrator(calibration, engine, supervisor, broadcast);
+    daemon::register_api(dispatcher, {engine, store, config, supervisor, calibration ? &calibrator : nullptr});
     engine.acquisition().set_publisher([&live](daemon::acq::LiveFrame&& f) { live.deliver(std::move(f)); });
     daemon::register_live_api(dispatcher, live, engine);
     daemon::AccessControl access(dispatcher, config, token_file, config_path);

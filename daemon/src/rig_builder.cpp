@@ -26,11 +26,13 @@ bool wire_emulation_available() {
 #endif
 }
 
-std::unique_ptr<hal::Rig> build_emulated_rig(const sim::Scene& scene, EmulationTransport transport) {
+std::unique_ptr<hal::Rig> build_emulated_rig(const sim::Scene& scene, EmulationTransport transport,
+                                             const drivers::CalibrationTable* driving) {
   if (transport == EmulationTransport::wire) {
 #ifdef RHEOVANE_HAVE_WIRE_EMULATION
-    return make_wire_emulated_rig(scene);  // WIRE-EMULATION HOOK
+    return make_wire_emulated_rig(scene, driving);  // WIRE-EMULATION HOOK
 #else
+    (void)driving;
     throw std::runtime_error("this build has no virtual instruments: use --transport in-process");
 #endif
   }

@@ -191,6 +191,7 @@ json point_summary_json(const PointSummary& p) {
           {"settle_taken_s", p.settle_taken_s},
           {"dwell_taken_s", p.dwell_taken_s},
           {"drive_phase_rad", std::isfinite(p.drive_phase_rad) ? json(p.drive_phase_rad) : json(nullptr)},
+          {"drive_amplitude_mm", std::isfinite(p.drive_amplitude_m) ? json(p.drive_amplitude_m * 1e3) : json(nullptr)},
           {"theta_samples", p.theta_count},
           {"dz_samples", p.dz_count},
           {"invalid_theta", p.invalid_theta},

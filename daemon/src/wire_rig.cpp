@@ -14,7 +14,7 @@ namespace vi = sim::instruments;
 
 // The lab rig's configuration, pointed at the virtual instruments' endpoints and using the
 // same numbers (calibration, laser range, encoder node) as the emulated hardware.
-drivers::HardwareRigConfig wire_config(vi::VirtualInstrumentSet& set) {
+drivers::HardwareRigConfig wire_config(vi::VirtualInstrumentSet& set, const drivers::CalibrationTable* driving) {
   const vi::WireSettings& w = set.settings();
   auto ep = set.endpoints();
   drivers::HardwareRigConfig c;
@@ -22,7 +22,7 @@ drivers::HardwareRigConfig wire_config(vi::VirtualInstrumentSet& set) {
   c.shaker_address = ep.at("shaker");
   std::vector<drivers::CalibrationPoint> cal;
   for (const auto& g : w.shaker_gain) cal.push_back({g.frequency_hz, g.mm_per_vpp});
-  c.shaker.calibration = drivers::CalibrationTable(cal);
+  c.shaker.calibration = driving ? *driving : drivers::CalibrationTable(cal);
   c.supply_address = ep.at("supply");
   c.laser_device = set.laser().device_path();
   c.laser.measuring_range_mm = w.laser_range_mm;
@@ -36,10 +36,10 @@ drivers::HardwareRigConfig wire_config(vi::VirtualInstrumentSet& set) {
 
 class WireRig final : public hal::Rig {
  public:
-  explicit WireRig(const sim::Scene& scene) : set_(scene, sim::make_virtual_rig(scene)) {
+  WireRig(const sim::Scene& scene, const drivers::CalibrationTable* driving) : set_(scene, sim::make_virtual_rig(scene)) {
     set_.start();
     try {
-      rig_ = drivers::make_hardware_rig(wire_config(set_));
+      rig_ = drivers::make_hardware_rig(wire_config(set_, driving));
     } catch (const std::exception& e) {
       throw std::runtime_error(std::string("wire emulation: ") + e.what());
     }
@@ -64,6 +64,24 @@ class WireRig final : public hal::Rig {
 
 }  // namespace
 
-std::unique_ptr<hal::Rig> make_wire_emulated_rig(const sim::Scene& scene) { return std::make_unique<WireRig>(scene); }
+std::unique_ptr<hal::Rig> make_wire_emulated_rig(const sim::Scene& scene, const drivers::CalibrationTable* driving) {
+  return std::make_unique<WireRig>(scene, driving);
+}
+
+ShakerCalibrationSetup wire_calibration_setup(const sim::Scene& scene, const std::filesystem::path& calibration_file) {
+  ShakerCalibrationSetup s;
+  s.file = calibration_file;
+  if (!calibration_file.empty() && std::filesystem::exists(calibration_file)) {
+    const drivers::CalibrationFile f = drivers::read_calibration_file(calibration_file);
+    s.driving = f.table;
+    s.origin = "measured " + f.date + ", " + calibration_file.string();
+    return s;
+  }
+  std::vector<drivers::CalibrationPoint> cal;
+  for (const auto& g : vi::parse_wire_settings(scene).shaker_gain) cal.push_back({g.frequency_hz, g.mm_per_vpp});
+  s.driving = drivers::CalibrationTable(cal);
+  s.origin = "typed in: " + scene.path.string() + " [wire] shaker_gain";
+  return s;
+}
 
 }  // namespace rheovane::daemon

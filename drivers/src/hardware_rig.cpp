@@ -1,5 +1,6 @@
 #include "rheovane/drivers/hardware_rig.hpp"
 
+#include <filesystem>
 #include <set>
 #include <stdexcept>
 
@@ -117,7 +118,8 @@ HardwareRigConfig parse_rig_config(const toml::table& rig, const std::string& wh
   c.description = top.text("description", c.description);
 
   TableReader s(rig["shaker"].as_table(), where + " [rig.shaker]");
-  s.known({"address", "dialect", "name", "max_vpp", "calibration", "reply_timeout_ms", "connect_timeout_ms"});
+  s.known({"address", "dialect", "name", "max_vpp", "calibration", "calibration_file", "reply_timeout_ms",
+           "connect_timeout_ms"});
   c.shaker_address = s.text("address", "", true);
   c.shaker.dialect = s.text("dialect", c.shaker.dialect);
   c.shaker.name = s.text("name", c.shaker.name);
@@ -133,10 +135,18 @@ HardwareRigConfig parse_rig_config(const toml::table& rig, const std::string& wh
       cal.push_back({*(*r)[0].value<double>(), *(*r)[1].value<double>()});
     }
   }
-  try {
-    c.shaker.calibration = CalibrationTable(cal);
-  } catch (const std::invalid_argument& e) {
-    throw std::invalid_argument(s.where() + ".calibration: " + e.what());
+  // A measured table (rheovane calibrate) outranks the rows typed in by hand.
+  c.shaker.calibration_file = s.text("calibration_file", "");
+  if (!c.shaker.calibration_file.empty() && std::filesystem::exists(c.shaker.calibration_file)) {
+    c.shaker.calibration = read_calibration_file(c.shaker.calibration_file).table;
+  } else {
+    try {
+      c.shaker.calibration = CalibrationTable(cal);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(s.where() + ".calibration: " + e.what() +
+                                  (c.shaker.calibration_file.empty() ? "" : " (calibration_file " +
+                                                                                c.shaker.calibration_file + " does not exist yet)"));
+    }
   }
   (void)function_generator_dialect(c.shaker.dialect);  // throws listing the known dialects
 

@@ -30,3 +30,9 @@ add_test(NAME e2e_adaptive_sweep
           --daemon $<TARGET_FILE:rheovaned> --cli $<TARGET_FILE:rheovane> --source-dir ${PROJECT_SOURCE_DIR}
   WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 set_tests_properties(e2e_adaptive_sweep PROPERTIES LABELS e2e TIMEOUT 120)
+# The shaker's calibration round trip on the wire scene: real drivers in real time, alone.
+add_test(NAME e2e_calibration_roundtrip
+  COMMAND ${RHEOVANE_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/calibration_roundtrip_test.py
+          --daemon $<TARGET_FILE:rheovaned> --cli $<TARGET_FILE:rheovane> --source-dir ${PROJECT_SOURCE_DIR}
+  WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+set_tests_properties(e2e_calibration_roundtrip PROPERTIES LABELS e2e TIMEOUT 300 RUN_SERIAL TRUE)

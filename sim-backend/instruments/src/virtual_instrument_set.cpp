@@ -1,5 +1,7 @@
 #include "rheovane/sim/instruments/virtual_instrument_set.hpp"
 
+#include <cmath>
+
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
@@ -15,6 +17,12 @@ double number(const toml::table& t, const char* key, double def, double lo, doub
   return *v;
 }
 }  // namespace
+
+double shaker_transfer_mm_per_vpp(double f, double g0, double fr, double q, double fc) {
+  const double x = f / fr;
+  const double resonance = 1.0 / std::sqrt((1.0 - x * x) * (1.0 - x * x) + (x / q) * (x / q));
+  return g0 * resonance / std::sqrt(1.0 + (f / fc) * (f / fc));
+}
 
 WireSettings parse_wire_settings(const Scene& scene) {
   WireSettings w;
@@ -34,6 +42,14 @@ WireSettings parse_wire_settings(const Scene& scene) {
     }
     if (w.shaker_gain.empty()) throw SceneError(where + ": [wire].shaker_gain is empty");
   }
+  if ((*t)["shaker_resonance_hz"]) {
+    const double fr = number(*t, "shaker_resonance_hz", 500.0, 1.0, 1e5, where);
+    const double q = number(*t, "shaker_q", 2.0, 0.1, 1000.0, where);
+    const double g0 = number(*t, "shaker_dc_mm_per_vpp", 0.01, 1e-6, 100.0, where);
+    const double fc = number(*t, "shaker_rolloff_hz", 1e5, 1.0, 1e6, where);
+    // Dense enough (0.25 % steps from 1 Hz to 10 kHz) that interpolating it is the function.
+    for (double f = 1.0; f <= 1e4; f *= 1.0025) w.shaker_response.push_back({f, shaker_transfer_mm_per_vpp(f, g0, fr, q, fc)});
+  }
   w.laser_range_mm = number(*t, "laser_range_mm", w.laser_range_mm, 0.1, 1000, where);
   w.laser_reference_mm = number(*t, "laser_reference_mm", w.laser_range_mm / 2, 0, w.laser_range_mm, where);
   w.laser_sign = number(*t, "laser_sign", w.laser_sign, -1, 1, where) < 0 ? -1.0 : 1.0;
@@ -50,7 +66,8 @@ WireSettings parse_wire_settings(const Scene& scene) {
 VirtualInstrumentSet::VirtualInstrumentSet(const Scene& scene, std::unique_ptr<hal::Rig> rig)
     : scene_name_(scene.name), settings_(parse_wire_settings(scene)) {
   host_ = std::make_unique<RigHost>(std::move(rig));
-  fg_ = std::make_unique<VirtualFunctionGenerator>(host_.get(), settings_.shaker_gain);
+  fg_ = std::make_unique<VirtualFunctionGenerator>(
+      host_.get(), settings_.shaker_response.empty() ? settings_.shaker_gain : settings_.shaker_response);
   psu_ = std::make_unique<VirtualDcSupply>(host_.get());
   fg_server_ = std::make_unique<ScpiTcpServer>(*fg_, settings_.shaker_port);
   psu_server_ = std::make_unique<ScpiTcpServer>(*psu_, settings_.supply_port);

@@ -10,11 +10,14 @@
 
 namespace rheovane::daemon {
 
+class Calibrator;
+
 struct ApiContext {
   SweepEngine& engine;
   RunStore& store;
   const DaemonConfig& config;
   Supervisor& supervisor;  // every request that changes the rig's state goes through it
+  Calibrator* calibrator = nullptr;  // calibration.start / calibration.status (calibration.hpp)
 };
 
 void register_api(jsonrpc::Dispatcher& dispatcher, ApiContext ctx);

@@ -44,6 +44,9 @@ struct DaemonConfig {
   std::filesystem::path runs_dir = "runs";
   std::string log_level = "info";
   std::filesystem::path log_file;  // empty: console only
+  // [shaker] calibration_file: the measured mm-per-Vpp table (calibration.hpp). Empty: the wire
+  // emulation uses <runs_dir>/shaker-calibration.toml; the lab rig its [rig.shaker] calibration_file.
+  std::filesystem::path shaker_calibration_file;
   RigLimits limits;
   SweepDefaults sweep;
   // [interlocks]; max_acceleration_m_s2 and max_motor_current_a are taken from [limits].

@@ -24,6 +24,10 @@ struct RigLimits {
   // a typo cannot book the rig for weeks ([limits] max_points, max_run_hours).
   std::size_t max_points = 2000;
   double max_run_hours = 24.0;
+  // The band the shaker's mm-per-Vpp table covers (set at start from the table the driver uses;
+  // both 0: no table, as on the in-process emulation). Outside it no Vpp is known for an amplitude.
+  double calibrated_min_hz = 0.0, calibrated_max_hz = 0.0;
+  std::string calibration_origin;  // the file or config the table came from, for the message
 };
 
 // One entry per violated limit: the parameter name, and a message naming the allowed range.

@@ -5,6 +5,7 @@
 #include <memory>
 #include <string>
 
+#include "rheovane/drivers/calibration_table.hpp"
 #include "rheovane/hal/rig.hpp"
 #include "rheovane/sim/scene.hpp"
 
@@ -15,7 +16,9 @@ enum class EmulationTransport { in_process, wire };
 EmulationTransport parse_transport(const std::string& name);  // "in-process" | "wire"
 bool wire_emulation_available();
 
-std::unique_ptr<hal::Rig> build_emulated_rig(const sim::Scene& scene, EmulationTransport transport);
+// `driving` (wire only): the generator driver's mm-per-Vpp table; nullptr: the scene's own.
+std::unique_ptr<hal::Rig> build_emulated_rig(const sim::Scene& scene, EmulationTransport transport,
+                                             const drivers::CalibrationTable* driving = nullptr);
 // The transport a scene asks for ([scene] transport = "in-process" | "wire"; default in-process).
 EmulationTransport scene_transport(const sim::Scene& scene);
 // The lab rig from the config file's [rig] section (docs/DRIVERS.md); nullptr when it has none.

@@ -32,6 +32,7 @@ struct FunctionGeneratorConfig {
   std::string name = "shaker generator (Keysight 33500B)";
   std::string dialect = "keysight-33500b";
   CalibrationTable calibration;
+  std::string calibration_file;          // where a calibration run writes the table ("" : none configured)
   double max_vpp = 10.0;                 // software limit, below the amplifier's input rating
   double readback_rel_tolerance = 1e-6;  // APPL? must equal the setpoint to this fraction
   ScpiTiming timing;

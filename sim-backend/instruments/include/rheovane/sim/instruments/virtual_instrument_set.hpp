@@ -20,7 +20,12 @@ namespace rheovane::sim::instruments {
 
 // What a driver needs to know to talk to the emulated hardware (the "lab notebook").
 struct WireSettings {
-  std::vector<ShakerGainPoint> shaker_gain{{1.0, 0.01}, {5000.0, 0.01}};  // mm per Vpp
+  // The table the drivers are configured with (typed in by hand, as on the lab PC), mm per Vpp.
+  std::vector<ShakerGainPoint> shaker_gain{{1.0, 0.01}, {5000.0, 0.01}};
+  // What the virtual shaker really does, when the scene gives it a transfer function
+  // ([wire] shaker_resonance_hz, shaker_q, shaker_dc_mm_per_vpp, shaker_rolloff_hz): a dense
+  // table of it. Empty: the shaker does exactly what shaker_gain says.
+  std::vector<ShakerGainPoint> shaker_response;
   double laser_range_mm = 10.0;
   double laser_reference_mm = 5.0;
   double laser_sign = -1.0;
@@ -30,6 +35,9 @@ struct WireSettings {
   std::uint16_t shaker_port = 0, supply_port = 0, encoder_port = 0;  // 0: ephemeral
   std::string encoder_can_interface;  // "vcan0": the encoder on SocketCAN instead of the UDP stand-in
 };
+// The virtual shaker's transfer function: a second-order resonance (f_r, Q) over a first-order
+// roll-off (f_c), g(f) = g0 / sqrt((1 - (f/f_r)^2)^2 + (f/(Q f_r))^2) / sqrt(1 + (f/f_c)^2), mm per Vpp.
+double shaker_transfer_mm_per_vpp(double frequency_hz, double dc_mm_per_vpp, double resonance_hz, double q, double rolloff_hz);
 // Reads [wire]; errors name the key.
 WireSettings parse_wire_settings(const Scene& scene);
 

@@ -1,0 +1,98 @@
+#!/usr/bin/env python3
+"""The shaker's calibration round trip on the wire scene (issue 12 item 4): the virtual shaker
+has a resonance (450 Hz, Q 3) and a roll-off (1.5 kHz) while the driver starts with a flat table
+typed in by hand; `rheovane calibrate` measures the real table with the laser and writes it
+(with uncertainty and date) to <runs_dir>/shaker-calibration.toml; that table is the virtual
+shaker's transfer function where the laser's lock-in is faithful (100 Hz) and peaks at its
+resonance (the wire laser reads high frequencies low: not yet within the noise above ~200 Hz);
+after a restart rheovaned drives with it and
+refuses sweeps outside the band it covers, naming the band. Real drivers over OS transports in real time: run
+alone. Talks to 127.0.0.1 only.
+"""
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import tomllib
+import unittest
+import urllib.request
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from rheovane_testlib import EmulatedDaemon, auth_headers  # noqa: E402
+
+ARGS = None
+
+
+def transfer(f, g0=0.010, fr=450.0, q=3.0, fc=1500.0):
+    x = f / fr
+    return g0 / math.sqrt((1 - x * x) ** 2 + (x / q) ** 2) / math.sqrt(1 + (f / fc) ** 2)
+
+
+def rpc(daemon, method, params):
+    req = urllib.request.Request(daemon.url + "/rpc", data=json.dumps(
+        {"jsonrpc": "2.0", "id": 1, "method": method, "params": params}).encode(), headers=auth_headers(daemon.url))
+    return json.loads(urllib.request.urlopen(req, timeout=30).read())
+
+
+class CalibrationRoundTrip(unittest.TestCase):
+    def setUp(self):
+        self.tmp = tempfile.TemporaryDirectory(prefix="rheovane-calibration-")
+        self.runs = os.path.join(self.tmp.name, "runs")
+        self.scene = os.path.join(ARGS.source_dir, "scenes", "wire-shaker-resonance.toml")
+
+    def tearDown(self):
+        self.tmp.cleanup()
+
+    def cli(self, daemon, *args):
+        return subprocess.run([ARGS.cli, "--url", daemon.url, *args], capture_output=True, text=True, timeout=240)
+
+    def test_calibrate_recovers_the_transfer_function_and_is_used_after_a_restart(self):
+        daemon = EmulatedDaemon(ARGS.daemon, self.scene, self.runs)
+        try:
+            r = self.cli(daemon, "calibrate", "--freq", "100:800:50", "--repeats", "2", "--dwell", "0.5",
+                         "--settle", "0.3")
+            self.assertEqual(r.returncode, 0, r.stderr + r.stdout)
+            self.assertIn("shaker calibration", r.stdout)
+        finally:
+            self.assertEqual(daemon.stop(), 0)
+        path = os.path.join(self.runs, "shaker-calibration.toml")
+        with open(path, "rb") as f:
+            table = tomllib.load(f)
+        self.assertTrue(table["date"].startswith("20"), table)
+        self.assertIn("laser", table["method"])
+        rows = table["points"]
+        self.assertEqual(len(rows), 15)
+        self.assertTrue(all(err > 0 for _, _, err in rows), rows)
+        # Where the laser's lock-in is faithful (100 Hz) the gain is the shaker's within 4 of its errors + 10 %; the
+        # resonance is where the table peaks. Above ~200 Hz the wire laser's drive-line amplitude
+        # reads low (0.8 at 200 Hz to 0.3 at 800 Hz; docs/DRIVERS.md, "Shaker calibration"), so
+        # the table is the shaker as the laser sees it, not yet its transfer function.
+        self.assertLess(abs(rows[0][1] - transfer(100)), 4 * rows[0][2] + 0.1 * transfer(100), rows[0])
+        peak = max(rows, key=lambda r: r[1])[0]
+        self.assertTrue(300 <= peak <= 550, rows)
+        daemon = EmulatedDaemon(ARGS.daemon, self.scene, self.runs)
+        try:
+            r = rpc(daemon, "sweep.start", {"amplitude_mm": 0.01, "frequencies_hz": [900]})
+            self.assertEqual(r["error"]["code"], -32602, r)
+            self.assertIn("outside the shaker calibration, which covers [100, 800] Hz", r["error"]["message"])
+            st = rpc(daemon, "calibration.status", {})["result"]
+            self.assertEqual(st["covered_hz"], [100, 800])
+            self.assertTrue(st["driving_table"].startswith("measured " + table["date"]), st)
+            # A sweep inside the band runs on the measured table.
+            r = self.cli(daemon, "sweep", "--amplitude-mm", "0.01", "--freq", "150,200", "--dwell", "0.3",
+                         "--settle", "0.2", "--motor-voltage", "0")
+            self.assertEqual(r.returncode, 0, r.stderr)
+        finally:
+            self.assertEqual(daemon.stop(), 0)
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--daemon", required=True)
+    parser.add_argument("--cli", required=True)
+    parser.add_argument("--source-dir", required=True)
+    ARGS, rest = parser.parse_known_args()
+    unittest.main(argv=[sys.argv[0]] + rest)
