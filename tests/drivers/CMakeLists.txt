@@ -41,3 +41,5 @@ if(RHEOVANE_CHECK_PYTHON AND TARGET rheovane-rig AND TARGET rheovaned)
     WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
   set_tests_properties(drivers_check_command_test PROPERTIES LABELS e2e TIMEOUT 180 RUN_SERIAL TRUE)
 endif()
+# The shaker calibration file: round trip, atomic replace, refusals naming file and row.
+rheovane_add_test(drivers_calibration_file_test LABEL unit TIMEOUT 30 SOURCES calibration_file_test.cpp DEPS rheovane::drivers)

@@ -1,6 +1,7 @@
 #pragma once
 // The daemon's JSON-RPC methods: rig.status, rig.reset, sweep.start, sweep.status, sweep.abort,
-// sweep.pause, sweep.resume, run.list, run.get (rpc.discover comes with the dispatcher). Each handler validates its parameters
+// sweep.pause, sweep.resume, run.list, run.get, calibration.start, calibration.status (with a calibrator;
+// rpc.discover comes with the dispatcher). Each handler validates its parameters
 // against the interlocks before anything reaches the rig.
 #include "rheovane/daemon/config.hpp"
 #include "rheovane/daemon/storage.hpp"
