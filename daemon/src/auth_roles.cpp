@@ -31,6 +31,7 @@ constexpr std::array method_access{
     MethodAccess{"live.status", Role::observer, false},
     MethodAccess{"queue.list", Role::observer, false},
     MethodAccess{"queue.get", Role::observer, false},
+    MethodAccess{"calibration.status", Role::observer, false},
     // operator: drives the rig
     MethodAccess{"sweep.start", Role::operator_, true},
     MethodAccess{"sweep.abort", Role::operator_, true},
@@ -44,6 +45,7 @@ constexpr std::array method_access{
     MethodAccess{"queue.start", Role::operator_, true},
     MethodAccess{"queue.stop", Role::operator_, true},
     MethodAccess{"queue.continue", Role::operator_, true},
+    MethodAccess{"calibration.start", Role::operator_, true},
     MethodAccess{"audit.list", Role::operator_, false},
     // admin: the daemon itself
     MethodAccess{"token.list", Role::admin, false},

@@ -16,3 +16,7 @@ rheovane_add_test(daemon_hostile_input_test LABEL security
 rheovane_add_test(queue_core_test LABEL unit
   SOURCES queue_core_test.cpp
   DEPS rheovane::daemon)
+# The adaptive sweep on the surrogate rig through the sweep engine (pace 0, no sockets).
+rheovane_add_test(adaptive_sweep_test LABEL physics TIMEOUT 120
+  SOURCES adaptive_sweep_test.cpp
+  DEPS rheovane::daemon)
