@@ -17,6 +17,7 @@ add_subdirectory(guard)
 add_subdirectory(sim-backend)
 add_subdirectory(daemon)
 add_subdirectory(cli)
+add_subdirectory(web)
 
 if(RHEOVANE_BUILD_TESTS OR RHEOVANE_BUILD_BENCH)
   include(cmake/RheovaneRpcTransport.cmake)

@@ -5,6 +5,7 @@
 add_library(rheovane_rpc_transport STATIC
   ${PROJECT_SOURCE_DIR}/daemon/src/rpc_server.cpp
   ${PROJECT_SOURCE_DIR}/daemon/src/http_routes.cpp
+  ${PROJECT_SOURCE_DIR}/daemon/src/static_files.cpp
   ${PROJECT_SOURCE_DIR}/daemon/src/rpc_workers.cpp
   ${PROJECT_SOURCE_DIR}/daemon/src/tls_context.cpp
   ${PROJECT_SOURCE_DIR}/cli/src/rpc_client.cpp

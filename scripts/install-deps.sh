@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
-# Installs the Debian 12 packages rheovane needs to build, test and benchmark.
-# Idempotent: safe to rerun; apt-get skips what is already installed.
+# Installs the Debian 12 packages rheovane needs to build, test and benchmark, then the
+# dashboard's charting library from web/package-lock.json (npm ci).
+# Idempotent: safe to rerun; apt-get skips what is already installed, and npm runs only when
+# web/node_modules does not match the lockfile.
 set -euo pipefail
 
 PACKAGES=(
@@ -22,7 +24,10 @@ PACKAGES=(
   python3-pyvisa python3-pyvisa-py
   clang libclang-rt-14-dev
   lammps
+  chromium chromium-driver python3-selenium
 )
+# The dashboard's npm step needs npm; Debian's nodejs and npm unless one is already on PATH.
+if ! command -v npm >/dev/null 2>&1; then PACKAGES+=(nodejs npm); fi
 
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
@@ -36,10 +41,27 @@ done
 
 if [ ${#missing[@]} -eq 0 ]; then
   echo "install-deps: all ${#PACKAGES[@]} packages already installed"
-  exit 0
+else
+  echo "install-deps: installing ${missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
 
-echo "install-deps: installing ${missing[*]}"
-export DEBIAN_FRONTEND=noninteractive
-$SUDO apt-get update -qq
-$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+# The dashboard's library (uPlot), pinned by web/package-lock.json. npm ci writes
+# node_modules/.package-lock.json; when it equals the lockfile's packages nothing has changed.
+web="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)/web"
+installed="$web/node_modules/.package-lock.json"
+if [ -f "$installed" ] && [ "$installed" -nt "$web/package-lock.json" ] &&
+   python3 - "$web/package-lock.json" "$installed" <<'PY'
+import json, sys
+want = {k: v.get("version") for k, v in json.load(open(sys.argv[1]))["packages"].items() if k}
+have = {k: v.get("version") for k, v in json.load(open(sys.argv[2]))["packages"].items() if k}
+sys.exit(0 if want == have else 1)
+PY
+then
+  echo "install-deps: web/node_modules matches web/package-lock.json"
+else
+  echo "install-deps: npm ci in web/ (the dashboard's charting library)"
+  (cd "$web" && npm ci --no-audit --no-fund --loglevel=error)
+fi

@@ -6,9 +6,11 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "rheovane/protocols/jsonrpc.hpp"
+#include "static_files.hpp"
 
 namespace rheovane::daemon::http_routes {
 
@@ -17,6 +19,8 @@ struct Request {
   std::string target;        // "/rpc", "/?x=1"
   std::string content_type;  // the Content-Type header, verbatim (may be empty)
   std::string body;
+  std::string accept;         // the Accept header (may be empty): text/plain asks for the text page
+  std::string if_none_match;  // the If-None-Match header: a static file's ETag answers 304
 };
 
 struct Reply {
@@ -26,12 +30,25 @@ struct Reply {
   std::string allow;  // for 405: the Allow header
   std::string www_authenticate;  // for 401: the WWW-Authenticate header
   std::string retry_after;       // for 429 and 503: the Retry-After header, seconds
+  // Any other headers (ETag, Cache-Control, Content-Disposition, X-Content-Type-Options), in order.
+  std::vector<std::pair<std::string, std::string>> headers;
 };
 
 // Paths, in one place, so the server, the clients and the text page agree.
 inline constexpr const char* rpc_path = "/rpc";
 inline constexpr const char* websocket_path = "/ws";
+// GET /runs/ID.h5 (the run file) and /runs/ID.csv (its points): the same token and role as run.get.
+inline constexpr const char* runs_prefix = "/runs/";
+// The WebSocket subprotocol a browser offers with its token ("bearer.TOKEN" beside it), since a
+// page cannot set Authorization on the handshake; the daemon answers with this one, never the token.
+inline constexpr const char* websocket_protocol = "rheovane.v1";
+inline constexpr const char* websocket_token_prefix = "bearer.";
 
+// GET / is the dashboard (from `files`), or the text page when the files are missing or the
+// client asks for text/plain; other GET paths are the dashboard's files.
+Reply route(const Request& request, const jsonrpc::Dispatcher& dispatcher, const jsonrpc::CallContext& ctx,
+            const StaticFiles& files);
+// Without the dashboard's files (the text page at /).
 Reply route(const Request& request, const jsonrpc::Dispatcher& dispatcher, const jsonrpc::CallContext& ctx);
 
 // For requests rejected before routing (the Beast parser's limits): a text reply with a hint.
@@ -57,8 +74,12 @@ bool is_quick_read(std::string_view body);
 // and the lanes. Empty when there is none, the body is larger, or the name holds an escape.
 std::string_view peek_method(std::string_view body);
 
-// /rpc and /ws (query ignored): the paths that need an allowed Origin and a token.
+// /rpc, /ws and /runs/... (query ignored): the paths that need an allowed Origin and a token.
 bool is_api_target(std::string_view target);
+// The token a browser put in Sec-WebSocket-Protocol ("rheovane.v1, bearer.TOKEN"); "" when none.
+std::string websocket_protocol_token(std::string_view protocols);
+// True when the Sec-WebSocket-Protocol list offers rheovane.v1 (the handshake then selects it).
+bool offers_websocket_protocol(std::string_view protocols);
 
 Reply forbidden_origin(std::string_view origin);
 // The whole HTTP/1.1 503 response (status line to body) for a connection over a limit, written

@@ -179,6 +179,11 @@ class HttpSession final : public Session {
       return http_routes::forbidden_origin(origin);
     }
     token = http_routes::bearer_token(std::string(request[http::field::authorization]));
+    // A browser cannot set Authorization on a WebSocket handshake: it offers the token as a
+    // subprotocol ("rheovane.v1, bearer.TOKEN"), checked the same way (SECURITY.md).
+    if (token.empty() && websocket::is_upgrade(request)) {
+      token = http_routes::websocket_protocol_token(std::string(request[http::field::sec_websocket_protocol]));
+    }
     if (!state_.identify(token, ctx)) {
       state_.refused("auth.refused", peer_, (token.empty() ? "no token" : "unknown token") + std::string(" on ") + target);
       return http_routes::unauthorized(!token.empty());
@@ -201,12 +206,13 @@ class HttpSession final : public Session {
     }
     const bool timed = stages_.has_value();
     http_routes::Request view{std::string(request.method_string()), std::string(request.target()),
-                              std::string(request[http::field::content_type]), std::move(request.body())};
+                              std::string(request[http::field::content_type]), std::move(request.body()),
+                              std::string(request[http::field::accept]), std::string(request[http::field::if_none_match])};
     tcp_layer().expires_never();  // a long handler is not an idle client; send() sets the write's timeout
     const bool queued = state_.workers.submit(lane, [session = self<HttpSession>(), view = std::move(view),
                                                      ctx = std::move(ctx), version, keep_alive, timed] {
       const auto started = timed ? RequestStages::Clock::now() : RequestStages::Clock::time_point{};
-      auto reply = http_routes::route(view, session->state_.dispatcher, ctx);
+      auto reply = http_routes::route(view, session->state_.dispatcher, ctx, session->state_.static_files);
       const auto handled = timed ? RequestStages::Clock::now() : RequestStages::Clock::time_point{};
       net::post(session->stream_.get_executor(), [session, reply = std::move(reply), version, keep_alive, started,
                                                   handled]() mutable {
@@ -235,6 +241,7 @@ class HttpSession final : public Session {
     if (!reply.allow.empty()) response->set(http::field::allow, reply.allow);
     if (!reply.www_authenticate.empty()) response->set(http::field::www_authenticate, reply.www_authenticate);
     if (!reply.retry_after.empty()) response->set(http::field::retry_after, reply.retry_after);
+    for (const auto& [name, value] : reply.headers) response->set(name, value);
     response->keep_alive(keep_alive && !state_.stopping);
     response->body() = std::move(reply.body);
     response->prepare_payload();
@@ -480,6 +487,13 @@ void RpcServer::start() {
   impl_->listener = std::make_shared<Listener>(impl_->ioc, impl_->state, std::move(tls));
   impl_->bound_port = impl_->listener->listen(options.address, options.port);
   impl_->state.port = impl_->bound_port;
+  if (const auto& web = impl_->state.static_files; web.root()) {
+    spdlog::info("dashboard at GET / from {}", web.root()->string());
+  } else {
+    std::string looked;
+    for (const auto& dir : web.candidates()) looked += " " + dir.string();
+    spdlog::warn("dashboard files not found (looked in:{}): GET / answers with a text page", looked);
+  }
   impl_->started = true;
   impl_->listener->run();
   impl_->running_threads = options.threads;

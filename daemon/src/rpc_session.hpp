@@ -145,6 +145,7 @@ struct ServerState {
 
   const jsonrpc::Dispatcher& dispatcher;
   const ServerOptions options;
+  const StaticFiles static_files{StaticFiles::default_candidates()};  // the dashboard at GET /
   ConnectionLimiter limiter;
   WorkerPool workers;
   std::uint16_t port = 0;  // the bound port: the daemon's own Origin

@@ -68,8 +68,14 @@ class BasicWebSocketSession final : public WebSocketSession {
     timeouts.idle_timeout = std::chrono::seconds(state_.options.ws_idle_timeout_s);
     timeouts.keep_alive_pings = true;  // a live client answers the pings, a dead one is closed
     ws_.set_option(timeouts);
-    ws_.set_option(websocket::stream_base::decorator(
-        [](websocket::response_type& res) { res.set(http::field::server, "rheovaned"); }));
+    // A browser that offered rheovane.v1 (with its token beside it) must get it back, or it
+    // fails the handshake; the token itself is never echoed.
+    const bool select_protocol =
+        http_routes::offers_websocket_protocol(std::string(upgrade_[http::field::sec_websocket_protocol]));
+    ws_.set_option(websocket::stream_base::decorator([select_protocol](websocket::response_type& res) {
+      res.set(http::field::server, "rheovaned");
+      if (select_protocol) res.set(http::field::sec_websocket_protocol, http_routes::websocket_protocol);
+    }));
     ws_.read_message_max(state_.options.body_limit);
     ws_.async_accept(upgrade_, beast::bind_front_handler(&BasicWebSocketSession::on_accept, self<BasicWebSocketSession>()));
   }
