@@ -65,15 +65,17 @@ def cdp_metrics(driver):
     return {m["name"]: m["value"] for m in driver.execute_cdp_cmd("Performance.getMetrics", {})["metrics"]}
 
 
-def measure(driver, root_pid, seconds):
+def measure(driver, root_pid, seconds, sample):
+    """One window; with `sample` the page's frame-interval loop runs (it costs a frame every 16.7 ms
+    itself), without it the CPU is the dashboard's own."""
     driver.execute_script("const m = window.rheovaneMetrics; m.frameMs.length = 0; m.frames = 0; m.redraws = 0;"
-                          "m.messages = 0; m.last = undefined;")
+                          "m.messages = 0; m.sample(arguments[0]);", sample)
     pids = descendants(root_pid)
     cpu0, cdp0, t0 = cpu_seconds(pids), cdp_metrics(driver), time.monotonic()
     time.sleep(seconds)
     cpu1, cdp1, t1 = cpu_seconds(descendants(root_pid)), cdp_metrics(driver), time.monotonic()
-    m = driver.execute_script("const m = window.rheovaneMetrics; return {frameMs: m.frameMs, frames: m.frames,"
-                              " redraws: m.redraws, messages: m.messages};")
+    m = driver.execute_script("const m = window.rheovaneMetrics; m.sample(false); return {frameMs: m.frameMs,"
+                              " frames: m.frames, redraws: m.redraws, messages: m.messages};")
     wall = t1 - t0
     deltas = sorted(m["frameMs"])
     dropped = sum(max(0, round(d / FRAME_MS) - 1) for d in deltas)
@@ -121,8 +123,8 @@ def main():
                 raise RuntimeError("the page did not connect")
             time.sleep(0.2)
         time.sleep(2)
-        idle = measure(driver, service.process.pid, args.seconds)
-        points = int(args.seconds / 2.5) + 4  # dwell 2 s + settle 0.5 s a point: the window ends mid-sweep
+        idle = measure(driver, service.process.pid, args.seconds, False)
+        points = int(2 * args.seconds / 2.5) + 4  # dwell 2 s + settle 0.5 s a point: both windows end mid-sweep
         body = json.dumps({"jsonrpc": "2.0", "id": 1, "method": "sweep.start",
                            "params": {"amplitude_mm": 0.026, "start_hz": 60, "stop_hz": 60 + 20 * (points - 1),
                                       "step_hz": 20, "dwell_s": 2, "settle_s": 0.5}}).encode()
@@ -132,14 +134,15 @@ def main():
         if "error" in started:
             raise RuntimeError(started["error"]["message"])
         time.sleep(1)
-        sweep = measure(driver, service.process.pid, args.seconds)
+        sweep = measure(driver, service.process.pid, args.seconds, True)
+        sweep_cpu = measure(driver, service.process.pid, args.seconds, False)
         points_drawn = driver.execute_script("return document.getElementById('chart-sweep').dataset.points")
     finally:
         driver.quit()
         daemon.stop()
         tmp.cleanup()
     print(json.dumps({"chromium": "Debian chromium, headless=new", "cores": os.cpu_count(),
-                      "load_avg_1min": round(os.getloadavg()[0], 2), "idle": idle, "sweep": sweep,
+                      "load_avg_1min": round(os.getloadavg()[0], 2), "idle": idle, "sweep_frames": sweep, "sweep_cpu": sweep_cpu,
                       "sweep_points_drawn": points_drawn}, indent=2))
     return 0
 

@@ -148,6 +148,21 @@ class DashboardTest:
         return wait_for("the form to say the sweep started",
                         lambda: "started run-" in self.text("#form-message") and self.text("#form-message"))
 
+    def row_button(self, run_id, css):
+        """Clicks `css` in the run's row, finding the row again on every try: the list is redrawn
+        whenever a sweep ends or a filter changes."""
+        def click():
+            for row in self.qs("#runs-table tr"):
+                if row.get_attribute("data-run") == run_id:
+                    row.find_element("css selector", css).click()
+                    return True
+            return False
+        wait_for(f"{css} of run {run_id}", click, 10)
+
+    def set_state_filter(self, value):
+        self.driver.execute_script("const f = document.getElementById('filter-state'); f.value = arguments[0];"
+                                   "f.dispatchEvent(new Event('input'))", value)
+
     def sweep_points(self):
         return int(self.q("#chart-sweep").get_attribute("data-points") or 0)
 
@@ -219,26 +234,26 @@ class DashboardTest:
     def test_runs_open_overlay_and_download(self):
         self.q("#runs-refresh").click()
         wait_for("two runs in the list", lambda: len(self.qs("#runs-table tr")) >= 2)
-        self.driver.execute_script("document.getElementById('filter-state').value='complete';"
-                                   "document.getElementById('filter-state').dispatchEvent(new Event('input'))")
+        self.set_state_filter("complete")
         wait_for("the state filter", lambda: len(self.qs("#runs-table tr")) == 1)
         complete_id = self.q("#runs-table tr").get_attribute("data-run")
-        self.q("#runs-table tr button.link").click()
+        self.set_state_filter("aborted")
+        wait_for("the aborted run alone", lambda: len(self.qs("#runs-table tr")) == 1)
+        aborted_id = self.q("#runs-table tr").get_attribute("data-run")
+        self.set_state_filter("")
+        wait_for("the filter cleared", lambda: len(self.qs("#runs-table tr")) >= 2)
+        self.row_button(complete_id, "button.link")
         wait_for("the opened run's curve", lambda: self.q("#runs-chart").get_attribute("data-runs") == "1"
                  and self.qs("#runs-chart canvas"))
-        self.driver.execute_script("document.getElementById('filter-state').value='';"
-                                   "document.getElementById('filter-state').dispatchEvent(new Event('input'))")
-        wait_for("the filter cleared", lambda: len(self.qs("#runs-table tr")) >= 2)
-        other = [r for r in self.qs("#runs-table tr") if r.get_attribute("data-run") != complete_id][0]
-        other.find_element("css selector", "button.link").click()
+        self.row_button(aborted_id, "button.link")
         wait_for("two runs overlaid", lambda: self.q("#runs-chart").get_attribute("data-runs") == "2")
-        row = [r for r in self.qs("#runs-table tr") if r.get_attribute("data-run") == complete_id][0]
-        row.find_element("css selector", 'button[data-kind="h5"]').click()
+        check(len(self.qs("#runs-transitions tr")) == 2, "the transitions of the two runs are not listed")
+        self.row_button(complete_id, 'button[data-kind="h5"]')
         saved = os.path.join(self.downloads, complete_id + ".h5")
         wait_for("the HDF5 download", lambda: os.path.exists(saved) and os.path.getsize(saved) > 0, 20)
         with open(saved, "rb") as f:
             check(f.read(8) == HDF5_MAGIC, "the downloaded file is not HDF5")
-        row.find_element("css selector", 'button[data-kind="csv"]').click()
+        self.row_button(complete_id, 'button[data-kind="csv"]')
         saved_csv = os.path.join(self.downloads, complete_id + ".csv")
         wait_for("the CSV download", lambda: os.path.exists(saved_csv) and os.path.getsize(saved_csv) > 0, 20)
         self.shot("runs", "#panel-runs")
@@ -279,7 +294,8 @@ class DashboardTest:
                     print(f"PASS {test.__name__} ({time.monotonic() - started:.1f} s)", flush=True)
                 except Exception as e:
                     failed += 1
-                    print(f"FAIL {test.__name__}: {e}", flush=True)
+                    detail = "\n    ".join(str(e).splitlines()[:3])  # selenium appends a native stack trace
+                    print(f"FAIL {test.__name__}: {type(e).__name__}: {detail}", flush=True)
                     if self.driver:
                         self.driver.save_screenshot(os.path.join(self.args.artifacts, f"failed-{test.__name__}.png"))
                     if test in tests[:2]:

@@ -77,6 +77,12 @@ function marksPlugin(chart) {
   };
 }
 
+// Axes of omega(f) with a margin, so points at 0 rad/s or at the sweep's ends are not on the frame.
+const padded = {
+  x: { time: false, range: (u, min, max) => (min == null ? [0, 1] : [min - 0.03 * (max - min || 10), max + 0.03 * (max - min || 10)]) },
+  y: { range: (u, min, max) => (min == null ? [0, 1] : [Math.min(0, min) - 0.06 * (max - min || 0.1), max + 0.08 * (max - min || 0.1)]) },
+};
+
 function sizeOf(el, height) {
   return { width: Math.max(240, el.clientWidth - 4), height };
 }
@@ -120,7 +126,8 @@ export function spectrumChart(el) {
   const opts = {
     height: 220,
     scales: { x: { time: false, distr: 3 }, y: { distr: 3 } },
-    axes: [{ label: "frequency (Hz)" }, { label: "ΔZ PSD (mm²/Hz)", size: 70 }],
+    axes: [{ label: "frequency (Hz)" },
+           { label: "ΔZ PSD (mm²/Hz)", size: 70, values: (u, splits) => splits.map((v) => v == null ? "" : v.toExponential(0)) }],
     series: [
       { label: "f (Hz)", value: (u, v) => v == null ? "–" : v.toFixed(1) },
       { label: "PSD", stroke: "#444", width: 1, value: (u, v) => v == null ? "–" : v.toExponential(2) },
@@ -137,7 +144,7 @@ export function sweepChart(el) {
   const regimes = Object.keys(regimeColours);
   const opts = {
     height: 280,
-    scales: { x: { time: false } },
+    scales: padded,
     axes: [{ label: "drive frequency f (Hz)" }, { label: "ω (rad/s)" }],
     series: [{ label: "f (Hz)" }].concat(regimes.map((r) => ({
       label: r, stroke: regimeColours[r], paths: () => null, err: [],
@@ -172,7 +179,7 @@ export function overlayChart(el, runs) {
   });
   const opts = {
     height: 300,
-    scales: { x: { time: false } },
+    scales: padded,
     axes: [{ label: "drive frequency f (Hz)" }, { label: "ω (rad/s)" }],
     series,
     plugins: [errorBarsPlugin(), marksPlugin(chart)],
@@ -187,7 +194,7 @@ export function transitionMarks(t) {
   if (!t) return marks;
   if (t.f1_theory_hz != null) marks.push({ x: t.f1_theory_hz, label: "√(g/A)/2π", colour: "#555555", dash: true });
   if (t.f1_hz != null) marks.push({ x: t.f1_hz, err: t.f1_err_hz, label: "f1", colour: "#d62728" });
-  if (t.f_max_hz != null) marks.push({ x: t.f_max_hz, label: "f^max", colour: "#9467bd" });
+  if (t.f_max_hz != null) marks.push({ x: t.f_max_hz, label: "fmax", colour: "#9467bd" });
   if (t.f2_hz != null) marks.push({ x: t.f2_hz, err: t.f2_err_hz, label: "f2", colour: "#2ca02c" });
   return marks;
 }

@@ -1,6 +1,7 @@
 // The dashboard: wires the daemon's notifications into bounded buffers and redraws what changed,
 // at most once per animation frame (10 Hz omega frames and a spectrum per segment never queue
-// redraws of their own). window.rheovaneMetrics counts frames and redraws for bench/web.
+// redraws of their own); with nothing new, no frame is requested at all. window.rheovaneMetrics
+// counts redraws and notifications, and its sample() records every frame's interval (bench/web).
 import { Daemon, takeToken, storeToken } from "./rpc.js";
 import { omegaTimeChart, spectrumChart, sweepChart, transitionMarks, driveMarks } from "./charts.js";
 import { renderRig, bindControls, RunsPanel, fmt } from "./panels.js";
@@ -33,7 +34,24 @@ class Ring {
   }
 }
 
-const metrics = { frames: 0, redraws: 0, messages: 0, frameMs: [], started: performance.now() };
+const metrics = { frames: 0, redraws: 0, messages: 0, frameMs: [], sampling: false };
+// Frame intervals, measured by a requestAnimationFrame loop of its own while sampling: the
+// dashboard's redraws land in those frames, so a slow redraw shows as a long interval.
+metrics.sample = (on) => {
+  metrics.sampling = on;
+  metrics.last = undefined;
+  const tick = (now) => {
+    if (!metrics.sampling) return;
+    if (metrics.last !== undefined) {
+      metrics.frameMs.push(now - metrics.last);
+      if (metrics.frameMs.length > 20000) metrics.frameMs.splice(0, 5000);
+    }
+    metrics.last = now;
+    metrics.frames++;
+    requestAnimationFrame(tick);
+  };
+  if (on) requestAnimationFrame(tick);
+};
 window.rheovaneMetrics = metrics;
 
 const state = {
@@ -47,7 +65,14 @@ const state = {
 
 let charts = {};
 
-function markDirty(what) { state.dirty.add(what); }
+let frameRequested = false;
+function markDirty(what) {
+  state.dirty.add(what);
+  if (!frameRequested) {
+    frameRequested = true;
+    requestAnimationFrame(frame);
+  }
+}
 
 // --- live streams ----------------------------------------------------------------------------
 
@@ -179,21 +204,13 @@ function drawSweep() {
   $("sweep-progress-text").textContent = total ? `${done} / ${total} points${left}` : "";
 }
 
-function frame(now) {
-  if (metrics.last !== undefined) {
-    metrics.frameMs.push(now - metrics.last);
-    if (metrics.frameMs.length > 5000) metrics.frameMs.splice(0, 1000);
-  }
-  metrics.last = now;
-  metrics.frames++;
-  if (state.dirty.size) {
-    metrics.redraws++;
-    if (state.dirty.has("omega")) drawOmega();
-    if (state.dirty.has("spectrum") && state.spectrum) drawSpectrum();
-    if (state.dirty.has("sweep")) drawSweep();
-    state.dirty.clear();
-  }
-  requestAnimationFrame(frame);
+function frame() {
+  frameRequested = false;
+  metrics.redraws++;
+  if (state.dirty.has("omega")) drawOmega();
+  if (state.dirty.has("spectrum") && state.spectrum) drawSpectrum();
+  if (state.dirty.has("sweep")) drawSweep();
+  state.dirty.clear();
 }
 
 // --- the rig, polled ---------------------------------------------------------------------------
@@ -264,7 +281,6 @@ function start() {
   catchUp();
   runs.refresh();
   setInterval(refreshRig, 1000);
-  requestAnimationFrame(frame);
 }
 
 start();

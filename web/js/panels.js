@@ -24,8 +24,8 @@ export function fmt(x, digits = 3) {
 function instrumentRow(role, inst) {
   const status = inst.status || (inst.endpoint ? "streaming" : "–");
   const ok = !inst.status || inst.status === "ok";
-  return el("tr", {}, el("td", {}, role), el("td", {}, inst.name || ""),
-            el("td", { class: ok ? "ok" : "bad" }, status), el("td", { class: "dim" }, inst.endpoint || ""));
+  return el("tr", { title: inst.endpoint || "" }, el("td", {}, role), el("td", {}, inst.name || ""),
+            el("td", { class: ok ? "ok" : "bad" }, status + (inst.message ? ": " + inst.message : "")));
 }
 
 export function renderRig(status) {
