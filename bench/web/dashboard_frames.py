@@ -79,10 +79,10 @@ def measure(driver, root_pid, seconds, sample):
     wall = t1 - t0
     deltas = sorted(m["frameMs"])
     dropped = sum(max(0, round(d / FRAME_MS) - 1) for d in deltas)
-    q = lambda p: deltas[min(len(deltas) - 1, int(p * len(deltas)))] if deltas else float("nan")
+    q = lambda p: round(deltas[min(len(deltas) - 1, int(p * len(deltas)))], 1) if deltas else None
     return {
         "wall_s": round(wall, 1), "frames": m["frames"], "fps": round(m["frames"] / wall, 1),
-        "frame_ms_p50": round(q(0.5), 1), "frame_ms_p95": round(q(0.95), 1), "frame_ms_p99": round(q(0.99), 1),
+        "frame_ms_p50": q(0.5), "frame_ms_p95": q(0.95), "frame_ms_p99": q(0.99),
         "frame_ms_max": round(deltas[-1], 1) if deltas else None,
         "dropped_frames": dropped, "dropped_pct": round(100.0 * dropped / max(1, dropped + len(deltas)), 2),
         "redraws_per_s": round(m["redraws"] / wall, 1), "notifications_per_s": round(m["messages"] / wall, 1),
