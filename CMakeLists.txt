@@ -42,4 +42,4 @@ install(FILES packaging/systemd/rheovaned.service DESTINATION ${CMAKE_INSTALL_DA
 install(FILES clients/python/rheovane_client.py clients/python/example_sweep_plot.py
         DESTINATION ${CMAKE_INSTALL_DATADIR}/rheovane/python)
 install(FILES packaging/bash-completion/rheovane DESTINATION ${CMAKE_INSTALL_DATADIR}/bash-completion/completions)
-install(FILES docs/SAFETY.md docs/SECURITY.md docs/DRIVERS.md README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+install(FILES docs/SAFETY.md docs/SECURITY.md docs/DRIVERS.md docs/DASHBOARD.md README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
