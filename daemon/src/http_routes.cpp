@@ -212,6 +212,10 @@ Reply route(const Request& request, const jsonrpc::Dispatcher& dispatcher, const
                          " is a WebSocket endpoint (send 'Connection: Upgrade', 'Upgrade: websocket'); " + where_the_api_is());
   }
   if (request.method != "GET") {
+    // 405 only for what exists; a POST to an unknown path stays a 404 (a mistyped API URL).
+    const bool exists = path == "/" || path == "/index.txt" || path.rfind(runs_prefix, 0) == 0 ||
+                        files.lookup(path).lookup == StaticFiles::Lookup::found;
+    if (!exists) return text(404, "404 Not Found: no resource at '" + path + "'; " + where_the_api_is());
     auto reply = text(405, "405 Method Not Allowed: '" + path + "' is a GET resource; " + where_the_api_is());
     reply.allow = "GET";
     return reply;

@@ -1,7 +1,8 @@
 # The dashboard: its HTTP routes without a server (unit), and the page in headless Chromium
 # against the real daemon on an emulated rig (browser; Debian's chromium, chromium-driver and
-# python3-selenium, from scripts/install-deps.sh).
-rheovane_add_test(dashboard_routes_test LABEL unit browser SOURCES static_files_test.cpp DEPS rheovane_rpc_transport)
+# python3-selenium, from scripts/install-deps.sh). The route test has one label: rheovane_add_test
+# hands a second one to gtest_discover_tests as a property name (CMake 3.25), dropping it.
+rheovane_add_test(dashboard_routes_test LABEL unit SOURCES static_files_test.cpp DEPS rheovane_rpc_transport)
 
 find_program(RHEOVANE_SYSTEM_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
 if(NOT RHEOVANE_SYSTEM_PYTHON)

@@ -126,6 +126,8 @@ TEST_F(StaticRoutes, UnknownFilesAre404AndOtherMethods405) {
   const auto refused = http_routes::route(post, dispatcher_, {}, files_);
   EXPECT_EQ(refused.status, 405U);
   EXPECT_EQ(refused.allow, "GET");
+  http_routes::Request post_unknown{"POST", "/not-rpc", "application/json", "{}", "", ""};
+  EXPECT_EQ(http_routes::route(post_unknown, dispatcher_, {}, files_).status, 404U);  // a mistyped API URL
 }
 
 TEST_F(StaticRoutes, TextPageForTextClientsAndWhenTheFilesAreMissing) {
