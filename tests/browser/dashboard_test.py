@@ -159,6 +159,12 @@ class DashboardTest:
             return False
         wait_for(f"{css} of run {run_id}", click, 10)
 
+    def single_row_id(self):
+        """The run id of the list's only row, else None (read in one go: the list may be redrawn)."""
+        return self.driver.execute_script(
+            "const rows = document.querySelectorAll('#runs-table tr');"
+            "return rows.length === 1 ? rows[0].dataset.run : null;")
+
     def set_state_filter(self, value):
         self.driver.execute_script("const f = document.getElementById('filter-state'); f.value = arguments[0];"
                                    "f.dispatchEvent(new Event('input'))", value)
@@ -235,11 +241,9 @@ class DashboardTest:
         self.q("#runs-refresh").click()
         wait_for("two runs in the list", lambda: len(self.qs("#runs-table tr")) >= 2)
         self.set_state_filter("complete")
-        wait_for("the state filter", lambda: len(self.qs("#runs-table tr")) == 1)
-        complete_id = self.q("#runs-table tr").get_attribute("data-run")
+        complete_id = wait_for("the complete run alone", self.single_row_id)
         self.set_state_filter("aborted")
-        wait_for("the aborted run alone", lambda: len(self.qs("#runs-table tr")) == 1)
-        aborted_id = self.q("#runs-table tr").get_attribute("data-run")
+        aborted_id = wait_for("the aborted run alone", self.single_row_id)
         self.set_state_filter("")
         wait_for("the filter cleared", lambda: len(self.qs("#runs-table tr")) >= 2)
         self.row_button(complete_id, "button.link")
