@@ -17,6 +17,7 @@ add_subdirectory(guard)
 add_subdirectory(sim-backend)
 add_subdirectory(daemon)
 add_subdirectory(cli)
+add_subdirectory(web)
 
 if(RHEOVANE_BUILD_TESTS OR RHEOVANE_BUILD_BENCH)
   include(cmake/RheovaneRpcTransport.cmake)
@@ -41,7 +42,7 @@ install(FILES packaging/systemd/rheovaned.service DESTINATION ${CMAKE_INSTALL_DA
 install(FILES clients/python/rheovane_client.py clients/python/example_sweep_plot.py
         DESTINATION ${CMAKE_INSTALL_DATADIR}/rheovane/python)
 install(FILES packaging/bash-completion/rheovane DESTINATION ${CMAKE_INSTALL_DATADIR}/bash-completion/completions)
-install(FILES docs/SAFETY.md docs/SECURITY.md docs/DRIVERS.md README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+install(FILES docs/SAFETY.md docs/SECURITY.md docs/DRIVERS.md docs/DASHBOARD.md README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
 foreach(program rheovane rheovane-sim rheovane-guard)
   target_compile_definitions(${program} PRIVATE RHEOVANE_VERSION="${PROJECT_VERSION}")
 endforeach()

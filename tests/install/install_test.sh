@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # `cmake --install` puts what a lab PC needs where it belongs: the programs (each answering
 # --version), their man pages, the scenes, the config, the systemd unit, the Python client,
-# bash completion and the docs. Installs into a temporary prefix and removes it.
+# bash completion, the dashboard's files and the docs. Installs into a temporary prefix and removes it.
 set -euo pipefail
 build_dir=$1
 prefix=$(mktemp -d /tmp/rheovane-install-XXXXXX)
@@ -26,4 +26,6 @@ need share/rheovane/systemd/rheovaned.service
 need share/rheovane/python/rheovane_client.py
 need share/bash-completion/completions/rheovane
 need share/doc/rheovane/SAFETY.md
+need share/rheovane/web/index.html
+need share/doc/rheovane/DASHBOARD.md
 exit $fail
