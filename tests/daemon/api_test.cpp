@@ -74,13 +74,32 @@ TEST(Api, UnknownRunIsNotFound) {
   EXPECT_EQ(r["error"]["code"], jsonrpc::code::not_found);
 }
 
-TEST(Api, StartThenBusyThenStatus) {
+TEST(Api, SecondStartWhileASweepHoldsTheRigIsBusy) {
+  // A plan of 68 points of 5 s cannot end before the next call (microseconds later), and the
+  // pause holds it there: the second sweep.start meets a sweep that is certainly still running.
+  ApiFixture fx;
+  const json ok = fx.call("sweep.start", {{"amplitude_mm", 0.026}, {"start_hz", 30}, {"stop_hz", 700},
+                                          {"step_hz", 10}, {"dwell_s", 5}});
+  ASSERT_TRUE(ok.contains("result")) << ok.dump();
+  const json paused = fx.call("sweep.pause", {{"now", true}});
+  ASSERT_TRUE(paused.contains("result")) << "the long sweep must still be running: " << paused.dump();
+  const json busy = fx.call("sweep.start", {{"amplitude_mm", 0.026}, {"frequencies_hz", {120}}});
+  ASSERT_TRUE(busy.contains("error")) << busy.dump();
+  EXPECT_EQ(busy["error"]["code"], jsonrpc::code::busy) << busy.dump();
+  EXPECT_NE(busy["error"]["message"].get<std::string>().find("sweep"), std::string::npos) << busy.dump();
+  const json aborted = fx.call("sweep.abort", json::object());
+  ASSERT_TRUE(aborted.contains("result")) << aborted.dump();
+  fx.engine.join();
+  const json got = fx.call("run.get", {{"id", ok["result"]["run_id"]}});
+  ASSERT_TRUE(got.contains("result")) << got.dump();
+  EXPECT_EQ(got["result"]["state"], "aborted") << "the refused start must not have replaced the running sweep";
+}
+
+TEST(Api, StartThenStatus) {
   ApiFixture fx;
   const json ok = fx.call("sweep.start", {{"amplitude_mm", 0.026}, {"frequencies_hz", {120, 160}}, {"dwell_s", 0.5}});
   ASSERT_TRUE(ok.contains("result")) << ok.dump();
   const std::string id = ok["result"]["run_id"];
-  const json busy = fx.call("sweep.start", {{"amplitude_mm", 0.026}, {"frequencies_hz", {120}}});
-  if (busy.contains("error")) EXPECT_EQ(busy["error"]["code"], jsonrpc::code::busy);
   fx.engine.join();
   const json got = fx.call("run.get", {{"id", id}});
   ASSERT_TRUE(got.contains("result")) << got.dump();

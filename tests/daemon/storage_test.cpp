@@ -53,6 +53,16 @@ PointResult sample_point(int i, double f, double w) {
   return p;
 }
 
+// A 1-D dataset of bytes, read with the C API (the writer's h5 layer has no reader for them).
+std::vector<std::uint8_t> read_bytes(hid_t parent, const std::string& name) {
+  h5::Handle d(H5Dopen2(parent, name.c_str(), H5P_DEFAULT), H5Dclose);
+  if (!d.valid()) return {};
+  h5::Handle space(H5Dget_space(d.id()), H5Sclose);
+  std::vector<std::uint8_t> v(static_cast<std::size_t>(H5Sget_simple_extent_npoints(space.id())));
+  if (H5Dread(d.id(), H5T_NATIVE_UINT8, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) < 0) return {};
+  return v;
+}
+
 }  // namespace
 
 TEST(Storage, PartialFileUntilFinishedThenRenamed) {
@@ -104,10 +114,20 @@ TEST(Storage, RoundTripThroughTheStore) {
   EXPECT_EQ((*loaded)["points"][0]["regime"], "fluidized");
   EXPECT_DOUBLE_EQ((*loaded)["points"][0]["omega_rad_s"].get<double>(), 0.12);
 
+  // Every sample back as written: times, values, the valid flags (sample 7 of ΔZ was invalid),
+  // and the point's spectrum.
   h5::Handle f = h5::open_file_readonly(store.path_of(run.id).string());
-  h5::Handle g = h5::open_group(f.id(), "entry/points/point_000/dz");
-  EXPECT_EQ(h5::read_doubles(g.id(), "value").size(), 100u);
-  EXPECT_EQ(h5::read_attr_string(g.id(), "NX_class").value_or(""), "NXlog");
+  const PointResult want = sample_point(0, 150, 0.12);
+  for (const auto& [name, series] : {std::pair{"dz", &want.dz}, std::pair{"theta", &want.theta}}) {
+    h5::Handle g = h5::open_group(f.id(), std::string("entry/points/point_000/") + name);
+    EXPECT_EQ(h5::read_attr_string(g.id(), "NX_class").value_or(""), "NXlog") << name;
+    EXPECT_EQ(h5::read_doubles(g.id(), "time"), series->t) << name;
+    EXPECT_EQ(h5::read_doubles(g.id(), "value"), series->v) << name;
+    EXPECT_EQ(read_bytes(g.id(), "valid"), series->valid) << name;
+  }
+  h5::Handle spectrum = h5::open_group(f.id(), "entry/points/point_000/spectrum");
+  EXPECT_EQ(h5::read_doubles(spectrum.id(), "frequency"), want.spectrum.frequency_hz);
+  EXPECT_EQ(h5::read_doubles(spectrum.id(), "power"), want.spectrum.power);
   std::filesystem::remove_all(dir);
 }
 

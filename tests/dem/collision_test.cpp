@@ -4,8 +4,9 @@
 // round-off. At coarse dt the measured e also depends on where the first touch falls between two
 // steps (the contact time is quantised to dt): physics-dem.md's 0.9081 (dt = 5e-4) and 0.8863
 // (dt = 1e-4) are the top of that band, reached when the grains touch just after a step; the LAMMPS
-// inputs in lammps/ start 0.05 apart, a whole number of steps, and give 0.88543 / 0.88183
-// (lammps/README.md).
+// inputs in lammps/ start 0.05 apart, a whole number of steps, and give 0.88543 / 0.88183.
+// Every LAMMPS value below comes from lammps/logs/ (lammps/regenerate.py; the ctest
+// dem_lammps_reference_values checks that the typed values equal the logs).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -91,6 +92,19 @@ TEST(Collision, GrainGrainSofterContactMatchesLammps) {
 TEST(Collision, GrainWallMatchesLammpsWallGran) {
   EXPECT_NEAR(grain_wall_e(2e5, 5e-4), 0.85953020019841, 1e-9);
   EXPECT_NEAR(grain_wall_e(2e5, 1e-4), 0.839808857629381, 1e-9);
+}
+
+TEST(Collision, GrainGrainTouchJustAfterAStepMatchesLammps) {
+  // The top of the touch-phase band, from LAMMPS itself (lammps/logs/gg_*_phase1e-6.log).
+  EXPECT_NEAR(touch_at_phase(2e5, 5e-4, 1e-6), 0.908135756605257, 1e-9);
+  EXPECT_NEAR(touch_at_phase(2e5, 1e-4, 1e-6), 0.886265635908432, 1e-9);
+  EXPECT_NEAR(touch_at_phase(2e4, 5e-4, 1e-6), 0.680169024204465, 1e-9);
+  EXPECT_NEAR(touch_at_phase(2e4, 1e-4, 1e-6), 0.673236140614599, 1e-9);
+}
+
+TEST(Collision, FineTimestepMatchesLammps) {
+  EXPECT_NEAR(grain_grain_e(2e5, 1e-5), 0.882703087349999, 1e-9);
+  EXPECT_NEAR(grain_wall_e(2e5, 1e-5), 0.838896392481478, 1e-9);
 }
 
 TEST(Collision, GrainGrainConvergesToTheAnalyticFormula) {

@@ -139,21 +139,34 @@ TEST(LaserFaults, ErrorCodesBecomeFlaggedSamplesNeverDropped) {
   f.sensor_error_every = 10;
   b.laser->set_faults(f);
   b.collect(50ms);
-  auto s = b.collect_at_least(450, 3s);
-  ASSERT_GE(s.size(), 450u) << b.driver->last_error();
-  auto bad = std::count_if(s.begin(), s.end(), [](const hal::Sample& x) { return !x.valid; });
-  // Every 10th value carries the code. Once (under heavy load, ctest -j2 with other agents
-  // building) 24 % came back flagged instead of 10 %: the bounds keep the test meaningful
-  // (every injected code flagged) and the message says what else happened.
-  auto st = b.driver->stats();
-  double frac = static_cast<double>(bad) / static_cast<double>(s.size());
-  EXPECT_GE(frac, 0.07) << bad << " of " << s.size() << "; stalls " << st.stalls << ", restarts " << st.restarts;
-  EXPECT_LE(frac, 0.30) << bad << " of " << s.size() << "; stalls " << st.stalls << ", restarts " << st.restarts
-                        << ", resyncs " << st.resyncs << ", lost " << st.lost;
-  for (const auto& x : s)
-    if (!x.valid) {
-      ASSERT_TRUE(std::isnan(x.value));
+  // Every 10th value sent carries the code. Over a window with no stall, restart, resync or loss
+  // (a loaded machine can stall the pty: each stall adds a flagged sample of its own, so such a
+  // window is taken again, up to 6 times), consecutive flagged samples are exactly 10 apart:
+  // every code flagged, none dropped, none invented, and no valid sample lost between them.
+  int unclean = 0;
+  std::vector<hal::Sample> s;
+  for (; unclean < 6; ++unclean) {
+    const auto before = b.driver->stats();
+    s = b.collect_at_least(450, 3s);
+    const auto after = b.driver->stats();
+    ASSERT_GE(s.size(), 450u) << b.driver->last_error();
+    if (after.stalls == before.stalls && after.restarts == before.restarts && after.resyncs == before.resyncs &&
+        after.lost == before.lost)
+      break;
+  }
+  ASSERT_LT(unclean, 6) << "no window without a stall or resync in 6 tries";
+  std::vector<std::size_t> flagged;
+  for (std::size_t i = 0; i < s.size(); ++i)
+    if (!s[i].valid) {
+      ASSERT_TRUE(std::isnan(s[i].value)) << "sample " << i;
+      flagged.push_back(i);
     }
+  ASSERT_GE(flagged.size(), s.size() / 10 - 1) << flagged.size() << " of " << s.size();
+  ASSERT_LE(flagged.size(), s.size() / 10 + 1) << flagged.size() << " of " << s.size();
+  ASSERT_LT(flagged.front(), 10u);
+  for (std::size_t k = 1; k < flagged.size(); ++k)
+    ASSERT_EQ(flagged[k] - flagged[k - 1], 10u) << "flagged samples " << k - 1 << " and " << k << " of "
+                                                << flagged.size() << " (window taken " << unclean + 1 << " times)";
   EXPECT_NE(b.driver->last_error().find("object too far"), std::string::npos) << b.driver->last_error();
 }
 
@@ -172,8 +185,15 @@ TEST(LaserFaults, LostAndCorruptedBytesAreResynchronised) {
     auto before = b.driver->stats().resyncs;
     auto s = b.collect_at_least(400, 3s);
     ASSERT_GE(s.size(), 400u) << b.driver->last_error();
+    // A 1 mm, 20 Hz sine sampled at 1500 Hz moves at most 2*pi*20*1 mm / 1500 = 0.084 mm between
+    // samples (0.17 mm across one lost value): a wrongly paired H/L byte lands anywhere in the range,
+    // so a step over 0.25 mm, or a value beyond the amplitude, is a wrong value.
     int wild = 0;
-    for (const auto& x : s) wild += !x.valid || std::fabs(x.value) > 1.0e-3 + 2 * b.driver->resolution_m();
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      const auto& x = s[i];
+      wild += !x.valid || std::fabs(x.value) > 1.0e-3 + 2 * b.driver->resolution_m() ||
+              (i > 0 && std::fabs(x.value - s[i - 1].value) > 0.25e-3);
+    }
     EXPECT_EQ(wild, 0) << "phase " << phase << ": of " << s.size();
     EXPECT_GT(b.driver->stats().resyncs, before) << "phase " << phase;
   }

@@ -46,6 +46,14 @@ TEST_F(FunctionGeneratorConformance, SineSetpointReadsBackThroughTheCalibration)
   EXPECT_TRUE(rb.output_on);
   EXPECT_DOUBLE_EQ(rb.frequency_hz, 50.0);
   EXPECT_NEAR(rb.amplitude_m, 0.02e-3, 1e-12);
+  if (!bench_) return;  // a real generator: its own display is the check
+  // On the wire: 0.02 mm / 0.011111 mm/Vpp = 1.8 Vpp at the amplifier's high-impedance input. A
+  // driver whose calibration and its inverse were wrong together would still pass the readback.
+  EXPECT_NEAR(bench_->fg->open_circuit_vpp(), 1.8, 1e-6);
+  const auto st = bench_->fg->state();
+  EXPECT_EQ(st.function, "SIN");
+  EXPECT_DOUBLE_EQ(st.frequency_hz, 50.0);
+  EXPECT_TRUE(st.output);
 }
 
 TEST_F(FunctionGeneratorConformance, OffSwitchesTheOutputOff) {

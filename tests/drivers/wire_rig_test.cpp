@@ -63,8 +63,10 @@ TEST(WireRig, SweepStepThroughRealDriversAndTransports) {
     if (x.valid) rms += x.value * x.value, ++n;
   ASSERT_GT(n, dz.size() * 9 / 10);
   rms = std::sqrt(rms / static_cast<double>(n));
-  EXPECT_GT(rms, 1e-6);  // the plate moves
-  EXPECT_LT(rms, 1e-3);
+  // A sine of amplitude A has RMS A/sqrt(2): 3.54e-5 m for 0.05 mm. The 5 % covers the plate's
+  // response through the emulated amplifier and the laser's quantisation; a wrong calibration row
+  // (0.010 against 0.012 mm/Vpp) is off by 20 %.
+  EXPECT_NEAR(rms, 0.05e-3 / std::sqrt(2.0), 0.05 * 0.05e-3 / std::sqrt(2.0));
 
   hal::Outcome o = rig->safe_off_all();
   EXPECT_TRUE(o.ok()) << o.message;

@@ -23,7 +23,7 @@ constexpr int internal_error = -32603;
 // Application errors, -32000..-32099.
 constexpr int busy = -32000;          // e.g. a sweep is already running
 constexpr int not_found = -32001;     // e.g. unknown run id
-constexpr int hardware = -32002;      // an instrument failed; the rig was made safe
+constexpr int hardware = -32002;      // reserved, never sent: no request waits on an instrument (README)
 constexpr int not_running = -32003;   // e.g. abort with no sweep running
 constexpr int unauthenticated = -32004;  // no token, or a token the daemon does not know
 constexpr int forbidden = -32005;        // the token's role may not call this method
