@@ -227,13 +227,11 @@ TEST(AcquisitionLoop, AThrottledStorageWriterNeverBlocksAcquisition) {
   RecordingSink sink(std::chrono::milliseconds(400));  // a disk far slower than the sweep
   loop.begin_run(&sink, 1024, o.settle);
   const std::vector<double> f{80, 120, 160, 200, 240};
-  const auto t0 = Clock::now();
   const auto results = mini_sweep(*rig, loop, f, 0.5, 2.0);
   ASSERT_EQ(results.size(), f.size());
   for (const auto& r : results) loop.store_point(r.index, r);
-  const auto acquired = Clock::now() - t0;
-  // Acquisition and analysis finished while storage was still writing the first points.
-  EXPECT_LT(acquired, std::chrono::milliseconds(400) * static_cast<int>(f.size()) / 2);
+  // Acquisition and analysis finished while storage was still writing: observed as points not
+  // yet stored (not as a wall-clock bound, which a loaded machine breaks).
   EXPECT_LT(loop.points_stored(), f.size());
   ASSERT_TRUE(loop.end_run(f.size(), std::chrono::seconds(20)));
   expect_no_drops(loop);

@@ -9,14 +9,16 @@ rheovane_add_test(drivers_generator_load_test LABEL unit TIMEOUT 60
   SOURCES generator_load_test.cpp DEPS ${RHEOVANE_DRIVER_TEST_DEPS})
 rheovane_add_test(drivers_supply_protection_test LABEL unit TIMEOUT 60
   SOURCES supply_protection_test.cpp DEPS ${RHEOVANE_DRIVER_TEST_DEPS})
-rheovane_add_test(drivers_scpi_fault_test LABEL unit TIMEOUT 60
+# Timing assertions (a 300 ms reply timeout answered within 0.8 s, back-off within 2-3 s): alone.
+rheovane_add_test(drivers_scpi_fault_test LABEL unit TIMEOUT 60 SERIAL
   SOURCES scpi_fault_test.cpp DEPS ${RHEOVANE_DRIVER_TEST_DEPS})
 rheovane_add_test(drivers_outcome_detail_test LABEL unit TIMEOUT 60
   SOURCES outcome_detail_test.cpp DEPS ${RHEOVANE_DRIVER_TEST_DEPS})
 rheovane_add_test(protocols_optoncdt_test LABEL unit TIMEOUT 30 SOURCES optoncdt_codec_test.cpp DEPS rheovane::protocols)
 rheovane_add_test(drivers_laser_test SERIAL LABEL unit TIMEOUT 60 SOURCES laser_test.cpp DEPS ${RHEOVANE_DRIVER_TEST_DEPS})
 rheovane_add_test(protocols_canopen_test LABEL unit TIMEOUT 30 SOURCES canopen_codec_test.cpp DEPS rheovane::protocols)
-rheovane_add_test(drivers_encoder_test LABEL unit TIMEOUT 60 SOURCES encoder_test.cpp DEPS ${RHEOVANE_DRIVER_TEST_DEPS})
+# SDO answered before its 100 ms timeout (asserted < 90 ms): alone.
+rheovane_add_test(drivers_encoder_test LABEL unit TIMEOUT 60 SERIAL SOURCES encoder_test.cpp DEPS ${RHEOVANE_DRIVER_TEST_DEPS})
 # The daemon's wire emulation (needs the daemon library, absent in partial builds).
 if(TARGET rheovane_daemon AND EXISTS ${PROJECT_SOURCE_DIR}/daemon/src/wire_rig.cpp)
   rheovane_add_test(drivers_wire_rig_test SERIAL LABEL e2e TIMEOUT 60 SOURCES wire_rig_test.cpp DEPS rheovane::daemon)

@@ -70,11 +70,18 @@ TEST_F(FgFault, DisconnectMidSessionReconnects) {
 TEST_F(FgFault, PowerCycledGeneratorIsConfiguredAgainAfterReconnect) {
   // The generator reboots (LOAD back to 50 ohm, which would double the plate amplitude) and
   // the link drops: the next setpoint must restore OUTP:LOAD INF first.
+  const int before = bench.fg_server->connections_accepted();
   bench.fg->handle_line("*RST");
   bench.fg_server->drop_connections();
-  std::this_thread::sleep_for(std::chrono::milliseconds(120));  // server session notices the drop
+  // The driver meets the dead link on an exchange (at once, or once the server's close has
+  // reached its socket) and reconnects: wait for that reconnection itself, with a deadline.
   hal::ShakerReadback rb;
-  (void)fg->readback(rb);  // fails on the dead link (or succeeds on a fresh one)
+  const auto deadline = Clock::now() + std::chrono::seconds(3);
+  while (bench.fg_server->connections_accepted() == before && Clock::now() < deadline) {
+    (void)fg->readback(rb);
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_GT(bench.fg_server->connections_accepted(), before) << "no reconnection within 3 s: " << fg->last_error();
   ASSERT_EQ(fg->set_sine(100.0, 0.02e-3), hal::Status::ok) << fg->last_error();
   EXPECT_EQ(bench.fg->state().load_ohm, 9.9e37);
   EXPECT_NEAR(bench.rig->shaker_state().amplitude_m, 0.02e-3, 1e-12);
@@ -147,11 +154,17 @@ TEST(PsuFault, PowerCycledSupplyIsReArmedBeforeTheMotorRuns) {
   auto psu = rheovane::testing::make_psu(bench.psu_server->address());
   ASSERT_TRUE(psu->init().ok()) << psu->last_error();
   ASSERT_TRUE(bench.psu->channel(1).ovp_on);
+  const int before = bench.psu_server->connections_accepted();
   bench.psu->handle_line("*RST");  // power glitch: protections off
   bench.psu_server->drop_connections();
-  std::this_thread::sleep_for(std::chrono::milliseconds(120));
+  // As for the generator: wait for the driver's reconnection itself, with a deadline.
   hal::MotorReadback m;
-  (void)psu->measure(m);  // fails on the dead link
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(3);
+  while (bench.psu_server->connections_accepted() == before && std::chrono::steady_clock::now() < deadline) {
+    (void)psu->measure(m);
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_GT(bench.psu_server->connections_accepted(), before) << "no reconnection within 3 s: " << psu->last_error();
   ASSERT_EQ(psu->set_voltage(3.0), hal::Status::ok) << psu->last_error();
   ASSERT_EQ(psu->set_output(true), hal::Status::ok) << psu->last_error();
   EXPECT_TRUE(bench.psu->channel(1).ovp_on);

@@ -24,3 +24,10 @@ add_test(NAME e2e_cli_user
           --daemon $<TARGET_FILE:rheovaned> --cli $<TARGET_FILE:rheovane> --source-dir ${PROJECT_SOURCE_DIR}
   WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 set_tests_properties(e2e_cli_user PROPERTIES LABELS e2e TIMEOUT 300)
+# Signals to the daemon and the CLI during a sweep, `rheovane abort`, exit code 5, concurrent
+# clients: a real-time (pace 1) scene, so alone.
+add_test(NAME e2e_cli_signals
+  COMMAND ${RHEOVANE_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/signals_test.py
+          --daemon $<TARGET_FILE:rheovaned> --cli $<TARGET_FILE:rheovane> --source-dir ${PROJECT_SOURCE_DIR}
+  WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+set_tests_properties(e2e_cli_signals PROPERTIES LABELS "e2e;reliability" TIMEOUT 300 RUN_SERIAL TRUE)

@@ -3,6 +3,12 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
 #include <thread>
 
 #include "rpc_client.hpp"
@@ -20,6 +26,27 @@ std::uint16_t a_closed_port() {
   const auto port = s.port();
   s.server.stop();
   return port;
+}
+
+// Opens a connection to 127.0.0.1:port, sends nothing, and waits (up to `limit`) for the server
+// to close it: true when it did.
+bool server_closes_an_idle_connection(std::uint16_t port, std::chrono::milliseconds limit) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  if (fd < 0) return false;
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(port);
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  bool closed = false;
+  if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0) {
+    pollfd p{fd, POLLIN, 0};
+    if (::poll(&p, 1, static_cast<int>(limit.count())) == 1) {
+      char c = 0;
+      closed = ::recv(fd, &c, 1, 0) <= 0;
+    }
+  }
+  ::close(fd);
+  return closed;
 }
 
 TEST(RpcClient, RefusedConnectionSaysHowToStartTheDaemon) {
@@ -66,7 +93,10 @@ TEST(RpcClient, ReconnectsAfterTheDaemonClosedAnIdleConnection) {
   TestServer s(options);
   cli::RpcClient client(s.url(), 2s);
   EXPECT_EQ(client.call("echo", json{{"n", 1}}).at("n"), 1);
-  std::this_thread::sleep_for(1500ms);  // the server's idle timeout closes the kept-alive connection
+  // The event itself: a probe connection opened after the client's last request reaches the
+  // same idle timeout later than the client's, so once the server has closed the probe it has
+  // closed the client's kept-alive connection too.
+  ASSERT_TRUE(server_closes_an_idle_connection(s.port(), 10s)) << "the server never closed an idle connection";
   EXPECT_EQ(client.call("echo", json{{"n", 2}}).at("n"), 2);
 }
 
