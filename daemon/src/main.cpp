@@ -82,6 +82,9 @@ int main(int argc, char** argv) {
   if (check->parsed()) return daemon::run_check_command(check_command, config_path, std::cout);
 
   const sigset_t signals = block_termination_signals();
+  // A file-size limit (ulimit -f, systemd's LimitFSIZE) reached by a run file must fail that
+  // write (EFBIG: the run ends failed, the rig is made safe), not kill the daemon with SIGXFSZ.
+  std::signal(SIGXFSZ, SIG_IGN);
   try {
     daemon::DaemonConfig config;
     if (!config_path.empty()) config = daemon::load_config(config_path);

@@ -12,3 +12,6 @@ rheovane_add_test(daemon_driver_detail_test SERIAL LABEL e2e TIMEOUT 120 SOURCES
 rheovane_add_test(daemon_hostile_input_test LABEL security
   SOURCES hostile_input_test.cpp
   DEPS rheovane::daemon)
+# Statistical: 40 surrogate sweeps (pace 0), each its own seed and grid offset; f1 +- err against
+# the true f1.
+rheovane_add_test(daemon_f1_coverage_test LABEL physics TIMEOUT 300 SOURCES f1_coverage_test.cpp DEPS rheovane::daemon)

@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <filesystem>
+#include <thread>
 
 #include "rheovane/daemon/api.hpp"
 #include "rheovane/sim/rig_factory.hpp"
@@ -81,7 +82,13 @@ TEST(Api, SecondStartWhileASweepHoldsTheRigIsBusy) {
   const json ok = fx.call("sweep.start", {{"amplitude_mm", 0.026}, {"start_hz", 30}, {"stop_hz", 700},
                                           {"step_hz", 10}, {"dwell_s", 5}});
   ASSERT_TRUE(ok.contains("result")) << ok.dump();
-  const json paused = fx.call("sweep.pause", {{"now", true}});
+  // Armed within moments (the rig's outputs set); pause needs the sweep running.
+  json paused;
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  do {
+    paused = fx.call("sweep.pause", {{"now", true}});
+  } while (!paused.contains("result") && std::chrono::steady_clock::now() < until &&
+           (std::this_thread::sleep_for(std::chrono::milliseconds(5)), true));
   ASSERT_TRUE(paused.contains("result")) << "the long sweep must still be running: " << paused.dump();
   const json busy = fx.call("sweep.start", {{"amplitude_mm", 0.026}, {"frequencies_hz", {120}}});
   ASSERT_TRUE(busy.contains("error")) << busy.dump();

@@ -25,7 +25,7 @@ FAULTS = [
      ["rheovane_analysis_tests"], r"^Transitions\."),
     ("f1_error_too_small", "analysis/src/transitions.cpp",
      "r.f1_half = 0.5 * (c.f[j + 1] - c.f[j]);", "r.f1_half = 0.05 * (c.f[j + 1] - c.f[j]);",
-     ["rheovane_analysis_tests", "daemon_test"], r"^(Transitions|F1Coverage)\."),
+     ["rheovane_analysis_tests", "daemon_f1_coverage_test"], r"^(Transitions|F1Coverage)\."),
     # protocols
     ("scpi_suffix_off_by_one", "protocols/src/scpi.cpp",
      "for (char c : h.substr(h.size() - digits)) value = value * 10 + (c - '0');",

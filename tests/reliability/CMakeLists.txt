@@ -27,3 +27,16 @@ add_test(NAME reliability_kill_during_sweep
 # Real-time streams and a 2 s bound: alone on the cores.
 set_tests_properties(reliability_deadman reliability_kill_during_sweep PROPERTIES
   LABELS reliability TIMEOUT 300 RUN_SERIAL TRUE)
+# HDF5 write failures: the runs directory gone (a clear failed run, the rig safe, the daemon
+# serving). The file-size limit case (RLIMIT_FSIZE mid-run) is a known defect, disabled so that
+# every ctest run lists it as "Disabled" until it is fixed (docs/TESTING.md, "Known defects"):
+# the run ends 'incomplete' with no message, the truncated file is renamed to .h5, and the
+# daemon then hangs or crashes on SIGTERM.
+set(RHEOVANE_STORAGE_ARGS --daemon $<TARGET_FILE:rheovaned> --source-dir ${PROJECT_SOURCE_DIR})
+add_test(NAME reliability_storage_runs_dir_gone
+  COMMAND ${RHEOVANE_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/storage_failure_test.py ${RHEOVANE_STORAGE_ARGS} RunsDirGone)
+add_test(NAME reliability_storage_file_size_limit
+  COMMAND ${RHEOVANE_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/storage_failure_test.py ${RHEOVANE_STORAGE_ARGS} FileSizeLimit)
+set_tests_properties(reliability_storage_runs_dir_gone reliability_storage_file_size_limit PROPERTIES
+  LABELS reliability TIMEOUT 120)
+set_tests_properties(reliability_storage_file_size_limit PROPERTIES DISABLED TRUE)
