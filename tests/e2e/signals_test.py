@@ -57,8 +57,9 @@ def paced_scene(tmp):
 
 
 def sweep_running(url):
+    """sweep.status while a sweep runs: {state, rig_state, progress {done, total}, run {id, ...}}."""
     s = rpc(url, "sweep.status")["result"]
-    return s if s.get("state") == "running" and s.get("run_id") else None
+    return s if s.get("state") == "running" and s.get("run", {}).get("id") else None
 
 
 def rig_off(url):
@@ -96,7 +97,8 @@ class SignalsAndClients(unittest.TestCase):
                 if sig == signal.SIGINT:
                     self.daemon = EmulatedDaemon(ARGS.daemon, self.scene, self.runs, stop_timeout_s=10)
                 run_id = rpc(self.daemon.url, "sweep.start", LONG_SWEEP)["result"]["run_id"]
-                wait_for("the first point done", lambda: (sweep_running(self.daemon.url) or {}).get("points"))
+                wait_for("the first point done",
+                         lambda: (sweep_running(self.daemon.url) or {}).get("progress", {}).get("done"))
                 t0 = time.monotonic()
                 self.daemon.proc.send_signal(sig)
                 rc = self.daemon.proc.wait(timeout=10)
@@ -121,7 +123,7 @@ class SignalsAndClients(unittest.TestCase):
         self.assertEqual(p.returncode, 5, err)
         self.assertIn("aborting the sweep", err)
         wait_for("the rig off and idle", lambda: rig_off(self.daemon.url))
-        got = rpc(self.daemon.url, "run.get", {"id": run["run_id"]})["result"]
+        got = rpc(self.daemon.url, "run.get", {"id": run["run"]["id"]})["result"]
         self.assertEqual(got["state"], "aborted")
         self.assertLess(len(got["points"]), 5)
 
@@ -139,7 +141,7 @@ class SignalsAndClients(unittest.TestCase):
                 p.kill()
         self.assertEqual(p.returncode, 5, err)
         wait_for("the rig off and idle", lambda: rig_off(self.daemon.url))
-        self.assertEqual(rpc(self.daemon.url, "run.get", {"id": run["run_id"]})["result"]["state"], "aborted")
+        self.assertEqual(rpc(self.daemon.url, "run.get", {"id": run["run"]["id"]})["result"]["state"], "aborted")
         again = subprocess.run(self.cli("abort"), capture_output=True, text=True, timeout=30)
         self.assertEqual(again.returncode, 4, "abort with no sweep running is a refusal (-32003): " + again.stderr)
 
@@ -178,7 +180,7 @@ class SignalsAndClients(unittest.TestCase):
             self.assertEqual(r["error"]["code"], -32000, r)
         self.assertEqual(len(reads), 5 * n)
         self.assertTrue(all("result" in r for r in reads), [r for r in reads if "result" not in r][:3])
-        self.assertEqual(rpc(self.daemon.url, "sweep.status")["result"]["run_id"], won[0]["result"]["run_id"])
+        self.assertEqual(rpc(self.daemon.url, "sweep.status")["result"]["run"]["id"], won[0]["result"]["run_id"])
         self.assertIn("result", rpc(self.daemon.url, "sweep.abort"))
         wait_for("the rig off and idle", lambda: rig_off(self.daemon.url))
 
