@@ -80,12 +80,13 @@ TEST(HardCases, StiffContactRunsWithAnAutomaticTimestep) {
   expect_finite(s.system->snapshot());
 }
 
-TEST(HardCases, TwentyTimesTheFluidizationFrequencyIsStableOrRefused) {
+TEST(HardCases, TwentyTimesTheFluidizationFrequencyRunsStably) {
   toml::table t = small_box(200);
   const double f1 = std::sqrt(10.0 / 0.1) / (2.0 * 3.141592653589793);
   apply_override(t, "drive.frequency=" + std::to_string(20.0 * f1));
-  const std::string r = run_or_refusal(t, 2000);
-  EXPECT_TRUE(r == "ok" || r.find("step") != std::string::npos) << r;
+  // The drive's peak speed stays far inside the skin and the contacts are resolved at the seed's
+  // dt: this case must run (it did before the outcome was pinned), not merely "run or refuse".
+  EXPECT_EQ(run_or_refusal(t, 2000), "ok");
 }
 
 TEST(HardCases, ZeroAmplitudeIsStable) {
@@ -94,11 +95,15 @@ TEST(HardCases, ZeroAmplitudeIsStable) {
   EXPECT_EQ(run_or_refusal(t, 2000), "ok");
 }
 
-TEST(HardCases, HundredfoldProbeForceIsStableOrRefusedForOutrunningTheSkin) {
+TEST(HardCases, HundredfoldProbeForceIsRefusedForOutrunningTheSkin) {
   toml::table t = small_box(200);
   apply_override(t, "box.probe_force=50000");
+  // The probe's body is pushed past half the neighbour skin per step within ~50 steps: the skin
+  // watchdog must refuse it, naming the atom, the skin and what to change (not an overlap later).
   const std::string r = run_or_refusal(t, 2000);
-  EXPECT_TRUE(r == "ok" || r.find("neighbour skin") != std::string::npos || r.find("overlap") != std::string::npos) << r;
+  EXPECT_NE(r.find("(body member) moves |v|*dt ="), std::string::npos) << r;
+  EXPECT_NE(r.find("more than half the neighbour skin (0.125): contacts could be missed"), std::string::npos) << r;
+  EXPECT_NE(r.find("enlarge [dem] skin"), std::string::npos) << r;
 }
 
 TEST(HardCases, DeeplyOverlappingGrainsAreRefusedAtStepZero) {

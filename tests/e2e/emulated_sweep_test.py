@@ -287,8 +287,10 @@ class WireEmulatedSweep(unittest.TestCase):
                 self.assertGreater(high["omega_rad_s"], 0.05)
                 with h5py.File(run["file"], "r") as f:
                     for name, g in f["entry/points"].items():
+                        # 1 s at 1.5 kHz: 1500 (measured 1500-1501 per point at load 12, right after
+                        # the daemon started); 5 % leaves room for a lost value or a stamp at an edge.
                         n_dz = g["dz/value"].shape[0]
-                        self.assertTrue(1000 <= n_dz <= 2000, f"{name}: {n_dz} laser samples in a 1 s dwell at 1.5 kHz")
+                        self.assertTrue(1425 <= n_dz <= 1575, f"{name}: {n_dz} laser samples in a 1 s dwell at 1.5 kHz")
                         self.assertGreater(g["theta/value"].shape[0], 100)
                 off = rpc(daemon.url, "rig.status")["result"]
                 self.assertFalse(off["shaker"]["output_on"])
