@@ -170,3 +170,22 @@ TEST(Transitions, NoErrorsGivenUsesTheCurvesOwnScatter) {
   for (int i = 0; i < 5; ++i) ramp.push_back({10.0 + i, 0.25 * i, 0.0});
   EXPECT_TRUE(detect_transitions(ramp).moving);
 }
+
+// f1 is the linear interpolation of the threshold crossing inside its bracket, exactly: a curve
+// that is 0 up to 90 Hz and rises linearly to its maximum 1 at 150 Hz crosses 0.1 at 96 Hz,
+// between the points at 90 and 100 Hz (not at either end), with half the bracket as its error.
+TEST(Transitions, F1IsTheInterpolatedCrossingInsideItsBracket) {
+  std::vector<SweepPoint> pts;
+  for (double f = 50; f <= 250; f += 10) {
+    const double w = f <= 90 ? 0.0 : f <= 150 ? (f - 90) / 60 : std::max(0.0, 1.0 - (f - 150) / 75);
+    pts.push_back({f, w, 1e-4});
+  }
+  const Transitions t = detect_transitions(pts);
+  ASSERT_TRUE(t.f1_hz && t.f1_err_hz);
+  EXPECT_NEAR(*t.f1_hz, 96.0, 1e-9);
+  EXPECT_GE(*t.f1_err_hz, 5.0);
+  EXPECT_LT(*t.f1_err_hz, 5.1);
+  // f2: the downward crossing of 0.5 omega_max after the maximum: 0.6 at 180 Hz, 0.4667 at 190.
+  ASSERT_TRUE(t.f2_hz);
+  EXPECT_NEAR(*t.f2_hz, 187.5, 1e-9);
+}

@@ -2,6 +2,7 @@
 // Shared pieces of the RPC transport tests: a small dispatcher, a server on an ephemeral loopback
 // port, and raw HTTP/WebSocket peers for what a well-behaved client would never send. Every wait
 // here is bounded; the Beast code stays in rpc_test_support.cpp.
+#include <atomic>
 #include <chrono>
 #include <cstdint>
 #include <memory>
@@ -72,6 +73,10 @@ struct TestServer {
   [[nodiscard]] std::uint16_t port() const { return server.port(); }
   [[nodiscard]] std::string url() const { return "http://127.0.0.1:" + std::to_string(port()); }
 };
+
+// blob requests the test dispatcher has answered so far (all servers of the process): lets a
+// test wait for the server to have worked through requests instead of sleeping.
+std::atomic<int>& blobs_served();
 
 // Polls `condition` every 5 ms until true or `limit` passes.
 template <class Condition>

@@ -150,10 +150,14 @@ TEST(RpcWebSocket, RepliesAreNeverDroppedWhenAClientPipelinesRequests) {
   // (6 MiB in all, more than the buffers hold): the server's queue fills while we are not
   // reading, it stops reading requests, and resumes as we read the replies.
   constexpr int requests = 100;
+  const int served_before = blobs_served().load();
   for (int id = 1; id <= requests; ++id) {
     client.send(jsonrpc::make_request("blob", json{{"bytes", 64 * 1024}, {"n", id}}, id));
   }
-  std::this_thread::sleep_for(200ms);
+  // The event, not a guess of its time: the server has answered more requests than its queue
+  // holds while we were not reading, so its queue has been full.
+  ASSERT_TRUE(eventually([&] { return blobs_served().load() - served_before > static_cast<int>(options.queue_limit); }, 10s))
+      << blobs_served().load() - served_before << " served";
   for (int id = 1; id <= requests; ++id) {
     const auto reply = client.read(3s);
     ASSERT_TRUE(reply) << "reply " << id << " missing";
