@@ -50,7 +50,8 @@ if(TARGET rheovane-sim AND RHEOVANE_SYSTEM_PYTHON)
   set_tests_properties(dem_rheovane_sim_writes_nexus PROPERTIES LABELS physics TIMEOUT 120)
 endif()
 # The LAMMPS values typed into collision_test.cpp equal the committed logs (to 1e-12); with `lmp`
-# installed, LAMMPS is run again on the decks and must reproduce the logs.
+# installed, LAMMPS is run again on the decks and must reproduce the logs (12 runs of lmp, ~40 s
+# on a loaded machine: label slow, run by hand).
 if(RHEOVANE_SYSTEM_PYTHON)
   add_test(NAME dem_lammps_reference_values
     COMMAND ${RHEOVANE_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/lammps/regenerate.py --check-typed)
@@ -59,6 +60,6 @@ if(RHEOVANE_SYSTEM_PYTHON)
   if(RHEOVANE_LMP)
     add_test(NAME dem_lammps_logs_reproduce
       COMMAND ${RHEOVANE_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/lammps/regenerate.py --rerun)
-    set_tests_properties(dem_lammps_logs_reproduce PROPERTIES LABELS physics TIMEOUT 120)
+    set_tests_properties(dem_lammps_logs_reproduce PROPERTIES LABELS "physics;slow" TIMEOUT 300)
   endif()
 endif()
