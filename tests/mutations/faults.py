@@ -3,7 +3,8 @@ occurrence of `old` in `file` becomes `new`), the build targets it touches, and 
 the tests that must catch it. A fault whose `old` text is not found exactly once is reported as
 STALE (the source moved on: update the fault)."""
 
-# name, file, old, new, targets, ctest regex
+# name, file, old, new, targets, ctest regex. Targets list every program the tests run (a binary
+# left over from an earlier fault would carry that fault into this one's verdict).
 FAULTS = [
     # analysis
     ("hann_window_sign", "analysis/src/welch.cpp",
@@ -103,7 +104,7 @@ FAULTS = [
     ("no_flush_per_point", "daemon/src/storage.cpp",
      "  H5Fflush(file_.id(), H5F_SCOPE_GLOBAL);\n}\n\nstd::filesystem::path RunWriter::finish",
      "}\n\nstd::filesystem::path RunWriter::finish",
-     ["rheovaned"], r"^reliability_kill_during_sweep$"),
+     ["rheovaned", "rheovane", "rheovane-rig", "rheovane-guard"], r"^reliability_kill_during_sweep$"),
     ("valid_flags_not_stored", "daemon/src/storage.cpp",
      "if (valid.empty()) valid.assign(s.size(), 1);", "valid.assign(s.size(), 1);",
      ["daemon_test"], r"^Storage\."),
@@ -131,5 +132,5 @@ FAULTS = [
      ["rheovane", "rheovaned"], r"^e2e_cli_signals$"),
     ("sigterm_waits_for_the_sweep", "daemon/src/supervisor.cpp",
      "  offer(RigEvent::abort, why);\n  engine_.abort(\"daemon\");", "  offer(RigEvent::abort, why);",
-     ["rheovaned"], r"^e2e_cli_signals$"),
+     ["rheovaned", "rheovane"], r"^e2e_cli_signals$"),
 ]

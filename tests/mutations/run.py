@@ -48,7 +48,8 @@ def prepare(worktree, env):
 
 
 def failed_tests(output):
-    names = re.findall(r"^\s*\d+ - (\S+) \((Failed|Timeout|SEGFAULT|Subprocess aborted|Exception|Not Run)", output, re.M)
+    # "Not Run" (a missing program) is not a catch: it is reported as such by try_fault.
+    names = re.findall(r"^\s*\d+ - (\S+) \((Failed|Timeout|SEGFAULT|Subprocess aborted|Exception)", output, re.M)
     return sorted({n for n, _ in names})
 
 
@@ -71,6 +72,8 @@ def try_fault(fault, worktree, env, timeout, log):
         log.write(f"=== {name}: ctest -R {tests}\n{t.stdout[-20000:]}\n")
         if "No tests were found" in t.stdout:
             return "NO TESTS", f"no test matches {tests}"
+        if re.search(r"\(Not Run\)", t.stdout):
+            return "NOT RUN", "a test's program is missing: add it to the fault's targets"
         caught = failed_tests(t.stdout)
         if t.returncode and caught:
             return "caught", ", ".join(caught[:4]) + (f" (+{len(caught) - 4})" if len(caught) > 4 else "")
