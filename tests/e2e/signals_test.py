@@ -8,6 +8,7 @@ reads all answer). Every wait polls the daemon with a deadline. Talks to 127.0.0
 import argparse
 import json
 import os
+import select
 import signal
 import subprocess
 import sys
@@ -60,6 +61,24 @@ def sweep_running(url):
     """sweep.status while a sweep runs: {state, rig_state, progress {done, total}, run {id, ...}}."""
     s = rpc(url, "sweep.status")["result"]
     return s if s.get("state") == "running" and s.get("run", {}).get("id") else None
+
+
+def await_cli_progress(p, timeout_s=20.0):
+    """Reads the sweeping CLI's stderr until its first progress line: the CLI installs its Ctrl-C
+    handler after printing "sweep started" and before its first progress line (a SIGINT in
+    between would kill it outright). Returns the lines read."""
+    lines, until = [], time.monotonic() + timeout_s
+    while time.monotonic() < until:
+        ready, _, _ = select.select([p.stderr], [], [], max(0.0, until - time.monotonic()))
+        if not ready:
+            break
+        line = p.stderr.readline()
+        if not line:
+            break
+        lines.append(line)
+        if not line.startswith(("sweep started", "note:")):
+            return lines
+    raise AssertionError(f"no progress line from the CLI in {timeout_s} s: {lines}")
 
 
 def rig_off(url):
@@ -115,6 +134,7 @@ class SignalsAndClients(unittest.TestCase):
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         try:
             run = wait_for("the CLI's sweep running", lambda: sweep_running(self.daemon.url))
+            await_cli_progress(p)
             p.send_signal(signal.SIGINT)
             out, err = p.communicate(timeout=15)
         finally:
