@@ -153,3 +153,25 @@ TEST(RpcHttp, ConcurrentClientsAreAllAnswered) {
 
 }  // namespace
 }  // namespace rheovane::rpc_testing
+
+// [server] rate_per_s / rate_burst: a connection gets its burst, then HTTP 429 (no test held
+// this before; the deliberate fault rate_limit_never_refuses survived the whole suite).
+TEST(RpcHttp, RequestsBeyondTheBurstAreRefusedWith429) {
+  daemon::ServerOptions options;
+  options.rate_per_s = 0.01;  // no refill within the test
+  options.rate_burst = 3;
+  TestServer s(options);
+  cli::RpcClient client(s.url(), 5s);
+  int answered = 0;
+  std::string refused;
+  for (int i = 0; i < 6 && refused.empty(); ++i) {
+    try {
+      EXPECT_EQ(client.call("echo", json{{"i", i}}).at("i"), i);
+      ++answered;
+    } catch (const std::exception& e) {
+      refused = e.what();
+    }
+  }
+  EXPECT_EQ(answered, 3);
+  EXPECT_NE(refused.find("429"), std::string::npos) << refused;
+}
