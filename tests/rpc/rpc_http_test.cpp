@@ -154,6 +154,8 @@ TEST(RpcHttp, ConcurrentClientsAreAllAnswered) {
 }  // namespace
 }  // namespace rheovane::rpc_testing
 
+namespace rheovane::rpc_testing {
+
 // [server] rate_per_s / rate_burst: a connection gets its burst, then HTTP 429 (no test held
 // this before; the deliberate fault rate_limit_never_refuses survived the whole suite).
 TEST(RpcHttp, RequestsBeyondTheBurstAreRefusedWith429) {
@@ -175,3 +177,5 @@ TEST(RpcHttp, RequestsBeyondTheBurstAreRefusedWith429) {
   EXPECT_EQ(answered, 3);
   EXPECT_NE(refused.find("429"), std::string::npos) << refused;
 }
+
+}  // namespace rheovane::rpc_testing
