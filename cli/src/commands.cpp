@@ -116,6 +116,9 @@ json adaptive_params(const std::string& targets, const std::optional<std::string
 
 int run_sweep(GlobalOptions& g, json params, bool wait) {
   RpcClient client(g.url, std::chrono::milliseconds(g.timeout_ms));
+  // Before the start, not after: a Ctrl-C while sweep.start is answered must abort the sweep it
+  // started, not kill the CLI and leave the shaker running (found by e2e_cli_signals).
+  if (wait) std::signal(SIGINT, on_interrupt);
   const json started = client.call("sweep.start", params);
   const std::string id = started.at("run_id");
   std::cerr << "sweep started: run " << id << ", " << started.value("points", 0) << " points, material "
@@ -125,7 +128,6 @@ int run_sweep(GlobalOptions& g, json params, bool wait) {
     std::cout << id << "\n";
     return exit_code::ok;
   }
-  std::signal(SIGINT, on_interrupt);
   const bool tty = isatty(STDERR_FILENO) != 0;
   std::size_t shown = static_cast<std::size_t>(-1);
   bool abort_sent = false;

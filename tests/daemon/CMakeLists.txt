@@ -20,3 +20,6 @@ rheovane_add_test(queue_core_test LABEL unit
 rheovane_add_test(adaptive_sweep_test LABEL physics TIMEOUT 120
   SOURCES adaptive_sweep_test.cpp
   DEPS rheovane::daemon)
+# Statistical: 40 surrogate sweeps (pace 0), each its own seed and grid offset; f1 +- err against
+# the true f1.
+rheovane_add_test(daemon_f1_coverage_test LABEL physics TIMEOUT 300 SOURCES f1_coverage_test.cpp DEPS rheovane::daemon)

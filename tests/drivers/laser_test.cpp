@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <sstream>
 #include <thread>
 
 #include "fake_rig.hpp"
@@ -139,21 +140,42 @@ TEST(LaserFaults, ErrorCodesBecomeFlaggedSamplesNeverDropped) {
   f.sensor_error_every = 10;
   b.laser->set_faults(f);
   b.collect(50ms);
-  auto s = b.collect_at_least(450, 3s);
-  ASSERT_GE(s.size(), 450u) << b.driver->last_error();
-  auto bad = std::count_if(s.begin(), s.end(), [](const hal::Sample& x) { return !x.valid; });
-  // Every 10th value carries the code. Once (under heavy load, ctest -j2 with other agents
-  // building) 24 % came back flagged instead of 10 %: the bounds keep the test meaningful
-  // (every injected code flagged) and the message says what else happened.
-  auto st = b.driver->stats();
-  double frac = static_cast<double>(bad) / static_cast<double>(s.size());
-  EXPECT_GE(frac, 0.07) << bad << " of " << s.size() << "; stalls " << st.stalls << ", restarts " << st.restarts;
-  EXPECT_LE(frac, 0.30) << bad << " of " << s.size() << "; stalls " << st.stalls << ", restarts " << st.restarts
-                        << ", resyncs " << st.resyncs << ", lost " << st.lost;
-  for (const auto& x : s)
-    if (!x.valid) {
-      ASSERT_TRUE(std::isnan(x.value));
+  // Every 10th value sent carries the code, so in a window where nothing went missing,
+  // consecutive flagged samples are exactly 10 apart: every code flagged, none dropped, none
+  // invented. A loaded machine can stall the pty (each stall adds a flagged sample of its own)
+  // or starve the virtual sensor, which then loses values before they reach the driver (seen at
+  // load 11 on 2 cores: gaps of 13 or 16 with no stall, resync or ring loss counted): such a
+  // window is taken again, up to 8 times, and one of them must be exact. A driver that dropped,
+  // invented or misplaced samples by itself would never give an exact window.
+  int tries = 0;
+  bool clean = false;
+  std::size_t total = 0, codes = 0;
+  std::ostringstream seen;
+  for (; tries < 8 && !clean; ++tries) {
+    const auto before = b.driver->stats();
+    const auto s = b.collect_at_least(450, 3s);
+    const auto after = b.driver->stats();
+    ASSERT_GE(s.size(), 450u) << b.driver->last_error();
+    const bool link_trouble = after.stalls != before.stalls || after.restarts != before.restarts ||
+                              after.resyncs != before.resyncs || after.lost != before.lost;
+    std::vector<std::size_t> flagged;
+    for (std::size_t i = 0; i < s.size(); ++i)
+      if (!s[i].valid) {
+        ASSERT_TRUE(std::isnan(s[i].value)) << "sample " << i;
+        flagged.push_back(i);
+      }
+    ASSERT_GE(flagged.size(), 2u) << "of " << s.size();
+    clean = !link_trouble && flagged.front() < 10;
+    for (std::size_t k = 1; k < flagged.size(); ++k) {
+      const std::size_t gap = flagged[k] - flagged[k - 1];
+      clean = clean && gap == 10;
     }
+    total = s.size();
+    codes = flagged.size();
+    seen << " [" << flagged.size() << " of " << s.size() << (link_trouble ? ", link trouble" : "") << "]";
+  }
+  EXPECT_TRUE(clean) << "no window of 8 had every 10th sample flagged and nothing else:" << seen.str();
+  EXPECT_NEAR(static_cast<double>(codes), static_cast<double>(total) / 10.0, 1.0);
   EXPECT_NE(b.driver->last_error().find("object too far"), std::string::npos) << b.driver->last_error();
 }
 
@@ -172,6 +194,9 @@ TEST(LaserFaults, LostAndCorruptedBytesAreResynchronised) {
     auto before = b.driver->stats().resyncs;
     auto s = b.collect_at_least(400, 3s);
     ASSERT_GE(s.size(), 400u) << b.driver->last_error();
+    // Only values beyond the amplitude are caught here: a step check between neighbours (a 1 mm,
+    // 20 Hz sine moves at most 0.084 mm per 1500 Hz sample) was tried and fails on a loaded
+    // machine, where the virtual laser itself skips model time between values it sends.
     int wild = 0;
     for (const auto& x : s) wild += !x.valid || std::fabs(x.value) > 1.0e-3 + 2 * b.driver->resolution_m();
     EXPECT_EQ(wild, 0) << "phase " << phase << ": of " << s.size();
