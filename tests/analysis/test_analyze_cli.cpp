@@ -30,8 +30,11 @@ Run analyze(const std::vector<std::string>& args) {
   return {rc, o.str(), e.str()};
 }
 
+// One folder per test: ctest -j runs each case as its own process, and two cases writing the
+// same run.h5 at once made JsonOutputAndJsonErrors fail now and then.
 fs::path tmpdir() {
-  const fs::path d = fs::path(RHEOVANE_BINARY_DIR) / "tests" / "analysis" / "cli_tmp";
+  const auto* test = ::testing::UnitTest::GetInstance()->current_test_info();
+  const fs::path d = fs::path(RHEOVANE_BINARY_DIR) / "tests" / "analysis" / "cli_tmp" / (test ? test->name() : "shared");
   fs::create_directories(d);
   return d;
 }
