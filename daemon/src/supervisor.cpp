@@ -34,8 +34,8 @@ SupervisorOptions supervisor_options(const DaemonConfig& config) {
 }
 
 Supervisor::Supervisor(hal::Rig& rig, SweepEngine& engine, Notify notify, SupervisorOptions options, LiveSource live)
-    : rig_(rig), engine_(engine), notify_(std::move(notify)), options_(options), live_(std::move(live)),
-      suspender_(options.limits.suspend_clear_s) {
+    : rig_(rig), description_(rig.description()), engine_(engine), notify_(std::move(notify)), options_(options),
+      live_(std::move(live)), suspender_(options.limits.suspend_clear_s) {
   const Stamp now = stamp();
   cache_.shaker_answered = cache_.motor_answered = now;
   live_changed_ = now;
@@ -395,7 +395,7 @@ json Supervisor::readbacks_json() const {
 json Supervisor::status() const {
   std::lock_guard lock(mutex_);
   json j = readbacks_json();
-  j["description"] = rig_.description();
+  j["description"] = description_;
   j["state"] = std::string(to_string(machine_.state()));
   j["reason"] = machine_.reason();
   j["fault"] = machine_.state() == RigState::faulted ? last_trip_ : json(nullptr);

@@ -110,6 +110,9 @@ class Supervisor final : public SweepSupervision {
   json readbacks_json() const;
 
   hal::Rig& rig_;
+  // Read once: an emulated rig answers description() under the lock its model steps under, and
+  // rig.status (answered on an I/O thread) waited up to 36 ms for it (docs/performance/rpc.md).
+  const std::string description_;
   SweepEngine& engine_;
   Notify notify_;
   SupervisorOptions options_;
