@@ -1,9 +1,12 @@
 """Shared helpers of the Python tests and benches that run rheovaned and talk to it over HTTP
 without the CLI: the local operator token it wrote for its port (where the rheovane CLI finds it
-too), and the start/stop of a daemon process."""
+too), one JSON-RPC call, a wait on an observed condition, and the start/stop of a daemon process."""
+import json
 import os
 import signal
 import subprocess
+import time
+import urllib.request
 
 
 def local_token(url):
@@ -18,6 +21,25 @@ def local_token(url):
 
 def auth_headers(url):
     return {"Content-Type": "application/json", "Authorization": "Bearer " + local_token(url)}
+
+
+def rpc(url, method, params=None, timeout=10):
+    """One JSON-RPC call with the local token; the whole reply (result or error)."""
+    body = json.dumps({"jsonrpc": "2.0", "id": 1, "method": method, "params": params or {}}).encode()
+    req = urllib.request.Request(url + "/rpc", data=body, method="POST", headers=auth_headers(url))
+    with urllib.request.urlopen(req, timeout=timeout) as r:
+        return json.loads(r.read().decode())
+
+
+def wait_for(what, predicate, timeout_s=30.0):
+    """Polls predicate() until it returns a true value (returned), or fails naming what it waited for."""
+    until = time.monotonic() + timeout_s
+    while time.monotonic() < until:
+        v = predicate()
+        if v:
+            return v
+        time.sleep(0.05)
+    raise AssertionError(f"waited {timeout_s} s for {what}")
 
 
 class DaemonProcess:

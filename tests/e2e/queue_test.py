@@ -19,7 +19,7 @@ import unittest
 import urllib.request
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-from rheovane_testlib import EmulatedDaemon, auth_headers  # noqa: E402
+from rheovane_testlib import EmulatedDaemon, auth_headers, wait_for  # noqa: E402
 
 ARGS = None
 SHORT = {"frequencies_hz": [100, 130, 160], "dwell_s": 0.4, "settle_s": 0.2}  # ~2 s paced
@@ -40,15 +40,6 @@ def ok(daemon, method, params=None):
         raise AssertionError(f"{method} refused: {reply['error']}")
     return reply["result"]
 
-
-def wait_for(what, predicate, timeout_s=30.0):
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(0.05)
-    raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
 
 
 class Notifications:

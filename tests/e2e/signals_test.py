@@ -6,7 +6,6 @@ in `rheovane sweep` and `rheovane abort` from another shell (the CLI exits 5, th
 and concurrent clients on one daemon (exactly one sweep.start wins, the others get -32000 busy,
 reads all answer). Every wait polls the daemon with a deadline. Talks to 127.0.0.1 only."""
 import argparse
-import json
 import os
 import select
 import signal
@@ -16,34 +15,16 @@ import tempfile
 import threading
 import time
 import unittest
-import urllib.request
 
 import h5py
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-from rheovane_testlib import EmulatedDaemon, local_token  # noqa: E402
+from rheovane_testlib import EmulatedDaemon, rpc, wait_for  # noqa: E402
 
 ARGS = None
 LONG_SWEEP = {"amplitude_mm": 0.026, "start_hz": 60, "stop_hz": 300, "step_hz": 20, "dwell_s": 3, "settle_s": 0.2}
 
 
-def rpc(url, method, params=None):
-    body = json.dumps({"jsonrpc": "2.0", "id": 1, "method": method, "params": params or {}}).encode()
-    req = urllib.request.Request(url + "/rpc", data=body, method="POST", headers={
-        "Content-Type": "application/json", "Authorization": "Bearer " + local_token(url)})
-    with urllib.request.urlopen(req, timeout=10) as r:
-        return json.loads(r.read().decode())
-
-
-def wait_for(what, predicate, timeout_s=20.0):
-    """Polls predicate() until it returns a true value, or fails naming what it waited for."""
-    until = time.monotonic() + timeout_s
-    while time.monotonic() < until:
-        v = predicate()
-        if v:
-            return v
-        time.sleep(0.05)
-    raise AssertionError(f"waited {timeout_s} s for {what}")
 
 
 def paced_scene(tmp):

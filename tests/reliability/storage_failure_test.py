@@ -9,41 +9,22 @@ safe, nothing that was written lost, the daemon still serving and exiting 0 on S
                    written before the limit are still readable, and no file claims to be complete.
 Usage: storage_failure_test.py --daemon RHEOVANED --source-dir DIR [unittest args, e.g. RunsDirGone]"""
 import argparse
-import json
 import os
 import resource
 import subprocess
 import sys
 import tempfile
-import time
 import unittest
-import urllib.request
 
 import h5py
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-from rheovane_testlib import DaemonProcess, local_token  # noqa: E402
+from rheovane_testlib import DaemonProcess, rpc, wait_for  # noqa: E402
 
 ARGS = None
 SWEEP = {"amplitude_mm": 0.026, "start_hz": 60, "stop_hz": 200, "step_hz": 20, "dwell_s": 2, "settle_s": 0.5}
 
 
-def rpc(url, method, params=None):
-    body = json.dumps({"jsonrpc": "2.0", "id": 1, "method": method, "params": params or {}}).encode()
-    req = urllib.request.Request(url + "/rpc", data=body, method="POST", headers={
-        "Content-Type": "application/json", "Authorization": "Bearer " + local_token(url)})
-    with urllib.request.urlopen(req, timeout=10) as r:
-        return json.loads(r.read().decode())
-
-
-def wait_for(what, predicate, timeout_s=30.0):
-    until = time.monotonic() + timeout_s
-    while time.monotonic() < until:
-        v = predicate()
-        if v:
-            return v
-        time.sleep(0.05)
-    raise AssertionError(f"waited {timeout_s} s for {what}")
 
 
 class Daemon(DaemonProcess):
