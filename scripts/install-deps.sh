@@ -25,6 +25,7 @@ PACKAGES=(
   help2man
   clang libclang-rt-14-dev
   lammps
+  libopenmpi-dev openmpi-bin
   chromium chromium-driver python3-selenium
 )
 # The dashboard's npm step needs npm; Debian's nodejs and npm unless one is already on PATH.

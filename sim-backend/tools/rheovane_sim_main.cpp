@@ -1,5 +1,6 @@
 // rheovane-sim: runs one DEM scene standalone. Shows progress on stderr, writes the observables to
 // HDF5 (--out), and prints its throughput in atom-steps/s as the last line of stdout.
+// `rheovane-sim campaign SPEC --out DIR` runs a grid of points instead (campaign_command.hpp).
 #include <CLI/CLI.hpp>
 
 #include <chrono>
@@ -9,8 +10,9 @@
 #include <iostream>
 #include <sstream>
 
-#include "h5_series.hpp"
+#include "campaign_command.hpp"
 #include "lammps_data.hpp"
+#include "rheovane/campaign/series_h5.hpp"
 #include "rheovane/dem/observables.hpp"
 #include "rheovane/dem/scene_builder.hpp"
 #include "rheovane/dem/scene_values.hpp"
@@ -25,8 +27,11 @@ std::string fmt_settled(double t) {
 }
 
 int main(int argc, char** argv) {
+  if (argc > 1 && std::string_view(argv[1]) == "campaign") return rheovane::campaign::tools::campaign_main(argc - 1, argv + 1);
   CLI::App app{"Run a DEM scene of rheovane (reduced units d, m, t0; rig scenes take SI inputs)"};
   app.set_version_flag("--version", "rheovane-sim " RHEOVANE_VERSION);
+  app.footer("A grid of points (over MPI ranks under mpirun): rheovane-sim campaign SPEC.toml --out DIR; "
+             "see rheovane-sim campaign --help and docs/CAMPAIGNS.md.");
   std::string scene_path, out_path, lammps_path;
   std::uint64_t steps = 0;
   double time = -1.0;
@@ -130,7 +135,7 @@ int main(int argc, char** argv) {
       text << in.rdbuf();
       std::vector<std::string> notes = scene.notes;
       for (const std::string& s : sets) notes.push_back("--set " + s);
-      tools::write_series_h5(out_path, rec, notes, text.str());
+      rheovane::campaign::write_series_h5(out_path, rec, notes, text.str());
       std::printf("wrote %s (%zu samples)\n", out_path.c_str(), rec.rows());
     }
     const double rate = wall > 0.0 ? static_cast<double>(done) * static_cast<double>(sys.atom_count()) / wall : 0.0;

@@ -7,10 +7,10 @@
 
 #include "rheovane/dem/observables.hpp"
 
-namespace rheovane::dem::tools {
+namespace rheovane::campaign {
 
 // Throws std::runtime_error naming the file when HDF5 fails.
-void write_series_h5(const std::string& path, const Recorder& rec, const std::vector<std::string>& notes,
+void write_series_h5(const std::string& path, const dem::Recorder& rec, const std::vector<std::string>& notes,
                      const std::string& scene_text);
 
-}  // namespace rheovane::dem::tools
+}  // namespace rheovane::campaign

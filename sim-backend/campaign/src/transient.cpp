@@ -1,0 +1,53 @@
+#include "rheovane/campaign/transient.hpp"
+
+#include <algorithm>
+
+namespace rheovane::campaign {
+
+std::optional<std::size_t> mser_cut(std::span<const double> y, std::size_t batch) {
+  if (batch == 0) batch = 1;
+  const std::size_t m = y.size() / batch;
+  if (m < 4) return std::nullopt;
+  std::vector<double> means(m, 0.0);
+  for (std::size_t j = 0; j < m; ++j) {
+    for (std::size_t i = 0; i < batch; ++i) means[j] += y[j * batch + i];
+    means[j] /= static_cast<double>(batch);
+  }
+  // Suffix sums give every truncation's mean and spread in one pass from the end.
+  double sum = 0.0, sum2 = 0.0;
+  std::size_t best = m;
+  double best_value = 0.0;
+  for (std::size_t d = m; d-- > 0;) {
+    sum += means[d];
+    sum2 += means[d] * means[d];
+    const double n = static_cast<double>(m - d);
+    if (m - d < 2) continue;  // one batch left has no spread to judge
+    const double ss = std::max(0.0, sum2 - sum * sum / n);
+    const double value = ss / (n * n);
+    if (best == m || value <= best_value) {  // ties go to the smaller cut
+      best = d;
+      best_value = value;
+    }
+  }
+  if (best == m || best > m / 2) return std::nullopt;
+  return best * batch;
+}
+
+std::vector<double> block_rates(std::span<const double> t, std::span<const double> x, double t0, double block) {
+  std::vector<double> out;
+  std::size_t i = 0;
+  while (i < t.size() && t[i] < t0) ++i;
+  if (i >= t.size() || block <= 0.0) return out;
+  std::size_t k = 1;
+  std::size_t from = i;
+  for (; i < t.size(); ++i) {
+    if (t[i] < t0 + static_cast<double>(k) * block - 1e-9 * block) continue;
+    const double span = t[i] - t[from];
+    if (span > 0.0) out.push_back((x[i] - x[from]) / span);
+    from = i;
+    ++k;
+  }
+  return out;
+}
+
+}  // namespace rheovane::campaign
