@@ -16,8 +16,8 @@ namespace {
 
 // Every error of a spec says where: "FILE:LINE: key 'K': ...".
 [[noreturn]] void fail(const std::filesystem::path& file, const toml::node* at, std::string_view key, std::string_view what) {
-  const auto line = at ? at->source().begin.line : 0;
-  throw SpecError(fmt::format("{}:{}: {}{}", file.string(), line, key.empty() ? "" : fmt::format("key '{}': ", key), what));
+  const std::string where = at ? fmt::format("{}:{}", file.string(), at->source().begin.line) : file.string();
+  throw SpecError(fmt::format("{}: {}{}", where, key.empty() ? "" : fmt::format("key '{}': ", key), what));
 }
 
 Value value_of(const std::filesystem::path& file, const toml::node& n, std::string_view key) {

@@ -13,23 +13,26 @@ std::optional<std::size_t> mser_cut(std::span<const double> y, std::size_t batch
     for (std::size_t i = 0; i < batch; ++i) means[j] += y[j * batch + i];
     means[j] /= static_cast<double>(batch);
   }
-  // Suffix sums give every truncation's mean and spread in one pass from the end.
+  // Suffix sums give every truncation's mean and spread in one pass from the end. The search
+  // stops at half the batches: past it the statistic drops on the few batches left (MSER's end
+  // effect), and a minimum on that edge means the series is still drifting.
+  const std::size_t last = m / 2;
   double sum = 0.0, sum2 = 0.0;
-  std::size_t best = m;
-  double best_value = 0.0;
+  std::size_t best = last;
+  double best_value = -1.0;
   for (std::size_t d = m; d-- > 0;) {
     sum += means[d];
     sum2 += means[d] * means[d];
+    if (d > last) continue;
     const double n = static_cast<double>(m - d);
-    if (m - d < 2) continue;  // one batch left has no spread to judge
     const double ss = std::max(0.0, sum2 - sum * sum / n);
     const double value = ss / (n * n);
-    if (best == m || value <= best_value) {  // ties go to the smaller cut
+    if (best_value < 0.0 || value <= best_value) {  // ties go to the smaller cut
       best = d;
       best_value = value;
     }
   }
-  if (best == m || best > m / 2) return std::nullopt;
+  if (best == last) return std::nullopt;
   return best * batch;
 }
 

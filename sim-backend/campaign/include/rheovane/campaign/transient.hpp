@@ -1,8 +1,8 @@
 #pragma once
 // The end of a run's start-up transient, by MSER-5 (White 1997; Franklin & White 2008): batch the
 // series into means of `batch` values, and cut the d batches that minimise the squared standard
-// error of the rest, sum((Y_j - mean)^2) / (m - d)^2. A minimum past half the batches means the
-// series is still drifting: no cut is trusted, and the run must go on.
+// error of the rest, sum((Y_j - mean)^2) / (m - d)^2, over d up to half the batches. A minimum on
+// that edge means the series is still drifting: no cut is trusted, and the run must go on.
 #include <cstddef>
 #include <optional>
 #include <span>
