@@ -3,8 +3,9 @@
 has a resonance (450 Hz, Q 3) and a roll-off (1.5 kHz) while the driver starts with a flat table
 typed in by hand; `rheovane calibrate` measures the real table with the laser and writes it
 (with uncertainty and date) to <runs_dir>/shaker-calibration.toml; that table is the virtual
-shaker's transfer function where the laser's lock-in is faithful (100 Hz) and peaks at its
-resonance (the wire laser reads high frequencies low: not yet within the noise above ~200 Hz);
+shaker's transfer function from 100 to 650 Hz (within its errors + 5 %; 15 % next to the laser's
+Nyquist frequency) and
+peaks at its resonance;
 after a restart rheovaned drives with it and
 refuses sweeps outside the band it covers, naming the band. Real drivers over OS transports in real time: run
 alone. Talks to 127.0.0.1 only.
@@ -66,11 +67,15 @@ class CalibrationRoundTrip(unittest.TestCase):
         rows = table["points"]
         self.assertEqual(len(rows), 15)
         self.assertTrue(all(err > 0 for _, _, err in rows), rows)
-        # Where the laser's lock-in is faithful (100 Hz) the gain is the shaker's within 4 of its errors + 10 %; the
-        # resonance is where the table peaks. Above ~200 Hz the wire laser's drive-line amplitude
-        # reads low (0.8 at 200 Hz to 0.3 at 800 Hz; docs/DRIVERS.md, "Shaker calibration"), so
-        # the table is the shaker as the laser sees it, not yet its transfer function.
-        self.assertLess(abs(rows[0][1] - transfer(100)), 4 * rows[0][2] + 0.1 * transfer(100), rows[0])
+        # The table is the virtual shaker's transfer function, within 4 of its errors + 5 % up to
+        # 650 Hz (the wire laser reads the model's record a fixed lag behind, at its own sample
+        # instants; before, it read the newest sample held over and lost 70 % at 800 Hz). Next to
+        # the 750 Hz Nyquist frequency of the 1500 Hz laser it reads 7-8 % low (700, 800 Hz) and
+        # at 750 Hz the lock-in cannot tell amplitude from phase: 15 % and 30 % there.
+        for f, g, e in rows:
+            print(f"{f:6.0f} Hz  measured {g:.5f} +- {e:.5f}  true {transfer(f):.5f}  ratio {g / transfer(f):.3f}", flush=True)
+            slack = 0.05 if f <= 650 else (0.30 if f == 750 else 0.15)
+            self.assertLess(abs(g - transfer(f)), 4 * e + slack * transfer(f), (f, g, e, transfer(f)))
         peak = max(rows, key=lambda r: r[1])[0]
         self.assertTrue(300 <= peak <= 550, rows)
         daemon = EmulatedDaemon(ARGS.daemon, self.scene, self.runs)

@@ -10,7 +10,10 @@ constexpr double history_s = 2.0;  // enough for any streamer to look back one b
 }
 
 RigHost::RigHost(std::unique_ptr<hal::Rig> rig, double pump_period_s)
-    : rig_(std::move(rig)), period_s_(pump_period_s), origin_(std::chrono::steady_clock::now()) {}
+    : rig_(std::move(rig)),
+      period_s_(pump_period_s),
+      displacement_rate_hz_(rig_->displacement().nominal_rate_hz()),
+      origin_(std::chrono::steady_clock::now()) {}
 
 RigHost::~RigHost() { stop(); }
 
@@ -78,7 +81,7 @@ void RigHost::pump() {
   }
 }
 
-std::optional<TimedValue> RigHost::lookup(const std::deque<TimedValue>& h, double t_s) {
+std::optional<TimedValue> RigHost::lookup(const std::deque<TimedValue>& h, double t_s, Pick pick) {
   if (h.empty()) return std::nullopt;
   if (t_s >= h.back().t_s) return h.back();
   if (t_s <= h.front().t_s) return h.front();
@@ -89,6 +92,10 @@ std::optional<TimedValue> RigHost::lookup(const std::deque<TimedValue>& h, doubl
   }
   const auto& a = h[lo];
   const auto& b = h[hi];
+  if (pick == Pick::nearest) {
+    const TimedValue& n = t_s - a.t_s <= b.t_s - t_s ? a : b;
+    return TimedValue{t_s, n.value, n.valid};
+  }
   if (!a.valid || !b.valid) return TimedValue{t_s, a.value, false};
   double w = b.t_s > a.t_s ? (t_s - a.t_s) / (b.t_s - a.t_s) : 0.0;
   return TimedValue{t_s, a.value + w * (b.value - a.value), true};
@@ -99,10 +106,12 @@ std::optional<TimedValue> RigHost::angle_at(double t_s) const {
   return lookup(angle_, t_s);
 }
 
-std::optional<TimedValue> RigHost::displacement_at(double t_s) const {
+std::optional<TimedValue> RigHost::displacement_at(double t_s, Pick pick) const {
   std::lock_guard lock(history_mutex_);
-  return lookup(displacement_, t_s);
+  return lookup(displacement_, t_s, pick);
 }
+
+double RigHost::displacement_rate_hz() const { return displacement_rate_hz_; }
 
 bool RigHost::displacement_silent(double gap_s) const {
   std::lock_guard lock(history_mutex_);

@@ -91,8 +91,8 @@ void VirtualLaser::write_bytes(const std::uint8_t* p, std::size_t n, bool faulta
   }
 }
 
-std::uint16_t VirtualLaser::value_at(double t) {
-  auto dz = rig_ ? rig_->displacement_at(t) : std::optional<TimedValue>(TimedValue{t, 0.0, true});
+std::uint16_t VirtualLaser::value_at(double t, RigHost::Pick pick) {
+  auto dz = rig_ ? rig_->displacement_at(t, pick) : std::optional<TimedValue>(TimedValue{t, 0.0, true});
   if (!dz || !dz->valid) return static_cast<std::uint16_t>(o::SensorError::cannot_evaluate);
   double x_mm = config_.reference_mm + config_.sign * dz->value * 1e3;
   auto d = o::mm_to_value(x_mm, config_.measuring_range_mm, format_);
@@ -192,10 +192,15 @@ void VirtualLaser::stream_due(double now) {
   }
   std::vector<std::uint8_t> out;
   std::string ascii;
+  // The sensor reads the model's record a fixed lag behind (a real sensor's output lags its
+  // measurement too): never past the record's end, where the newest sample would be held over.
+  const double lag = rig_ ? rig_->record_lag_s() : 0.0;
+  const bool same_rate = rig_ && std::abs(rig_->displacement_rate_hz() - s.scan_rate_hz) < 1e-6 * s.scan_rate_hz;
+  const RigHost::Pick pick = same_rate ? RigHost::Pick::nearest : RigHost::Pick::interpolate;
   for (; stream_sent_ < due; ++stream_sent_) {
     // Sample time on our clock, mapped onto the rig host's timebase for the Delta Z lookup.
     double t = stream_t0_ + static_cast<double>(stream_sent_) / s.scan_rate_hz;
-    std::uint16_t d = value_at(rig_ ? rig_->now_s() - (now - t) : 0.0);
+    std::uint16_t d = value_at(rig_ ? rig_->now_s() - (now - t) - lag : 0.0, pick);
     std::uint64_t k = stream_sent_ + 1;
     if (f.sensor_error_code > 0 && (f.sensor_error_every <= 0 || k % static_cast<std::uint64_t>(f.sensor_error_every) == 0))
       d = static_cast<std::uint16_t>(f.sensor_error_code);

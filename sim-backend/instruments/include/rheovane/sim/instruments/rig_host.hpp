@@ -40,10 +40,20 @@ class RigHost {
 
   // Seconds since start() on the host's wall clock (the timebase of the lookups below).
   [[nodiscard]] double now_s() const;
-  // Sensor value at time t (linear interpolation in the recorded history; the newest value
-  // when t is ahead of it). nullopt before the first sample.
+  // How a lookup between two recorded samples reads: interpolated, or the nearest sample (for a
+  // sensor sampling at the record's own rate, where interpolating between two samples would only
+  // smooth the signal: |cos(pi f / rate)| of a tone at f, 0.1 at 800 Hz for 1500 Hz).
+  enum class Pick { interpolate, nearest };
+  // Sensor value at time t (from the recorded history; the newest value when t is ahead of it).
+  // nullopt before the first sample.
   std::optional<TimedValue> angle_at(double t_s) const;
-  std::optional<TimedValue> displacement_at(double t_s) const;
+  std::optional<TimedValue> displacement_at(double t_s, Pick pick = Pick::interpolate) const;
+  // How far behind now_s() a streaming sensor must read for the record to hold the instant it
+  // reads: the pump fills it every pump period, late by a period or two under load. Reading
+  // closer to now returns the newest sample held over, a staircase at the pump's rate.
+  [[nodiscard]] double record_lag_s() const { return 4.0 * period_s_ + 0.002; }
+  // The rate of the displacement record (the model's own laser or displacement rate).
+  [[nodiscard]] double displacement_rate_hz() const;
   // True when the model has stopped delivering Delta Z: it was pumped `gap_s` past its newest
   // height (a laser that fell silent in the model's faults). A slow pump is not a silence.
   [[nodiscard]] bool displacement_silent(double gap_s) const;
@@ -51,10 +61,11 @@ class RigHost {
 
  private:
   void pump();
-  static std::optional<TimedValue> lookup(const std::deque<TimedValue>& h, double t_s);
+  static std::optional<TimedValue> lookup(const std::deque<TimedValue>& h, double t_s, Pick pick = Pick::interpolate);
 
   std::unique_ptr<hal::Rig> rig_;
   double period_s_;
+  double displacement_rate_hz_;  // read once: the pump holds the rig's lock for milliseconds
   mutable std::mutex rig_mutex_;
   mutable std::mutex history_mutex_;
   std::deque<TimedValue> angle_, displacement_;

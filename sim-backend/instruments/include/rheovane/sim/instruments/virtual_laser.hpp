@@ -61,7 +61,7 @@ class VirtualLaser {
   void handle(const protocols::optoncdt::CommandFrame& c);
   void stream_due(double now);
   void write_bytes(const std::uint8_t* p, std::size_t n, bool faultable);
-  std::uint16_t value_at(double t);
+  std::uint16_t value_at(double t, RigHost::Pick pick = RigHost::Pick::interpolate);
   double own_now() const;  // the sensor's own time base (seconds since construction)
 
   RigHost* rig_;
