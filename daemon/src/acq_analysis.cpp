@@ -193,6 +193,7 @@ double AnalysisConsumer::dz_rate_hz() const {
 
 void AnalysisConsumer::take(std::size_t s, const hal::Sample& v) {
   update_drive(s, v);
+  if (signals_.add(s, v.t_s, v.value, v.valid)) send_signals_frame();
   if (s == theta) {
     take_theta(v);
   } else {
@@ -280,6 +281,17 @@ void AnalysisConsumer::send_spectrum_frame(double t_s) {
   p["f_hz"] = x.f_hz;
   p["t_s"] = t_s;
   send_({"live.spectrum", std::move(p)});
+}
+
+// theta and Delta Z since the last frame, binned (live_signals.hpp), with the point they belong to
+// (theta's view of it: Delta Z may lag theta by a batch).
+void AnalysisConsumer::send_signals_frame() {
+  const StreamPoint& x = st_[theta];
+  json p = signals_.take_frame();
+  p["point"] = x.point;
+  p["f_hz"] = x.f_hz;
+  p["phase"] = std::string(to_string(x.phase));
+  send_({"live.signals", std::move(p)});
 }
 
 // The live monitor: the drive line's rolling lock-in at the point's frequency and the vane's

@@ -37,16 +37,25 @@ void register_live_api(jsonrpc::Dispatcher& d, LiveHub& hub, SweepEngine& engine
         const double rate = jsonrpc::optional_number(p, "rate_hz", 10.0, 1e-3, 1000.0);
         try {
           json r = hub.subscribe(call.peer, streams, rate);
-          r["methods"] = {"live.omega", "live.spectrum", "live.point", "live.sweep"};
+          r["methods"] = {"live.omega", "live.spectrum", "live.point", "live.sweep", "live.signals"};
+          // Who the subscription runs as: a page shows an operator's controls only to an operator
+          // (the daemon still checks every call; this only spares an observer buttons that fail).
+          r["principal"] = call.principal;
+          r["role"] = call.role;
           return r;
         } catch (const std::invalid_argument& e) {
           throw RpcError(code::invalid_params, std::string("invalid parameter: ") + e.what());
         }
       },
       {"Push live results on this WebSocket: live.omega (rolling omega with its error), live.spectrum (Delta Z "
-       "spectrum per segment), live.point (each point with its regime), live.sweep (running f1/f2); each carries "
-       "seq (consecutive per subscription) and decimated (frames skipped before it)",
-       json::array({param("streams", "array", "any of omega, spectrum, point, sweep (default all)"),
+       "spectrum per segment), live.point (each point with its regime), live.sweep (running f1/f2), live.signals "
+       "(theta and Delta Z since the last frame, about 10 frames/s, each stream as at most 10 time bins per frame "
+       "with their min and max: theta in rad, Delta Z in mm; not decimated by rate_hz); each carries seq "
+       "(consecutive per subscription) and decimated (frames skipped before it). The reply names the streams, "
+       "the caller's principal and role",
+       json::array({param("streams", "array",
+                          "any of omega, spectrum, point, sweep, signals (default: all but signals, which is asked for "
+                          "by name)"),
                     param("rate_hz", "number", "most omega/spectrum frames per second (default 10, at most 1000)")}),
        {{"name", "subscription"}, {"schema", {{"type", "object"}}}}});
 

@@ -13,11 +13,21 @@ std::string stream_of(const std::string& method) {
   return method.rfind(prefix, 0) == 0 ? method.substr(prefix.size()) : method;
 }
 
+// Rolling omega and spectra: the newest frame says all the older ones did. Not signals: each of
+// its frames carries samples no other frame has, so dropping one would cut a hole in theta(t);
+// the analysis thread already bounds it (about 10 frames/s, 10 bins per stream each).
 bool decimated_stream(const std::string& s) { return s == "omega" || s == "spectrum"; }
 
 }  // namespace
 
 const std::vector<std::string>& LiveHub::known_streams() {
+  static const std::vector<std::string> s{"omega", "spectrum", "point", "sweep", "signals"};
+  return s;
+}
+
+// signals (theta and Delta Z samples, the largest stream) only when asked for by name: clients
+// written before it existed, and the CLI's watch, do not pay for it.
+const std::vector<std::string>& LiveHub::default_streams() {
   static const std::vector<std::string> s{"omega", "spectrum", "point", "sweep"};
   return s;
 }
@@ -36,10 +46,10 @@ json LiveHub::subscribe(const std::string& peer, const std::vector<std::string>&
   }
   Subscription sub;
   sub.rate_hz = rate_hz;
-  for (const auto& s : streams.empty() ? known_streams() : streams) {
+  for (const auto& s : streams.empty() ? default_streams() : streams) {
     bool known = false;
     for (const auto& k : known_streams()) known |= k == s;
-    if (!known) throw std::invalid_argument("unknown stream '" + s + "': expected omega, spectrum, point or sweep");
+    if (!known) throw std::invalid_argument("unknown stream '" + s + "': expected omega, spectrum, point, sweep or signals");
     sub.streams.insert(s);
   }
   std::lock_guard lock(mutex_);

@@ -5,6 +5,9 @@ rheovane_add_test(acquisition_test LABEL unit TIMEOUT 240
           monitor_test.cpp lost_and_pace_test.cpp
   DEPS rheovane::daemon)
 
+# live.signals: theta and Delta Z binned for the dashboard (unit, milliseconds).
+rheovane_add_test(live_signals_test LABEL unit SOURCES live_signals_test.cpp DEPS rheovane::daemon)
+
 # Abort at 100 moments of a paced sweep under a CPU load the test makes (reliability, ~1.5 min;
 # serial: it measures wall-clock latency and loads the cores itself).
 rheovane_add_test(acquisition_reliability_test LABEL reliability TIMEOUT 400 SERIAL

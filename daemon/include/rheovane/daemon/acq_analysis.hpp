@@ -3,7 +3,7 @@
 // supervisor (results per point, the live state for settling decisions, the rolling drive and
 // omega estimates of the live monitor), and the consumer that the analysis thread runs over both
 // streams (streaming omega and Welch over each window, the stationarity test before it, the
-// drive-phase lock-in, the live frames).
+// drive-phase lock-in, the live frames: rolling omega, spectra, and theta(t) and Delta Z(t)).
 #include <array>
 #include <chrono>
 #include <condition_variable>
@@ -19,6 +19,7 @@
 #include "rheovane/analysis/streaming.hpp"
 #include "rheovane/daemon/acq_loop.hpp"
 #include "rheovane/daemon/acq_rolling.hpp"
+#include "rheovane/daemon/live_signals.hpp"
 
 namespace rheovane::daemon::acq {
 
@@ -94,6 +95,7 @@ class AnalysisConsumer {
   void close_dz(PointAnalysis& r);
   void send_omega_frame(double t_s, Phase phase);
   void send_spectrum_frame(double t_s);
+  void send_signals_frame();
   void update_drive(std::size_t s, const hal::Sample& v);
   [[nodiscard]] double dz_rate_hz() const;
 
@@ -118,6 +120,8 @@ class AnalysisConsumer {
   std::optional<double> drive_f_hz_;
   double next_drive_post_t_ = 0.0;
   std::optional<double> theta_covered_;
+  // theta(t) and Delta Z(t) for the live.signals frames, over every sample taken.
+  LiveSignals signals_;
 };
 
 }  // namespace rheovane::daemon::acq

@@ -4,7 +4,8 @@
 // gets the frames of its streams as JSON-RPC notifications numbered by a per-subscription
 // sequence (consecutive, so a client sees a gap only where frames were decimated, and the
 // notification says how many), rolling omega and spectra decimated to the rate it asked for
-// (the newest frame wins), point and sweep frames never decimated. Sending must not block:
+// (the newest frame wins), point, sweep and signals frames never decimated (signals: theta
+// and Delta Z binned by the analysis thread, about 10 frames/s, each with samples no other has). Sending must not block:
 // the RPC server queues per session and drops (and counts) when a client stops reading.
 #include <cstdint>
 #include <functional>
@@ -24,7 +25,8 @@ class LiveHub {
   using Send = std::function<bool(const std::string& peer, const json& notification)>;
   using WallClock = std::function<double()>;  // seconds; injectable for tests
 
-  static const std::vector<std::string>& known_streams();  // omega, spectrum, point, sweep
+  static const std::vector<std::string>& known_streams();  // omega, spectrum, point, sweep, signals
+  static const std::vector<std::string>& default_streams();  // all but signals (asked for by name)
 
   explicit LiveHub(Send send, WallClock wall_clock = {});
 
