@@ -3,16 +3,19 @@
 driven by python3-selenium) against rheovaned on a paced (real-time) surrogate rig.
 
 It checks what a technician relies on: the page loads with no console errors and no token left in
-the address bar; during a sweep the omega(f) chart gains points and the live omega updates; a bad
-value in the form shows the daemon's own message next to its field; a sweep started from the form
-runs; abort stops one; a stored run opens (and overlays a second) and its HDF5 file and CSV
-download. Screenshots of the page and each panel go to --artifacts (and with --docs-images to
+the address bar; during a sweep the omega(f) chart gains points, the live omega updates and the
+theta(t) and Delta Z(t) charts grow; a bad value in the form shows the daemon's own message next to
+its field (for sweep.start and queue.add alike); a sweep started from the form runs; abort stops
+one; a stored run opens (and overlays a second) and its HDF5 file and CSV download; a plan added
+from the page appears in the queue, the queue started from the page runs it and its run opens, an
+operator step waits with its message until Continue; an observer token sees no operator control. Screenshots of the page and each panel go to --artifacts (and with --docs-images to
 docs/images/dashboard-*.png). Every wait has a deadline; a missing browser fails, naming the fix.
 """
 import argparse
 import json
 import os
 import shutil
+import subprocess
 import sys
 import tempfile
 import time
@@ -105,6 +108,14 @@ class DashboardTest:
         scene = os.path.join(self.tmp.name, "paced.toml")
         with open(scene, "w") as f:
             f.write("[scene]\nname = 'paced-steel'\nmodel = 'surrogate'\npace = 1.0\n[material]\nname = 'steel'\n")
+        # An observer's token in the daemon's tokens file ($XDG_CONFIG_HOME/rheovane/tokens).
+        config = os.path.join(self.tmp.name, "config")
+        os.makedirs(os.path.join(config, "rheovane"), mode=0o700)
+        made = subprocess.run([args.daemon, "token", "add", "student", "--role", "observer", "--tokens",
+                               os.path.join(config, "rheovane", "tokens")], capture_output=True, text=True, timeout=30)
+        check(made.returncode == 0, f"rheovaned token add: {made.stderr.strip()}")
+        self.observer_token = made.stdout.strip().splitlines()[-1]
+        os.environ["XDG_CONFIG_HOME"] = config
         self.daemon = EmulatedDaemon(args.daemon, scene, os.path.join(self.tmp.name, "runs"))
         self.url = self.daemon.url
         self.token = local_token(self.url)
@@ -201,7 +212,11 @@ class DashboardTest:
         check(self.text('.field-error[data-for="amplitude"]') == "", "the message went to the wrong field")
         self.shot("controls-error", "#panel-controls")
 
+    def signal_points(self):
+        return [int(self.q(f"#chart-{c}").get_attribute("data-points") or 0) for c in ("theta", "dz")]
+
     def test_sweep_from_the_form_draws_live(self):
+        before = self.signal_points()
         self.start_sweep_from_form(SWEEP_FREQ, "1", "0.3")
         check(self.text('.field-error[data-for="freq"]') == "", "the old error stayed after a good start")
         omegas = set()
@@ -216,6 +231,14 @@ class DashboardTest:
 
         wait_for("the live omega to change and the omega(f) chart to gain points", live_and_growing, 40)
         check(max(frames) > 5, f"the omega(t) chart holds only {max(frames)} frames")
+        during = self.signal_points()
+        # 10 bins a frame, 10 frames a second: a second of sweep adds about 100 to each.
+        check(all(d >= b + 100 for b, d in zip(before, during)) or all(d >= 6000 for d in during),
+              f"theta(t) and Delta Z(t) did not grow during the sweep: {before} -> {during}")
+        envelope = self.driver.execute_script(
+            "const u = document.querySelector('#chart-dz'); return u.dataset.points > 0 && window.rheovaneSignals();")
+        check(envelope and envelope["dz_span_mm"] > 0.01,
+              f"Delta Z(t) shows no oscillation while the shaker runs: {envelope}")
         growth = [self.sweep_points()]
         wait_for("all four points", lambda: growth.append(self.sweep_points()) or growth[-1] >= 4, 40)
         check(growth == sorted(growth), f"the point count went down: {growth}")
@@ -271,6 +294,74 @@ class DashboardTest:
         status, _, _ = fetch(f"{self.url}/runs/{complete_id}.h5")
         check(status == 401, f"a download without a token got {status}")
 
+    # --- the plan queue ---
+    def queue_rows(self, table):
+        return self.driver.execute_script(
+            "return [...document.querySelectorAll(arguments[0] + ' tr')].map(r => [r.dataset.item, r.innerText]);",
+            f"#queue-{table}")
+
+    def test_queue_refuses_a_bad_value_at_its_field(self):
+        bad = {"kind": "sweep", "params": {"amplitude_mm": 0.026, "start_hz": 100, "stop_hz": 5000, "step_hz": 1000,
+                                           "dwell_s": 1, "repeats": 1, "motor_voltage_v": 3}}
+        reply = rpc(self.url, self.token, "queue.add", {"plan": bad})
+        check("error" in reply and reply["error"]["code"] == -32602, f"queue.add accepted {bad}: {reply}")
+        expected = reply["error"]["message"]
+        self.fill("freq", "100:5000:1000")
+        self.fill("dwell", "1")
+        self.fill("settle", "")
+        self.q("#btn-queue-add").click()
+        shown = wait_for("queue.add's message next to the frequencies", lambda: self.text('.field-error[data-for="freq"]'))
+        check(shown == expected, f"the field shows {shown!r}, the daemon said {expected!r}")
+        check(self.queue_rows("pending") == [], "a refused plan is in the queue")
+
+    def test_queue_add_start_and_continue_from_the_page(self):
+        self.fill("freq", SWEEP_FREQ)
+        self.fill("dwell", "0.5")
+        self.fill("settle", "0.2")
+        self.q("#btn-queue-add").click()
+        wait_for("the form to say the plan was queued", lambda: "queued q-" in self.text("#form-message"))
+        check(self.text('.field-error[data-for="freq"]') == "", "the old error stayed after a good plan")
+        self.fill("queue-operator-text", "load glass beads, then continue")
+        self.q("#btn-queue-operator").click()
+        rows = wait_for("both plans listed in order", lambda: (lambda r: len(r) == 2 and r)(self.queue_rows("pending")))
+        sweep_id, step_id = rows[0][0], rows[1][0]
+        check("A = 0.026 mm" in rows[0][1] and "80:200:40 Hz" in rows[0][1], f"the sweep's summary: {rows[0][1]!r}")
+        check("load glass beads" in rows[1][1] and "local-operator" in rows[1][1], f"the step's row: {rows[1][1]!r}")
+        check("of rig time" in self.text("#queue-estimate"), "no total time shown")
+        self.shot("queue-pending", "#panel-queue")
+        self.q("#btn-queue-start").click()
+        wait_for("the queue's sweep to run", lambda: self.text("#queue-state") == "running" and sweep_id in self.text("#queue-current"), 20)
+        wait_for("the operator step to wait with its message", lambda: self.q("#queue-waiting").is_displayed()
+                 and "load glass beads" in self.text("#queue-waiting-message"), 60)
+        self.shot("queue-waiting", "#panel-queue")
+        history = self.queue_rows("history")
+        check(history and history[0][0] == sweep_id and "complete" in history[0][1], f"the sweep's history row: {history}")
+        run_id = self.driver.execute_script(
+            "const b = document.querySelector('#queue-history tr[data-item=\"' + arguments[0] + '\"] button.run-link');"
+            "return b ? b.dataset.run : null;", sweep_id)
+        check(run_id and run_id.startswith("run-"), f"the sweep's run is not shown in the history: {history}")
+        self.q("#btn-queue-continue").click()
+        wait_for("the step to complete and the queue to stop", lambda: self.text("#queue-state") == "stopped"
+                 and not self.q("#queue-waiting").is_displayed()
+                 and (lambda h: h and h[0][0] == step_id and "complete" in h[0][1])(self.queue_rows("history")), 20)
+        opened = int(self.q("#runs-chart").get_attribute("data-runs") or 0)
+        self.q(f'#queue-history button.run-link[data-run="{run_id}"]').click()
+        short = run_id.split("-", 2)[-1]  # the overlay's chips name a run without its date
+        wait_for("the queue's run opened in the runs panel", lambda: int(self.q("#runs-chart").get_attribute("data-runs") or 0) == opened + 1
+                 and short in self.text("#runs-opened"))
+        self.shot("queue", "#panel-queue")
+
+    def test_an_observer_sees_no_operator_controls(self):
+        self.driver.get(f"{self.url}/?token={self.observer_token}")
+        wait_for("the live connection as an observer", lambda: self.text("#connection") == "live", 30)
+        wait_for("the observer's note", lambda: self.q("#observer-note").is_displayed())
+        wait_for("the queue's history", lambda: len(self.queue_rows("history")) >= 2)
+        visible = [b.get_attribute("id") or b.text for b in self.qs("#panel-controls button, #panel-queue button")
+                   if b.is_displayed() and "run-link" not in (b.get_attribute("class") or "")]
+        check(visible == [], f"an observer sees operator controls: {visible}")
+        check(self.text("#rig-state") != "–", "the observer does not see the rig")
+        self.shot("queue-observer", "#panel-queue")
+
     def test_static_files_as_served(self):
         status, headers, body = fetch(self.url + "/lib/uPlot.esm.js")
         check(status == 200 and headers["Content-Type"].startswith("text/javascript"), "the library is not served")
@@ -284,7 +375,9 @@ class DashboardTest:
     def run(self):
         tests = [self.test_static_files_as_served, self.test_token_is_asked_for_then_taken_from_the_url,
                  self.test_bad_value_shows_the_daemons_message_at_its_field, self.test_sweep_from_the_form_draws_live,
-                 self.test_abort_from_the_page, self.test_runs_open_overlay_and_download]
+                 self.test_abort_from_the_page, self.test_runs_open_overlay_and_download,
+                 self.test_queue_refuses_a_bad_value_at_its_field, self.test_queue_add_start_and_continue_from_the_page,
+                 self.test_an_observer_sees_no_operator_controls]
         passed = failed = 0
         try:
             self.driver = start_browser(self.downloads)

@@ -120,6 +120,39 @@ export function omegaTimeChart(el) {
   return mount(el, opts, [[], [], [], []]);
 }
 
+// Rolling theta(t): each live.signals bin's middle value (theta moves little within a 10 ms bin).
+export function thetaTimeChart(el) {
+  const opts = {
+    height: 200,
+    scales: { x: { time: false } },
+    axes: [{ label: "rig time t (s)" }, { label: "θ (rad)" }],
+    series: [
+      { label: "t (s)" },
+      { label: "θ", stroke: "#8c564b", width: 1.5, value: (u, v) => v == null ? "–" : v.toFixed(3) },
+    ],
+    legend: { live: true },
+  };
+  return mount(el, opts, [[], []]);
+}
+
+// Rolling Delta Z(t) as the envelope of its bins: each bin's min and max with the band between
+// (the drive's oscillation, 30-700 Hz, is far finer than a minute-wide chart can draw).
+export function dzTimeChart(el) {
+  const opts = {
+    height: 200,
+    scales: { x: { time: false } },
+    axes: [{ label: "rig time t (s)" }, { label: "ΔZ (mm)", size: 60 }],
+    series: [
+      { label: "t (s)" },
+      { label: "ΔZ min", stroke: "#2ca02c", width: 1, value: (u, v) => v == null ? "–" : v.toFixed(4) },
+      { label: "ΔZ max", stroke: "#2ca02c", width: 1, value: (u, v) => v == null ? "–" : v.toFixed(4) },
+    ],
+    bands: [{ series: [2, 1], fill: "#2ca02c44" }],
+    legend: { live: true },
+  };
+  return mount(el, opts, [[], [], []]);
+}
+
 // The Delta Z spectrum on log-log axes with the drive's lines marked.
 export function spectrumChart(el) {
   const chart = { marks: [] };

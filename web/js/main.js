@@ -3,12 +3,16 @@
 // redraws of their own); with nothing new, no frame is requested at all. window.rheovaneMetrics
 // counts redraws and notifications, and its sample() records every frame's interval (bench/web).
 import { Daemon, takeToken, storeToken } from "./rpc.js";
-import { omegaTimeChart, spectrumChart, sweepChart, transitionMarks, driveMarks } from "./charts.js";
+import { omegaTimeChart, thetaTimeChart, dzTimeChart, spectrumChart, sweepChart, transitionMarks, driveMarks } from "./charts.js";
 import { renderRig, bindControls, RunsPanel, fmt } from "./panels.js";
+import { QueuePanel } from "./queue.js";
 
 const $ = (id) => document.getElementById(id);
 const liveRateHz = 10;
 const omegaWindow = 600;  // frames kept: a minute at 10 Hz
+const signalsWindowS = 60;  // theta(t) and Delta Z(t): the last minute of rig time
+const signalsBins = 6600;   // a minute of live.signals bins (10 frames/s x 10 bins) and some slack
+const streams = ["omega", "spectrum", "point", "sweep", "signals"];
 
 // A fixed-capacity ring of rows; arrays() gives the columns oldest first (for uPlot).
 class Ring {
@@ -56,6 +60,8 @@ window.rheovaneMetrics = metrics;
 
 const state = {
   omega: new Ring(omegaWindow, 4),
+  theta: new Ring(signalsBins, 2),  // t, the bin's middle
+  dz: new Ring(signalsBins, 3),     // t, min, max
   spectrum: null,
   spectrumF: 0,
   lastRegime: "",
@@ -85,6 +91,41 @@ function onOmega(p) {
     (p.phase === "acquiring" ? ` (${p.samples ?? 0} samples${p.stderr_converged === false ? ", error bar not converged" : ""})`
                              : p.stationary ? " (stationary)" : "");
   markDirty("omega");
+}
+
+// Bins older than a minute before the newest go, even before the ring is full (a gap in the
+// streams would otherwise keep stale minutes on the chart).
+function pushBins(ring, bins, withRange) {
+  const n = bins.t_s.length;
+  for (let i = 0; i < n; i++) {
+    if (withRange) ring.push(bins.t_s[i], bins.min[i], bins.max[i]);
+    else ring.push(bins.t_s[i], 0.5 * (bins.min[i] + bins.max[i]));
+  }
+  if (n === 0) return;
+  const t = ring.cols[0], newest = bins.t_s[n - 1];
+  while (ring.size > 0 && t[ring.start] < newest - signalsWindowS) {
+    ring.start = (ring.start + 1) % ring.capacity;
+    ring.size--;
+  }
+}
+
+// For the browser test: what the Delta Z(t) chart holds (its newest second's span of min to max).
+window.rheovaneSignals = () => {
+  const [t, lo, hi] = state.dz.arrays();
+  let min = Infinity, max = -Infinity;
+  for (let i = 0; i < t.length; i++) {
+    if (t[i] < t[t.length - 1] - 1) continue;
+    min = Math.min(min, lo[i]);
+    max = Math.max(max, hi[i]);
+  }
+  return { theta_points: state.theta.size, dz_points: state.dz.size, dz_span_mm: t.length ? max - min : 0 };
+};
+
+function onSignals(p) {
+  metrics.messages++;
+  pushBins(state.theta, p.theta, false);
+  pushBins(state.dz, p.dz, true);
+  markDirty("signals");
 }
 
 function onSpectrum(p) {
@@ -157,6 +198,13 @@ function drawOmega() {
   $("chart-omega").dataset.frames = String(state.omega.size);
 }
 
+function drawSignals() {
+  charts.theta.setData(state.theta.arrays());
+  charts.dz.setData(state.dz.arrays());
+  $("chart-theta").dataset.points = String(state.theta.size);
+  $("chart-dz").dataset.points = String(state.dz.size);
+}
+
 function drawSpectrum() {
   const s = state.spectrum;
   const fs = [], ps = [];
@@ -208,6 +256,7 @@ function frame() {
   frameRequested = false;
   metrics.redraws++;
   if (state.dirty.has("omega")) drawOmega();
+  if (state.dirty.has("signals")) drawSignals();
   if (state.dirty.has("spectrum") && state.spectrum) drawSpectrum();
   if (state.dirty.has("sweep")) drawSweep();
   state.dirty.clear();
@@ -215,7 +264,7 @@ function frame() {
 
 // --- the rig, polled ---------------------------------------------------------------------------
 
-let daemon, runs;
+let daemon, runs, queue;
 
 async function refreshRig() {
   try {
@@ -243,6 +292,15 @@ async function catchUp() {
   } catch (e) { /* shown by refreshRig */ }
 }
 
+// An operator's controls only for a token that may use them (the daemon's own word, in its
+// reply to live.subscribe); an observer sees the panels and a note instead. With [auth] mode =
+// "none" there is no role and nothing is refused.
+function showRole(subscription) {
+  const observer = subscription.role === "observer";
+  document.body.classList.toggle("may-operate", !observer);
+  $("observer-note").hidden = !observer;
+}
+
 function askForToken(message) {
   $("auth").hidden = false;
   $("auth-message").textContent = message;
@@ -255,19 +313,28 @@ function start() {
     omega: omegaTimeChart($("chart-omega")),
     spectrum: spectrumChart($("chart-spectrum")),
     sweep: sweepChart($("chart-sweep")),
+    theta: thetaTimeChart($("chart-theta")),
+    dz: dzTimeChart($("chart-dz")),
   };
   runs = new RunsPanel(daemon);
+  queue = new QueuePanel(daemon, (id) => runs.open(id));
   daemon.on("live.omega", onOmega);
   daemon.on("live.spectrum", onSpectrum);
+  daemon.on("live.signals", onSignals);
+  daemon.on("queue.changed", () => queue.refresh());
   daemon.on("live.point", onPoint);
   daemon.on("live.sweep", onSweepLive);
   daemon.on("sweep.started", onStarted);
   daemon.on("sweep.progress", onProgress);
   daemon.on("sweep.finished", onFinished);
   daemon.on("rig.state", () => refreshRig());
-  daemon.onConnection = (up) => {
+  daemon.onConnection = (up, subscription) => {
     $("connection").textContent = up ? "live" : "reconnecting…";
     $("connection").className = "badge " + (up ? "ok" : "bad");
+    if (up) {
+      showRole(subscription);
+      queue.refresh();  // what changed while the connection was down
+    }
   };
   bindControls(daemon, refreshRig);
   $("auth-form").addEventListener("submit", (event) => {
@@ -276,10 +343,11 @@ function start() {
     window.location.reload();
   });
   if (!token) askForToken("Paste a token (rheovaned printed the local one's file at start), or open /?token=TOKEN.");
-  daemon.connect(liveRateHz);
+  daemon.connect(liveRateHz, streams);
   refreshRig();
   catchUp();
   runs.refresh();
+  queue.refresh();
   setInterval(refreshRig, 1000);
 }
 

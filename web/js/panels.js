@@ -4,9 +4,10 @@ import { overlayChart } from "./charts.js";
 
 const $ = (id) => document.getElementById(id);
 
-function el(tag, attrs = {}, ...children) {
+export function el(tag, attrs = {}, ...children) {
   const e = document.createElement(tag);
   for (const [k, v] of Object.entries(attrs)) {
+    if (v == null) continue;  // an attribute left out (disabled: null)
     if (k === "class") e.className = v;
     else if (k.startsWith("on")) e.addEventListener(k.slice(2), v);
     else e.setAttribute(k, v);
@@ -61,7 +62,7 @@ const fieldOf = {
   frequencies_hz: "freq", dwell_s: "dwell", settle_s: "settle", repeats: "repeats", motor_voltage_v: "motor",
 };
 
-function clearErrors() {
+export function clearErrors() {
   for (const e of document.querySelectorAll(".field-error")) e.textContent = "";
   $("form-message").textContent = "";
   $("form-message").className = "";
@@ -84,7 +85,7 @@ function numberField(params, id, name) {
 // The form as sweep.start's parameters; the frequencies as the CLI takes them (start:stop:step,
 // upwards or downwards, or a comma-separated list). Throws [field, message] for what the daemon
 // could not be asked at all.
-function sweepParams() {
+export function sweepParams() {
   const params = {};
   numberField(params, "amplitude", "amplitude_mm");
   const material = $("material").value;
@@ -109,6 +110,29 @@ function sweepParams() {
   return params;
 }
 
+// A refusal of sweep.start or queue.add: a -32602 naming a parameter goes next to its field
+// (the same message as the CLI prints), anything else under the form.
+export function showDaemonError(method, e) {
+  const named = /invalid parameter '([a-z_]+)'/.exec(e.message);
+  if (e.code === -32602 && named && fieldOf[named[1]]) showError(fieldOf[named[1]], e.message);
+  else showError(null, e.code === -32602 ? e.message : `${method}: ${e.message} (${e.code})`);
+}
+
+// The form's own refusal (a frequency text that is neither a range nor a list), else the params.
+export function formParams() {
+  try {
+    return sweepParams();
+  } catch ([field, message]) {
+    showError(field, message);
+    return null;
+  }
+}
+
+export function showFormMessage(text, ok = true) {
+  $("form-message").textContent = text;
+  $("form-message").className = ok ? "ok" : "bad";
+}
+
 export function bindControls(daemon, onChange) {
   const act = async (method, params, what) => {
     clearErrors();
@@ -124,21 +148,14 @@ export function bindControls(daemon, onChange) {
   $("sweep-form").addEventListener("submit", async (event) => {
     event.preventDefault();
     clearErrors();
-    let params;
-    try {
-      params = sweepParams();
-    } catch ([field, message]) {
-      showError(field, message);
-      return;
-    }
+    const params = formParams();
+    if (!params) return;
     try {
       const r = await daemon.call("sweep.start", params);
-      $("form-message").textContent = `started ${r.run_id}: ${r.points} points, ${r.first_hz}–${r.last_hz} Hz, ` +
-                                      `material ${r.material} (${r.material_from})${r.note ? "; " + r.note : ""}`;
-      $("form-message").className = "ok";
+      showFormMessage(`started ${r.run_id}: ${r.points} points, ${r.first_hz}–${r.last_hz} Hz, ` +
+                      `material ${r.material} (${r.material_from})${r.note ? "; " + r.note : ""}`);
     } catch (e) {
-      const named = /invalid parameter '([a-z_]+)'/.exec(e.message);
-      showError(e.code === -32602 && named ? fieldOf[named[1]] : null, e.message);
+      showDaemonError("sweep.start", e);
     }
     onChange();
   });

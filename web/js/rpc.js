@@ -73,27 +73,35 @@ export class Daemon {
     this.handlers.get(method).push(callback);
   }
 
-  // Opens /ws and subscribes to every live stream at `rateHz`; reconnects with a backoff.
-  connect(rateHz) {
+  // Opens /ws and subscribes to `streams` (all when empty) at `rateHz`; reconnects with a
+  // backoff. onConnection(true, subscription) once the daemon confirmed the subscription: its
+  // reply names the streams and the token's role (the page hides an operator's controls from
+  // an observer; the daemon checks every call regardless).
+  connect(rateHz, streams = []) {
     const scheme = window.location.protocol === "https:" ? "wss:" : "ws:";
     const protocols = ["rheovane.v1"];
     if (this.token) protocols.push("bearer." + this.token);
     const ws = new WebSocket(`${scheme}//${window.location.host}/ws`, protocols);
     this.ws = ws;
+    const subscribeId = this.nextId++;
     ws.onopen = () => {
       this.retryMs = 500;
-      ws.send(JSON.stringify({ jsonrpc: "2.0", id: this.nextId++, method: "live.subscribe", params: { rate_hz: rateHz } }));
-      this.onConnection(true);
+      const params = { rate_hz: rateHz };
+      if (streams.length) params.streams = streams;
+      ws.send(JSON.stringify({ jsonrpc: "2.0", id: subscribeId, method: "live.subscribe", params }));
     };
     ws.onmessage = (event) => {
       const message = JSON.parse(event.data);
-      if (!message.method) return;  // the reply to live.subscribe
+      if (!message.method) {  // the reply to live.subscribe
+        if (message.id === subscribeId) this.onConnection(!message.error, message.result || {}, message.error);
+        return;
+      }
       for (const callback of this.handlers.get(message.method) || []) callback(message.params);
     };
     ws.onclose = () => {
       this.onConnection(false);
       if (this.closed) return;
-      setTimeout(() => this.connect(rateHz), this.retryMs);
+      setTimeout(() => this.connect(rateHz, streams), this.retryMs);
       this.retryMs = Math.min(8000, this.retryMs * 2);
     };
   }
