@@ -13,6 +13,10 @@ const omegaWindow = 600;  // frames kept: a minute at 10 Hz
 const signalsWindowS = 60;  // theta(t) and Delta Z(t): the last minute of rig time
 const signalsBins = 6600;   // a minute of live.signals bins (10 frames/s x 10 bins) and some slack
 const streams = ["omega", "spectrum", "point", "sweep", "signals"];
+// theta(t) and Delta Z(t) are redrawn at most every 200 ms: a minute-wide chart moves about a
+// pixel per 0.1 s, and their 6000-bin redraws at 10 Hz were half the page's CPU during a sweep.
+const signalsDrawMs = 200;
+let lastSignalsDraw = -Infinity, signalsTimer = 0;
 
 // A fixed-capacity ring of rows; arrays() gives the columns oldest first (for uPlot).
 class Ring {
@@ -125,7 +129,10 @@ function onSignals(p) {
   metrics.messages++;
   pushBins(state.theta, p.theta, false);
   pushBins(state.dz, p.dz, true);
-  markDirty("signals");
+  if (signalsTimer) return;
+  const wait = lastSignalsDraw + signalsDrawMs - performance.now();
+  if (wait <= 0) markDirty("signals");
+  else signalsTimer = setTimeout(() => { signalsTimer = 0; markDirty("signals"); }, wait);
 }
 
 function onSpectrum(p) {
@@ -199,6 +206,7 @@ function drawOmega() {
 }
 
 function drawSignals() {
+  lastSignalsDraw = performance.now();
   charts.theta.setData(state.theta.arrays());
   charts.dz.setData(state.dz.arrays());
   $("chart-theta").dataset.points = String(state.theta.size);

@@ -125,7 +125,7 @@ export class QueuePanel {
     badge.className = "badge queue-" + q.state;
     $("queue-reason").textContent = q.reason || "";
     $("queue-estimate").textContent = `${q.pending.length} pending${q.current ? " + 1 current" : ""}; ` +
-      `about ${q.estimate || duration(q.estimate_s)} of rig time` + (q.operator_steps ? " and the operator steps" : "");
+      `about ${q.estimate || duration(q.estimate_s)} of rig time` + (q.operator_steps ? ` and ${q.operator_steps === 1 ? "the operator step" : q.operator_steps + " operator steps"}` : "");
     this.renderCurrent(q.current);
     this.renderPending(q.pending);
     this.renderHistory(q.history);
@@ -170,9 +170,9 @@ export class QueuePanel {
   renderHistory(items) {
     const rows = [...items].reverse().map((item) => el("tr", { "data-item": item.id },
       el("td", {}, item.id), el("td", {}, item.kind), el("td", { class: "state-" + item.state }, item.state),
-      el("td", { class: "summary" }, planSummary(item)), el("td", {}, (item.ended_at || "").replace("T", " ").slice(0, 19)),
+      el("td", { class: "summary" }, planSummary(item)), el("td", { title: item.ended_at || "" }, (item.ended_at || "").replace("T", " ").slice(0, 19)),
       el("td", {}, ...this.runButtons(item.run_ids)),
-      el("td", { class: "dim" }, item.kind === "operator" ? "" : item.message || "")));
+      el("td", { class: "dim outcome" }, item.kind === "operator" ? "" : item.message || "")));
     $("queue-history").replaceChildren(...rows);
   }
 }
