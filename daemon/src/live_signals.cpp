@@ -70,7 +70,14 @@ bool LiveSignals::add(std::size_t s, double t_s, double value, bool valid) {
     next_frame_t_ = t_s + options_.frame_s;
   }
   newest_t_ = std::max(newest_t_, t_s);
-  return t_s >= next_frame_t_ || bins_[s].closed() >= max_bins_per_stream();
+  if (t_s >= next_frame_t_) {
+    // On a fixed grid of frame_s, so that a stream ahead of the other does not stretch a frame;
+    // after a gap in the samples the grid starts again from this one.
+    next_frame_t_ += options_.frame_s;
+    if (next_frame_t_ <= t_s) next_frame_t_ = t_s + options_.frame_s;
+    return true;
+  }
+  return bins_[s].closed() >= max_bins_per_stream();
 }
 
 json LiveSignals::take_frame() {
@@ -78,7 +85,6 @@ json LiveSignals::take_frame() {
   json theta = bins_[0].take(), dz = bins_[1].take();
   theta["unit"] = "rad";
   dz["unit"] = "mm";
-  next_frame_t_ = newest_t_ + options_.frame_s;
   return {{"t_s", newest_t_}, {"frame_s", options_.frame_s}, {"bin_s", bin_s}, {"theta", theta}, {"dz", dz}};
 }
 

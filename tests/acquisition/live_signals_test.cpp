@@ -82,6 +82,7 @@ TEST(LiveSignals, DeltaZBinsKeepTheDrivesEnvelopeWhereEveryNthSampleWouldAliasIt
   // 0.1 mm at 110 Hz: every 15th sample of 1.5 kHz (100 Hz) would draw a 10 Hz wave of 0.1 mm
   // that the rig never made; each 10 ms bin spans a period, so its min and max are the envelope.
   std::vector<json> frames = feed(sig, 1.0, 0.0, 1e-4, 110.0);
+  frames.push_back(sig.take_frame());
   std::size_t bins = 0;
   for (const auto& f : frames) {
     for (std::size_t k = 0; k < f["dz"]["t_s"].size(); ++k, ++bins) {

@@ -124,7 +124,9 @@ export class QueuePanel {
     badge.textContent = q.state;
     badge.className = "badge queue-" + q.state;
     $("queue-reason").textContent = q.reason || "";
-    $("queue-estimate").textContent = `${q.pending.length} pending${q.current ? " + 1 current" : ""}; ` +
+    const planned = q.pending.length || q.current;
+    $("queue-estimate").textContent = !planned ? "nothing to run: add a plan from the sweep form or an operator step" :
+      `${q.pending.length} pending${q.current ? " + 1 current" : ""}; ` +
       `about ${q.estimate || duration(q.estimate_s)} of rig time` + (q.operator_steps ? ` and ${q.operator_steps === 1 ? "the operator step" : q.operator_steps + " operator steps"}` : "");
     this.renderCurrent(q.current);
     this.renderPending(q.pending);
