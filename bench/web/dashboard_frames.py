@@ -2,7 +2,8 @@
 """Frame time and CPU of the dashboard in headless Chromium during a sweep at the default live rates.
 
 rheovaned runs a paced (real-time) surrogate rig; the page is opened with the local token and
-subscribes as it always does (live.* at 10 Hz, a spectrum per Welch segment). For an idle window
+subscribes as it always does (live.* at 10 Hz, a spectrum per Welch segment, live.signals'
+theta and Delta Z bins at 10 frames/s), with the queue panel's queue.list calls. For an idle window
 and then a window during a sweep, it reads:
   - the page's own hook (window.rheovaneMetrics, web/js/main.js): requestAnimationFrame deltas,
     redraws, notifications handled; a frame counts as dropped for each 16.7 ms period it overran;
