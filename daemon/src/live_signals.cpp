@@ -8,7 +8,14 @@ namespace rheovane::daemon::acq {
 
 using nlohmann::json;
 
-SignalBins::SignalBins(double bin_s, double scale) : bin_s_(bin_s), scale_(scale) {}
+namespace {
+// A stamp this much older than the newest is a new timebase, not a late sample (the streams'
+// delivery latency is well under a second).
+constexpr double restart_s = 1.0;
+}  // namespace
+
+SignalBins::SignalBins(double bin_s, double scale)
+    : bin_s_(bin_s), scale_(scale), restart_bins_(static_cast<long long>(std::ceil(restart_s / bin_s))) {}
 
 void SignalBins::close_open_bin() {
   if (!open_) return;
@@ -23,7 +30,9 @@ void SignalBins::close_open_bin() {
 void SignalBins::add(double t_s, double value, bool valid) {
   // The bin a stamp falls in; a stamp older than the open bin (out of order) joins the open one.
   const auto index = static_cast<long long>(std::floor(t_s / bin_s_));
-  if (open_ && index > open_index_) close_open_bin();
+  // A later bin closes the open one; so does a stamp far older than it (a new timebase: a rig
+  // restarted its clock), which must not be folded into the open bin.
+  if (open_ && (index > open_index_ || index < open_index_ - restart_bins_)) close_open_bin();
   const double v = value * scale_;
   const bool usable = valid && std::isfinite(v);
   if (!open_) {
@@ -65,6 +74,13 @@ LiveSignals::LiveSignals(SignalsOptions options)
 bool LiveSignals::add(std::size_t s, double t_s, double value, bool valid) {
   if (s >= bins_.size()) return false;
   bins_[s].add(t_s, value, valid);
+  if (started_ && t_s < newest_t_ - restart_s) {
+    // The clock went back by more than any reordering (a new timebase): the grid starts again,
+    // and the frame goes out now so that no frame mixes the two timebases.
+    newest_t_ = t_s;
+    next_frame_t_ = t_s + options_.frame_s;
+    return true;
+  }
   if (!started_) {
     started_ = true;
     next_frame_t_ = t_s + options_.frame_s;

@@ -103,6 +103,22 @@ TEST(LiveSignals, InvalidSamplesAreCountedNotDrawn) {
   for (const auto& v : f["dz"]["max"]) EXPECT_DOUBLE_EQ(v.get<double>(), 0.1) << "no NaN, no flagged value";
 }
 
+TEST(LiveSignals, AClockThatStartsAgainStartsTheFramesAgain) {
+  LiveSignals sig;
+  feed(sig, 5.0, 1.0, 1e-4, 110.0);
+  sig.take_frame();
+  // The rig's clock starts again at 0 (a new timebase): frames come on the new grid at once,
+  // and no bin mixes samples of the two.
+  std::vector<json> frames = feed(sig, 1.0, 1.0, 1e-4, 110.0);
+  frames.push_back(sig.take_frame());
+  ASSERT_GE(frames.size(), 10u);
+  for (const auto& f : frames) {
+    for (const auto& t : f["dz"]["t_s"]) EXPECT_TRUE(t.get<double>() < 1.0 || t.get<double>() > 4.9) << t;
+    EXPECT_LE(f["dz"]["t_s"].size(), 12u);
+  }
+  EXPECT_GE(total(frames, "dz", "samples"), 1500u - 30u) << "every sample of the new second is in a bin";
+}
+
 TEST(LiveSignals, AStreamFarBehindTheOtherStillSendsBoundedFrames) {
   LiveSignals sig;
   sig.add(theta, 100.0, 0.0, true);  // theta 100 s ahead: Delta Z's stamps never reach the frame's end

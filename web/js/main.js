@@ -102,6 +102,8 @@ function onOmega(p) {
 function pushBins(ring, bins, withRange) {
   const n = bins.t_s.length;
   for (let i = 0; i < n; i++) {
+    // A stamp a second older than the newest kept: the rig's clock started again; so does the chart.
+    if (ring.size && bins.t_s[i] < ring.cols[0][(ring.start + ring.size - 1) % ring.capacity] - 1) ring.clear();
     if (withRange) ring.push(bins.t_s[i], bins.min[i], bins.max[i]);
     else ring.push(bins.t_s[i], 0.5 * (bins.min[i] + bins.max[i]));
   }

@@ -30,6 +30,7 @@ class SignalBins {
   void close_open_bin();
 
   double bin_s_, scale_;
+  long long restart_bins_;  // a stamp this many bins (1 s) before the open one: a new timebase
   bool open_ = false;
   long long open_index_ = 0;  // floor(t / bin_s) of the open bin
   double open_min_ = 0.0, open_max_ = 0.0;
