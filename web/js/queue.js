@@ -176,5 +176,6 @@ export class QueuePanel {
       el("td", {}, ...this.runButtons(item.run_ids)),
       el("td", { class: "dim outcome" }, item.kind === "operator" ? "" : item.message || "")));
     $("queue-history").replaceChildren(...rows);
+    $("queue-history-empty").hidden = items.length > 0;
   }
 }
