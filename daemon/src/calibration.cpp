@@ -46,6 +46,16 @@ SweepPlan calibration_plan(const json& params, const DaemonConfig& config, const
                                  "({} to {} Hz, {}): a calibration can only measure where a Vpp is known",
                                  f, lo, hi, setup.origin));
     }
+    // At half the scan rate every sample sits at the same two phases of the drive: the lock-in
+    // cannot tell the amplitude from the phase there (measured: 0.8 to 1.8 times the true gain).
+    const double nyquist = setup.laser_rate_hz / 2.0;
+    if (nyquist > 0.0 && std::abs(f - nyquist) < 0.02 * nyquist) {
+      throw RpcError(code::invalid_params,
+                     fmt::format("invalid parameter 'frequencies_hz': {} Hz is at the laser's Nyquist frequency ({} Hz "
+                                 "scans / 2), where its lock-in cannot separate amplitude from phase: leave it out "
+                                 "(e.g. step around it) or scan the laser faster",
+                                 f, setup.laser_rate_hz));
+    }
   }
   request.frequencies_hz = plan.frequencies_hz;
   request.amplitude_mm = plan.amplitude_m * 1e3;
@@ -95,8 +105,9 @@ Calibrator::~Calibrator() {
 json Calibrator::start(const json& params, const DaemonConfig& config, const Requester& who) {
   if (!setup_) {
     throw RpcError(code::invalid_params, "calibration.start: this rig has no function generator table to calibrate (the "
-                                         "in-process emulation sets the plate's amplitude directly); run rheovaned on "
-                                         "a wire scene or the lab rig");
+                                         "in-process emulation sets the plate's amplitude directly); on the lab rig name "
+                                         "the table's file in the config's [rig.shaker] calibration_file, or run rheovaned "
+                                         "on a wire scene");
   }
   CalibrationRequest request;
   const SweepPlan plan = calibration_plan(params, config, *setup_, request);

@@ -103,7 +103,7 @@ int main(int argc, char** argv) {
     if (scene_path.empty() && !config_path.empty()) deadman = daemon::secure_hardware_rig(config_path, config.runs_dir);
     std::unique_ptr<hal::Rig> rig;
     std::string rig_origin;
-    std::optional<daemon::ShakerCalibrationSetup> calibration;  // wire emulation: the table and its file
+    std::optional<daemon::ShakerCalibrationSetup> calibration;  // wire emulation or the lab rig: the table and its file
     if (!scene_path.empty()) {
       const sim::Scene scene = sim::load_scene(scene_path);
       const auto how = transport.empty() ? daemon::scene_transport(scene) : daemon::parse_transport(transport);
@@ -120,6 +120,7 @@ int main(int argc, char** argv) {
       config.rig_material_origin = "scene " + scene_path;
     } else if (!config_path.empty() && (rig = daemon::build_hardware_rig(config_path))) {
       rig_origin = config_path + " [rig]";
+      calibration = daemon::hardware_calibration_setup(config_path);
     } else {
       std::cerr << "rheovaned: no rig to drive. Describe the lab rig in the config's [rig] section "
                    "(docs/DRIVERS.md) and pass --config FILE, or run on the emulated rig with "
@@ -127,6 +128,7 @@ int main(int argc, char** argv) {
       return 2;
     }
     spdlog::info("rig: {}", rig->description());
+    if (calibration) calibration->laser_rate_hz = rig->displacement().nominal_rate_hz();
     if (calibration) {
       // Sweeps are refused outside the band the table covers (-32602 naming it), not at the point.
       config.limits.calibrated_min_hz = calibration->driving.min_hz();

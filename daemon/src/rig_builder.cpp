@@ -1,5 +1,7 @@
 #include "rheovane/daemon/rig_builder.hpp"
 
+#include "rheovane/daemon/calibration.hpp"
+
 #include <stdexcept>
 
 #include <toml++/toml.h>
@@ -49,7 +51,10 @@ EmulationTransport scene_transport(const sim::Scene& scene) {
   }
 }
 
-std::unique_ptr<hal::Rig> build_hardware_rig(const std::filesystem::path& config_path) {
+namespace {
+
+// The config's [rig] section as the drivers read it; nullopt when there is none.
+std::optional<drivers::HardwareRigConfig> read_rig_config(const std::filesystem::path& config_path) {
   toml::table table;
   try {
     table = toml::parse_file(config_path.string());
@@ -57,8 +62,27 @@ std::unique_ptr<hal::Rig> build_hardware_rig(const std::filesystem::path& config
     throw std::runtime_error(config_path.string() + ": not valid TOML: " + std::string(e.description()));
   }
   const toml::table* rig = table["rig"].as_table();
-  if (!rig) return nullptr;
-  return drivers::make_hardware_rig(drivers::parse_rig_config(*rig, config_path.string() + " [rig]"));
+  if (!rig) return std::nullopt;
+  return drivers::parse_rig_config(*rig, config_path.string() + " [rig]");
+}
+
+}  // namespace
+
+std::unique_ptr<hal::Rig> build_hardware_rig(const std::filesystem::path& config_path) {
+  const std::optional<drivers::HardwareRigConfig> c = read_rig_config(config_path);
+  return c ? drivers::make_hardware_rig(*c) : nullptr;
+}
+
+std::optional<ShakerCalibrationSetup> hardware_calibration_setup(const std::filesystem::path& config_path) {
+  const std::optional<drivers::HardwareRigConfig> c = read_rig_config(config_path);
+  if (!c || c->shaker.calibration_file.empty()) return std::nullopt;
+  ShakerCalibrationSetup s;
+  s.file = c->shaker.calibration_file;
+  s.driving = c->shaker.calibration;  // the file's table when it exists (the driver's choice), else the typed rows
+  s.origin = std::filesystem::exists(s.file)
+                 ? "measured " + drivers::read_calibration_file(s.file).date + ", " + s.file.string()
+                 : "typed in: " + config_path.string() + " [rig.shaker] calibration";
+  return s;
 }
 
 }  // namespace rheovane::daemon

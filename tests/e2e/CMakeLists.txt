@@ -42,6 +42,7 @@ set_tests_properties(e2e_adaptive_sweep PROPERTIES LABELS e2e TIMEOUT 120)
 add_test(NAME e2e_calibration_roundtrip
   COMMAND ${RHEOVANE_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/calibration_roundtrip_test.py
           --daemon $<TARGET_FILE:rheovaned> --cli $<TARGET_FILE:rheovane> --source-dir ${PROJECT_SOURCE_DIR}
+          $<$<TARGET_EXISTS:rheovane-rig>:--rig> $<$<TARGET_EXISTS:rheovane-rig>:$<TARGET_FILE:rheovane-rig>>
   WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 set_tests_properties(e2e_calibration_roundtrip PROPERTIES LABELS e2e TIMEOUT 300 RUN_SERIAL TRUE)
 # Signals to the daemon and the CLI during a sweep, `rheovane abort`, exit code 5, concurrent

@@ -22,7 +22,9 @@ import unittest
 import urllib.request
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "reliability"))
 from rheovane_testlib import EmulatedDaemon, auth_headers  # noqa: E402
+import rigtools  # noqa: E402
 
 ARGS = None
 
@@ -53,7 +55,11 @@ class CalibrationRoundTrip(unittest.TestCase):
     def test_calibrate_recovers_the_transfer_function_and_is_used_after_a_restart(self):
         daemon = EmulatedDaemon(ARGS.daemon, self.scene, self.runs)
         try:
-            r = self.cli(daemon, "calibrate", "--freq", "100:800:50", "--repeats", "2", "--dwell", "0.5",
+            r = self.cli(daemon, "calibrate", "--freq", "750", "--repeats", "1")
+            self.assertEqual(r.returncode, 2, r.stderr + r.stdout)
+            self.assertIn("750 Hz is at the laser's Nyquist frequency (1500 Hz scans / 2)", r.stderr + r.stdout)
+            freqs = ",".join(str(f) for f in range(100, 801, 50) if f != 750)
+            r = self.cli(daemon, "calibrate", "--freq", freqs, "--repeats", "2", "--dwell", "0.5",
                          "--settle", "0.3")
             self.assertEqual(r.returncode, 0, r.stderr + r.stdout)
             self.assertIn("shaker calibration", r.stdout)
@@ -65,16 +71,16 @@ class CalibrationRoundTrip(unittest.TestCase):
         self.assertTrue(table["date"].startswith("20"), table)
         self.assertIn("laser", table["method"])
         rows = table["points"]
-        self.assertEqual(len(rows), 15)
+        self.assertEqual(len(rows), 14)
         self.assertTrue(all(err > 0 for _, _, err in rows), rows)
         # The table is the virtual shaker's transfer function, within 4 of its errors + 5 % up to
         # 650 Hz (the wire laser reads the model's record a fixed lag behind, at its own sample
         # instants; before, it read the newest sample held over and lost 70 % at 800 Hz). Next to
-        # the 750 Hz Nyquist frequency of the 1500 Hz laser it reads 7-8 % low (700, 800 Hz) and
-        # at 750 Hz the lock-in cannot tell amplitude from phase: 15 % and 30 % there.
+        # the 750 Hz Nyquist frequency of the 1500 Hz laser it reads 7-8 % low (700, 800 Hz): 15 %
+        # there; 750 Hz itself is refused (the lock-in cannot tell amplitude from phase).
         for f, g, e in rows:
             print(f"{f:6.0f} Hz  measured {g:.5f} +- {e:.5f}  true {transfer(f):.5f}  ratio {g / transfer(f):.3f}", flush=True)
-            slack = 0.05 if f <= 650 else (0.30 if f == 750 else 0.15)
+            slack = 0.05 if f <= 650 else 0.15
             self.assertLess(abs(g - transfer(f)), 4 * e + slack * transfer(f), (f, g, e, transfer(f)))
         peak = max(rows, key=lambda r: r[1])[0]
         self.assertTrue(300 <= peak <= 550, rows)
@@ -93,11 +99,51 @@ class CalibrationRoundTrip(unittest.TestCase):
         finally:
             self.assertEqual(daemon.stop(), 0)
 
+    def test_the_lab_rig_calibrates_into_the_file_its_config_names(self):
+        """The lab's path: rheovaned --config with a [rig] section (the virtual instruments in a
+        process of their own stand in for the lab's) and [rig.shaker] calibration_file."""
+        if not ARGS.rig:
+            self.skipTest("no rheovane-rig")
+        rig = rigtools.Rig(ARGS.rig, self.scene)
+        os.makedirs(self.runs)
+        cal_file = os.path.join(self.tmp.name, "shaker-calibration.toml")
+        config = os.path.join(self.tmp.name, "lab.toml")
+        with open(config, "w") as f:
+            f.write(rig.config(self.runs).replace('dialect = "keysight-33500b"\n',
+                                                  f'dialect = "keysight-33500b"\ncalibration_file = "{cal_file}"\n'))
+        try:
+            d = rigtools.Daemon(ARGS.daemon, ["--config", config])
+            try:
+                st = d.call("calibration.status")
+                self.assertTrue(st["driving_table"].startswith("typed in: " + config), st)
+                r = subprocess.run([ARGS.cli, "--url", d.url, "calibrate", "--freq", "100:400:100", "--repeats", "2",
+                                    "--dwell", "0.5"], capture_output=True, text=True, timeout=240)
+                self.assertEqual(r.returncode, 0, r.stderr + r.stdout)
+            finally:
+                self.assertEqual(d.stop()[0], 0)
+            with open(cal_file, "rb") as f:
+                rows = tomllib.load(f)["points"]
+            self.assertEqual([row[0] for row in rows], [100, 200, 300, 400])
+            for f_hz, g, e in rows:
+                self.assertLess(abs(g - transfer(f_hz)), 4 * e + 0.05 * transfer(f_hz), (f_hz, g, e))
+            d = rigtools.Daemon(ARGS.daemon, ["--config", config])  # the driver reads the file at start
+            try:
+                st = d.call("calibration.status")
+                self.assertTrue(st["driving_table"].startswith("measured "), st)
+                self.assertEqual(st["covered_hz"], [100, 400])
+                with self.assertRaisesRegex(RuntimeError, "outside the shaker calibration, which covers \\[100, 400\\] Hz"):
+                    d.call("sweep.start", {"amplitude_mm": 0.01, "frequencies_hz": [500]})
+            finally:
+                self.assertEqual(d.stop()[0], 0)
+        finally:
+            rig.stop()
+
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser()
     parser.add_argument("--daemon", required=True)
     parser.add_argument("--cli", required=True)
     parser.add_argument("--source-dir", required=True)
+    parser.add_argument("--rig", help="rheovane-rig, for the lab-rig case")
     ARGS, rest = parser.parse_known_args()
     unittest.main(argv=[sys.argv[0]] + rest)

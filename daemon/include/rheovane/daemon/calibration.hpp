@@ -26,6 +26,7 @@ struct ShakerCalibrationSetup {
   std::filesystem::path file;
   drivers::CalibrationTable driving;
   std::string origin;  // where `driving` came from (the file, the scene's [wire] shaker_gain, the config)
+  double laser_rate_hz = 0.0;  // the laser's scan rate (0: unknown); its Nyquist frequency cannot be measured
 };
 
 struct CalibrationRequest {
