@@ -91,9 +91,17 @@ void on_run(CLI::App* cmd, GlobalOptions& g, int& exit_code, F body) {
 
 // The plan `queue add` describes: an operator step, an amplitude series, repeats, or one sweep.
 json plan_from_options(const std::function<json()>& sweep_params, const std::string& operator_message, int count,
-                       const std::vector<double>& amplitudes) {
+                       const std::vector<double>& amplitudes, bool calibration) {
   if (!operator_message.empty()) return {{"kind", "operator"}, {"message", operator_message}};
   json params = sweep_params();
+  if (calibration) {
+    // calibration.start's parameters only: the vane stays off and the material does not matter.
+    json cal = json::object();
+    for (const char* k : {"start_hz", "stop_hz", "step_hz", "frequencies_hz", "amplitude_mm", "dwell_s", "settle_s", "repeats"}) {
+      if (params.contains(k)) cal[k] = params[k];
+    }
+    return {{"kind", "calibration"}, {"params", cal}};
+  }
   if (!amplitudes.empty()) {
     if (params.contains("amplitude_mm")) {
       throw std::invalid_argument(
@@ -110,12 +118,17 @@ json plan_from_options(const std::function<json()>& sweep_params, const std::str
 void add_add_command(CLI::App* queue, GlobalOptions& g, int& exit_code) {
   auto* add = queue->add_subcommand("add",
                                     "add a plan: a sweep (the options of 'sweep'), --count N repeats of it, an "
-                                    "amplitude series (--amplitudes-mm), or an operator step (--operator TEXT)");
+                                    "amplitude series (--amplitudes-mm), a shaker calibration (--calibration), or an "
+                                    "operator step (--operator TEXT)");
   const auto sweep_params = add_sweep_options(add, false);
   auto count = std::make_shared<int>(1);
   auto amplitudes = std::make_shared<std::vector<double>>();
   auto message = std::make_shared<std::string>();
   auto position = std::make_shared<std::optional<int>>();
+  auto calibration = std::make_shared<bool>(false);
+  add->add_flag("--calibration", *calibration,
+                "a shaker calibration over --freq at --amplitude-mm (default 0.01) instead of a sweep: the table "
+                "rheovaned drives with from its next start (as 'rheovane calibrate')");
   add->add_option("--count", *count, "run the sweep this many times: the average curve and its spread (repeats plan)")
       ->check(CLI::Range(1, 100));
   add->add_option("--amplitudes-mm", *amplitudes,
@@ -126,7 +139,7 @@ void add_add_command(CLI::App* queue, GlobalOptions& g, int& exit_code) {
   add->add_option("--position", *position, "place among the pending plans, 0 = next (default: the end)")
       ->check(CLI::NonNegativeNumber);
   on_run(add, g, exit_code, [=](RpcClient& client) {
-    json params = {{"plan", plan_from_options(sweep_params, *message, *count, *amplitudes)}};
+    json params = {{"plan", plan_from_options(sweep_params, *message, *count, *amplitudes, *calibration)}};
     if (*position) params["position"] = **position;
     const json r = client.call("queue.add", params);
     std::cerr << "added " << r.value("id", "") << " at position " << r.value("position", 0) << ": about "

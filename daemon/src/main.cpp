@@ -169,7 +169,8 @@ int main(int argc, char** argv) {
     daemon::register_api(dispatcher, {engine, store, config, supervisor, calibration ? &calibrator : nullptr});
     engine.acquisition().set_publisher([&live](daemon::acq::LiveFrame&& f) { live.deliver(std::move(f)); });
     daemon::register_live_api(dispatcher, live, engine);
-    daemon::QueueRunner queue({supervisor, engine, store, config, broadcast}, daemon::load_queue_options(config_path));
+    daemon::QueueRunner queue({supervisor, engine, store, config, broadcast, calibration ? &calibrator : nullptr},
+                              daemon::load_queue_options(config_path));
     daemon::register_queue_api(dispatcher, queue);
     daemon::AccessControl access(dispatcher, config, token_file, config_path);
 

@@ -8,6 +8,8 @@
 
 #include "rheovane/daemon/api.hpp"
 #include "rheovane/daemon/plan_kinds.hpp"
+
+#include "rheovane/daemon/calibration.hpp"
 #include "rheovane/keys/closest.hpp"
 
 namespace rheovane::daemon {
@@ -27,6 +29,7 @@ const std::vector<KindKeys>& kind_keys() {
       {PlanKind::operator_step, {"kind", "message"}},
       {PlanKind::repeats, {"kind", "params", "count"}},
       {PlanKind::amplitudes, {"kind", "params", "amplitudes_mm"}},
+      {PlanKind::calibration, {"kind", "params"}},
   };
   return k;
 }
@@ -51,14 +54,17 @@ void refuse_unknown(const json& object, const std::vector<std::string>& known, c
 PlanKind require_kind(const json& plan) {
   if (!plan.is_object() || !plan.contains("kind") || !plan.at("kind").is_string()) {
     throw RpcError(code::invalid_params,
-                   "invalid parameter 'plan': expected an object with \"kind\": sweep | operator | repeats | amplitudes, e.g. "
+                   "invalid parameter 'plan': expected an object with \"kind\": sweep | operator | repeats | amplitudes | "
+                   "calibration, e.g. "
                    "{\"kind\":\"sweep\",\"params\":{\"amplitude_mm\":0.026,\"start_hz\":30,\"stop_hz\":700,\"step_hz\":20}}");
   }
   const std::string name = plan.at("kind").get<std::string>();
   const auto kind = parse_plan_kind(name);
   if (!kind) {
     throw RpcError(code::invalid_params,
-                   fmt::format("invalid parameter 'plan.kind': '{}' is not one of sweep, operator, repeats, amplitudes", name));
+                   fmt::format("invalid parameter 'plan.kind': '{}' is not one of sweep, operator, repeats, amplitudes, "
+                               "calibration",
+                               name));
   }
   return *kind;
 }
@@ -107,6 +113,26 @@ void expand_amplitudes(ExpandedPlan& e, const json& plan, const json& params, co
   }
 }
 
+// A calibration plan: calibration.start's parameters, checked against the table that drives the
+// shaker now (its band, the laser's Nyquist frequency) as calibration.start checks them.
+void expand_calibration(ExpandedPlan& e, const json& plan, const DaemonConfig& config, const ShakerCalibrationSetup* setup) {
+  if (!setup) {
+    throw RpcError(code::invalid_params,
+                   "invalid parameter 'plan.kind': this rig has no shaker table to calibrate (the in-process emulation "
+                   "sets the plate's amplitude directly); on the lab rig name the table's file in [rig.shaker] "
+                   "calibration_file, or run rheovaned on a wire scene");
+  }
+  const json params = plan.value("params", json::object());
+  if (!params.is_object()) throw RpcError(code::invalid_params, "invalid parameter 'plan.params': expected calibration.start's parameters as an object");
+  refuse_unknown(params, {"start_hz", "stop_hz", "step_hz", "frequencies_hz", "amplitude_mm", "dwell_s", "settle_s", "repeats"},
+                 "plan.params");
+  CalibrationRequest request;
+  SweepPlan p = calibration_plan(params, config, *setup, request);
+  e.estimate_s += sweep_estimate_s(params, p);
+  e.sweep_params.push_back(params);
+  e.sweeps.push_back(std::move(p));
+}
+
 // The plan as a whole stays inside [limits] too: a repeats or amplitudes plan is many sweeps.
 void check_size(const ExpandedPlan& e, const RigLimits& l) {
   std::size_t points = 0;
@@ -139,7 +165,8 @@ std::string duration_text(double seconds) {
   return fmt::format("{} s", s);
 }
 
-ExpandedPlan expand_plan(const json& plan, const DaemonConfig& config, const std::vector<std::string>& sweep_param_names) {
+ExpandedPlan expand_plan(const json& plan, const DaemonConfig& config, const std::vector<std::string>& sweep_param_names,
+                         const ShakerCalibrationSetup* calibration) {
   ExpandedPlan e;
   e.kind = require_kind(plan);
   const auto& keys =
@@ -167,6 +194,9 @@ ExpandedPlan expand_plan(const json& plan, const DaemonConfig& config, const std
     }
     case PlanKind::amplitudes:
       expand_amplitudes(e, plan, require_params(plan, sweep_param_names), config);
+      break;
+    case PlanKind::calibration:
+      expand_calibration(e, plan, config, calibration);
       break;
   }
   check_size(e, config.limits);

@@ -15,11 +15,12 @@ namespace {
 using jsonrpc::RpcError;
 namespace code = jsonrpc::code;
 
-constexpr std::array<std::pair<PlanKind, std::string_view>, 4> kind_names{{
+constexpr std::array<std::pair<PlanKind, std::string_view>, 5> kind_names{{
     {PlanKind::sweep, "sweep"},
     {PlanKind::operator_step, "operator"},
     {PlanKind::repeats, "repeats"},
     {PlanKind::amplitudes, "amplitudes"},
+    {PlanKind::calibration, "calibration"},
 }};
 constexpr std::array<std::pair<ItemState, std::string_view>, 7> state_names{{
     {ItemState::pending, "pending"},

@@ -1,5 +1,7 @@
 #include "rheovane/daemon/queue_runner.hpp"
 
+#include "rheovane/daemon/calibration.hpp"
+
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
@@ -115,7 +117,7 @@ json QueueRunner::summary_locked(std::size_t history) const {
 }
 
 json QueueRunner::add(const json& plan, std::optional<std::size_t> position, const std::string& by) {
-  const ExpandedPlan e = expand_plan(plan, ctx_.config, sweep_param_names());
+  const ExpandedPlan e = expand_plan(plan, ctx_.config, sweep_param_names(), calibration_setup());
   QueueItem item;
   item.kind = e.kind;
   item.plan = plan;
@@ -287,9 +289,10 @@ void QueueRunner::main_loop() {
 
 QueueRunner::Ended QueueRunner::execute(const QueueItem& item) {
   if (item.kind == PlanKind::operator_step) return wait_for_operator(item);
+  if (item.kind == PlanKind::calibration) return run_calibration(item);
   ExpandedPlan plan;
   try {
-    plan = expand_plan(item.plan, ctx_.config, sweep_param_names());  // the config may have changed since queue.add
+    plan = expand_plan(item.plan, ctx_.config, sweep_param_names(), calibration_setup());  // the config may have changed since queue.add
   } catch (const std::exception& e) {
     return {Outcome::failed, std::string("the plan is no longer valid: ") + e.what()};
   }
@@ -309,17 +312,7 @@ QueueRunner::Ended QueueRunner::wait_for_operator(const QueueItem& item) {
 QueueRunner::Ended QueueRunner::run_sweeps(const QueueItem& item, const ExpandedPlan& plan) {
   for (std::size_t i = 0; i < plan.sweeps.size(); ++i) {
     std::string id;
-    {
-      std::unique_lock lock(mutex_);
-      // Between the sweeps of one plan the previous run must have left the rig (idle again).
-      while (!quit_ && !abort_requested_ && !(ctx_.supervisor.state() == RigState::idle && !ctx_.engine.running())) {
-        if (ctx_.supervisor.state() == RigState::faulted) return {Outcome::failed, "the rig faulted between its sweeps"};
-        wake_.wait_for(lock, run_poll);
-      }
-      if (quit_) return {Outcome::stopped_by_shutdown, ""};
-      if (abort_requested_)
-        return {Outcome::aborted, "the queue was stopped now" + (abort_by_.empty() ? "" : " by " + abort_by_)};
-    }
+    if (std::optional<Ended> stop = wait_rig_idle()) return *stop;
     try {
       id = ctx_.supervisor.start_sweep(plan.sweeps[i], {"queue " + item.id, "queue", item.added_by});
     } catch (const RigRefusal& e) {
@@ -340,6 +333,55 @@ QueueRunner::Ended QueueRunner::run_sweeps(const QueueItem& item, const Expanded
     }
   }
   return {Outcome::complete, fmt::format("{} run{} complete", plan.sweeps.size(), plan.sweeps.size() == 1 ? "" : "s")};
+}
+
+// Between the sweeps of one plan the previous run must have left the rig (idle again).
+const ShakerCalibrationSetup* QueueRunner::calibration_setup() const {
+  return ctx_.calibrator && ctx_.calibrator->setup() ? &*ctx_.calibrator->setup() : nullptr;
+}
+
+std::optional<QueueRunner::Ended> QueueRunner::wait_rig_idle() {
+  std::unique_lock lock(mutex_);
+  while (!quit_ && !abort_requested_ && !(ctx_.supervisor.state() == RigState::idle && !ctx_.engine.running())) {
+    if (ctx_.supervisor.state() == RigState::faulted) return Ended{Outcome::failed, "the rig faulted between its sweeps"};
+    wake_.wait_for(lock, run_poll);
+  }
+  if (quit_) return Ended{Outcome::stopped_by_shutdown, ""};
+  if (abort_requested_) return Ended{Outcome::aborted, "the queue was stopped now" + (abort_by_.empty() ? "" : " by " + abort_by_)};
+  return std::nullopt;
+}
+
+// A calibration plan: calibration.start's run, then the table its waiter writes from that run.
+QueueRunner::Ended QueueRunner::run_calibration(const QueueItem& item) {
+  if (!ctx_.calibrator) return {Outcome::failed, "this rig has no shaker table to calibrate"};
+  if (std::optional<Ended> stop = wait_rig_idle()) return *stop;
+  std::string id;
+  try {
+    id = ctx_.calibrator->start(item.plan.value("params", json::object()), ctx_.config, {"queue " + item.id, "queue", item.added_by})
+             .at("run_id")
+             .get<std::string>();
+  } catch (const std::exception& e) {
+    return {Outcome::failed, std::string("the calibration was refused: ") + e.what()};
+  }
+  {
+    std::lock_guard lock(mutex_);
+    queue_.current()->run_ids.push_back(id);
+    changed_locked("run_started", item.id, "");
+  }
+  const auto state = wait_for_run(id);
+  if (!state) return {Outcome::stopped_by_shutdown, ""};
+  if (*state != "complete") return {*state == "aborted" ? Outcome::aborted : Outcome::failed, "calibration run " + id + " ended " + *state};
+  json status = ctx_.calibrator->status();
+  for (int i = 0; i < 600 && status.value("state", "") == "running"; ++i) {  // its waiter writes the file just after
+    std::this_thread::sleep_for(run_poll);
+    status = ctx_.calibrator->status();
+  }
+  if (status.value("state", "") != "complete") return {Outcome::failed, "no table written: " + status.value("message", std::string("?"))};
+  std::lock_guard lock(mutex_);
+  queue_.current()->result = status;
+  queue_.current()->result_file = status.value("file", "");
+  return {Outcome::complete, fmt::format("table of {} frequencies written to {}; rheovaned uses it from its next start",
+                                         status.value("points", json::array()).size(), status.value("file", ""))};
 }
 
 std::optional<std::string> QueueRunner::wait_for_run(const std::string& run_id) {

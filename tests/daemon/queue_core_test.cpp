@@ -12,6 +12,7 @@
 
 #include "rheovane/analysis/transitions.hpp"
 #include "rheovane/daemon/api.hpp"
+#include "rheovane/daemon/calibration.hpp"
 #include "rheovane/daemon/plan_kinds.hpp"
 #include "rheovane/daemon/queue_store.hpp"
 #include "rheovane/protocols/jsonrpc.hpp"
@@ -229,6 +230,36 @@ TEST(PlanKinds, RefusesUnknownKindsKeysAndMisspeltSweepParameters) {
             std::string::npos);
   // Each amplitude of a series is checked: 0.5 mm at 200 Hz is far above the plate's acceleration limit.
   EXPECT_NE(message({{"kind", "amplitudes"}, {"params", series}, {"amplitudes_mm", {0.02, 0.03, 0.5}}}).find("invalid parameter"),
+            std::string::npos);
+}
+
+TEST(PlanKinds, ACalibrationPlanIsCheckedAgainstTheTableThatDrivesTheShaker) {
+  const DaemonConfig c = config();
+  auto message = [&](const json& plan, const ShakerCalibrationSetup* setup) {
+    try {
+      expand_plan(plan, c, {}, setup);
+    } catch (const RpcError& e) {
+      return std::string(e.what());
+    }
+    return std::string("(accepted)");
+  };
+  const json plan = {{"kind", "calibration"}, {"params", {{"frequencies_hz", {100, 300}}, {"dwell_s", 0.5}}}};
+  EXPECT_NE(message(plan, nullptr).find("this rig has no shaker table to calibrate"), std::string::npos);
+  ShakerCalibrationSetup setup;
+  setup.driving = rheovane::drivers::CalibrationTable({{50.0, 0.01}, {500.0, 0.01}});
+  setup.origin = "typed in";
+  setup.laser_rate_hz = 1500.0;
+  EXPECT_EQ(message(plan, &setup), "(accepted)");
+  const ExpandedPlan e = expand_plan(plan, c, {}, &setup);
+  EXPECT_EQ(e.kind, PlanKind::calibration);
+  EXPECT_GT(e.estimate_s, 0.0);
+  EXPECT_NE(message({{"kind", "calibration"}, {"params", {{"frequencies_hz", {600}}}}}, &setup).find("outside the table"),
+            std::string::npos);
+  setup.driving = rheovane::drivers::CalibrationTable({{50.0, 0.01}, {1000.0, 0.01}});
+  EXPECT_NE(message({{"kind", "calibration"}, {"params", {{"frequencies_hz", {750}}}}}, &setup).find("Nyquist"),
+            std::string::npos);
+  EXPECT_NE(message({{"kind", "calibration"}, {"params", {{"frequencies_hz", {100}}, {"dwel_s", 1}}}}, &setup)
+                .find("'plan.params.dwel_s': unknown (did you mean 'dwell_s'?)"),
             std::string::npos);
 }
 

@@ -99,6 +99,30 @@ class CalibrationRoundTrip(unittest.TestCase):
         finally:
             self.assertEqual(daemon.stop(), 0)
 
+    def test_a_calibration_plan_in_the_queue_writes_the_table(self):
+        daemon = EmulatedDaemon(ARGS.daemon, self.scene, self.runs)
+        try:
+            r = self.cli(daemon, "queue", "add", "--calibration", "--freq", "750")
+            self.assertEqual(r.returncode, 2, r.stderr)  # refused at queue.add, not when its turn comes
+            self.assertIn("Nyquist", r.stderr)
+            r = self.cli(daemon, "queue", "add", "--calibration", "--freq", "100,300,450", "--amplitude-mm", "0.01",
+                         "--repeats", "2", "--dwell", "0.5", "--settle", "0.3")
+            self.assertEqual(r.returncode, 0, r.stderr)
+            qid = r.stdout.strip()
+            self.assertEqual(rpc(daemon, "queue.get", {"id": qid})["result"]["kind"], "calibration")
+            self.assertEqual(self.cli(daemon, "queue", "start").returncode, 0)
+            item = rigtools.wait_for("the calibration plan's end", lambda: (
+                lambda i: i if i["state"] in ("complete", "failed", "aborted") else None)(
+                rpc(daemon, "queue.get", {"id": qid})["result"]), 120, 0.2)
+            self.assertEqual(item["state"], "complete", item)
+            self.assertEqual(len(item["run_ids"]), 1)
+            self.assertEqual([row[0] for row in item["result"]["points"]], [100, 300, 450])
+            for f_hz, g, e in item["result"]["points"]:
+                self.assertLess(abs(g - transfer(f_hz)), 4 * e + 0.05 * transfer(f_hz), (f_hz, g, e))
+            self.assertTrue(os.path.exists(os.path.join(self.runs, "shaker-calibration.toml")))
+        finally:
+            self.assertEqual(daemon.stop(), 0)
+
     def test_the_lab_rig_calibrates_into_the_file_its_config_names(self):
         """The lab's path: rheovaned --config with a [rig] section (the virtual instruments in a
         process of their own stand in for the lab's) and [rig.shaker] calibration_file."""

@@ -55,6 +55,7 @@ class Calibrator {
   ~Calibrator();
   jsonrpc::json start(const jsonrpc::json& params, const DaemonConfig& config, const Requester& who);
   [[nodiscard]] jsonrpc::json status() const;
+  [[nodiscard]] const std::optional<ShakerCalibrationSetup>& setup() const { return setup_; }
 
  private:
   void finish(const std::string& run_id, double amplitude_mm);

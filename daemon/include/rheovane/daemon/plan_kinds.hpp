@@ -12,6 +12,8 @@
 
 namespace rheovane::daemon {
 
+struct ShakerCalibrationSetup;  // calibration.hpp
+
 // A plan once checked: its kind, the sweep.start params of every sweep it runs in order (empty
 // for an operator step) and their plans, the operator's instruction, the rig time it will take.
 struct ExpandedPlan {
@@ -25,7 +27,9 @@ struct ExpandedPlan {
 // Checks `plan` ({"kind": ..., ...}) and expands it. `sweep_param_names`: the names sweep.start
 // takes (from its method doc), to refuse a misspelt one inside "params"; empty: not checked.
 // Throws jsonrpc::RpcError(invalid_params) naming the parameter and what is allowed.
-ExpandedPlan expand_plan(const json& plan, const DaemonConfig& config, const std::vector<std::string>& sweep_param_names);
+// `calibration`: the shaker table a calibration plan measures against (nullptr: none on this rig).
+ExpandedPlan expand_plan(const json& plan, const DaemonConfig& config, const std::vector<std::string>& sweep_param_names,
+                         const ShakerCalibrationSetup* calibration = nullptr);
 
 // The rig time of one sweep: points x (settle + dwell), the adaptive plan's point budget when
 // it has one (params.adaptive.max_points), since it stops there at the latest.

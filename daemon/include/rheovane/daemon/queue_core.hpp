@@ -19,13 +19,13 @@ using json = nlohmann::json;
 // What a plan does (docs/QUEUE.md): one sweep; a step that waits for a person (queue.continue);
 // the same sweep N times with the average curve and its spread; one sweep per amplitude with the
 // fits of f1(A) and omega_max(A).
-enum class PlanKind { sweep, operator_step, repeats, amplitudes };
+enum class PlanKind { sweep, operator_step, repeats, amplitudes, calibration };
 // pending: waits its turn; running: its sweeps run; waiting: an operator step waits for
 // queue.continue; complete, failed, aborted: how it ended; interrupted: the daemon stopped or
 // died while it ran (its run is recovered by run_recovery).
 enum class ItemState { pending, running, waiting, complete, failed, aborted, interrupted };
 
-std::string_view to_string(PlanKind k);  // "sweep", "operator", "repeats", "amplitudes"
+std::string_view to_string(PlanKind k);  // "sweep", "operator", "repeats", "amplitudes", "calibration"
 std::string_view to_string(ItemState s);
 std::optional<PlanKind> parse_plan_kind(std::string_view name);
 std::optional<ItemState> parse_item_state(std::string_view name);

@@ -30,6 +30,8 @@ namespace rheovane::daemon {
 enum class QueueRunState { stopped, running, stopping };
 std::string_view to_string(QueueRunState s);
 
+class Calibrator;  // calibration.hpp
+
 class QueueRunner {
  public:
   using Notify = std::function<void(const std::string& method, const json& params)>;
@@ -39,6 +41,7 @@ class QueueRunner {
     RunStore& store;
     const DaemonConfig& config;
     Notify notify;
+    Calibrator* calibrator = nullptr;  // runs calibration plans; nullptr: the rig has no table to calibrate
   };
 
   // Loads DIR/queue.json (throws QueueFileError when it cannot be read) and starts the thread.
@@ -76,6 +79,9 @@ class QueueRunner {
   // Runs the current item (mutex_ not held); what it ended as.
   Ended execute(const QueueItem& item);
   Ended run_sweeps(const QueueItem& item, const ExpandedPlan& plan);
+  Ended run_calibration(const QueueItem& item);
+  std::optional<Ended> wait_rig_idle();  // an Ended when the plan must end instead (shutdown, stop now, a fault)
+  const ShakerCalibrationSetup* calibration_setup() const;
   Ended wait_for_operator(const QueueItem& item);
   // Waits for the run to close and the rig to leave it; its state ("complete", ...) or nullopt at shutdown.
   std::optional<std::string> wait_for_run(const std::string& run_id);
