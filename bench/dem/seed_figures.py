@@ -2,7 +2,7 @@
 """The seed's simulation figures from the campaigns of bench/dem/seed_results.sh (issue 13 item 3).
 
 Reads OUT/fig4 and OUT/amplitudes (points.csv and each point's series in campaign.h5) and writes
-  OUT/images/fig4.png         v/v_max against f/f1, one curve per (e_g, e_b), error bars (steady state)
+  OUT/images/fig4.png         v against f/f1, one curve per (e_g, e_b), error bars (steady state)
   OUT/images/fig4_short.png   the same from the first 10 t0 of each run (the start-up transient)
   OUT/images/supplement.png   bottom share of the dissipation, coordination, E_rot/E_tra against f/f1
   OUT/images/amplitudes.png   v against f/f1 at A = 0.05, 0.1, 0.2 d
@@ -76,19 +76,20 @@ def label_of(set_key):
     return f"e_g = {eg}, e_b = {eb}"
 
 
-def fig4(rows, images, field, fname, title):
+def fig4(rows, images, field, fname, title, normalise=True):
     sets = sets_of(rows, ["contact.e_g", "contact.e_b"])
     fig, ax = plt.subplots(figsize=(7, 4.5))
     for key, pts in sets.items():
         x = np.array([num(r, "f_over_f1") for r in pts])
         v = np.array([num(r, field) if field != "short_v" else r["short_v"] for r in pts])
         se = np.array([num(r, "stderr") for r in pts]) if field == "value" else np.zeros_like(v)
-        vmax = np.nanmax(v)
-        ax.errorbar(x, v / vmax, yerr=se / abs(vmax), marker="o", capsize=3, label=label_of(key))
+        scale = np.nanmax(v) if normalise else 1.0
+        ax.errorbar(x, v / scale, yerr=se / abs(scale), marker="o", capsize=3, label=label_of(key))
     ax.set_xscale("log")
-    ax.axhline(0.25, color="grey", lw=0.8, ls=":")
+    if normalise:
+        ax.axhline(0.25, color="grey", lw=0.8, ls=":")
     ax.set_xlabel("f / f1   (f1 = sqrt(g/A)/2pi)")
-    ax.set_ylabel("v / v_max")
+    ax.set_ylabel("v / v_max" if normalise else "v (d/t0)")
     ax.set_title(title)
     ax.legend(fontsize=8)
     fig.tight_layout()
@@ -216,7 +217,8 @@ def main():
     os.makedirs(images, exist_ok=True)
     rows = read_points(os.path.join(a.out, "fig4"))
     amp_rows = read_points(os.path.join(a.out, "amplitudes"))
-    sets = fig4(rows, images, "value", "fig4.png", f"steady state (after the MSER-5 cut), A = 0.1 d")
+    # In steady state v_max is close to 0 for most sets, so v/v_max would only magnify noise: v itself.
+    sets = fig4(rows, images, "value", "fig4.png", "steady state (after the MSER-5 cut), A = 0.1 d", normalise=False)
     short = fig4(rows, images, "short_v", "fig4_short.png", f"first {SHORT_T0:g} t0 after the drive starts, A = 0.1 d")
     supplement(rows, images)
     amp = amplitudes(amp_rows, rows, images)
