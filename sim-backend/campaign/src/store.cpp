@@ -23,15 +23,35 @@ double number_of(const json& j, const char* key) {
   return j.contains(key) && j[key].is_number() ? j[key].get<double>() : PointResult::nan;
 }
 
+// The result's numbers by their JSON names: one table for writing and reading (NaN is null).
+struct NumberField {
+  const char* name;
+  double PointResult::*member;
+};
+constexpr NumberField kNumbers[] = {
+    {"value", &PointResult::value},
+    {"stderr", &PointResult::stderr_},
+    {"transient", &PointResult::transient},
+    {"t_driven", &PointResult::t_driven},
+    {"t_averaged", &PointResult::t_averaged},
+    {"wall_s", &PointResult::wall_s},
+    {"amplitude", &PointResult::amplitude},
+    {"frequency", &PointResult::frequency},
+    {"f1", &PointResult::f1},
+    {"injected_rate", &PointResult::injected_rate},
+    {"dissipated_bottom_rate", &PointResult::bottom_rate},
+    {"dissipated_bulk_rate", &PointResult::bulk_rate},
+    {"bottom_share", &PointResult::bottom_share},
+    {"coordination", &PointResult::coordination},
+    {"erot_over_etra", &PointResult::erot_over_etra},
+};
+
 json to_json(const PointResult& r) {
-  return {{"geometry", r.geometry}, {"observable", r.observable}, {"time_unit", r.time_unit},
-          {"value", number(r.value)}, {"stderr", number(r.stderr_)}, {"stderr_converged", r.stderr_converged},
-          {"transient", number(r.transient)}, {"transient_found", r.transient_found}, {"t_driven", r.t_driven},
-          {"t_averaged", r.t_averaged}, {"wall_s", r.wall_s}, {"amplitude", r.amplitude}, {"frequency", r.frequency},
-          {"f1", number(r.f1)}, {"injected_rate", number(r.injected_rate)}, {"dissipated_bottom_rate", number(r.bottom_rate)},
-          {"dissipated_bulk_rate", number(r.bulk_rate)}, {"bottom_share", number(r.bottom_share)},
-          {"coordination", number(r.coordination)}, {"erot_over_etra", number(r.erot_over_etra)},
-          {"stop", std::string(to_string(r.stop))}, {"detail", r.detail}};
+  json j = {{"geometry", r.geometry}, {"observable", r.observable}, {"time_unit", r.time_unit},
+            {"stderr_converged", r.stderr_converged}, {"transient_found", r.transient_found},
+            {"stop", std::string(to_string(r.stop))}, {"detail", r.detail}};
+  for (const NumberField& f : kNumbers) j[f.name] = number(r.*f.member);
+  return j;
 }
 
 PointResult from_json(const json& j) {
@@ -39,25 +59,11 @@ PointResult from_json(const json& j) {
   r.geometry = j.value("geometry", "");
   r.observable = j.value("observable", "");
   r.time_unit = j.value("time_unit", "");
-  r.value = number_of(j, "value");
-  r.stderr_ = number_of(j, "stderr");
   r.stderr_converged = j.value("stderr_converged", false);
-  r.transient = number_of(j, "transient");
   r.transient_found = j.value("transient_found", false);
-  r.t_driven = number_of(j, "t_driven");
-  r.t_averaged = number_of(j, "t_averaged");
-  r.wall_s = number_of(j, "wall_s");
-  r.amplitude = number_of(j, "amplitude");
-  r.frequency = number_of(j, "frequency");
-  r.f1 = number_of(j, "f1");
-  r.injected_rate = number_of(j, "injected_rate");
-  r.bottom_rate = number_of(j, "dissipated_bottom_rate");
-  r.bulk_rate = number_of(j, "dissipated_bulk_rate");
-  r.bottom_share = number_of(j, "bottom_share");
-  r.coordination = number_of(j, "coordination");
-  r.erot_over_etra = number_of(j, "erot_over_etra");
   r.stop = stop_reason_from(j.value("stop", "time")).value_or(StopReason::time);
   r.detail = j.value("detail", "");
+  for (const NumberField& f : kNumbers) r.*f.member = number_of(j, f.name);
   return r;
 }
 
