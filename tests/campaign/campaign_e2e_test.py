@@ -7,7 +7,8 @@
 - a point run alone (its values in [set]) has the same series, bit for bit, as in the campaign;
 - under mpirun -np 2 (when built with MPI) both ranks compute points, and every result is the same
   bit for bit as on one rank;
-- a bad spec is refused with the file, the line and the key.
+- a bad spec is refused with the file, the line and the key;
+- on a rig scene the observable is the vane's omega (rad/s), with f and f1 in Hz.
 """
 import argparse
 import csv
@@ -153,6 +154,33 @@ def test_mpi(sim, mpirun, spec, out, reference_dir):
     check(same, "every point's series equals one rank's, bit for bit")
 
 
+RIG = """scene = "{scene}"
+[set]
+"rig.motor_voltage_v" = 3.0
+"run.settle_time" = 0.1
+[grid]
+"drive.f_over_f1" = [2.0]
+[stop]
+time = 0.2
+[transient]
+block = 0.02
+"""
+
+
+def test_rig_scene(sim, tmp, source_dir):
+    """On the rig's geometry the observable is the vane's omega in rad/s, times and f in SI."""
+    spec = os.path.join(tmp, "rig.toml")
+    with open(spec, "w") as f:
+        f.write(RIG.format(scene=os.path.join(source_dir, "scenes", "dem-rig-quick.toml")))
+    r = run([sim, "campaign", spec, "--out", os.path.join(tmp, "rig")])
+    check(r.returncode == 0, f"a rig campaign runs (rc {r.returncode}: {r.stderr.strip()[-300:]})")
+    rows = rows_without_wall(os.path.join(tmp, "rig", "points.csv"))
+    ok = len(rows) == 1 and rows[0]["observable"] == "omega" and rows[0]["time_unit"] == "s"
+    f1 = (9.81 / 26e-6) ** 0.5 / (2 * np.pi)
+    check(ok and abs(float(rows[0]["f1"]) - f1) < 1e-6 * f1 and abs(float(rows[0]["frequency"]) - 2 * f1) < 1e-6 * f1,
+          f"the rig's row: omega, seconds, f1 = sqrt(g/A)/2pi = {f1:.2f} Hz, f = 2 f1 ({rows[0] if rows else None})")
+
+
 def test_bad_spec(sim, tmp, scene):
     spec = os.path.join(tmp, "bad.toml")
     with open(spec, "w") as f:
@@ -181,6 +209,7 @@ def main():
         else:
             print("skip mpirun: this build has no MPI")
         test_bad_spec(a.sim, tmp, scene)
+        test_rig_scene(a.sim, tmp, a.source_dir)
     if failures:
         print(f"{len(failures)} failed")
         return 1
