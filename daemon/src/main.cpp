@@ -8,6 +8,8 @@
 #include <fstream>
 #include <sstream>
 #include <cstdio>
+#include <malloc.h>
+
 #include <iostream>
 #include <pthread.h>
 
@@ -59,7 +61,23 @@ void setup_logging(const daemon::DaemonConfig& config) {
 
 }  // namespace
 
+namespace {
+
+// One malloc arena per thread. glibc's default allows 8 per core, 16 on this 2-core VM, fewer than
+// the daemon's ~30 threads, so some threads shared one. An I/O thread's allocation then waited on
+// the arena's lock while a nice-10 request worker held it descheduled: under the flood,
+// rig.status's p99 at the client was 49 ms with its handler's p99 at 28-48 ms; with an arena each,
+// 5.5 ms and 0.2 ms (docs/performance/rpc.md). Arenas are made as threads first allocate, so this
+// must run before any thread starts.
+void give_each_thread_its_own_malloc_arena() {
+  constexpr int arenas = 64;
+  if (mallopt(M_ARENA_MAX, arenas) != 1) std::cerr << "rheovaned: mallopt(M_ARENA_MAX) refused; threads may share arenas\n";
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
+  give_each_thread_its_own_malloc_arena();
   CLI::App app{"rheovaned: experiment control and data acquisition for the vibrated-granular vane rheometer"};
   app.set_version_flag("--version", "rheovaned " RHEOVANE_VERSION);
   std::string config_path, scene_path, transport, address, log_level, runs_dir, token_file;
