@@ -21,13 +21,14 @@ void StorageBoard::submit(int index, std::optional<PointAnalysis>&& analysis, bo
 
 bool StorageBoard::end_run(std::size_t points, std::chrono::milliseconds timeout, const std::atomic<bool>& running) {
   std::unique_lock lock(mutex_);
-  const bool ok = cv_.wait_for(lock, timeout, [&] { return stored_.load() >= points || !running.load(); });
+  cv_.wait_for(lock, timeout, [&] { return stored_.load() >= points || !running.load(); });
   sink_ = nullptr;
   submitted_.clear();
   // A write already under way still holds the sink: give it the same time again to return, so the
-  // caller does not close the file under it (sink_in_use() tells when it did not).
+  // caller does not close the file under it (sink_in_use() tells when it did not). A point that
+  // write completes counts: the run's file has it (an aborted run failed as "1 of 1 written").
   cv_.wait_for(lock, timeout, [&] { return !sink_busy_; });
-  return ok && stored_.load() >= points;
+  return stored_.load() >= points;
 }
 
 bool StorageBoard::sink_in_use() const {
