@@ -21,6 +21,34 @@ constexpr auto run_wait_poll = std::chrono::milliseconds(50);
 
 }  // namespace
 
+namespace {
+
+// Where the laser's sampling folds the plate's motion back onto the drive: at half the scan rate
+// every sample sits at the same two phases (amplitude and phase cannot be told apart: 0.8 to 1.8
+// times the true gain measured), at a third of it the second harmonic aliases onto f (500 Hz for
+// 1500 Hz scans: 3 to 12 % high, measured), at a quarter the third harmonic does.
+void refuse_aliased_frequency(double f, double scan_rate_hz) {
+  if (!(scan_rate_hz > 0.0)) return;
+  struct Fold {
+    double divisor;
+    const char* where;
+    const char* why;
+  };
+  for (const Fold& fold : {Fold{2.0, "half (the Nyquist frequency)", "the lock-in cannot separate amplitude from phase"},
+                           Fold{3.0, "a third", "the plate's second harmonic aliases onto the drive"},
+                           Fold{4.0, "a quarter", "the plate's third harmonic aliases onto the drive"}}) {
+    const double at = scan_rate_hz / fold.divisor;
+    if (std::abs(f - at) < 0.02 * at) {
+      throw RpcError(code::invalid_params,
+                     fmt::format("invalid parameter 'frequencies_hz': {} Hz is at {} of the laser's {} Hz scan rate, "
+                                 "where {}: leave it out (step around it) or scan the laser faster",
+                                 f, fold.where, scan_rate_hz, fold.why));
+    }
+  }
+}
+
+}  // namespace
+
 SweepPlan calibration_plan(const json& params, const DaemonConfig& config, const ShakerCalibrationSetup& setup,
                            CalibrationRequest& request) {
   if (!params.is_object()) {
@@ -46,16 +74,7 @@ SweepPlan calibration_plan(const json& params, const DaemonConfig& config, const
                                  "({} to {} Hz, {}): a calibration can only measure where a Vpp is known",
                                  f, lo, hi, setup.origin));
     }
-    // At half the scan rate every sample sits at the same two phases of the drive: the lock-in
-    // cannot tell the amplitude from the phase there (measured: 0.8 to 1.8 times the true gain).
-    const double nyquist = setup.laser_rate_hz / 2.0;
-    if (nyquist > 0.0 && std::abs(f - nyquist) < 0.02 * nyquist) {
-      throw RpcError(code::invalid_params,
-                     fmt::format("invalid parameter 'frequencies_hz': {} Hz is at the laser's Nyquist frequency ({} Hz "
-                                 "scans / 2), where its lock-in cannot separate amplitude from phase: leave it out "
-                                 "(e.g. step around it) or scan the laser faster",
-                                 f, setup.laser_rate_hz));
-    }
+    refuse_aliased_frequency(f, setup.laser_rate_hz);
   }
   request.frequencies_hz = plan.frequencies_hz;
   request.amplitude_mm = plan.amplitude_m * 1e3;

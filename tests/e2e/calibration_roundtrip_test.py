@@ -57,8 +57,12 @@ class CalibrationRoundTrip(unittest.TestCase):
         try:
             r = self.cli(daemon, "calibrate", "--freq", "750", "--repeats", "1")
             self.assertEqual(r.returncode, 2, r.stderr + r.stdout)
-            self.assertIn("750 Hz is at the laser's Nyquist frequency (1500 Hz scans / 2)", r.stderr + r.stdout)
-            freqs = ",".join(str(f) for f in range(100, 801, 50) if f != 750)
+            self.assertIn("750 Hz is at half (the Nyquist frequency) of the laser's 1500 Hz scan rate", r.stderr + r.stdout)
+            r = self.cli(daemon, "calibrate", "--freq", "500", "--repeats", "1")
+            self.assertEqual(r.returncode, 2, r.stderr + r.stdout)
+            self.assertIn("second harmonic aliases onto the drive", r.stderr + r.stdout)
+            # 375, 500 and 750 Hz fold the plate's harmonics (or its phase) onto the drive at 1500 Hz scans.
+            freqs = ",".join(str(f) for f in range(100, 801, 50) if f not in (500, 750))
             r = self.cli(daemon, "calibrate", "--freq", freqs, "--repeats", "2", "--dwell", "0.5",
                          "--settle", "0.3")
             self.assertEqual(r.returncode, 0, r.stderr + r.stdout)
@@ -71,7 +75,7 @@ class CalibrationRoundTrip(unittest.TestCase):
         self.assertTrue(table["date"].startswith("20"), table)
         self.assertIn("laser", table["method"])
         rows = table["points"]
-        self.assertEqual(len(rows), 14)
+        self.assertEqual(len(rows), 13)
         self.assertTrue(all(err > 0 for _, _, err in rows), rows)
         # The table is the virtual shaker's transfer function, within 4 of its errors + 5 % up to
         # 650 Hz (the wire laser reads the model's record a fixed lag behind, at its own sample
