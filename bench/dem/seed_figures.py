@@ -159,7 +159,7 @@ def fit_slope(xs, ys, es):
     return a, np.sqrt(cov[0, 0]), b, np.sqrt(cov[1, 1])
 
 
-def results_table(sets, short_sets, amp, rows, amp_rows, out_dir):
+def results_table(sets, amp, rows, amp_rows, out_dir):
     lines = ["## Fig. 4: per set (steady state after the MSER-5 cut; the first 10 t0 beside it)", "",
              "| e_g | e_b | v_max (d/t0) | f^max/f1 | f2/f1 | v_max first 10 t0 | f^max/f1 first 10 t0 | f2/f1 first 10 t0 | worst SE / v_max |",
              "|---|---|---|---|---|---|---|---|---|"]
@@ -219,10 +219,10 @@ def main():
     amp_rows = read_points(os.path.join(a.out, "amplitudes"))
     # In steady state v_max is close to 0 for most sets, so v/v_max would only magnify noise: v itself.
     sets = fig4(rows, images, "value", "fig4.png", "steady state (after the MSER-5 cut), A = 0.1 d", normalise=False)
-    short = fig4(rows, images, "short_v", "fig4_short.png", f"first {SHORT_T0:g} t0 after the drive starts, A = 0.1 d")
+    fig4(rows, images, "short_v", "fig4_short.png", f"first {SHORT_T0:g} t0 after the drive starts, A = 0.1 d")
     supplement(rows, images)
     amp = amplitudes(amp_rows, rows, images)
-    results_table(sets, short, amp, rows, amp_rows, a.out)
+    results_table(sets, amp, rows, amp_rows, a.out)
     return 0
 
 

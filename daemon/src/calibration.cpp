@@ -49,6 +49,12 @@ void refuse_aliased_frequency(double f, double scan_rate_hz) {
 
 }  // namespace
 
+const std::vector<std::string>& calibration_param_names() {
+  static const std::vector<std::string> names{"start_hz", "stop_hz", "step_hz",  "frequencies_hz",
+                                              "amplitude_mm", "dwell_s", "settle_s", "repeats"};
+  return names;
+}
+
 SweepPlan calibration_plan(const json& params, const DaemonConfig& config, const ShakerCalibrationSetup& setup,
                            CalibrationRequest& request) {
   if (!params.is_object()) {
@@ -57,10 +63,10 @@ SweepPlan calibration_plan(const json& params, const DaemonConfig& config, const
   }
   // The frequencies and their checks are sweep.start's; the vane stays off, the amplitude is small.
   json sweep = json::object();
-  for (const char* key : {"start_hz", "stop_hz", "step_hz", "frequencies_hz", "dwell_s", "settle_s", "repeats"}) {
+  for (const std::string& key : calibration_param_names()) {
     if (params.contains(key)) sweep[key] = params[key];
   }
-  sweep["amplitude_mm"] = params.value("amplitude_mm", request.amplitude_mm);
+  if (!sweep.contains("amplitude_mm")) sweep["amplitude_mm"] = request.amplitude_mm;
   if (!sweep.contains("dwell_s")) sweep["dwell_s"] = request.dwell_s;
   if (!sweep.contains("settle_s")) sweep["settle_s"] = request.settle_s;
   if (!sweep.contains("repeats")) sweep["repeats"] = request.repeats;

@@ -124,8 +124,7 @@ void expand_calibration(ExpandedPlan& e, const json& plan, const DaemonConfig& c
   }
   const json params = plan.value("params", json::object());
   if (!params.is_object()) throw RpcError(code::invalid_params, "invalid parameter 'plan.params': expected calibration.start's parameters as an object");
-  refuse_unknown(params, {"start_hz", "stop_hz", "step_hz", "frequencies_hz", "amplitude_mm", "dwell_s", "settle_s", "repeats"},
-                 "plan.params");
+  refuse_unknown(params, calibration_param_names(), "plan.params");
   CalibrationRequest request;
   SweepPlan p = calibration_plan(params, config, *setup, request);
   e.estimate_s += sweep_estimate_s(params, p);

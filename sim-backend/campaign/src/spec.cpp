@@ -38,14 +38,14 @@ void flatten(const toml::table& t, const std::string& prefix, std::vector<std::p
       out.emplace_back(key, &node);
     }
   }
-  // toml++ keeps a table's keys sorted; the spec's own order (the crossing order) is the file's.
-  std::stable_sort(out.begin(), out.end(),
-                   [](const auto& a, const auto& b) { return a.second->source().begin < b.second->source().begin; });
 }
 
 std::vector<std::pair<std::string, const toml::node*>> leaves(const toml::table& t) {
   std::vector<std::pair<std::string, const toml::node*>> out;
   flatten(t, "", out);
+  // toml++ keeps a table's keys sorted; the spec's own order (the crossing order) is the file's.
+  std::stable_sort(out.begin(), out.end(),
+                   [](const auto& a, const auto& b) { return a.second->source().begin < b.second->source().begin; });
   return out;
 }
 

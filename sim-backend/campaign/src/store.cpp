@@ -124,7 +124,7 @@ std::string dataset_name(std::string key) {
   return key;
 }
 
-void write_point_entry(hid_t file, const CampaignSpec& spec, const Point& p, const PointResult& r,
+void write_point_entry(hid_t file, const Point& p, const PointResult& r,
                        const std::filesystem::path& series) {
   const hid_t entry = h5::group(file, fmt::format("point_{:04}", p.index), "NXentry");
   h5::string_attribute(entry, "id", p.id);
@@ -141,7 +141,6 @@ void write_point_entry(hid_t file, const CampaignSpec& spec, const Point& p, con
     H5Ocopy(src, "entry/data", entry, "data", H5P_DEFAULT, H5P_DEFAULT);
     H5Fclose(src);
   }
-  (void)spec;
   H5Gclose(entry);
 }
 
@@ -239,7 +238,7 @@ void CampaignStore::write_campaign_h5(const CampaignSpec& spec, const std::vecto
   if (file < 0) throw std::runtime_error(fmt::format("cannot create {}: check the folder is writable", part.string()));
   try {
     h5::string_attribute(file, "default", "summary");
-    for (std::size_t n = 0; n < points.size(); ++n) write_point_entry(file, spec, points[n], results[n], h5_path(points[n]));
+    for (std::size_t n = 0; n < points.size(); ++n) write_point_entry(file, points[n], results[n], h5_path(points[n]));
     const hid_t summary = h5::group(file, "summary", "NXentry");
     h5::string_dataset(summary, "spec", spec.spec_path.string());
     h5::string_dataset(summary, "scene", spec.scene_text);

@@ -13,6 +13,7 @@
 #include <optional>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "rheovane/daemon/config.hpp"
 #include "rheovane/daemon/supervisor.hpp"
@@ -28,6 +29,9 @@ struct ShakerCalibrationSetup {
   std::string origin;  // where `driving` came from (the file, the scene's [wire] shaker_gain, the config)
   double laser_rate_hz = 0.0;  // the laser's scan rate (0: unknown); its Nyquist frequency cannot be measured
 };
+
+// The parameters calibration.start (and a queue's calibration plan) takes.
+const std::vector<std::string>& calibration_param_names();
 
 struct CalibrationRequest {
   std::vector<double> frequencies_hz;
