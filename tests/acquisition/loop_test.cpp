@@ -469,10 +469,16 @@ TEST(AcquisitionLoop, BetweenSweepsTheRingsAreDrainedSoARunningStreamFillsNothin
   SweepEngine engine(*rig, store, "test", [](const std::string&, const daemon::json&) {}, o);
   ASSERT_TRUE(engine.start(plan_of({100}, 1.0, 0.5), {"t", "in-process"}));
   engine.join();
+  // A wait during the sweep itself (a slow disk under a loaded machine) is legitimate backpressure,
+  // not what this test pins: only the idle stream between sweeps must add none.
+  const auto waits_after_sweep = engine.acquisition().counters_json()["dz"]["backpressure_waits"].get<std::uint64_t>();
   // The sensors stream on for 10 s (15000 laser samples, nearly 4 rings' worth), no sweep runs.
-  for (int i = 0; i < 20; ++i) {
-    rig->clock().wait_until(rig->clock().now_s() + 0.5);
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  // The rig's clock runs ahead of the wall here; in steps of 0.1 s (150 samples) every 30 ms the
+  // ring holds 0.8 s of the consumers' wall time, 16 times their 50 ms idle poll, so only a
+  // consumer that stalls (not one the loaded machine delays) fills it.
+  for (int i = 0; i < 100; ++i) {
+    rig->clock().wait_until(rig->clock().now_s() + 0.1);
+    std::this_thread::sleep_for(std::chrono::milliseconds(30));
   }
   daemon::json c;
   for (int i = 0; i < 200; ++i) {
@@ -482,7 +488,7 @@ TEST(AcquisitionLoop, BetweenSweepsTheRingsAreDrainedSoARunningStreamFillsNothin
   }
   EXPECT_EQ(c["dz"]["storage_backlog"], 0) << c.dump();
   EXPECT_EQ(c["dz"]["analysis_backlog"], 0) << c.dump();
-  EXPECT_EQ(c["dz"]["backpressure_waits"], 0) << c.dump();
+  EXPECT_EQ(c["dz"]["backpressure_waits"].get<std::uint64_t>(), waits_after_sweep) << c.dump();
   // And the next sweep still cuts exact windows.
   ASSERT_TRUE(engine.start(plan_of({150}, 2.0, 0.5), {"t", "in-process"}));
   engine.join();
