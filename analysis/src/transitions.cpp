@@ -56,6 +56,7 @@ struct Core {
   bool moving = false;
   std::size_t imax = 0;
   double wmax = 0.0, wmax_err = 0.0;
+  bool fitted = false;  // wmax from the quadratic over the top, not the largest point
   std::optional<double> f1, f1_half, f2, f2_half;
   std::string note;
 };
@@ -69,6 +70,74 @@ double scatter_sigma(const Curve& c) {
   for (std::size_t i = 1; i < c.w.size(); ++i) d.push_back(std::fabs(c.w[i] - c.w[i - 1]));
   std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2), d.end());
   return d[d.size() / 2] / (0.6745 * std::sqrt(2.0));
+}
+
+// The largest value over [first, last] of a weighted quadratic fitted to those points, if the
+// quadratic describes them within their errors (chi-square within 3 sigma of its distribution).
+std::optional<double> quadratic_maximum(const Curve& c, std::size_t first, std::size_t last) {
+  // Weighted least squares of w = a + b x + q x^2, x scaled to [-1, 1] over the points.
+  const double mid = 0.5 * (c.f[first] + c.f[last]), half = 0.5 * (c.f[last] - c.f[first]);
+  double m[3][4] = {};
+  for (std::size_t k = first; k <= last; ++k) {
+    const double x = (c.f[k] - mid) / half, wt = 1.0 / (c.err[k] * c.err[k]);
+    const double basis[3] = {1.0, x, x * x};
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) m[i][j] += wt * basis[i] * basis[j];
+      m[i][3] += wt * basis[i] * c.w[k];
+    }
+  }
+  for (int i = 0; i < 3; ++i) {  // Gauss-Jordan; the normal matrix is positive definite
+    if (!(std::fabs(m[i][i]) > 0.0)) return std::nullopt;
+    for (int r = 0; r < 3; ++r) {
+      if (r == i) continue;
+      const double g = m[r][i] / m[i][i];
+      for (int j = i; j < 4; ++j) m[r][j] -= g * m[i][j];
+    }
+  }
+  const double a = m[0][3] / m[0][0], b = m[1][3] / m[1][1], q = m[2][3] / m[2][2];
+  auto fit = [&](double x) { return a + b * x + q * x * x; };
+  double chi2 = 0.0;
+  for (std::size_t k = first; k <= last; ++k) {
+    const double r = (c.w[k] - fit((c.f[k] - mid) / half)) / c.err[k];
+    chi2 += r * r;
+  }
+  const double dof = static_cast<double>(last - first + 1) - 3.0;
+  if (!(chi2 <= dof + 3.0 * std::sqrt(2.0 * dof))) return std::nullopt;
+  double best = std::max(fit(-1.0), fit(1.0));
+  if (q < 0.0) {
+    const double xv = -b / (2.0 * q);
+    if (xv > -1.0 && xv < 1.0) best = std::max(best, fit(xv));
+  }
+  if (!std::isfinite(best)) return std::nullopt;
+  return best;
+}
+
+// The maximum of the curve without the largest point's selection bias. On a plateau measured at
+// many frequencies the largest of the noisy points is the luckiest one (2.3 sigma high among 60),
+// which raises the f2 threshold and puts f2 low, more so the finer the sweep. The top of the
+// curve, the contiguous points around the largest one above 80 % of it (then 90 %, 95 %), is
+// chosen by the curve's shape rather than by the noise (a 2-sigma band around the largest point
+// would keep the other lucky points and little else); a weighted quadratic over the top (4
+// points or more) gives the maximum as the fit's largest value there: its vertex on a peak,
+// about the mean on a plateau. It stays the largest point where no quadratic describes the top
+// within the errors (a cusp, or noise-free points), with fewer than 4 points on the top (nothing
+// to check the fit against), without errors, or with the largest point at an end of the sweep
+// (the curve may still be rising there).
+std::optional<double> fitted_maximum(const Curve& c, std::size_t imax) {
+  const std::size_t n = c.f.size();
+  const double wmax = c.w[imax];  // the largest point
+  if (!(c.err[imax] > 0.0) || imax == 0 || imax + 1 == n) return std::nullopt;
+  // The top narrows until a quadratic describes it: an asymmetric peak (a steep rise, a slow
+  // fall) is a parabola only near its maximum.
+  for (const double fraction : {0.8, 0.9, 0.95}) {
+    auto on_top = [&](std::size_t k) { return c.err[k] > 0.0 && c.w[k] >= fraction * wmax; };
+    std::size_t first = imax, last = imax;
+    while (first > 0 && on_top(first - 1)) --first;
+    while (last + 1 < n && on_top(last + 1)) ++last;
+    if (last - first < 3) return std::nullopt;
+    if (const auto m = quadratic_maximum(c, first, last)) return m;
+  }
+  return std::nullopt;
 }
 
 Core detect_core(const Curve& c, const TransitionOptions& o, bool check_significance) {
@@ -107,6 +176,10 @@ Core detect_core(const Curve& c, const TransitionOptions& o, bool check_signific
     }
   }
   r.moving = true;
+  if (const auto fitted = fitted_maximum(c, r.imax)) {
+    r.wmax = *fitted;
+    r.fitted = true;
+  }
   const double thr1 = o.onset_fraction * r.wmax;
   // Last point before the maximum that is below the onset threshold.
   std::optional<std::size_t> below;
@@ -183,7 +256,7 @@ Transitions detect_transitions(std::span<const SweepPoint> points, const Transit
   bool repeats = false, errors = false;
   for (const auto& g : groups) repeats = repeats || g.w.size() >= 2;
   for (double e : curve.err) errors = errors || e > 0.0;
-  std::vector<double> f1s, f2s;
+  std::vector<double> f1s, f2s, wmaxs;
   if (repeats || errors) {
     constexpr std::size_t kResamples = 400;
     std::mt19937_64 rng(0x5eedf1f2ULL);
@@ -193,21 +266,28 @@ Transitions detect_transitions(std::span<const SweepPoint> points, const Transit
     for (std::size_t r = 0; r < kResamples; ++r) {
       for (std::size_t gi = 0; gi < groups.size(); ++gi) {
         const auto& g = groups[gi];
-        if (repeats) {
-          if (g.w.size() < 2) continue;
+        // Every merged point varies by its error (the larger of its repeats' standard error and
+        // their stated errors). Resampling 2 or 3 repeats would shrink the spread by (n-1)/n, and
+        // holding the points measured once fixed would drop their noise from a curve with a few
+        // repeated points, as an adaptive sweep's is. Repeats without any error are resampled.
+        if (curve.err[gi] > 0.0) {
+          b.w[gi] = curve.w[gi] + curve.err[gi] * gauss(rng);
+        } else if (g.w.size() >= 2) {
           std::uniform_int_distribution<std::size_t> pick(0, g.w.size() - 1);
           double s = 0.0;
           for (std::size_t k = 0; k < g.w.size(); ++k) s += g.w[pick(rng)];
           b.w[gi] = s / static_cast<double>(g.w.size());
-        } else {
-          b.w[gi] = curve.w[gi] + curve.err[gi] * gauss(rng);
         }
       }
       const Core bc = detect_core(b, options, false);
       if (bc.f1) f1s.push_back(*bc.f1);
       if (bc.f2) f2s.push_back(*bc.f2);
+      if (bc.moving) wmaxs.push_back(bc.wmax);
     }
   }
+  // A fitted maximum's error is its spread over the resamples (the largest point's own error
+  // belongs to that point, not to the fit over several).
+  if (core.fitted && wmaxs.size() >= 2) t.omega_max_err = stddev(wmaxs);
   if (core.f1) {
     t.f1_hz = core.f1;
     t.f1_err_hz = std::hypot(*core.f1_half, stddev(f1s));

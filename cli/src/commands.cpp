@@ -304,7 +304,7 @@ std::function<json()> add_sweep_options(CLI::App* sweep, bool required) {
   auto max_minutes = std::make_shared<std::optional<double>>();
   sweep->add_option("--adaptive", *adaptive,
                     "find these transitions with as few points as possible (f1, f_max, f2; e.g. f1,f2): the frequencies "
-                    "are a coarse pass (start:stop alone gives it 12 points), then points go where they most reduce the errors");
+                    "are a coarse pass (start:stop alone gives it 8 points), then points go where they most reduce the errors");
   sweep->add_option("--tolerance-hz", *tolerance, "adaptive: the error to reach, Hz (2, or per target: f1=2,f2=5)");
   sweep->add_option("--max-points", *max_points, "adaptive: stop after this many points (default 60)");
   sweep->add_option("--max-minutes", *max_minutes, "adaptive: stop before this much rig time (settle + dwell), min");

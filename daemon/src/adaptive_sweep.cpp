@@ -63,18 +63,49 @@ struct Crossing {
   double fraction = 0.0;
 };
 
+// Where a bracket's next point goes. The secant step puts it at the interpolated crossing moved
+// by `reach` (a little under the tolerance) to the side that cuts off the larger part of the
+// bracket: when the prediction holds, the next step closes the bracket to 2 x reach whatever its
+// width, two points per target where bisection needs log2(width / tolerance). A prediction that
+// failed (the bracket did not halve since this target's last step) falls back to bisection, so
+// the worst case is bisection's plus one point.
+struct BracketStep {
+  double f = 0.0;
+  bool secant = false;
+};
+
+BracketStep bracket_step(const analysis::SweepPoint& a, const analysis::SweepPoint& b, double level, double reach_hz,
+                         bool bisect_only) {
+  const double mid = 0.5 * (a.frequency_hz + b.frequency_hz), width = b.frequency_hz - a.frequency_hz;
+  if (bisect_only || b.omega == a.omega || !(reach_hz > 0.0)) return {round_hz(mid), false};
+  const double cross = std::clamp(a.frequency_hz + (level - a.omega) / (b.omega - a.omega) * width, a.frequency_hz,
+                                  b.frequency_hz);
+  const double f = cross < mid ? cross + reach_hz : cross - reach_hz;
+  // Never within a sixteenth of the bracket of its ends: a point there would cut off almost nothing.
+  const double margin = 0.0625 * width;
+  return {round_hz(std::clamp(f, a.frequency_hz + margin, b.frequency_hz - margin)), true};
+}
+
 std::optional<PlannedPoint> refine_crossing(const Curve& c, const Crossing& x, TransitionTarget target, double error_hz,
-                                            double tolerance_hz, std::string& why) {
+                                            double tolerance_hz, std::optional<double> last_bracket_hz,
+                                            std::optional<double>& bracket_hz, std::string& why) {
   const auto& a = c.points[x.lo];
   const auto& b = c.points[x.hi];
   const double half = 0.5 * (b.frequency_hz - a.frequency_hz);
   const double spread2 = std::max(0.0, error_hz * error_hz - half * half);
   const std::string name(to_string(target));
   if (half * half >= spread2) {
-    const double f = round_hz(0.5 * (a.frequency_hz + b.frequency_hz));
-    if (!same_frequency(f, a.frequency_hz) && !same_frequency(f, b.frequency_hz)) {
-      return PlannedPoint{f, 0, fmt::format("bisect the {} bracket [{:.2f}, {:.2f}] Hz (error {:.2f} Hz > tolerance {:.2f} Hz)",
-                                            name, a.frequency_hz, b.frequency_hz, error_hz, tolerance_hz)};
+    // The half bracket that, with omega's spread, meets the tolerance, with a quarter to spare.
+    const double reach = 0.75 * std::sqrt(std::max(0.0, tolerance_hz * tolerance_hz - spread2));
+    const double level = x.fraction * c.points[c.imax].omega;
+    const bool bisect_only = last_bracket_hz && 2.0 * half > 0.5 * *last_bracket_hz;
+    const BracketStep step = bracket_step(a, b, level, reach, bisect_only);
+    if (!same_frequency(step.f, a.frequency_hz) && !same_frequency(step.f, b.frequency_hz)) {
+      bracket_hz = 2.0 * half;
+      const std::string how = step.secant ? fmt::format("secant step {:.2f} Hz past the interpolated crossing", reach)
+                                          : std::string("bisect");
+      return PlannedPoint{step.f, 0, fmt::format("{} in the {} bracket [{:.2f}, {:.2f}] Hz (error {:.2f} Hz > tolerance {:.2f} Hz)",
+                                                 how, name, a.frequency_hz, b.frequency_hz, error_hz, tolerance_hz)};
     }
   }
   // d f / d omega of the interpolated crossing, for each point it depends on.
@@ -185,6 +216,35 @@ void AdaptivePoints::record(const PointSummary& point) {
   if (point.omega_ok && point.status == PointStatus::ok) curve_.push_back(point);
 }
 
+std::vector<analysis::SweepPoint> AdaptivePoints::raw_points() const {
+  std::vector<analysis::SweepPoint> raw;
+  for (const auto& p : curve_) raw.push_back({p.frequency_hz, p.omega, p.omega_err});
+  return raw;
+}
+
+bool AdaptivePoints::moving() const { return plan_transitions(raw_points(), plan_).moving; }
+
+// A coarse pass in which nothing moved may have stepped over a peak narrower than its spacing:
+// the midpoints between its frequencies are measured once before the plan says "not found".
+bool AdaptivePoints::add_midpoints() {
+  std::vector<double> sorted = coarse_;
+  std::sort(sorted.begin(), sorted.end());
+  for (std::size_t i = 1; i < sorted.size(); ++i) {
+    const double f = round_hz(0.5 * (sorted[i - 1] + sorted[i]));
+    if (!same_frequency(f, sorted[i - 1]) && !same_frequency(f, sorted[i])) {
+      coarse_.push_back(f);
+      ++second_pass_;
+    }
+  }
+  return second_pass_ > 0;
+}
+
+std::optional<double> AdaptivePoints::last_bracket(TransitionTarget t) const {
+  const auto it = last_bracket_hz_.find(t);
+  if (it == last_bracket_hz_.end()) return std::nullopt;
+  return it->second;
+}
+
 int AdaptivePoints::repeats_at(double f_hz) const {
   return static_cast<int>(
       std::count_if(curve_.begin(), curve_.end(), [&](const PointSummary& p) { return same_frequency(p.frequency_hz, f_hz); }));
@@ -203,13 +263,7 @@ std::optional<PlannedPoint> AdaptivePoints::stop(AdaptiveStop why, std::string d
 
 std::vector<AdaptivePoints::Verdict> AdaptivePoints::verdicts() const {
   const Curve c = curve_of(curve_);
-  const analysis::Transitions tr = plan_transitions(
-      [&] {
-        std::vector<analysis::SweepPoint> raw;
-        for (const auto& p : curve_) raw.push_back({p.frequency_hz, p.omega, p.omega_err});
-        return raw;
-      }(),
-      plan_);
+  const analysis::Transitions tr = plan_transitions(raw_points(), plan_);
   std::vector<Verdict> out;
   for (const auto& spec : plan_.adaptive->targets) {
     Verdict v;
@@ -233,7 +287,7 @@ std::vector<AdaptivePoints::Verdict> AdaptivePoints::verdicts() const {
           if (c.points[i].omega < tr.onset_omega) below = i;
         if (*v.error_hz > spec.tolerance_hz) {
           v.proposal = refine_crossing(c, {below, below + 1, tr.onset_omega / tr.omega_max}, spec.target, *v.error_hz,
-                                       spec.tolerance_hz, v.why);
+                                       spec.tolerance_hz, last_bracket(spec.target), v.bracket_hz, v.why);
         }
       }
     } else if (spec.target == TransitionTarget::f2) {
@@ -249,7 +303,7 @@ std::vector<AdaptivePoints::Verdict> AdaptivePoints::verdicts() const {
         while (after + 1 < n && !(c.points[after].omega < tr.recovery_omega)) ++after;
         if (*v.error_hz > spec.tolerance_hz) {
           v.proposal = refine_crossing(c, {after - 1, after, plan_.recovery_fraction}, spec.target, *v.error_hz,
-                                       spec.tolerance_hz, v.why);
+                                       spec.tolerance_hz, last_bracket(spec.target), v.bracket_hz, v.why);
         }
       }
     } else {
@@ -282,8 +336,13 @@ std::optional<PlannedPoint> AdaptivePoints::next() {
   }
   if (coarse_next_ < coarse_.size()) {
     const double f = coarse_[coarse_next_++];
-    return PlannedPoint{f, repeats_at(f), fmt::format("coarse pass, {} of {}", coarse_next_, coarse_.size())};
+    const std::size_t first = second_pass_ ? coarse_.size() - second_pass_ : 0;
+    return PlannedPoint{f, repeats_at(f),
+                        second_pass_ ? fmt::format("coarse pass 2 (midpoints: nothing moved in the first), {} of {}",
+                                                   coarse_next_ - first, second_pass_)
+                                     : fmt::format("coarse pass, {} of {}", coarse_next_, coarse_.size())};
   }
+  if (second_pass_ == 0 && !moving() && add_midpoints()) return next();
   const std::vector<Verdict> vs = verdicts();
   const Verdict* pick = nullptr;
   bool any_unfound = false, any_noisy = false;
@@ -293,7 +352,10 @@ std::optional<PlannedPoint> AdaptivePoints::next() {
     if (v.status != TargetStatus::refining) continue;
     if (!pick || *v.error_hz / v.tolerance_hz > *pick->error_hz / pick->tolerance_hz) pick = &v;
   }
-  if (pick) return pick->proposal;
+  if (pick) {
+    if (pick->bracket_hz) last_bracket_hz_[pick->target] = *pick->bracket_hz;
+    return pick->proposal;
+  }
   if (any_unfound) return stop(AdaptiveStop::not_found, "a target was not found in the sweep's range (see its 'why')");
   if (any_noisy) return stop(AdaptiveStop::noise_limited, "a target's error cannot be brought within its tolerance (see its 'why')");
   return stop(AdaptiveStop::tolerance, "every target is within its tolerance");

@@ -28,8 +28,11 @@ std::vector<double> expand_range(double start, double stop, double step) {
   return f;
 }
 
-// An adaptive plan's range without a step is its coarse pass: this many points over it.
-constexpr int adaptive_coarse_points = 12;
+// An adaptive plan's range without a step is its coarse pass: this many points over it. The
+// coarse pass is the plan's fixed cost; 8 over the usual 0.6 f1 to 4 f1 still puts 4 or more
+// on the fluidized plateau, and a pass in which nothing moved is followed by its midpoints
+// (docs/performance/plans.md).
+constexpr int adaptive_coarse_points = 8;
 
 std::vector<double> parse_frequencies(const json& params, const RigLimits& l, bool adaptive) {
   if (params.contains("frequencies_hz")) {
@@ -307,7 +310,7 @@ void register_api(jsonrpc::Dispatcher& d, ApiContext ctx) {
                     param("psd_nperseg", "integer", "Welch segment length for the Delta Z spectra"),
                     param("adaptive", "object",
                           "find transitions with as few points as possible: {targets: [f1, f_max, f2], tolerance_hz: "
-                          "2 or {f1: 2, f2: 5}, max_points: 60, max_minutes: rig-time budget}; the range (12 points "
+                          "2 or {f1: 2, f2: 5}, max_points: 60, max_minutes: rig-time budget}; the range (8 points "
                           "over it unless step_hz is given) or list is the coarse pass")}),
        {{"name", "started"}, {"schema", {{"type", "object"}}}}});
 

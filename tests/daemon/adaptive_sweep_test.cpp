@@ -77,10 +77,14 @@ struct Rig {
   }
 };
 
+// The coarse pass rheovane gives a range without a step (daemon/src/api.cpp).
+constexpr int coarse_points = 8;
+
 SweepPlan adaptive_plan(double a_mm, double lo, double hi, double tol_f1, double tol_f2, int max_points = 60) {
   SweepPlan p;
   p.amplitude_m = a_mm * 1e-3;
-  for (int i = 0; i < 12; ++i) p.frequencies_hz.push_back(std::round((lo + (hi - lo) * i / 11.0) * 100.0) / 100.0);
+  for (int i = 0; i < coarse_points; ++i)
+    p.frequencies_hz.push_back(std::round((lo + (hi - lo) * i / (coarse_points - 1.0)) * 100.0) / 100.0);
   p.dwell_s = 2.0;
   p.settle_s = 1.0;
   p.adaptive = AdaptiveSpec{{{TransitionTarget::f1, tol_f1}, {TransitionTarget::f2, tol_f2}}, max_points, 0.0};
@@ -97,6 +101,10 @@ const json& target(const json& run, const std::string& name) {
 struct Case {
   std::string material;
   double a_mm;
+  // omega falls slowly to f2 (glass at 14 um: over ~300 Hz to f2 near 660 Hz), so one point's
+  // noise alone moves f2 by about the tolerance: the plan may stop noise-limited, and must then
+  // say so, with an error that covers the truth (docs/performance/plans.md).
+  bool wide_f2 = false;
 };
 
 class AdaptiveOnSurrogate : public testing::TestWithParam<Case> {};
@@ -110,17 +118,23 @@ TEST_P(AdaptiveOnSurrogate, FindsF1AndF2WithinTolerance) {
   const double tol_f1 = 2.0, tol_f2 = 5.0;
   const json run = rig.run(adaptive_plan(c.a_mm, 0.6 * f1th, std::min(1000.0, 1.35 * truth.f2), tol_f1, tol_f2));
   ASSERT_EQ(run["state"], "complete") << run.dump();
-  ASSERT_EQ(run["adaptive"]["stopped"], "tolerance") << run["adaptive"].dump();
   const json& f1 = target(run, "f1");
   const json& f2 = target(run, "f2");
+  const bool honest_stop = c.wide_f2 && run["adaptive"]["stopped"] == "noise_limited" && f2["status"] == "noise_limited";
+  if (!honest_stop) {
+    ASSERT_EQ(run["adaptive"]["stopped"], "tolerance") << run["adaptive"].dump();
+    ASSERT_EQ(f2["status"], "found") << run["adaptive"].dump();
+    EXPECT_LE(f2["error_hz"].get<double>(), tol_f2);
+  } else {
+    EXPECT_NE(f2.value("why", std::string()).find("noise"), std::string::npos) << f2.dump();
+  }
   ASSERT_EQ(f1["status"], "found") << run["adaptive"].dump();
-  ASSERT_EQ(f2["status"], "found") << run["adaptive"].dump();
-  // Within the tolerance it claims, against the model's own f1 and f2 (2 sigma: the error is a
+  // Within the error it states, against the model's own f1 and f2 (2 sigma: the error is a
   // standard error).
   EXPECT_NEAR(f1["value_hz"].get<double>(), truth.f1, 2.0 * tol_f1) << "truth f1 " << truth.f1;
-  EXPECT_NEAR(f2["value_hz"].get<double>(), truth.f2, 2.0 * tol_f2) << "truth f2 " << truth.f2;
+  EXPECT_NEAR(f2["value_hz"].get<double>(), truth.f2, 2.0 * std::max(tol_f2, f2["error_hz"].get<double>()))
+      << "truth f2 " << truth.f2;
   EXPECT_LE(f1["error_hz"].get<double>(), tol_f1);
-  EXPECT_LE(f2["error_hz"].get<double>(), tol_f2);
   // The run's transitions are the adaptive plan's.
   EXPECT_DOUBLE_EQ(run["transitions"]["f1_hz"].get<double>(), f1["value_hz"].get<double>());
   EXPECT_DOUBLE_EQ(run["transitions"]["f2_hz"].get<double>(), f2["value_hz"].get<double>());
@@ -128,12 +142,13 @@ TEST_P(AdaptiveOnSurrogate, FindsF1AndF2WithinTolerance) {
   // 2 x tol) over the same range.
   const double span = std::min(1000.0, 1.35 * truth.f2) - 0.6 * f1th;
   EXPECT_LT(run["points"].size(), span / (2.0 * tol_f1) / 2.0) << run["adaptive"].dump();
-  // Every point says why it was chosen: the coarse pass first, then bisections (and repeats).
+  // Every point says why it was chosen: the coarse pass first, then secant steps and bisections
+  // (and repeats).
   const json& pts = run["points"];
   for (std::size_t i = 0; i < pts.size(); ++i) {
     const std::string why = pts[i]["reason"];
-    if (i < 12) EXPECT_EQ(why.rfind("coarse pass", 0), 0u) << why;
-    else EXPECT_TRUE(why.rfind("bisect", 0) == 0 || why.rfind("repeat", 0) == 0) << why;
+    if (i < coarse_points) EXPECT_EQ(why.rfind("coarse pass", 0), 0u) << why;
+    else EXPECT_TRUE(why.rfind("secant step", 0) == 0 || why.rfind("bisect", 0) == 0 || why.rfind("repeat", 0) == 0) << why;
   }
   std::cout << c.material << " A=" << c.a_mm << " mm: " << pts.size() << " points, rig " << run["adaptive"]["rig_time_s"]
             << " s; f1 " << f1["value_hz"] << " +- " << f1["error_hz"] << " (truth " << truth.f1 << "), f2 "
@@ -142,7 +157,7 @@ TEST_P(AdaptiveOnSurrogate, FindsF1AndF2WithinTolerance) {
 
 INSTANTIATE_TEST_SUITE_P(ThreeMaterialsThreeAmplitudes, AdaptiveOnSurrogate,
                          testing::Values(Case{"steel", 0.014}, Case{"steel", 0.026}, Case{"steel", 0.053},
-                                         Case{"glass", 0.014}, Case{"glass", 0.026}, Case{"glass", 0.053},
+                                         Case{"glass", 0.014, true}, Case{"glass", 0.026}, Case{"glass", 0.053},
                                          Case{"delrin", 0.014}, Case{"delrin", 0.026}, Case{"delrin", 0.053}),
                          [](const testing::TestParamInfo<Case>& p) {
                            return p.param.material + "_" + std::to_string(static_cast<int>(p.param.a_mm * 1000)) + "um";
@@ -156,7 +171,11 @@ TEST(AdaptiveSweep, FlatCurveSaysNotFoundWithWhy) {
   const json run = rig.run(plan);
   ASSERT_EQ(run["state"], "complete") << run.dump();
   EXPECT_EQ(run["adaptive"]["stopped"], "not_found") << run["adaptive"].dump();
-  EXPECT_EQ(run["points"].size(), 12u) << "nothing to refine on a flat curve";
+  // Nothing to refine on a flat curve: the coarse pass, then its midpoints once (a peak
+  // narrower than the coarse spacing would have shown there), then the verdict.
+  EXPECT_EQ(run["points"].size(), static_cast<std::size_t>(2 * coarse_points - 1)) << run["adaptive"].dump();
+  for (std::size_t i = coarse_points; i < run["points"].size(); ++i)
+    EXPECT_EQ(run["points"][i]["reason"].get<std::string>().rfind("coarse pass 2 (midpoints", 0), 0u) << run["points"][i];
   for (const char* name : {"f1", "f2"}) {
     const json& t = target(run, name);
     EXPECT_EQ(t["status"], "not_found") << t.dump();
@@ -239,7 +258,7 @@ TEST(AdaptiveParams, ValidatedAtStartWithMessagesThatSayWhatToDo) {
   };
   const SweepPlan plan = parse_sweep_params(with({{"targets", {"f1", "f2"}}, {"tolerance_hz", {{"f1", 2}, {"f2", 5}}}}), {});
   ASSERT_TRUE(plan.adaptive);
-  EXPECT_EQ(plan.frequencies_hz.size(), 12u) << "a range without a step: a 12-point coarse pass";
+  EXPECT_EQ(plan.frequencies_hz.size(), static_cast<std::size_t>(coarse_points)) << "a range without a step: an 8-point coarse pass";
   EXPECT_DOUBLE_EQ(plan.adaptive->targets[1].tolerance_hz, 5.0);
   EXPECT_NE(refusal(with({{"tolerence_hz", 2}})).find("did you mean 'tolerance_hz'"), std::string::npos);
   EXPECT_NE(refusal(with({{"targets", {"f3"}}})).find("not one of f1, f_max, f2"), std::string::npos);

@@ -42,13 +42,18 @@ struct Transitions {
 // omega_max must be > 0 and > min_significance x its error, otherwise moving = false. Without
 // any stated error or repeat, the error is the curve's own point-to-point scatter (median
 // absolute step / (0.6745 sqrt 2), from 5 points on), so noise alone never makes a transition.
+// omega_max (the thresholds' reference): where 4 or more contiguous points around the largest
+// one are above 80 % of it and a weighted quadratic describes them within their errors, the
+// fit's largest value there (its error the bootstrap spread), so a finely sampled plateau's
+// luckiest point does not set it; otherwise (or at an end of the sweep) the largest point.
 // f1: the upward crossing of onset_fraction * omega_max that leads to the maximum (between the
 // last point below the threshold before f_max and the next one), linearly interpolated; on a
 // clean curve this is the first upward crossing, while an isolated noisy point at low f cannot
 // fake an early onset. Absent when omega is above the threshold from the first frequency on.
 // f2: first downward crossing of recovery_fraction * omega_max after f_max, interpolated;
 // absent when the curve never drops. Errors: half the bracket spacing, combined in quadrature
-// with the spread of a bootstrap over repeats (or, without repeats, over the stated errors).
+// with the spread of a bootstrap: every merged point varied by its error (repeats without any
+// error resampled).
 Transitions detect_transitions(std::span<const SweepPoint> points, const TransitionOptions& options = {});
 
 // 2 pi f1 = sqrt(g / A) (Capozza et al.; seed Eq. 2).

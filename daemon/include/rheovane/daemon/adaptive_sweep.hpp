@@ -4,15 +4,17 @@
 // store) is the same for a uniform grid and for an adaptive sweep.
 //
 // GridPoints: the plan's frequencies, repeats passes over them (today's sweep).
-// AdaptivePoints: the plan's frequencies as a coarse pass, then bracketing and bisection on the
-// measured curve: each target (f1, f_max, f2 as detect_transitions defines them) has a bracket,
-// the two neighbouring frequencies its crossing lies between. While the bracket's half width
-// dominates the target's error the bracket is bisected; once the bootstrap spread (omega's own
+// AdaptivePoints: the plan's frequencies as a coarse pass, then bracketing on the measured curve:
+// each target (f1, f_max, f2 as detect_transitions defines them) has a bracket, the two
+// neighbouring frequencies its crossing lies between. While the bracket's half width dominates
+// the target's error the bracket is narrowed (a secant step just past the interpolated crossing,
+// bisection when a secant step did not halve it); once the bootstrap spread (omega's own
 // noise) dominates, the point whose error moves the crossing most (a bracket end or the maximum,
 // which sets the threshold) is repeated. It stops when every target is within its tolerance,
 // when a target cannot be found or improved, or at the point or rig-time budget; the outcome
 // says which, and why, per target. Why bisection rather than a model fit: docs/performance/plans.md.
 #include <cstddef>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -67,21 +69,30 @@ class AdaptivePoints final : public PointSource {
     std::optional<double> value_hz, error_hz;
     std::string why;                     // for not_found / noise_limited; the plan for refining
     std::optional<PlannedPoint> proposal;  // refining: the point that helps most
+    std::optional<double> bracket_hz;      // the bracket's width when the proposal narrows it
   };
   // Each target's state on the points so far (public for the tests and the bench).
   [[nodiscard]] std::vector<Verdict> verdicts() const;
 
  private:
   [[nodiscard]] int repeats_at(double f_hz) const;
+  [[nodiscard]] std::vector<analysis::SweepPoint> raw_points() const;
+  [[nodiscard]] bool moving() const;
+  bool add_midpoints();
+  // The width of the target's bracket at its last narrowing step (a secant step that did not
+  // halve it makes the next one a bisection).
+  [[nodiscard]] std::optional<double> last_bracket(TransitionTarget t) const;
   [[nodiscard]] double mean_point_s() const;
   std::optional<PlannedPoint> stop(AdaptiveStop why, std::string detail);
 
   SweepPlan plan_;
   std::vector<double> coarse_;
   std::size_t coarse_next_ = 0;
+  std::size_t second_pass_ = 0;  // midpoints added to coarse_ after a coarse pass with no motion
   std::vector<PointSummary> curve_;  // the finished points with an omega
   std::size_t points_ = 0;           // every finished point
   double rig_s_ = 0.0;               // their settle + dwell
+  std::map<TransitionTarget, double> last_bracket_hz_;
   AdaptiveStop stop_ = AdaptiveStop::none;
   std::string stop_detail_;
 };
