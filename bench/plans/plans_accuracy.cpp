@@ -14,7 +14,8 @@
 //   rheovane_plans_accuracy [--material steel] [--amplitude-mm 0.026] [--seeds 12]
 //                           [--goal-f1 2] [--goal-f2 5] [--verbose 1]
 //                           [--steps 40,10,4x2] [--scales 4,2,1,0.5]
-//                           [--scene FILE --freq LO:HI --reference-step 5]
+//                           [--scene FILE --freq LO:HI --reference-step 5] [--max-points 120]
+//                           [--targets f1]   (f1 alone, where the rig's curve has no f2)
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -56,6 +57,8 @@ struct Options {
   std::vector<Grid> grids{{40, 1}, {30, 1}, {20, 1}, {15, 1}, {12.5, 1}, {10, 1}, {8, 1}, {5, 1}, {4, 1}, {2.5, 1}, {10, 2}, {3.5, 2}, {3.5, 3}};
   std::vector<double> scales{4.0, 2.0, 1.0, 0.5};  // adaptive tolerances, in units of the goal
   double reference_step = 0.0;                      // scene file: the grid whose mean is the truth
+  int max_points = 120;                             // the adaptive plan's point budget
+  bool f2 = true;                                   // false (--targets f1): f1 alone is planned and judged
 };
 
 struct Truth {
@@ -208,7 +211,9 @@ Plan adaptive_plan(const Options& o, double scale) {
   constexpr int coarse = 8;
   for (int i = 0; i < coarse; ++i)
     p.plan.frequencies_hz.push_back(std::round((o.lo + (o.hi - o.lo) * i / (coarse - 1.0)) * 100.0) / 100.0);
-  p.plan.adaptive = AdaptiveSpec{{{TransitionTarget::f1, o.goal_f1 * scale}, {TransitionTarget::f2, o.goal_f2 * scale}}, 120, 0.0};
+  std::vector<AdaptiveTargetSpec> targets{{TransitionTarget::f1, o.goal_f1 * scale}};
+  if (o.f2) targets.push_back({TransitionTarget::f2, o.goal_f2 * scale});
+  p.plan.adaptive = AdaptiveSpec{targets, o.max_points, 0.0};
   return p;
 }
 
@@ -248,10 +253,12 @@ Options parse(int argc, char** argv) {
     } else if (k == "--steps") o.grids = parse_grids(v);
     else if (k == "--scales") o.scales = parse_list(v);
     else if (k == "--reference-step") o.reference_step = std::stod(v);
+    else if (k == "--max-points") o.max_points = std::stoi(v);
+    else if (k == "--targets") o.f2 = v != "f1";
     else
       throw std::invalid_argument("unknown option " + k +
                                   " (--material, --amplitude-mm, --seeds, --goal-f1, --goal-f2, --verbose 1, --scene, "
-                                  "--freq LO:HI, --steps 10,4x2, --scales A,B, --reference-step S)");
+                                  "--freq LO:HI, --steps 10,4x2, --scales A,B, --reference-step S, --max-points N, --targets f1)");
   }
   if (!o.scene.empty() && (!(o.hi > o.lo) || !(o.reference_step > 0.0)))
     throw std::invalid_argument("--scene needs --freq LO:HI and --reference-step (the grid whose mean is the truth)");
@@ -259,7 +266,7 @@ Options parse(int argc, char** argv) {
 }
 
 // The truth on a scene file: the reference grid's mean over the seeds, and its standard error.
-Truth reference_truth(const Result& r) {
+Truth reference_truth(const Result& r, bool f2) {
   Truth t;
   auto mean_se = [&](auto get, double& mean, double& se) {
     std::vector<double> v;
@@ -273,7 +280,7 @@ Truth reference_truth(const Result& r) {
     se = v.size() > 1 ? std::sqrt(ss / static_cast<double>(v.size() - 1) / static_cast<double>(v.size())) : INFINITY;
   };
   mean_se([](const Found& f) { return f.f1; }, t.f1, t.f1_se);
-  mean_se([](const Found& f) { return f.f2; }, t.f2, t.f2_se);
+  if (f2) mean_se([](const Found& f) { return f.f2; }, t.f2, t.f2_se);
   return t;
 }
 
@@ -297,7 +304,7 @@ int main(int argc, char** argv) {
     const Plan ref = uniform_plan(o, {o.reference_step, 1});
     results.push_back(measure(ref, o, dir));
     plans.push_back(ref);
-    truth = reference_truth(results.back());
+    truth = reference_truth(results.back(), o.f2);
   }
   for (const Options::Grid& g : o.grids) plans.push_back(uniform_plan(o, g));
   for (double scale : o.scales) plans.push_back(adaptive_plan(o, scale));
@@ -314,7 +321,8 @@ int main(int argc, char** argv) {
     const Plan& p = plans[i];
     if (i >= results.size()) results.push_back(measure(p, o, dir));
     const Result& r = results[i];
-    const Errors e = errors_of(r, truth);
+    Errors e = errors_of(r, truth);
+    if (!o.f2) e.rms_f2 = e.worst_f2 = e.stated_f2 = 0.0;  // not judged
     const bool reaches = e.rms_f1 <= o.goal_f1 && e.rms_f2 <= o.goal_f2;
     const bool states = reaches && e.stated_f1 <= o.goal_f1 && e.stated_f2 <= o.goal_f2;
     const std::string claimed =
