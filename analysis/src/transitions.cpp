@@ -56,7 +56,7 @@ struct Core {
   bool moving = false;
   std::size_t imax = 0;
   double wmax = 0.0, wmax_err = 0.0;
-  bool fitted = false;  // wmax from the quadratic over the top, not the largest point
+  std::optional<double> fit_level;  // set: wmax from the quadratic over the top at this level
   std::optional<double> f1, f1_half, f2, f2_half;
   std::string note;
 };
@@ -74,7 +74,7 @@ double scatter_sigma(const Curve& c) {
 
 // The largest value over [first, last] of a weighted quadratic fitted to those points, if the
 // quadratic describes them within their errors (chi-square within 3 sigma of its distribution).
-std::optional<double> quadratic_maximum(const Curve& c, std::size_t first, std::size_t last) {
+std::optional<double> quadratic_maximum(const Curve& c, std::size_t first, std::size_t last, bool check_fit) {
   // Weighted least squares of w = a + b x + q x^2, x scaled to [-1, 1] over the points.
   const double mid = 0.5 * (c.f[first] + c.f[last]), half = 0.5 * (c.f[last] - c.f[first]);
   double m[3][4] = {};
@@ -102,7 +102,7 @@ std::optional<double> quadratic_maximum(const Curve& c, std::size_t first, std::
     chi2 += r * r;
   }
   const double dof = static_cast<double>(last - first + 1) - 3.0;
-  if (!(chi2 <= dof + 3.0 * std::sqrt(2.0 * dof))) return std::nullopt;
+  if (check_fit && !(chi2 <= dof + 3.0 * std::sqrt(2.0 * dof))) return std::nullopt;
   double best = std::max(fit(-1.0), fit(1.0));
   if (q < 0.0) {
     const double xv = -b / (2.0 * q);
@@ -123,24 +123,34 @@ std::optional<double> quadratic_maximum(const Curve& c, std::size_t first, std::
 // within the errors (a cusp, or noise-free points), with fewer than 4 points on the top (nothing
 // to check the fit against), without errors, or with the largest point at an end of the sweep
 // (the curve may still be rising there).
-std::optional<double> fitted_maximum(const Curve& c, std::size_t imax) {
+struct FittedMaximum {
+  double value = 0.0;
+  double fraction = 0.0;  // the top's level it was fitted at
+};
+
+// `level`: the level the measured curve's maximum was fitted at, for the bootstrap's resamples:
+// each carries the noise twice over, so it would fail the fit's check and fall back to its
+// luckiest point; it is fitted at the same level, unchecked, for the spread of the same estimate.
+std::optional<FittedMaximum> fitted_maximum(const Curve& c, std::size_t imax, std::optional<double> level) {
   const std::size_t n = c.f.size();
   const double wmax = c.w[imax];  // the largest point
   if (!(c.err[imax] > 0.0) || imax == 0 || imax + 1 == n) return std::nullopt;
   // The top narrows until a quadratic describes it: an asymmetric peak (a steep rise, a slow
   // fall) is a parabola only near its maximum.
-  for (const double fraction : {0.8, 0.9, 0.95}) {
+  const std::vector<double> levels = level ? std::vector<double>{*level} : std::vector<double>{0.8, 0.9, 0.95};
+  for (const double fraction : levels) {
     auto on_top = [&](std::size_t k) { return c.err[k] > 0.0 && c.w[k] >= fraction * wmax; };
     std::size_t first = imax, last = imax;
     while (first > 0 && on_top(first - 1)) --first;
     while (last + 1 < n && on_top(last + 1)) ++last;
     if (last - first < 3) return std::nullopt;
-    if (const auto m = quadratic_maximum(c, first, last)) return m;
+    if (const auto m = quadratic_maximum(c, first, last, !level)) return FittedMaximum{*m, fraction};
   }
   return std::nullopt;
 }
 
-Core detect_core(const Curve& c, const TransitionOptions& o, bool check_significance) {
+Core detect_core(const Curve& c, const TransitionOptions& o, bool check_significance,
+                 std::optional<double> fit_level = std::nullopt) {
   Core r;
   const std::size_t n = c.f.size();
   if (n == 0) {
@@ -176,9 +186,13 @@ Core detect_core(const Curve& c, const TransitionOptions& o, bool check_signific
     }
   }
   r.moving = true;
-  if (const auto fitted = fitted_maximum(c, r.imax)) {
-    r.wmax = *fitted;
-    r.fitted = true;
+  // The measured curve chooses whether (and at which level) omega_max is fitted; a resample
+  // follows its choice.
+  if (check_significance || fit_level) {
+    if (const auto fitted = fitted_maximum(c, r.imax, fit_level)) {
+      r.wmax = fitted->value;
+      r.fit_level = fitted->fraction;
+    }
   }
   const double thr1 = o.onset_fraction * r.wmax;
   // Last point before the maximum that is below the onset threshold.
@@ -279,7 +293,7 @@ Transitions detect_transitions(std::span<const SweepPoint> points, const Transit
           b.w[gi] = s / static_cast<double>(g.w.size());
         }
       }
-      const Core bc = detect_core(b, options, false);
+      const Core bc = detect_core(b, options, false, core.fit_level);
       if (bc.f1) f1s.push_back(*bc.f1);
       if (bc.f2) f2s.push_back(*bc.f2);
       if (bc.moving) wmaxs.push_back(bc.wmax);
@@ -287,7 +301,7 @@ Transitions detect_transitions(std::span<const SweepPoint> points, const Transit
   }
   // A fitted maximum's error is its spread over the resamples (the largest point's own error
   // belongs to that point, not to the fit over several).
-  if (core.fitted && wmaxs.size() >= 2) t.omega_max_err = stddev(wmaxs);
+  if (core.fit_level && wmaxs.size() >= 2) t.omega_max_err = stddev(wmaxs);
   if (core.f1) {
     t.f1_hz = core.f1;
     t.f1_err_hz = std::hypot(*core.f1_half, stddev(f1s));

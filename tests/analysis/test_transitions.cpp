@@ -189,3 +189,53 @@ TEST(Transitions, F1IsTheInterpolatedCrossingInsideItsBracket) {
   ASSERT_TRUE(t.f2_hz);
   EXPECT_NEAR(*t.f2_hz, 187.5, 1e-9);
 }
+
+// A plateau sampled at 2 Hz with 3 % noise per point: the largest of ~100 points is about 2.5
+// sigma high, which raised the f2 threshold and put f2 low. omega_max is the fit over the top.
+TEST(Transitions, AFinelySampledNoisyPlateausMaximumIsNotItsLuckiestPoint) {
+  const double f1 = 100.0, wmax = 1.0, sigma = 0.03;
+  // The noise-free curve's maximum, on a fine scan.
+  double truth = 0.0;
+  for (double f = 60; f <= 400; f += 0.01) truth = std::max(truth, rise_fall(f, f1, wmax));
+  std::mt19937_64 rng(17);
+  std::normal_distribution<double> g(0.0, 1.0);
+  double bias_fit = 0.0, bias_largest = 0.0;
+  const int draws = 20;
+  for (int d = 0; d < draws; ++d) {
+    std::vector<SweepPoint> pts;
+    double largest = 0.0;
+    for (double f = 60; f <= 400; f += 2.0) {
+      const double w = rise_fall(f, f1, wmax);
+      const double noisy = w + sigma * w * g(rng);
+      pts.push_back({f, noisy, sigma * std::max(w, 0.01)});
+      largest = std::max(largest, noisy);
+    }
+    const Transitions t = detect_transitions(pts);
+    ASSERT_TRUE(t.moving) << t.note;
+    bias_fit += (t.omega_max - truth) / draws;
+    bias_largest += (largest - truth) / draws;
+    EXPECT_GT(t.omega_max_err, 0.0);
+    EXPECT_LT(t.omega_max_err, sigma * truth) << "the fit averages many points";
+  }
+  EXPECT_GT(bias_largest, 1.5 * sigma * truth) << "the luckiest point is high (the defect this pins)";
+  EXPECT_LT(std::fabs(bias_fit), 0.5 * sigma * truth) << "the fit's mean over " << draws << " draws";
+}
+
+// A curve with one repeated frequency among single points (an adaptive sweep's usual shape):
+// the points measured once still carry their noise into f2's error.
+TEST(Transitions, PointsMeasuredOnceVaryInTheBootstrapWhenOthersAreRepeated) {
+  std::vector<SweepPoint> pts;
+  for (double f = 60; f <= 400; f += 20) {
+    const double w = rise_fall(f, 100.0, 1.0);
+    pts.push_back({f, w, 0.03});
+  }
+  const Transitions alone = detect_transitions(pts);
+  pts.push_back({60.0, rise_fall(60.0, 100.0, 1.0), 0.03});  // a repeat far from f2
+  const Transitions repeated = detect_transitions(pts);
+  ASSERT_TRUE(alone.f2_hz && repeated.f2_hz && alone.f2_err_hz && repeated.f2_err_hz);
+  const double half = 10.0;  // half the 20 Hz bracket
+  const double spread_alone = std::sqrt(std::max(0.0, *alone.f2_err_hz * *alone.f2_err_hz - half * half));
+  const double spread_repeated = std::sqrt(std::max(0.0, *repeated.f2_err_hz * *repeated.f2_err_hz - half * half));
+  EXPECT_GT(spread_alone, 1.0);
+  EXPECT_NEAR(spread_repeated, spread_alone, 0.25 * spread_alone) << "a repeat at 60 Hz does not silence f2's noise";
+}
