@@ -167,9 +167,15 @@ Core detect_core(const Curve& c, const TransitionOptions& o, bool check_signific
       r.note = os.str();
       return r;
     }
-    if (r.wmax_err > 0.0 && !(r.wmax > o.min_significance * r.wmax_err)) {
+    // Motion is significant where any point is: on an intermittent curve (bursts of motion, as
+    // the DEM rig's bed gives at 2 s per point) the largest point can be the noisiest one while a
+    // smaller burst stands 4 errors clear of zero.
+    bool any_significant = !(r.wmax_err > 0.0);
+    for (std::size_t i = 0; i < n; ++i)
+      any_significant = any_significant || (c.err[i] > 0.0 && c.w[i] > o.min_significance * c.err[i]);
+    if (!any_significant) {
       os << "omega_max = " << r.wmax << " +- " << r.wmax_err << " is below " << o.min_significance
-         << " errors: no significant motion, no transition reported";
+         << " errors, and no point stands that many errors above zero: no significant motion, no transition reported";
       r.note = os.str();
       return r;
     }

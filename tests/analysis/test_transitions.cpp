@@ -239,3 +239,14 @@ TEST(Transitions, PointsMeasuredOnceVaryInTheBootstrapWhenOthersAreRepeated) {
   EXPECT_GT(spread_alone, 1.0);
   EXPECT_NEAR(spread_repeated, spread_alone, 0.25 * spread_alone) << "a repeat at 60 Hz does not silence f2's noise";
 }
+
+// Bursts (the DEM rig's bed at 2 s per point): the largest point is the noisiest, 2.8 errors,
+// while a smaller one stands 4 errors clear of zero. That is motion.
+TEST(Transitions, AnIntermittentCurvesSignificantBurstIsMotionEvenWhenTheLargestPointIsNoisy) {
+  std::vector<SweepPoint> pts{{40, 0.003, 0.003}, {54, 0.020, 0.002}, {69, 0.455, 0.116}, {83, 0.021, 0.029},
+                              {97, 0.128, 0.039}, {111, 0.492, 0.175}, {126, 0.439, 0.196}, {140, 0.016, 0.007}};
+  const Transitions t = detect_transitions(pts);
+  EXPECT_TRUE(t.moving) << t.note;
+  pts[2].omega = 0.25;  // now no point is 3 errors clear
+  EXPECT_FALSE(detect_transitions(pts).moving);
+}

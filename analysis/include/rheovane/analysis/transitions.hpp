@@ -39,9 +39,10 @@ struct Transitions {
 
 // Points need not be sorted; they are sorted by frequency (repeats at one f are averaged; the
 // error of a merged point is max(standard error of the repeats, combined stated errors)).
-// omega_max must be > 0 and > min_significance x its error, otherwise moving = false. Without
-// any stated error or repeat, the error is the curve's own point-to-point scatter (median
-// absolute step / (0.6745 sqrt 2), from 5 points on), so noise alone never makes a transition.
+// omega_max must be > 0 and some point must stand > min_significance x its error above zero,
+// otherwise moving = false. Without any stated error or repeat, the error is the curve's own
+// point-to-point scatter (median absolute step / (0.6745 sqrt 2), from 5 points on), so noise
+// alone never makes a transition.
 // omega_max (the thresholds' reference): where 4 or more contiguous points around the largest
 // one are above 80 % of it and a weighted quadratic describes them within their errors, the
 // fit's largest value there (its error the bootstrap spread), so a finely sampled plateau's
