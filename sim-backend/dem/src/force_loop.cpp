@@ -7,6 +7,10 @@
 #include <cmath>
 #include <limits>
 
+#if defined(__x86_64__) && defined(__GNUC__)
+#include <immintrin.h>
+#endif
+
 #include "contact_kernel.hpp"
 #include "rheovane/dem/contact_batch.hpp"
 #include "rheovane/dem/system.hpp"
@@ -162,6 +166,81 @@ struct PairGather {
   }
 };
 
+// The inner list's columns a scan reads, and where it writes the kept slots' numbers.
+struct ScanSlots {
+  const Vec3* x;
+  const std::uint32_t *i, *j, *s;
+  const double *sx, *sy, *rs;
+  const std::uint8_t* held;
+  std::uint32_t* sel;
+};
+
+// Slots [k0, slots) one at a time, appending to sel from `kept` on.
+template <bool Friction>
+std::size_t scan_slots(const ScanSlots& sc, std::size_t k0, std::size_t slots, std::size_t kept) {
+  for (std::size_t k = k0; k < slots; ++k) {
+    const Vec3 xi = sc.x[sc.i[k]], xj = sc.x[sc.j[k]];
+    const double ddx = xi.x - xj.x + sc.sx[k], ddy = xi.y - xj.y + sc.sy[k], ddz = xi.z - xj.z;
+    bool keep = ddx * ddx + ddy * ddy + ddz * ddz < sc.rs[k] * sc.rs[k];
+    if constexpr (Friction) keep = keep | (sc.held[sc.s[k]] != 0);
+    sc.sel[kept] = static_cast<std::uint32_t>(k);
+    kept += keep ? 1u : 0u;
+  }
+  return kept;
+}
+
+#if defined(__x86_64__) && defined(__GNUC__)
+// Byte shuffles that move the kept lanes of four 32-bit values to the front, one per 4-bit mask.
+struct CompressTable {
+  alignas(16) std::uint8_t control[16][16];
+  constexpr CompressTable() : control{} {
+    for (int m = 0; m < 16; ++m) {
+      int out = 0;
+      for (int lane = 0; lane < 4; ++lane) {
+        if (!(m & (1 << lane))) continue;
+        for (int b = 0; b < 4; ++b) control[m][4 * out + b] = static_cast<std::uint8_t>(4 * lane + b);
+        ++out;
+      }
+      for (int b = 4 * out; b < 16; ++b) control[m][b] = 0x80;
+    }
+  }
+};
+constexpr CompressTable kCompress{};
+
+// Four slots at a time: the positions of both atoms gathered by index, the scalar scan's arithmetic
+// lane by lane (the same comparisons, so the same slots), and the kept slots' numbers compressed to
+// the front of a 4-wide store.
+template <bool Friction>
+[[gnu::target("avx2")]] std::size_t scan_slots_avx2(const ScanSlots& sc, std::size_t slots) {
+  const double* const xb = &sc.x->x;
+  std::size_t kept = 0, k = 0;
+  for (; k + 4 <= slots; k += 4) {
+    const __m128i vi = _mm_loadu_si128(reinterpret_cast<const __m128i*>(sc.i + k));
+    const __m128i vj = _mm_loadu_si128(reinterpret_cast<const __m128i*>(sc.j + k));
+    const __m128i i3 = _mm_add_epi32(vi, _mm_slli_epi32(vi, 1)), j3 = _mm_add_epi32(vj, _mm_slli_epi32(vj, 1));
+    const __m256d ddx = _mm256_add_pd(_mm256_sub_pd(_mm256_i32gather_pd(xb, i3, 8), _mm256_i32gather_pd(xb, j3, 8)),
+                                      _mm256_loadu_pd(sc.sx + k));
+    const __m256d ddy = _mm256_add_pd(
+        _mm256_sub_pd(_mm256_i32gather_pd(xb + 1, i3, 8), _mm256_i32gather_pd(xb + 1, j3, 8)), _mm256_loadu_pd(sc.sy + k));
+    const __m256d ddz = _mm256_sub_pd(_mm256_i32gather_pd(xb + 2, i3, 8), _mm256_i32gather_pd(xb + 2, j3, 8));
+    const __m256d r2 = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(ddx, ddx), _mm256_mul_pd(ddy, ddy)), _mm256_mul_pd(ddz, ddz));
+    const __m256d rs = _mm256_loadu_pd(sc.rs + k);
+    int m = _mm256_movemask_pd(_mm256_cmp_pd(r2, _mm256_mul_pd(rs, rs), _CMP_LT_OQ));
+    if constexpr (Friction) {
+      // The held mark is the low byte of four bytes read at it (NeighborList keeps 4 bytes spare).
+      const __m128i vs = _mm_loadu_si128(reinterpret_cast<const __m128i*>(sc.s + k));
+      const __m128i h = _mm_and_si128(_mm_i32gather_epi32(reinterpret_cast<const int*>(sc.held), vs, 1), _mm_set1_epi32(0xFF));
+      m |= 0xF & ~_mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(h, _mm_setzero_si128())));
+    }
+    const __m128i idx = _mm_add_epi32(_mm_set1_epi32(static_cast<int>(k)), _mm_setr_epi32(0, 1, 2, 3));
+    const __m128i ctl = _mm_load_si128(reinterpret_cast<const __m128i*>(kCompress.control[m]));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(sc.sel + kept), _mm_shuffle_epi8(idx, ctl));
+    kept += static_cast<std::size_t>(__builtin_popcount(static_cast<unsigned>(m)));
+  }
+  return scan_slots<Friction>(sc, k, slots, kept);
+}
+#endif
+
 constexpr std::size_t kChunk = 64;  // entries per evaluation: the columns stay in L1
 
 }  // namespace
@@ -205,25 +284,13 @@ std::size_t System::scan_inner(int thread, bool friction) {
   const InnerList& in = fe_.inner[thread];
   const std::size_t slots = in.row.back();
   std::vector<std::uint32_t>& b_sel = fe_.sel[thread];
-  if (b_sel.size() < slots) b_sel.resize(slots);
-  std::uint32_t* const sel = b_sel.data();
-  const Vec3* const x = a_.pos.data();
-  const InnerSlot* const isl = in.slot.data();
-  const std::uint8_t* const held = nl_.held.data();
-  auto scan = [=]<bool Friction>() {
-    std::size_t kept = 0;
-    for (std::size_t k = 0; k < slots; ++k) {
-      const InnerSlot& is = isl[k];
-      const Vec3 xi = x[is.i], xj = x[is.j];
-      const double ddx = xi.x - xj.x + is.sx, ddy = xi.y - xj.y + is.sy, ddz = xi.z - xj.z;
-      bool keep = ddx * ddx + ddy * ddy + ddz * ddz < is.rs * is.rs;
-      if constexpr (Friction) keep = keep | (held[is.s] != 0);
-      sel[kept] = static_cast<std::uint32_t>(k);
-      kept += keep ? 1u : 0u;
-    }
-    return kept;
-  };
-  return friction ? scan.template operator()<true>() : scan.template operator()<false>();
+  if (b_sel.size() < slots + 4) b_sel.resize(slots + 4);  // the 4-lane scan stores four at a time
+  const ScanSlots sc{a_.pos.data(), in.i.data(), in.j.data(), in.s.data(), in.sx.data(), in.sy.data(),
+                     in.rs.data(), nl_.held.data(), b_sel.data()};
+#if defined(__x86_64__) && defined(__GNUC__)
+  if (fe_.simd_wide) return friction ? scan_slots_avx2<true>(sc, slots) : scan_slots_avx2<false>(sc, slots);
+#endif
+  return friction ? scan_slots<true>(sc, 0, slots, 0) : scan_slots<false>(sc, 0, slots, 0);
 }
 
 // Gathers the kept slots row by row into the batch columns (geometry, kinematics, history, the law's
@@ -231,7 +298,7 @@ std::size_t System::scan_inner(int thread, bool friction) {
 template <bool Friction, bool Rotation, bool Ledger>
 void System::gather_rows(ForceSums& fs, std::size_t kept) {
   detail::ContactBatch& b = *fs.batch;
-  const InnerSlot* const isl = fe_.inner[fs.thread].slot.data();
+  const InnerList& in = fe_.inner[fs.thread];
   const std::uint32_t* const sel = fe_.sel[fs.thread].data();
   PairGather g{a_.pos.data(), a_.vel.data(), a_.omega.data(), a_.radius.data(), a_.meff_mass.data(),
                a_.cls.data(), nl_.shear.data(), nl_.held.data(), cfg_.contacts.pair.data(), fe_.law_params.data()};
@@ -239,7 +306,7 @@ void System::gather_rows(ForceSums& fs, std::size_t kept) {
   b.row_first.clear();
   std::uint32_t row = std::numeric_limits<std::uint32_t>::max();
   for (std::size_t q = 0; q < kept; ++q, ++fs.n) {
-    const InnerSlot& is = isl[sel[q]];
+    const InnerSlot is = in.slot(sel[q]);
     if (is.i != row) {
       if (fs.n >= kChunk) flush_batch<Friction, Rotation, Ledger>(fs);
       row = is.i;
@@ -326,8 +393,9 @@ void System::build_inner(int thread, std::size_t begin, std::size_t end) {
   in.row.resize(end - begin + 1);
   in.longest_row = 0;
   const std::size_t slots = begin < end ? rows[end] - rows[begin] : 0;
-  if (in.slot.size() < slots) in.slot.resize(slots);
-  InnerSlot* const out = in.slot.data();
+  if (in.s.size() < slots) in.resize(slots);
+  std::uint32_t *const os = in.s.data(), *const oj = in.j.data(), *const oi = in.i.data();
+  double *const osx = in.sx.data(), *const osy = in.sy.data(), *const ors = in.rs.data();
   std::uint32_t n = 0;
   in.row[0] = 0;
   for (std::size_t i = begin; i < end; ++i) {
@@ -339,7 +407,12 @@ void System::build_inner(int thread, std::size_t begin, std::size_t end) {
       const double dx = xi.x - x[j].x + sx, dy = xi.y - x[j].y + sy, dz = xi.z - x[j].z;
       const double reach = radi + rad[j] + sk;
       const bool keep = (dx * dx + dy * dy + dz * dz < reach * reach) | (held[s] != 0);
-      out[n] = {s, j, static_cast<std::uint32_t>(i), sx, sy, radi + rad[j]};
+      os[n] = s;
+      oj[n] = j;
+      oi[n] = static_cast<std::uint32_t>(i);
+      osx[n] = sx;
+      osy[n] = sy;
+      ors[n] = radi + rad[j];
       n += keep ? 1u : 0u;
     }
     in.row[i - begin + 1] = n;
@@ -472,6 +545,15 @@ void System::wall_forces(int thread, std::size_t begin, std::size_t end) {
   acc.diss_boundary += diss;
 }
 
+void System::InnerList::resize(std::size_t n) {
+  for (auto* c : {&s, &j, &i}) c->resize(n);
+  for (auto* c : {&sx, &sy, &rs}) c->resize(n);
+}
+
+std::size_t System::InnerList::bytes() const {
+  return (row.capacity() + s.capacity() + j.capacity() + i.capacity()) * 4 +
+         (sx.capacity() + sy.capacity() + rs.capacity()) * sizeof(double);
+}
 
 template void System::compute_forces<false, false, false>(int, int);
 template void System::compute_forces<false, false, true>(int, int);

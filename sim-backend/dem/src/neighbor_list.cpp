@@ -300,6 +300,9 @@ void NeighborList::assemble(std::span<RowPart> parts) {
     }
   }
   shear.assign(partner.size(), Vec3{});
+  // Four bytes past the last slot stay allocated: the 4-lane scan reads the held mark of a slot as
+  // the low byte of a 4-byte gather.
+  held.reserve(partner.size() + 4);
   held.assign(partner.size(), 0);
   if (keep_history_ && !hist_partner_.empty()) {
     for (std::uint32_t i = 0; i < n; ++i) {
