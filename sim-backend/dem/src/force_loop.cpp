@@ -166,6 +166,40 @@ struct PairGather {
   }
 };
 
+// What an inner-list build reads (the neighbour list's row) and writes (the inner slot columns).
+struct InnerBuild {
+  const Vec3* x;
+  const double* rad;
+  const std::uint32_t *rows, *partner, *owner;
+  const std::int16_t *image_x, *image_y;
+  const std::uint8_t* held;
+  double lx, ly, skin;
+  std::uint32_t *os, *oj, *oi;
+  double *osx, *osy, *ors;
+};
+
+// Row i's neighbour slots from s0 on, one at a time: each is written at n, and n advances past the
+// kept ones (within radsum + inner skin, or holding history).
+inline std::uint32_t inner_row(const InnerBuild& ib, std::size_t i, std::uint32_t s0, std::uint32_t n) {
+  const Vec3 xi = ib.x[i];
+  const double radi = ib.rad[i];
+  for (std::uint32_t s = s0; s < ib.rows[i + 1]; ++s) {
+    const std::uint32_t j = ib.partner[s];
+    const double sx = ib.image_x[s] * ib.lx, sy = ib.image_y[s] * ib.ly;
+    const double dx = xi.x - ib.x[j].x + sx, dy = xi.y - ib.x[j].y + sy, dz = xi.z - ib.x[j].z;
+    const double reach = radi + ib.rad[j] + ib.skin;
+    const bool keep = (dx * dx + dy * dy + dz * dz < reach * reach) | (ib.held[s] != 0);
+    ib.os[n] = s;
+    ib.oj[n] = j;
+    ib.oi[n] = static_cast<std::uint32_t>(i);
+    ib.osx[n] = sx;
+    ib.osy[n] = sy;
+    ib.ors[n] = radi + ib.rad[j];
+    n += keep ? 1u : 0u;
+  }
+  return n;
+}
+
 // The inner list's columns a scan reads, and where it writes the kept slots' numbers.
 struct ScanSlots {
   const Vec3* x;
@@ -239,6 +273,77 @@ template <bool Friction>
   }
   return scan_slots<Friction>(sc, k, slots, kept);
 }
+
+// Per-double-lane shuffles of the same compression, as 32-bit indices for vpermps.
+struct CompressTablePd {
+  alignas(32) std::int32_t index[16][8];
+  constexpr CompressTablePd() : index{} {
+    for (int m = 0; m < 16; ++m) {
+      int out = 0;
+      for (int lane = 0; lane < 4; ++lane) {
+        if (!(m & (1 << lane))) continue;
+        index[m][2 * out] = 2 * lane;
+        index[m][2 * out + 1] = 2 * lane + 1;
+        ++out;
+      }
+    }
+  }
+};
+constexpr CompressTablePd kCompressPd{};
+
+[[gnu::target("avx2"), gnu::always_inline]] inline void store_kept_pd(double* out, __m256d v, int m) {
+  const __m256i idx = _mm256_load_si256(reinterpret_cast<const __m256i*>(kCompressPd.index[m]));
+  _mm256_storeu_pd(out, _mm256_castps_pd(_mm256_permutevar8x32_ps(_mm256_castpd_ps(v), idx)));
+}
+[[gnu::target("avx2"), gnu::always_inline]] inline void store_kept_u32(std::uint32_t* out, __m128i v, int m) {
+  const __m128i ctl = _mm_load_si128(reinterpret_cast<const __m128i*>(kCompress.control[m]));
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(out), _mm_shuffle_epi8(v, ctl));
+}
+
+// Four image counts as doubles.
+[[gnu::target("avx2"), gnu::always_inline]] inline __m256d image4(const std::int16_t* p) {
+  return _mm256_cvtepi32_pd(_mm_cvtepi16_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(p))));
+}
+
+// Neighbour slots [s, end) four at a time (the scalar arithmetic lane by lane, so the same slots are
+// kept with the same values), each slot's row atom from the list's owner column; the kept ones are
+// compressed into the columns, the last 0-3 slots go one at a time.
+[[gnu::target("avx2")]] std::uint32_t inner_slots_avx2(const InnerBuild& ib, std::uint32_t s, std::uint32_t end) {
+  const double* const xb = &ib.x->x;
+  const __m256d skin = _mm256_set1_pd(ib.skin), lx = _mm256_set1_pd(ib.lx), ly = _mm256_set1_pd(ib.ly);
+  std::uint32_t n = 0;
+  for (; s + 4 <= end; s += 4) {
+    const __m128i vi = _mm_loadu_si128(reinterpret_cast<const __m128i*>(ib.owner + s));
+    const __m128i vj = _mm_loadu_si128(reinterpret_cast<const __m128i*>(ib.partner + s));
+    const __m128i i3 = _mm_add_epi32(vi, _mm_slli_epi32(vi, 1)), j3 = _mm_add_epi32(vj, _mm_slli_epi32(vj, 1));
+    const __m256d sx = _mm256_mul_pd(image4(ib.image_x + s), lx), sy = _mm256_mul_pd(image4(ib.image_y + s), ly);
+    const __m256d dx = _mm256_add_pd(_mm256_sub_pd(_mm256_i32gather_pd(xb, i3, 8), _mm256_i32gather_pd(xb, j3, 8)), sx);
+    const __m256d dy =
+        _mm256_add_pd(_mm256_sub_pd(_mm256_i32gather_pd(xb + 1, i3, 8), _mm256_i32gather_pd(xb + 1, j3, 8)), sy);
+    const __m256d dz = _mm256_sub_pd(_mm256_i32gather_pd(xb + 2, i3, 8), _mm256_i32gather_pd(xb + 2, j3, 8));
+    const __m256d rs = _mm256_add_pd(_mm256_i32gather_pd(ib.rad, vi, 8), _mm256_i32gather_pd(ib.rad, vj, 8));
+    const __m256d reach = _mm256_add_pd(rs, skin);
+    const __m256d r2 = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)), _mm256_mul_pd(dz, dz));
+    int m = _mm256_movemask_pd(_mm256_cmp_pd(r2, _mm256_mul_pd(reach, reach), _CMP_LT_OQ));
+    const __m128i vs = _mm_add_epi32(_mm_set1_epi32(static_cast<int>(s)), _mm_setr_epi32(0, 1, 2, 3));
+    const __m128i h = _mm_and_si128(_mm_i32gather_epi32(reinterpret_cast<const int*>(ib.held), vs, 1), _mm_set1_epi32(0xFF));
+    m |= 0xF & ~_mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(h, _mm_setzero_si128())));
+    store_kept_u32(ib.os + n, vs, m);
+    store_kept_u32(ib.oj + n, vj, m);
+    store_kept_u32(ib.oi + n, vi, m);
+    store_kept_pd(ib.osx + n, sx, m);
+    store_kept_pd(ib.osy + n, sy, m);
+    store_kept_pd(ib.ors + n, rs, m);
+    n += static_cast<std::uint32_t>(__builtin_popcount(static_cast<unsigned>(m)));
+  }
+  // The remainder: the rest of the row the last group ended in, then whole rows (usually none).
+  while (s < end) {
+    const std::uint32_t i = ib.owner[s];
+    n = inner_row(ib, i, s, n);
+    s = ib.rows[i + 1];
+  }
+  return n;
+}
 #endif
 
 constexpr std::size_t kChunk = 64;  // entries per evaluation: the columns stay in L1
@@ -282,7 +387,7 @@ void System::compute_forces(int thread, int nthreads) {
 // history) into fe_.sel: no per-row loop whose trip count the branch predictor would have to guess.
 std::size_t System::scan_inner(int thread, bool friction) {
   const InnerList& in = fe_.inner[thread];
-  const std::size_t slots = in.row.back();
+  const std::size_t slots = in.count;
   std::vector<std::uint32_t>& b_sel = fe_.sel[thread];
   if (b_sel.size() < slots + 4) b_sel.resize(slots + 4);  // the 4-lane scan stores four at a time
   const ScanSlots sc{a_.pos.data(), in.i.data(), in.j.data(), in.s.data(), in.sx.data(), in.sy.data(),
@@ -381,44 +486,26 @@ void System::flush_batch(ForceSums& fs) {
 // can tell when one has moved half the inner skin.
 void System::build_inner(int thread, std::size_t begin, std::size_t end) {
   InnerList& in = fe_.inner[thread];
-  const Vec3* const x = a_.pos.data();
-  const double* const rad = a_.radius.data();
   const std::uint32_t* const rows = nl_.row_start.data();
-  const std::uint32_t* const jl = nl_.partner.data();
-  const std::int16_t* const ixl = nl_.image_x.data();
-  const std::int16_t* const iyl = nl_.image_y.data();
-  const std::uint8_t* const held = nl_.held.data();
-  const double lx = nl_.period_x, ly = nl_.period_y;
-  const double sk = fe_.inner_skin;
-  in.row.resize(end - begin + 1);
-  in.longest_row = 0;
   const std::size_t slots = begin < end ? rows[end] - rows[begin] : 0;
-  if (in.s.size() < slots) in.resize(slots);
-  std::uint32_t *const os = in.s.data(), *const oj = in.j.data(), *const oi = in.i.data();
-  double *const osx = in.sx.data(), *const osy = in.sy.data(), *const ors = in.rs.data();
+  if (in.s.size() < slots + 4) in.resize(slots + 4);  // the 4-lane build stores four at a time
+  const InnerBuild ib{a_.pos.data(), a_.radius.data(), rows, nl_.partner.data(), nl_.owner.data(),
+                      nl_.image_x.data(), nl_.image_y.data(), nl_.held.data(), nl_.period_x, nl_.period_y,
+                      fe_.inner_skin, in.s.data(), in.j.data(), in.i.data(), in.sx.data(), in.sy.data(), in.rs.data()};
   std::uint32_t n = 0;
-  in.row[0] = 0;
-  for (std::size_t i = begin; i < end; ++i) {
-    const Vec3 xi = x[i];
-    const double radi = rad[i];
-    for (std::uint32_t s = rows[i]; s < rows[i + 1]; ++s) {
-      const std::uint32_t j = jl[s];
-      const double sx = ixl[s] * lx, sy = iyl[s] * ly;
-      const double dx = xi.x - x[j].x + sx, dy = xi.y - x[j].y + sy, dz = xi.z - x[j].z;
-      const double reach = radi + rad[j] + sk;
-      const bool keep = (dx * dx + dy * dy + dz * dz < reach * reach) | (held[s] != 0);
-      os[n] = s;
-      oj[n] = j;
-      oi[n] = static_cast<std::uint32_t>(i);
-      osx[n] = sx;
-      osy[n] = sy;
-      ors[n] = radi + rad[j];
-      n += keep ? 1u : 0u;
-    }
-    in.row[i - begin + 1] = n;
-    in.longest_row = std::max<std::size_t>(in.longest_row, n - in.row[i - begin]);
-    a_.pos_at_inner[i] = xi;
+#if defined(__x86_64__) && defined(__GNUC__)
+  if (fe_.simd_wide && begin < end) {
+    n = inner_slots_avx2(ib, rows[begin], rows[end]);
+  } else {
+    for (std::size_t i = begin; i < end; ++i) n = inner_row(ib, i, rows[i], n);
   }
+#else
+  for (std::size_t i = begin; i < end; ++i) n = inner_row(ib, i, rows[i], n);
+#endif
+  in.count = n;
+  in.longest_row = nl_.longest_row;
+  std::copy(a_.pos.begin() + static_cast<std::ptrdiff_t>(begin), a_.pos.begin() + static_cast<std::ptrdiff_t>(end),
+            a_.pos_at_inner.begin() + static_cast<std::ptrdiff_t>(begin));
 }
 
 // Per row, the cost of the force loop is about one unit per inner candidate (the scan) plus three per
@@ -551,7 +638,7 @@ void System::InnerList::resize(std::size_t n) {
 }
 
 std::size_t System::InnerList::bytes() const {
-  return (row.capacity() + s.capacity() + j.capacity() + i.capacity()) * 4 +
+  return (s.capacity() + j.capacity() + i.capacity()) * 4 +
          (sx.capacity() + sy.capacity() + rs.capacity()) * sizeof(double);
 }
 

@@ -18,7 +18,7 @@ namespace {
 
 std::size_t NeighborList::bytes() const {
   return row_start.capacity() * 4 + partner.capacity() * 4 + image_x.capacity() * 2 + image_y.capacity() * 2 +
-         shear.capacity() * sizeof(Vec3) + held.capacity() + cell_of_.capacity() * 4 + cell_start_.capacity() * 4 +
+         shear.capacity() * sizeof(Vec3) + held.capacity() + owner.capacity() * 4 + cell_of_.capacity() * 4 + cell_start_.capacity() * 4 +
          cell_atoms_.capacity() * 4 + pos_in_cell_.capacity() * 4 + hist_start_.capacity() * 4 +
          hist_partner_.capacity() * 4 + hist_shear_.capacity() * sizeof(Vec3) + scratch_.capacity() * 4 + stencil_.capacity() * 4;
 }
@@ -300,6 +300,12 @@ void NeighborList::assemble(std::span<RowPart> parts) {
     }
   }
   shear.assign(partner.size(), Vec3{});
+  owner.resize(partner.size());
+  longest_row = 0;
+  for (std::uint32_t i = 0; i < n; ++i) {
+    std::fill(owner.begin() + row_start[i], owner.begin() + row_start[i + 1], i);
+    longest_row = std::max<std::size_t>(longest_row, row_start[i + 1] - row_start[i]);
+  }
   // Four bytes past the last slot stay allocated: the 4-lane scan reads the held mark of a slot as
   // the low byte of a 4-byte gather.
   held.reserve(partner.size() + 4);

@@ -34,6 +34,8 @@ class NeighborList {
   double shift_y(std::size_t s) const { return image_y[s] * period_y; }
   std::vector<Vec3> shear;      // tangential displacement, oriented i -> j (friction only)
   std::vector<std::uint8_t> held;  // 1 while the slot carries history (a byte to scan, not 24)
+  std::vector<std::uint32_t> owner;  // the row atom of each slot (a flat walk over slots needs it)
+  std::size_t longest_row = 0;       // slots in the longest row
 
   // The list holds pairs closer than r_i + r_j + skin. Pairs of atoms with the same body id >= 0
   // (glued grains) are left out. With keep_history, shear values of pairs still present are carried

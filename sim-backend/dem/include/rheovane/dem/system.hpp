@@ -264,10 +264,10 @@ class System {
     double rs;  // radius sum
   };
   struct alignas(64) InnerList {  // per thread; aligned so that threads never share its cache lines
-    std::vector<std::uint32_t> row;  // [i - begin], size rows + 1
+    std::size_t count = 0;               // slots in use
     std::vector<std::uint32_t> s, j, i;  // per slot: neighbour-list slot, partner, row atom
     std::vector<double> sx, sy, rs;      // per slot: periodic shift, radius sum
-    std::size_t longest_row = 0;
+    std::size_t longest_row = 0;  // at most the neighbour list's longest row
     InnerSlot slot(std::size_t k) const { return {s[k], j[k], i[k], sx[k], sy[k], rs[k]}; }
     void resize(std::size_t n);
     std::size_t bytes() const;
