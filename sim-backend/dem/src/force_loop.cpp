@@ -7,11 +7,8 @@
 #include <cmath>
 #include <limits>
 
-#if defined(__x86_64__) && defined(__GNUC__)
-#include <immintrin.h>
-#endif
-
 #include "contact_kernel.hpp"
+#include "lanes_avx2.hpp"
 #include "rheovane/dem/contact_batch.hpp"
 #include "rheovane/dem/system.hpp"
 
@@ -224,23 +221,6 @@ std::size_t scan_slots(const ScanSlots& sc, std::size_t k0, std::size_t slots, s
 }
 
 #if defined(__x86_64__) && defined(__GNUC__)
-// Byte shuffles that move the kept lanes of four 32-bit values to the front, one per 4-bit mask.
-struct CompressTable {
-  alignas(16) std::uint8_t control[16][16];
-  constexpr CompressTable() : control{} {
-    for (int m = 0; m < 16; ++m) {
-      int out = 0;
-      for (int lane = 0; lane < 4; ++lane) {
-        if (!(m & (1 << lane))) continue;
-        for (int b = 0; b < 4; ++b) control[m][4 * out + b] = static_cast<std::uint8_t>(4 * lane + b);
-        ++out;
-      }
-      for (int b = 4 * out; b < 16; ++b) control[m][b] = 0x80;
-    }
-  }
-};
-constexpr CompressTable kCompress{};
-
 // Four slots at a time: the positions of both atoms gathered by index, the scalar scan's arithmetic
 // lane by lane (the same comparisons, so the same slots), and the kept slots' numbers compressed to
 // the front of a 4-wide store.
@@ -267,37 +247,10 @@ template <bool Friction>
       m |= 0xF & ~_mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(h, _mm_setzero_si128())));
     }
     const __m128i idx = _mm_add_epi32(_mm_set1_epi32(static_cast<int>(k)), _mm_setr_epi32(0, 1, 2, 3));
-    const __m128i ctl = _mm_load_si128(reinterpret_cast<const __m128i*>(kCompress.control[m]));
-    _mm_storeu_si128(reinterpret_cast<__m128i*>(sc.sel + kept), _mm_shuffle_epi8(idx, ctl));
+    detail::store_kept_u32(sc.sel + kept, idx, m);
     kept += static_cast<std::size_t>(__builtin_popcount(static_cast<unsigned>(m)));
   }
   return scan_slots<Friction>(sc, k, slots, kept);
-}
-
-// Per-double-lane shuffles of the same compression, as 32-bit indices for vpermps.
-struct CompressTablePd {
-  alignas(32) std::int32_t index[16][8];
-  constexpr CompressTablePd() : index{} {
-    for (int m = 0; m < 16; ++m) {
-      int out = 0;
-      for (int lane = 0; lane < 4; ++lane) {
-        if (!(m & (1 << lane))) continue;
-        index[m][2 * out] = 2 * lane;
-        index[m][2 * out + 1] = 2 * lane + 1;
-        ++out;
-      }
-    }
-  }
-};
-constexpr CompressTablePd kCompressPd{};
-
-[[gnu::target("avx2"), gnu::always_inline]] inline void store_kept_pd(double* out, __m256d v, int m) {
-  const __m256i idx = _mm256_load_si256(reinterpret_cast<const __m256i*>(kCompressPd.index[m]));
-  _mm256_storeu_pd(out, _mm256_castps_pd(_mm256_permutevar8x32_ps(_mm256_castpd_ps(v), idx)));
-}
-[[gnu::target("avx2"), gnu::always_inline]] inline void store_kept_u32(std::uint32_t* out, __m128i v, int m) {
-  const __m128i ctl = _mm_load_si128(reinterpret_cast<const __m128i*>(kCompress.control[m]));
-  _mm_storeu_si128(reinterpret_cast<__m128i*>(out), _mm_shuffle_epi8(v, ctl));
 }
 
 // Four image counts as doubles.
@@ -328,12 +281,12 @@ constexpr CompressTablePd kCompressPd{};
     const __m128i vs = _mm_add_epi32(_mm_set1_epi32(static_cast<int>(s)), _mm_setr_epi32(0, 1, 2, 3));
     const __m128i h = _mm_and_si128(_mm_i32gather_epi32(reinterpret_cast<const int*>(ib.held), vs, 1), _mm_set1_epi32(0xFF));
     m |= 0xF & ~_mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(h, _mm_setzero_si128())));
-    store_kept_u32(ib.os + n, vs, m);
-    store_kept_u32(ib.oj + n, vj, m);
-    store_kept_u32(ib.oi + n, vi, m);
-    store_kept_pd(ib.osx + n, sx, m);
-    store_kept_pd(ib.osy + n, sy, m);
-    store_kept_pd(ib.ors + n, rs, m);
+    detail::store_kept_u32(ib.os + n, vs, m);
+    detail::store_kept_u32(ib.oj + n, vj, m);
+    detail::store_kept_u32(ib.oi + n, vi, m);
+    detail::store_kept_pd(ib.osx + n, sx, m);
+    detail::store_kept_pd(ib.osy + n, sy, m);
+    detail::store_kept_pd(ib.ors + n, rs, m);
     n += static_cast<std::uint32_t>(__builtin_popcount(static_cast<unsigned>(m)));
   }
   // The remainder: the rest of the row the last group ended in, then whole rows (usually none).

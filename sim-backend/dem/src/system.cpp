@@ -215,6 +215,7 @@ void System::allocate_thread_scratch() {
   parts_.assign(static_cast<std::size_t>(T), NeighborList::RowPart{});
   fe_.sel.assign(static_cast<std::size_t>(T), std::vector<std::uint32_t>(64));
   fe_.simd_wide = cfg_.wide_simd && cpu_has_avx2();
+  nl_.wide = fe_.simd_wide;
   fe_.law_param_count = detail::ContactLaw::kParams;
   fe_.law_params.clear();
   for (const ContactParams& p : cfg_.contacts.pair) {

@@ -49,8 +49,10 @@ class NeighborList {
     std::size_t first = 0, last = 0;
     std::vector<std::uint32_t> partner, row_len;
     std::vector<std::int16_t> image_x, image_y;
+    std::vector<std::uint32_t> candidates;  // one row's candidate atoms (the 4-lane build)
     std::string error;
   };
+  bool wide = false;  // build rows 4 lanes wide (AVX2; the same list), set by the owner
   void prepare(std::span<const Vec3> pos, std::span<const double> radius, std::span<const std::int32_t> body,
                const BoxSpec& box, double skin, bool keep_history, std::span<const std::uint32_t> renumber);
   void build_rows(std::size_t first, std::size_t last, RowPart& part) const;
