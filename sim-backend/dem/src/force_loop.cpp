@@ -8,7 +8,6 @@
 #include <limits>
 
 #include "contact_kernel.hpp"
-#include "lanes_avx2.hpp"
 #include "rheovane/dem/contact_batch.hpp"
 #include "rheovane/dem/system.hpp"
 
@@ -163,142 +162,6 @@ struct PairGather {
   }
 };
 
-// What an inner-list build reads (the neighbour list's row) and writes (the inner slot columns).
-struct InnerBuild {
-  const Vec3* x;
-  const double* rad;
-  const std::uint32_t *rows, *partner, *owner;
-  const std::int16_t *image_x, *image_y;
-  const std::uint8_t* held;
-  double lx, ly, skin;
-  std::uint32_t *os, *oj, *oi;
-  double *osx, *osy, *ors;
-};
-
-// Row i's neighbour slots from s0 on, one at a time: each is written at n, and n advances past the
-// kept ones (within radsum + inner skin, or holding history).
-inline std::uint32_t inner_row(const InnerBuild& ib, std::size_t i, std::uint32_t s0, std::uint32_t n) {
-  const Vec3 xi = ib.x[i];
-  const double radi = ib.rad[i];
-  for (std::uint32_t s = s0; s < ib.rows[i + 1]; ++s) {
-    const std::uint32_t j = ib.partner[s];
-    const double sx = ib.image_x[s] * ib.lx, sy = ib.image_y[s] * ib.ly;
-    const double dx = xi.x - ib.x[j].x + sx, dy = xi.y - ib.x[j].y + sy, dz = xi.z - ib.x[j].z;
-    const double reach = radi + ib.rad[j] + ib.skin;
-    const bool keep = (dx * dx + dy * dy + dz * dz < reach * reach) | (ib.held[s] != 0);
-    ib.os[n] = s;
-    ib.oj[n] = j;
-    ib.oi[n] = static_cast<std::uint32_t>(i);
-    ib.osx[n] = sx;
-    ib.osy[n] = sy;
-    ib.ors[n] = radi + ib.rad[j];
-    n += keep ? 1u : 0u;
-  }
-  return n;
-}
-
-// The inner list's columns a scan reads, and where it writes the kept slots' numbers.
-struct ScanSlots {
-  const Vec3* x;
-  const std::uint32_t *i, *j, *s;
-  const double *sx, *sy, *rs;
-  const std::uint8_t* held;
-  std::uint32_t* sel;
-};
-
-// Slots [k0, slots) one at a time, appending to sel from `kept` on.
-template <bool Friction>
-std::size_t scan_slots(const ScanSlots& sc, std::size_t k0, std::size_t slots, std::size_t kept) {
-  for (std::size_t k = k0; k < slots; ++k) {
-    const Vec3 xi = sc.x[sc.i[k]], xj = sc.x[sc.j[k]];
-    const double ddx = xi.x - xj.x + sc.sx[k], ddy = xi.y - xj.y + sc.sy[k], ddz = xi.z - xj.z;
-    bool keep = ddx * ddx + ddy * ddy + ddz * ddz < sc.rs[k] * sc.rs[k];
-    if constexpr (Friction) keep = keep | (sc.held[sc.s[k]] != 0);
-    sc.sel[kept] = static_cast<std::uint32_t>(k);
-    kept += keep ? 1u : 0u;
-  }
-  return kept;
-}
-
-#if defined(__x86_64__) && defined(__GNUC__)
-// Four slots at a time: the positions of both atoms gathered by index, the scalar scan's arithmetic
-// lane by lane (the same comparisons, so the same slots), and the kept slots' numbers compressed to
-// the front of a 4-wide store.
-template <bool Friction>
-[[gnu::target("avx2")]] std::size_t scan_slots_avx2(const ScanSlots& sc, std::size_t slots) {
-  const double* const xb = &sc.x->x;
-  std::size_t kept = 0, k = 0;
-  for (; k + 4 <= slots; k += 4) {
-    const __m128i vi = _mm_loadu_si128(reinterpret_cast<const __m128i*>(sc.i + k));
-    const __m128i vj = _mm_loadu_si128(reinterpret_cast<const __m128i*>(sc.j + k));
-    const __m128i i3 = _mm_add_epi32(vi, _mm_slli_epi32(vi, 1)), j3 = _mm_add_epi32(vj, _mm_slli_epi32(vj, 1));
-    const __m256d ddx = _mm256_add_pd(_mm256_sub_pd(_mm256_i32gather_pd(xb, i3, 8), _mm256_i32gather_pd(xb, j3, 8)),
-                                      _mm256_loadu_pd(sc.sx + k));
-    const __m256d ddy = _mm256_add_pd(
-        _mm256_sub_pd(_mm256_i32gather_pd(xb + 1, i3, 8), _mm256_i32gather_pd(xb + 1, j3, 8)), _mm256_loadu_pd(sc.sy + k));
-    const __m256d ddz = _mm256_sub_pd(_mm256_i32gather_pd(xb + 2, i3, 8), _mm256_i32gather_pd(xb + 2, j3, 8));
-    const __m256d r2 = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(ddx, ddx), _mm256_mul_pd(ddy, ddy)), _mm256_mul_pd(ddz, ddz));
-    const __m256d rs = _mm256_loadu_pd(sc.rs + k);
-    int m = _mm256_movemask_pd(_mm256_cmp_pd(r2, _mm256_mul_pd(rs, rs), _CMP_LT_OQ));
-    if constexpr (Friction) {
-      // The held mark is the low byte of four bytes read at it (NeighborList keeps 4 bytes spare).
-      const __m128i vs = _mm_loadu_si128(reinterpret_cast<const __m128i*>(sc.s + k));
-      const __m128i h = _mm_and_si128(_mm_i32gather_epi32(reinterpret_cast<const int*>(sc.held), vs, 1), _mm_set1_epi32(0xFF));
-      m |= 0xF & ~_mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(h, _mm_setzero_si128())));
-    }
-    const __m128i idx = _mm_add_epi32(_mm_set1_epi32(static_cast<int>(k)), _mm_setr_epi32(0, 1, 2, 3));
-    detail::store_kept_u32(sc.sel + kept, idx, m);
-    kept += static_cast<std::size_t>(__builtin_popcount(static_cast<unsigned>(m)));
-  }
-  return scan_slots<Friction>(sc, k, slots, kept);
-}
-
-// Four image counts as doubles.
-[[gnu::target("avx2"), gnu::always_inline]] inline __m256d image4(const std::int16_t* p) {
-  return _mm256_cvtepi32_pd(_mm_cvtepi16_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(p))));
-}
-
-// Neighbour slots [s, end) four at a time (the scalar arithmetic lane by lane, so the same slots are
-// kept with the same values), each slot's row atom from the list's owner column; the kept ones are
-// compressed into the columns, the last 0-3 slots go one at a time.
-[[gnu::target("avx2")]] std::uint32_t inner_slots_avx2(const InnerBuild& ib, std::uint32_t s, std::uint32_t end) {
-  const double* const xb = &ib.x->x;
-  const __m256d skin = _mm256_set1_pd(ib.skin), lx = _mm256_set1_pd(ib.lx), ly = _mm256_set1_pd(ib.ly);
-  std::uint32_t n = 0;
-  for (; s + 4 <= end; s += 4) {
-    const __m128i vi = _mm_loadu_si128(reinterpret_cast<const __m128i*>(ib.owner + s));
-    const __m128i vj = _mm_loadu_si128(reinterpret_cast<const __m128i*>(ib.partner + s));
-    const __m128i i3 = _mm_add_epi32(vi, _mm_slli_epi32(vi, 1)), j3 = _mm_add_epi32(vj, _mm_slli_epi32(vj, 1));
-    const __m256d sx = _mm256_mul_pd(image4(ib.image_x + s), lx), sy = _mm256_mul_pd(image4(ib.image_y + s), ly);
-    const __m256d dx = _mm256_add_pd(_mm256_sub_pd(_mm256_i32gather_pd(xb, i3, 8), _mm256_i32gather_pd(xb, j3, 8)), sx);
-    const __m256d dy =
-        _mm256_add_pd(_mm256_sub_pd(_mm256_i32gather_pd(xb + 1, i3, 8), _mm256_i32gather_pd(xb + 1, j3, 8)), sy);
-    const __m256d dz = _mm256_sub_pd(_mm256_i32gather_pd(xb + 2, i3, 8), _mm256_i32gather_pd(xb + 2, j3, 8));
-    const __m256d rs = _mm256_add_pd(_mm256_i32gather_pd(ib.rad, vi, 8), _mm256_i32gather_pd(ib.rad, vj, 8));
-    const __m256d reach = _mm256_add_pd(rs, skin);
-    const __m256d r2 = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)), _mm256_mul_pd(dz, dz));
-    int m = _mm256_movemask_pd(_mm256_cmp_pd(r2, _mm256_mul_pd(reach, reach), _CMP_LT_OQ));
-    const __m128i vs = _mm_add_epi32(_mm_set1_epi32(static_cast<int>(s)), _mm_setr_epi32(0, 1, 2, 3));
-    const __m128i h = _mm_and_si128(_mm_i32gather_epi32(reinterpret_cast<const int*>(ib.held), vs, 1), _mm_set1_epi32(0xFF));
-    m |= 0xF & ~_mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(h, _mm_setzero_si128())));
-    detail::store_kept_u32(ib.os + n, vs, m);
-    detail::store_kept_u32(ib.oj + n, vj, m);
-    detail::store_kept_u32(ib.oi + n, vi, m);
-    detail::store_kept_pd(ib.osx + n, sx, m);
-    detail::store_kept_pd(ib.osy + n, sy, m);
-    detail::store_kept_pd(ib.ors + n, rs, m);
-    n += static_cast<std::uint32_t>(__builtin_popcount(static_cast<unsigned>(m)));
-  }
-  // The remainder: the rest of the row the last group ended in, then whole rows (usually none).
-  while (s < end) {
-    const std::uint32_t i = ib.owner[s];
-    n = inner_row(ib, i, s, n);
-    s = ib.rows[i + 1];
-  }
-  return n;
-}
-#endif
-
 constexpr std::size_t kChunk = 64;  // entries per evaluation: the columns stay in L1
 
 }  // namespace
@@ -340,15 +203,27 @@ void System::compute_forces(int thread, int nthreads) {
 // history) into fe_.sel: no per-row loop whose trip count the branch predictor would have to guess.
 std::size_t System::scan_inner(int thread, bool friction) {
   const InnerList& in = fe_.inner[thread];
-  const std::size_t slots = in.count;
+  const std::size_t slots = in.row.back();
   std::vector<std::uint32_t>& b_sel = fe_.sel[thread];
-  if (b_sel.size() < slots + 4) b_sel.resize(slots + 4);  // the 4-lane scan stores four at a time
-  const ScanSlots sc{a_.pos.data(), in.i.data(), in.j.data(), in.s.data(), in.sx.data(), in.sy.data(),
-                     in.rs.data(), nl_.held.data(), b_sel.data()};
-#if defined(__x86_64__) && defined(__GNUC__)
-  if (fe_.simd_wide) return friction ? scan_slots_avx2<true>(sc, slots) : scan_slots_avx2<false>(sc, slots);
-#endif
-  return friction ? scan_slots<true>(sc, 0, slots, 0) : scan_slots<false>(sc, 0, slots, 0);
+  if (b_sel.size() < slots) b_sel.resize(slots);
+  std::uint32_t* const sel = b_sel.data();
+  const Vec3* const x = a_.pos.data();
+  const InnerSlot* const isl = in.slot.data();
+  const std::uint8_t* const held = nl_.held.data();
+  auto scan = [=]<bool Friction>() {
+    std::size_t kept = 0;
+    for (std::size_t k = 0; k < slots; ++k) {
+      const InnerSlot& is = isl[k];
+      const Vec3 xi = x[is.i], xj = x[is.j];
+      const double ddx = xi.x - xj.x + is.sx, ddy = xi.y - xj.y + is.sy, ddz = xi.z - xj.z;
+      bool keep = ddx * ddx + ddy * ddy + ddz * ddz < is.rs * is.rs;
+      if constexpr (Friction) keep = keep | (held[is.s] != 0);
+      sel[kept] = static_cast<std::uint32_t>(k);
+      kept += keep ? 1u : 0u;
+    }
+    return kept;
+  };
+  return friction ? scan.template operator()<true>() : scan.template operator()<false>();
 }
 
 // Gathers the kept slots row by row into the batch columns (geometry, kinematics, history, the law's
@@ -356,7 +231,7 @@ std::size_t System::scan_inner(int thread, bool friction) {
 template <bool Friction, bool Rotation, bool Ledger>
 void System::gather_rows(ForceSums& fs, std::size_t kept) {
   detail::ContactBatch& b = *fs.batch;
-  const InnerList& in = fe_.inner[fs.thread];
+  const InnerSlot* const isl = fe_.inner[fs.thread].slot.data();
   const std::uint32_t* const sel = fe_.sel[fs.thread].data();
   PairGather g{a_.pos.data(), a_.vel.data(), a_.omega.data(), a_.radius.data(), a_.meff_mass.data(),
                a_.cls.data(), nl_.shear.data(), nl_.held.data(), cfg_.contacts.pair.data(), fe_.law_params.data()};
@@ -364,7 +239,7 @@ void System::gather_rows(ForceSums& fs, std::size_t kept) {
   b.row_first.clear();
   std::uint32_t row = std::numeric_limits<std::uint32_t>::max();
   for (std::size_t q = 0; q < kept; ++q, ++fs.n) {
-    const InnerSlot is = in.slot(sel[q]);
+    const InnerSlot& is = isl[sel[q]];
     if (is.i != row) {
       if (fs.n >= kChunk) flush_batch<Friction, Rotation, Ledger>(fs);
       row = is.i;
@@ -439,26 +314,38 @@ void System::flush_batch(ForceSums& fs) {
 // can tell when one has moved half the inner skin.
 void System::build_inner(int thread, std::size_t begin, std::size_t end) {
   InnerList& in = fe_.inner[thread];
+  const Vec3* const x = a_.pos.data();
+  const double* const rad = a_.radius.data();
   const std::uint32_t* const rows = nl_.row_start.data();
+  const std::uint32_t* const jl = nl_.partner.data();
+  const std::int16_t* const ixl = nl_.image_x.data();
+  const std::int16_t* const iyl = nl_.image_y.data();
+  const std::uint8_t* const held = nl_.held.data();
+  const double lx = nl_.period_x, ly = nl_.period_y;
+  const double sk = fe_.inner_skin;
+  in.row.resize(end - begin + 1);
+  in.longest_row = 0;
   const std::size_t slots = begin < end ? rows[end] - rows[begin] : 0;
-  if (in.s.size() < slots + 4) in.resize(slots + 4);  // the 4-lane build stores four at a time
-  const InnerBuild ib{a_.pos.data(), a_.radius.data(), rows, nl_.partner.data(), nl_.owner.data(),
-                      nl_.image_x.data(), nl_.image_y.data(), nl_.held.data(), nl_.period_x, nl_.period_y,
-                      fe_.inner_skin, in.s.data(), in.j.data(), in.i.data(), in.sx.data(), in.sy.data(), in.rs.data()};
+  if (in.slot.size() < slots) in.slot.resize(slots);
+  InnerSlot* const out = in.slot.data();
   std::uint32_t n = 0;
-#if defined(__x86_64__) && defined(__GNUC__)
-  if (fe_.simd_wide && begin < end) {
-    n = inner_slots_avx2(ib, rows[begin], rows[end]);
-  } else {
-    for (std::size_t i = begin; i < end; ++i) n = inner_row(ib, i, rows[i], n);
+  in.row[0] = 0;
+  for (std::size_t i = begin; i < end; ++i) {
+    const Vec3 xi = x[i];
+    const double radi = rad[i];
+    for (std::uint32_t s = rows[i]; s < rows[i + 1]; ++s) {
+      const std::uint32_t j = jl[s];
+      const double sx = ixl[s] * lx, sy = iyl[s] * ly;
+      const double dx = xi.x - x[j].x + sx, dy = xi.y - x[j].y + sy, dz = xi.z - x[j].z;
+      const double reach = radi + rad[j] + sk;
+      const bool keep = (dx * dx + dy * dy + dz * dz < reach * reach) | (held[s] != 0);
+      out[n] = {s, j, static_cast<std::uint32_t>(i), sx, sy, radi + rad[j]};
+      n += keep ? 1u : 0u;
+    }
+    in.row[i - begin + 1] = n;
+    in.longest_row = std::max<std::size_t>(in.longest_row, n - in.row[i - begin]);
+    a_.pos_at_inner[i] = xi;
   }
-#else
-  for (std::size_t i = begin; i < end; ++i) n = inner_row(ib, i, rows[i], n);
-#endif
-  in.count = n;
-  in.longest_row = nl_.longest_row;
-  std::copy(a_.pos.begin() + static_cast<std::ptrdiff_t>(begin), a_.pos.begin() + static_cast<std::ptrdiff_t>(end),
-            a_.pos_at_inner.begin() + static_cast<std::ptrdiff_t>(begin));
 }
 
 // Per row, the cost of the force loop is about one unit per inner candidate (the scan) plus three per
@@ -585,15 +472,6 @@ void System::wall_forces(int thread, std::size_t begin, std::size_t end) {
   acc.diss_boundary += diss;
 }
 
-void System::InnerList::resize(std::size_t n) {
-  for (auto* c : {&s, &j, &i}) c->resize(n);
-  for (auto* c : {&sx, &sy, &rs}) c->resize(n);
-}
-
-std::size_t System::InnerList::bytes() const {
-  return (s.capacity() + j.capacity() + i.capacity()) * 4 +
-         (sx.capacity() + sy.capacity() + rs.capacity()) * sizeof(double);
-}
 
 template void System::compute_forces<false, false, false>(int, int);
 template void System::compute_forces<false, false, true>(int, int);

@@ -5,89 +5,26 @@
 #include <limits>
 #include <string>
 
-#include "lanes_avx2.hpp"
 #include "rheovane/dem/refusal.hpp"
 
 namespace rheovane::dem {
 namespace {
 
-// Nearest image by rounding with the 1.5 * 2^52 trick (no libm call). It rounds halves to even,
-// not away from zero, but a pair exactly half a period apart is far beyond the cutoff (the period
-// holds at least 3 cells), so every kept pair gets the same image as before.
-constexpr double kRound = 6755399441055744.0;
-
-// One row's fixed inputs in build_rows: the row atom's position, reach (radius + skin) and body.
-struct RowInputs {
-  const double* xb;  // positions as doubles (3 per atom)
-  const double* radius;
-  const std::int32_t* body;
-  double lx, ly, inv_lx, inv_ly;
-  Vec3 xi;
-  double ri;
-  std::int32_t bi;
-};
-
-#if defined(__x86_64__) && defined(__GNUC__)
-// Candidates [0, nc) four at a time, the scalar `consider` arithmetic lane by lane (so the same
-// partners and images), the kept ones compressed into the part's columns from m on. Returns the new m;
-// `done` is how many candidates it took (the caller does the last 0-3), `far` as in build_rows.
-[[gnu::target("avx2")]] std::size_t filter_row_avx2(const RowInputs& in, const std::uint32_t* cand, std::size_t nc,
-                                                    std::size_t& done, std::uint32_t* pj, std::int16_t* pix,
-                                                    std::int16_t* piy, std::size_t m, bool& far) {
-  const __m256d xix = _mm256_set1_pd(in.xi.x), xiy = _mm256_set1_pd(in.xi.y), xiz = _mm256_set1_pd(in.xi.z);
-  const __m256d lx = _mm256_set1_pd(in.lx), ly = _mm256_set1_pd(in.ly);
-  const __m256d inv_lx = _mm256_set1_pd(in.inv_lx), inv_ly = _mm256_set1_pd(in.inv_ly);
-  const __m256d round = _mm256_set1_pd(kRound), sign = _mm256_set1_pd(-0.0), ri = _mm256_set1_pd(in.ri);
-  const __m256d far_at = _mm256_set1_pd(30000.0), hi = _mm256_set1_pd(32000.0), lo = _mm256_set1_pd(-32000.0);
-  const __m128i bi = _mm_set1_epi32(in.bi);
-  std::size_t k = 0;
-  int far_lanes = 0;
-  for (; k + 4 <= nc; k += 4) {
-    const __m128i vj = _mm_loadu_si128(reinterpret_cast<const __m128i*>(cand + k));
-    const __m128i j3 = _mm_add_epi32(vj, _mm_slli_epi32(vj, 1));
-    __m256d dx = _mm256_sub_pd(xix, _mm256_i32gather_pd(in.xb, j3, 8));
-    __m256d dy = _mm256_sub_pd(xiy, _mm256_i32gather_pd(in.xb + 1, j3, 8));
-    const __m256d dz = _mm256_sub_pd(xiz, _mm256_i32gather_pd(in.xb + 2, j3, 8));
-    const __m256d ux = _mm256_add_pd(_mm256_mul_pd(dx, inv_lx), round), uy = _mm256_add_pd(_mm256_mul_pd(dy, inv_ly), round);
-    const __m256d kx = _mm256_xor_pd(_mm256_sub_pd(ux, round), sign), ky = _mm256_xor_pd(_mm256_sub_pd(uy, round), sign);
-    dx = _mm256_add_pd(dx, _mm256_mul_pd(kx, lx));
-    dy = _mm256_add_pd(dy, _mm256_mul_pd(ky, ly));
-    const __m256d reach = _mm256_add_pd(ri, _mm256_i32gather_pd(in.radius, vj, 8));
-    const __m256d r2 = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)), _mm256_mul_pd(dz, dz));
-    int keep = _mm256_movemask_pd(_mm256_cmp_pd(r2, _mm256_mul_pd(reach, reach), _CMP_LT_OQ));
-    if (in.bi >= 0) {  // glued grains of one body never interact
-      const __m128i same = _mm_cmpeq_epi32(_mm_i32gather_epi32(in.body, vj, 4), bi);
-      keep &= ~_mm_movemask_ps(_mm_castsi128_ps(same));
-    }
-    const __m256d out = _mm256_or_pd(_mm256_cmp_pd(_mm256_andnot_pd(sign, kx), far_at, _CMP_GT_OQ),
-                                     _mm256_cmp_pd(_mm256_andnot_pd(sign, ky), far_at, _CMP_GT_OQ));
-    far_lanes |= keep & _mm256_movemask_pd(out);
-    const __m128i ix = _mm256_cvttpd_epi32(_mm256_max_pd(_mm256_min_pd(kx, hi), lo));
-    const __m128i iy = _mm256_cvttpd_epi32(_mm256_max_pd(_mm256_min_pd(ky, hi), lo));
-    detail::store_kept_u32(pj + m, vj, keep);
-    const __m128i ctl = _mm_load_si128(reinterpret_cast<const __m128i*>(detail::kCompress.control[keep]));
-    const __m128i cx = _mm_shuffle_epi8(ix, ctl), cy = _mm_shuffle_epi8(iy, ctl);
-    _mm_storel_epi64(reinterpret_cast<__m128i*>(pix + m), _mm_packs_epi32(cx, cx));
-    _mm_storel_epi64(reinterpret_cast<__m128i*>(piy + m), _mm_packs_epi32(cy, cy));
-    m += static_cast<std::size_t>(__builtin_popcount(static_cast<unsigned>(keep)));
-  }
-  far |= far_lanes != 0;
-  done = k;
-  return m;
-}
-#endif
+// Forward half of the 27-cell stencil (each unordered pair of distinct cells visited once), in this
+// order: (1,0,0); (-1..1, 1, 0); (-1..1, -1, 1); (-1..1, 0, 1); (-1..1, 1, 1) as (dx, dy, dz). Built
+// as runs of consecutive cells below: at most 2 per (dy, dz) row when x wraps.
 
 }  // namespace
 
 std::size_t NeighborList::bytes() const {
   return row_start.capacity() * 4 + partner.capacity() * 4 + image_x.capacity() * 2 + image_y.capacity() * 2 +
-         shear.capacity() * sizeof(Vec3) + held.capacity() + owner.capacity() * 4 + cell_of_.capacity() * 4 + cell_start_.capacity() * 4 +
+         shear.capacity() * sizeof(Vec3) + held.capacity() + cell_of_.capacity() * 4 + cell_start_.capacity() * 4 +
          cell_atoms_.capacity() * 4 + pos_in_cell_.capacity() * 4 + hist_start_.capacity() * 4 +
          hist_partner_.capacity() * 4 + hist_shear_.capacity() * sizeof(Vec3) + scratch_.capacity() * 4 + stencil_.capacity() * 4;
 }
 
 std::size_t NeighborList::bytes(const RowPart& p) {
-  return (p.partner.capacity() + p.row_len.capacity() + p.candidates.capacity()) * 4 + (p.image_x.capacity() + p.image_y.capacity()) * 2;
+  return (p.partner.capacity() + p.row_len.capacity()) * 4 + (p.image_x.capacity() + p.image_y.capacity()) * 2;
 }
 
 void NeighborList::bin(std::span<const Vec3> pos, const BoxSpec& box, double cutoff) {
@@ -274,13 +211,15 @@ void NeighborList::build_rows(std::size_t first, std::size_t last, RowPart& part
   part.error.clear();
   part.row_len.resize(last - first);
   // Rows are written branch-free into slots sized for the worst row (14 cells), then trimmed.
-  // (4 more: the 4-lane build stores four at a time.)
-  const std::size_t row_max = 14 * max_occ_ + 4;
+  const std::size_t row_max = 14 * max_occ_;
   std::size_t cap = std::max<std::size_t>(part.partner.size(), 8 * (last - first) + row_max);
-  if (wide && part.candidates.size() < row_max) part.candidates.resize(row_max);
   part.partner.resize(cap);
   part.image_x.resize(cap);
   part.image_y.resize(cap);
+  // Nearest image by rounding with the 1.5 * 2^52 trick (no libm call). It rounds halves to even,
+  // not away from zero, but a pair exactly half a period apart is far beyond the cutoff (the period
+  // holds at least 3 cells), so every kept pair gets the same image as before.
+  constexpr double kRound = 6755399441055744.0;
   std::size_t m = 0;
   bool far = false;
   for (std::size_t ii = first; ii < last; ++ii) {
@@ -315,31 +254,12 @@ void NeighborList::build_rows(std::size_t first, std::size_t last, RowPart& part
       m += keep ? 1u : 0u;
     };
     const std::uint32_t c = cell_of_[i];
+    // Same cell: the atoms after i in the cell's list; then the forward runs of cells.
+    for (std::uint32_t k = pos_in_cell_[i] + 1; k < cell_start_[c + 1]; ++k) consider(cell_atoms_[k]);
     const std::int32_t* const st = stencil_.data() + static_cast<std::size_t>(c) * kRuns * 2;
-#if defined(__x86_64__) && defined(__GNUC__)
-    if (wide) {
-      // The row's candidates in the same order (same cell after i, then the forward runs), filtered
-      // four at a time; the last 0-3 one at a time.
-      std::uint32_t* const cand = part.candidates.data();
-      std::size_t nc = 0;
-      for (std::uint32_t k = pos_in_cell_[i] + 1; k < cell_start_[c + 1]; ++k) cand[nc++] = cell_atoms_[k];
-      for (int r = 0; r < kRuns; ++r) {
-        const std::uint32_t k_end = cell_start_[static_cast<std::uint32_t>(st[2 * r + 1])];
-        for (std::uint32_t k = cell_start_[static_cast<std::uint32_t>(st[2 * r])]; k < k_end; ++k) cand[nc++] = cell_atoms_[k];
-      }
-      const RowInputs in{&pos[0].x, radius.data(), body.data(), lx, ly, inv_lx, inv_ly, xi, ri, bi};
-      std::size_t done = 0;
-      m = filter_row_avx2(in, cand, nc, done, pj, pix, piy, m, far);
-      for (std::size_t k = done; k < nc; ++k) consider(cand[k]);
-    } else
-#endif
-    {
-      // Same cell: the atoms after i in the cell's list; then the forward runs of cells.
-      for (std::uint32_t k = pos_in_cell_[i] + 1; k < cell_start_[c + 1]; ++k) consider(cell_atoms_[k]);
-      for (int r = 0; r < kRuns; ++r) {
-        const std::uint32_t k_end = cell_start_[static_cast<std::uint32_t>(st[2 * r + 1])];
-        for (std::uint32_t k = cell_start_[static_cast<std::uint32_t>(st[2 * r])]; k < k_end; ++k) consider(cell_atoms_[k]);
-      }
+    for (int r = 0; r < kRuns; ++r) {
+      const std::uint32_t k_end = cell_start_[static_cast<std::uint32_t>(st[2 * r + 1])];
+      for (std::uint32_t k = cell_start_[static_cast<std::uint32_t>(st[2 * r])]; k < k_end; ++k) consider(cell_atoms_[k]);
     }
     if (far) {
       part.error = "atom " + std::to_string(i) + " drifted more than 30000 periods from a neighbour" +
@@ -380,15 +300,6 @@ void NeighborList::assemble(std::span<RowPart> parts) {
     }
   }
   shear.assign(partner.size(), Vec3{});
-  owner.resize(partner.size());
-  longest_row = 0;
-  for (std::uint32_t i = 0; i < n; ++i) {
-    std::fill(owner.begin() + row_start[i], owner.begin() + row_start[i + 1], i);
-    longest_row = std::max<std::size_t>(longest_row, row_start[i + 1] - row_start[i]);
-  }
-  // Four bytes past the last slot stay allocated: the 4-lane scan reads the held mark of a slot as
-  // the low byte of a 4-byte gather.
-  held.reserve(partner.size() + 4);
   held.assign(partner.size(), 0);
   if (keep_history_ && !hist_partner_.empty()) {
     for (std::uint32_t i = 0; i < n; ++i) {

@@ -215,7 +215,6 @@ void System::allocate_thread_scratch() {
   parts_.assign(static_cast<std::size_t>(T), NeighborList::RowPart{});
   fe_.sel.assign(static_cast<std::size_t>(T), std::vector<std::uint32_t>(64));
   fe_.simd_wide = cfg_.wide_simd && cpu_has_avx2();
-  nl_.wide = fe_.simd_wide;
   fe_.law_param_count = detail::ContactLaw::kParams;
   fe_.law_params.clear();
   for (const ContactParams& p : cfg_.contacts.pair) {
@@ -374,7 +373,7 @@ std::size_t System::memory_bytes() const {
   for (const auto& v : fe_.thread_torque) b += v.capacity() * sizeof(Vec3);
   // The force loop's per-thread lists and scratch.
   b += fe_.row_weight.capacity() * sizeof(double);
-  for (const InnerList& in : fe_.inner) b += in.bytes();
+  for (const InnerList& in : fe_.inner) b += in.slot.capacity() * sizeof(InnerSlot) + in.row.capacity() * 4;
   for (const auto& v : fe_.sel) b += v.capacity() * 4;
   for (const detail::ContactBatch& cb : fe_.batch) b += cb.bytes();
   for (const NeighborList::RowPart& p : parts_) b += NeighborList::bytes(p);

@@ -34,8 +34,6 @@ class NeighborList {
   double shift_y(std::size_t s) const { return image_y[s] * period_y; }
   std::vector<Vec3> shear;      // tangential displacement, oriented i -> j (friction only)
   std::vector<std::uint8_t> held;  // 1 while the slot carries history (a byte to scan, not 24)
-  std::vector<std::uint32_t> owner;  // the row atom of each slot (a flat walk over slots needs it)
-  std::size_t longest_row = 0;       // slots in the longest row
 
   // The list holds pairs closer than r_i + r_j + skin. Pairs of atoms with the same body id >= 0
   // (glued grains) are left out. With keep_history, shear values of pairs still present are carried
@@ -49,10 +47,8 @@ class NeighborList {
     std::size_t first = 0, last = 0;
     std::vector<std::uint32_t> partner, row_len;
     std::vector<std::int16_t> image_x, image_y;
-    std::vector<std::uint32_t> candidates;  // one row's candidate atoms (the 4-lane build)
     std::string error;
   };
-  bool wide = false;  // build rows 4 lanes wide (AVX2; the same list), set by the owner
   void prepare(std::span<const Vec3> pos, std::span<const double> radius, std::span<const std::int32_t> body,
                const BoxSpec& box, double skin, bool keep_history, std::span<const std::uint32_t> renumber);
   void build_rows(std::size_t first, std::size_t last, RowPart& part) const;

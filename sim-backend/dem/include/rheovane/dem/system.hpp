@@ -256,21 +256,16 @@ class System {
   // Inner list: per thread, the slots of its rows whose pair was within radsum + inner skin (or held
   // history) when it was built, with the periodic shift premultiplied. Rebuilt when an atom has moved
   // more than half the inner skin since; slots outside it cannot touch, so the force loop skips them
-  // without changing a bit of the result (the slot order inside a row is kept). The slots are stored
-  // as columns, so the scan loads four of each field at once.
+  // without changing a bit of the result (the slot order inside a row is kept).
   struct InnerSlot {
     std::uint32_t s, j, i;
     double sx, sy;
     double rs;  // radius sum
   };
   struct alignas(64) InnerList {  // per thread; aligned so that threads never share its cache lines
-    std::size_t count = 0;               // slots in use
-    std::vector<std::uint32_t> s, j, i;  // per slot: neighbour-list slot, partner, row atom
-    std::vector<double> sx, sy, rs;      // per slot: periodic shift, radius sum
-    std::size_t longest_row = 0;  // at most the neighbour list's longest row
-    InnerSlot slot(std::size_t k) const { return {s[k], j[k], i[k], sx[k], sy[k], rs[k]}; }
-    void resize(std::size_t n);
-    std::size_t bytes() const;
+    std::vector<std::uint32_t> row;  // [i - begin], size rows + 1
+    std::vector<InnerSlot> slot;
+    std::size_t longest_row = 0;
   };
   // Inner skin as a fraction of the neighbour skin: 0.1-0.2 measured alike under callgrind and in
   // wall time, 0.3+ worse (0.25 no better in the driven state). balance_rows uses the same reach to
