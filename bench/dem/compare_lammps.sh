@@ -11,6 +11,8 @@
 #     (LAMMPS prints thermo every 1000 steps). WORK=shipped: the scene as shipped (ledger on, seven
 #     observables every 0.05 t0).
 #   THREADS2=1 adds a 2-thread DEM run (OMP_WAIT_POLICY=passive).
+#   BASE=path/to/rheovane-sim adds that binary's 1-thread run to every repeat (an interleaved A/B of two
+#     builds of the DEM against the same LAMMPS runs).
 # Usage: [STATE=..] [WORK=..] bench/dem/compare_lammps.sh BUILD_DIR [STEPS] [REPEATS] [extra rheovane-sim args]
 set -euo pipefail
 BUILD=${1:?build dir, e.g. build/release}
@@ -38,7 +40,7 @@ WORK_ARGS=()
 [ "$WORK" = matched ] && WORK_ARGS=(--set effects.ledger=false --set observables.every=0.5)
 "$SIM" "$SCENE" --steps 0 --no-settle --quiet "${STATE_ARGS[@]}" "$@" --write-lammps-data "$TMP/box.data" >/dev/null 2>&1
 wall_of() { echo "$1" | sed -E 's/.* in ([0-9.]+) s.*/\1/'; }
-: >"$TMP/lmp"; : >"$TMP/sim"; : >"$TMP/sim2"; : >"$TMP/clmp"; : >"$TMP/csim"; : >"$TMP/csim2"
+: >"$TMP/lmp"; : >"$TMP/sim"; : >"$TMP/sim2"; : >"$TMP/clmp"; : >"$TMP/csim"; : >"$TMP/csim2"; : >"$TMP/simb"; : >"$TMP/csimb"
 for r in $(seq "$REPEATS"); do
   ( cd "$TMP" && OMP_NUM_THREADS=1 /usr/bin/time -o cpu.txt -f %U lmp -in "$ROOT/bench/dem/in.seed_box.lmp" \
       -var data box.data -var nsteps "$STEPS" -var A $A -var period "$PERIOD" -var kn "$KN" -var settle "$SETTLE" \
@@ -47,6 +49,11 @@ for r in $(seq "$REPEATS"); do
   out=$(/usr/bin/time -o "$TMP/cpu.txt" -f %U "$SIM" "$SCENE" --steps "$STEPS" --quiet --threads 1 \
       "${STATE_ARGS[@]}" "${WORK_ARGS[@]}" "$@" 2>/dev/null | tail -1)
   wall_of "$out" >>"$TMP/sim"; cat "$TMP/cpu.txt" >>"$TMP/csim"
+  if [ -n "${BASE:-}" ]; then
+    out=$(/usr/bin/time -o "$TMP/cpu.txt" -f %U "$BASE" "$SCENE" --steps "$STEPS" --quiet --threads 1 \
+        "${STATE_ARGS[@]}" "${WORK_ARGS[@]}" "$@" 2>/dev/null | tail -1)
+    wall_of "$out" >>"$TMP/simb"; cat "$TMP/cpu.txt" >>"$TMP/csimb"
+  fi
   if [ "${THREADS2:-0}" = 1 ]; then
     out=$(OMP_WAIT_POLICY=passive /usr/bin/time -o "$TMP/cpu.txt" -f %U "$SIM" "$SCENE" --steps "$STEPS" --quiet \
         --threads 2 "${STATE_ARGS[@]}" "${WORK_ARGS[@]}" "$@" 2>/dev/null | tail -1)
@@ -59,7 +66,7 @@ import statistics as st, sys
 atoms, steps, state, work, tmp, load = int(sys.argv[1]), int(sys.argv[2]), *sys.argv[3:]
 read = lambda n: [float(x) for x in open(f"{tmp}/{n}").read().split()]
 rows = [("LAMMPS 29Sep2021 gran/hooke/history", 1, "lmp", "clmp"), ("rheovane DEM", 1, "sim", "csim"),
-        ("rheovane DEM", 2, "sim2", "csim2")]
+        ("rheovane DEM", 2, "sim2", "csim2"), ("rheovane DEM (BASE)", 1, "simb", "csimb")]
 print(f"state {state}, work {work}, {steps} steps, {len(read('lmp'))} runs each, load average {load}")
 print("| engine | threads | wall s (median) | wall s (best) | atom-steps/s (median wall) | user CPU s (median) |")
 print("|---|---|---|---|---|---|")
@@ -71,5 +78,6 @@ for name, th, w, c in rows:
     print(f"| {name} | {th} | {med[w]:.3f} | {min(ws):.3f} | {atoms * steps / med[w]:.3g} | {st.median(cs):.2f} |")
 ratio = f"ratio DEM/LAMMPS on 1 core (median wall): {med['lmp'] / med['sim']:.2f}x"
 if "sim2" in med: ratio += f"; DEM 2 threads vs 1: {med['sim'] / med['sim2']:.2f}x"
+if "simb" in med: ratio += f"; BASE/LAMMPS {med['lmp'] / med['simb']:.2f}x; DEM vs BASE {med['simb'] / med['sim']:.2f}x"
 print(ratio)
 PY
