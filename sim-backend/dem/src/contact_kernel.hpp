@@ -109,33 +109,35 @@ template <bool Friction, bool Rotation, bool Ledger>
 
 // Nearest point of a wall: d = centre - wall point (along the wall normal n pointing into the grain's
 // side), h the signed distance; true when touching. A centre on or behind the surface keeps a usable
-// direction (|d| floored at 1e-9 radius); the overlap watchdog stops such a run.
+// direction (|d| floored at 1e-9 radius); the overlap watchdog stops such a run. The normal (two
+// divisions for the curved walls) is formed only for a touching grain: most candidates are not.
 inline bool wall_contact_vector(const Wall& w, double zw, const Vec3& p, double radius, Vec3& d, double& h) {
+  double rho = 0.0, c = 1.0;
+  switch (w.shape) {
+    case WallShape::floor: h = p.z - zw; break;
+    case WallShape::ceiling: h = zw - p.z; break;
+    case WallShape::cylinder:
+      rho = std::sqrt(p.x * p.x + p.y * p.y);
+      h = w.radius - rho;
+      break;
+    case WallShape::funnel:
+      rho = std::sqrt(p.x * p.x + p.y * p.y);
+      c = 1.0 / std::sqrt(1.0 + w.slope * w.slope);
+      h = (p.z - zw - w.slope * rho) * c;
+      break;
+  }
+  if (h >= radius) return false;
   Vec3 n{0.0, 0.0, 1.0};
   switch (w.shape) {
-    case WallShape::floor:
-      h = p.z - zw;
-      break;
-    case WallShape::ceiling:
-      h = zw - p.z;
-      n = {0.0, 0.0, -1.0};
-      break;
-    case WallShape::cylinder: {
-      const double rho = std::sqrt(p.x * p.x + p.y * p.y);
-      h = w.radius - rho;
-      n = rho > 0.0 ? Vec3{-p.x / rho, -p.y / rho, 0.0} : Vec3{-1.0, 0.0, 0.0};
-      break;
-    }
+    case WallShape::floor: break;
+    case WallShape::ceiling: n = {0.0, 0.0, -1.0}; break;
+    case WallShape::cylinder: n = rho > 0.0 ? Vec3{-p.x / rho, -p.y / rho, 0.0} : Vec3{-1.0, 0.0, 0.0}; break;
     case WallShape::funnel: {
-      const double rho = std::sqrt(p.x * p.x + p.y * p.y);
-      const double c = 1.0 / std::sqrt(1.0 + w.slope * w.slope);
-      h = (p.z - zw - w.slope * rho) * c;
       const double ux = rho > 0.0 ? p.x / rho : 1.0, uy = rho > 0.0 ? p.y / rho : 0.0;
       n = {-w.slope * c * ux, -w.slope * c * uy, c};
       break;
     }
   }
-  if (h >= radius) return false;
   const double len = std::max(h, 1e-9 * radius);
   d = {n.x * len, n.y * len, n.z * len};
   return true;
