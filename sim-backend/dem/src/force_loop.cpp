@@ -235,26 +235,29 @@ void System::gather_rows(ForceSums& fs, std::size_t kept) {
   const std::uint32_t* const sel = fe_.sel[fs.thread].data();
   PairGather g{a_.pos.data(), a_.vel.data(), a_.omega.data(), a_.radius.data(), a_.meff_mass.data(),
                a_.cls.data(), nl_.shear.data(), nl_.held.data(), cfg_.contacts.pair.data(), fe_.law_params.data()};
-  b.row_atom.clear();
-  b.row_first.clear();
+  b.rows = 0;
   std::uint32_t row = std::numeric_limits<std::uint32_t>::max();
   for (std::size_t q = 0; q < kept; ++q, ++fs.n) {
     const InnerSlot& is = isl[sel[q]];
-    if (is.i != row) {
-      if (fs.n >= kChunk) flush_batch<Friction, Rotation, Ledger>(fs);
-      row = is.i;
-      b.row_atom.push_back(row);
-      b.row_first.push_back(static_cast<std::uint32_t>(fs.n));
-      g.template row<Rotation>(row);
-    }
+    // Most rows hold one or two kept pairs, so a branch on the row changing would mispredict about
+    // every other pair: the row list grows by a select, and the row atom's data is reloaded every pair
+    // (the same values). Only the rare flush is a branch.
+    const bool new_row = is.i != row;
+    if (new_row & (fs.n >= kChunk)) flush_batch<Friction, Rotation, Ledger>(fs);
+    row = is.i;
+    b.row_atom[b.rows] = row;
+    b.row_first[b.rows] = static_cast<std::uint32_t>(fs.n);
+    b.rows += new_row ? 1u : 0u;
+    b.row_of[fs.n] = row;
+    g.template row<Rotation>(row);
     g.pair<Friction, Rotation, Ledger>(is, b, fs.n);
   }
   flush_batch<Friction, Rotation, Ledger>(fs);
 }
 
-// Evaluates the gathered entries, then scatters in row order, exactly as the one-pair-at-a-time loop
-// summed: a row's own force is summed over its pairs first and added once; partners receive theirs
-// pair by pair.
+// Evaluates the gathered entries, then scatters in entry (row) order, exactly as the one-pair-at-a-time
+// loop summed: a row's own force is summed over its pairs first and added once; partners receive
+// theirs pair by pair.
 template <bool Friction, bool Rotation, bool Ledger>
 void System::flush_batch(ForceSums& fs) {
   using C = detail::ContactBatch;
@@ -274,20 +277,24 @@ void System::flush_batch(ForceSums& fs) {
   const double* const rad = a_.radius.data();
   Vec3* const shear = nl_.shear.data();
   Vec3 *const f = fs.f, *const tq = fs.tq, *const gf = fs.gf, *const gt = fs.gt;
-  const std::size_t rows = b.row_atom.size();
-  for (std::size_t r = 0; r < rows; ++r) {
-    const std::uint32_t i = b.row_atom[r];
-    const std::size_t e0 = b.row_first[r], e1 = r + 1 < rows ? b.row_first[r + 1] : n;
-    const double radi = rad[i];
-    Vec3 fi{}, ti{};
-    for (std::size_t e = e0; e < e1; ++e) {
-      const bool broken = (b.flags[e] & C::kBroken) != 0;
-      if constexpr (Ledger) {
-        const double de = broken ? b.broken_energy[e] : bdiss[e];
-        if (b.flags[e] & C::kBoundary) fs.diss_b += de; else fs.diss_g += de;
-      }
-      if (broken) continue;
+  const std::uint8_t* const flags = b.flags.data();
+  const std::uint32_t* const row_of = b.row_of.data();
+  b.row_of[n] = std::numeric_limits<std::uint32_t>::max();  // the last entry ends its row
+  Vec3 fi{}, ti{};
+  for (std::size_t e = 0; e < n; ++e) {
+    const std::uint32_t i = row_of[e];
+    const bool broken = (flags[e] & C::kBroken) != 0;
+    if constexpr (Ledger) {
+      // Selects, not a branch on the pair's kind: the sums start at +0 and never hold -0, so adding
+      // +0 changes no bit.
+      const double de = broken ? b.broken_energy[e] : bdiss[e];
+      const bool boundary = (flags[e] & C::kBoundary) != 0;
+      fs.diss_b += boundary ? de : 0.0;
+      fs.diss_g += boundary ? 0.0 : de;
+    }
+    if (!broken) {
       const std::uint32_t j = b.j[e];
+      const double radi = rad[i];
       if constexpr (Friction) shear[b.slot[e]] = {bsx[e], bsy[e], bsz[e]};
       fs.max_ov = std::max(fs.max_ov, bov[e]);
       const Vec3 fc{bfx[e], bfy[e], bfz[e]};
@@ -301,12 +308,20 @@ void System::flush_batch(ForceSums& fs) {
         tj.x -= radj * btx[e]; tj.y -= radj * bty[e]; tj.z -= radj * btz[e];
       }
     }
-    f[i] += fi;
-    if constexpr (Rotation) tq[i] += ti;
+    // The row atom's own sums are added once, after its last pair, as a loop over rows would: a
+    // select and an unconditional store, since most rows end after one or two pairs.
+    const bool last = row_of[e + 1] != i;
+    const Vec3 cur = f[i], sum = cur + fi;
+    f[i] = last ? sum : cur;
+    fi = last ? Vec3{} : fi;
+    if constexpr (Rotation) {
+      const Vec3 tcur = tq[i], tsum = tcur + ti;
+      tq[i] = last ? tsum : tcur;
+      ti = last ? Vec3{} : ti;
+    }
   }
   fs.n = 0;
-  b.row_atom.clear();
-  b.row_first.clear();
+  b.rows = 0;
 }
 
 // Rows [begin, end): keeps the slots within radsum + inner skin now, or holding history (a contact
