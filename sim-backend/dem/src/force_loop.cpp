@@ -235,19 +235,15 @@ void System::gather_rows(ForceSums& fs, std::size_t kept) {
   const std::uint32_t* const sel = fe_.sel[fs.thread].data();
   PairGather g{a_.pos.data(), a_.vel.data(), a_.omega.data(), a_.radius.data(), a_.meff_mass.data(),
                a_.cls.data(), nl_.shear.data(), nl_.held.data(), cfg_.contacts.pair.data(), fe_.law_params.data()};
-  b.rows = 0;
   std::uint32_t row = std::numeric_limits<std::uint32_t>::max();
   for (std::size_t q = 0; q < kept; ++q, ++fs.n) {
     const InnerSlot& is = isl[sel[q]];
     // Most rows hold one or two kept pairs, so a branch on the row changing would mispredict about
-    // every other pair: the row list grows by a select, and the row atom's data is reloaded every pair
-    // (the same values). Only the rare flush is a branch.
+    // every other pair: each entry records its row atom, whose data is reloaded every pair (the same
+    // values). Only the rare flush, at a row boundary, is a branch.
     const bool new_row = is.i != row;
     if (new_row & (fs.n >= kChunk)) flush_batch<Friction, Rotation, Ledger>(fs);
     row = is.i;
-    b.row_atom[b.rows] = row;
-    b.row_first[b.rows] = static_cast<std::uint32_t>(fs.n);
-    b.rows += new_row ? 1u : 0u;
     b.row_of[fs.n] = row;
     g.template row<Rotation>(row);
     g.pair<Friction, Rotation, Ledger>(is, b, fs.n);
@@ -321,7 +317,6 @@ void System::flush_batch(ForceSums& fs) {
     }
   }
   fs.n = 0;
-  b.rows = 0;
 }
 
 // Rows [begin, end): keeps the slots within radsum + inner skin now, or holding history (a contact

@@ -28,9 +28,7 @@ struct alignas(64) ContactBatch {
   std::vector<std::uint32_t> j, slot;  // per entry
   std::vector<std::uint8_t> flags;     // kBroken: the pair separated this step (history zeroed)
   std::vector<double> broken_energy;   // spring energy a broken contact lost (ledger)
-  std::vector<std::uint32_t> row_atom, row_first;  // rows with at least one entry, in order
-  std::size_t rows = 0;                            // in use (the vectors hold capacity + 1)
-  std::vector<std::uint32_t> row_of;               // per entry: its row atom (+ 1 past the last)
+  std::vector<std::uint32_t> row_of;  // per entry: its row atom (one more: the scatter's end marker)
 
   std::size_t column_count() const { return params + law_params; }
   double* col(std::size_t c) { return data.data() + c * capacity; }
@@ -45,13 +43,11 @@ struct alignas(64) ContactBatch {
     slot.resize(capacity);
     flags.resize(capacity);
     broken_energy.resize(capacity);
-    row_atom.resize(capacity + 1);
-    row_first.resize(capacity + 1);
     row_of.resize(capacity + 1);
   }
   std::size_t bytes() const {
     return data.capacity() * sizeof(double) + (j.capacity() + slot.capacity()) * 4 + flags.capacity() +
-           broken_energy.capacity() * sizeof(double) + (row_atom.capacity() + row_first.capacity() + row_of.capacity()) * 4;
+           broken_energy.capacity() * sizeof(double) + row_of.capacity() * 4;
   }
 };
 
