@@ -247,6 +247,9 @@ TEST(Transitions, AnIntermittentCurvesSignificantBurstIsMotionEvenWhenTheLargest
                               {97, 0.128, 0.039}, {111, 0.492, 0.175}, {126, 0.439, 0.196}, {140, 0.016, 0.007}};
   const Transitions t = detect_transitions(pts);
   EXPECT_TRUE(t.moving) << t.note;
-  pts[2].omega = 0.25;  // now no point is 3 errors clear
+  // No point 3 errors clear (the creep at 54 Hz and the bursts at 69 and 97 Hz lowered): not motion.
+  pts[1].omega = 0.004;
+  pts[2].omega = 0.25;
+  pts[4].omega = 0.10;
   EXPECT_FALSE(detect_transitions(pts).moving);
 }
