@@ -68,11 +68,12 @@ TEST(DemRig, ClockAdvancesTheModelAndSensorsSampleAtTheirRates) {
 
 TEST(DemRig, MotorTorqueTurnsTheVaneAndShakerReadsBack) {
   auto rig = dem::make_dem_rig(small_rig(), 1, 0.0);
-  ASSERT_EQ(rig->shaker().set_sine(100.0, 2.6e-5), hal::Status::ok);
+  // Twice the detachment acceleration (A (2 pi f)^2 = 2.1 g): the bed is fluid enough to let the vane turn.
+  ASSERT_EQ(rig->shaker().set_sine(100.0, 5.3e-5), hal::Status::ok);
   hal::ShakerReadback rb;
   ASSERT_EQ(rig->shaker().readback(rb), hal::Status::ok);
   EXPECT_DOUBLE_EQ(rb.frequency_hz, 100.0);
-  EXPECT_DOUBLE_EQ(rb.amplitude_m, 2.6e-5);
+  EXPECT_DOUBLE_EQ(rb.amplitude_m, 5.3e-5);
   EXPECT_TRUE(rb.output_on);
   rig->clock().wait_until(0.05);
   auto before = drain(rig->angle());

@@ -31,7 +31,17 @@ std::string fmt(double v) {
 
 struct ContactChoice {
   double kn_g, kn_b, kn_w, gamma_n, mu, kt_over_kn;
+  double gamma_w = -1.0;  // grain-wall damping when it differs from gamma_n (rig, stiffness in SI); < 0: gamma_n
+  double mu_w = -1.0;     // grain-wall friction when it differs from mu (rig); < 0: mu
+  double gamma_wall() const { return gamma_w < 0.0 ? gamma_n : gamma_w; }
 };
+
+ContactTable contact_table_of(const ContactChoice& c) {
+  ContactTable table = make_contact_table(c.kn_g, c.kn_b, c.kn_w, c.kt_over_kn, c.gamma_n, c.mu);
+  table.wall.gamma_n = c.gamma_wall();
+  if (c.mu_w >= 0.0) table.wall.mu = c.mu_w;
+  return table;
+}
 
 // kn from e with the seed's formula (grain mass m = 1 in reduced units), unless kn is given directly.
 ContactChoice read_contacts(const toml::table& t, std::vector<std::string>& notes) {
@@ -69,7 +79,7 @@ ContactChoice read_contacts(const toml::table& t, std::vector<std::string>& note
 SystemConfig read_config(const toml::table& t, const ContactChoice& c, bool has_walls, bool has_bottom, int threads,
                          std::vector<std::string>& notes) {
   SystemConfig cfg;
-  cfg.contacts = make_contact_table(c.kn_g, c.kn_b, c.kn_w, c.kt_over_kn, c.gamma_n, c.mu);
+  cfg.contacts = contact_table_of(c);
   cfg.min_steps_per_contact = scene_value(t, "dem.min_steps_per_contact", 8.0, 1.0, 1e4);
   cfg.skin = scene_value(t, "dem.skin", 0.25, 1e-3, 2.0);
   cfg.sort_every = static_cast<int>(scene_value(t, "dem.sort_every", 20, 0, 1e6));
@@ -89,14 +99,14 @@ SystemConfig read_config(const toml::table& t, const ContactChoice& c, bool has_
   if (dt_view && dt_view.is_string()) {
     if (*dt_view.value<std::string>() != "auto") throw std::invalid_argument("dem.dt must be a number or \"auto\"");
     double dt = 1e300;
-    auto consider = [&](double kn, double meff) {
-      const double tc = contact_time(kn, c.gamma_n, meff);
+    auto consider = [&](double kn, double gamma, double meff) {
+      const double tc = contact_time(kn, gamma, meff);
       dt = std::min(dt, 1.9 / natural_frequency(kn, meff));
       if (std::isfinite(tc)) dt = std::min(dt, tc / cfg.min_steps_per_contact);
     };
-    consider(c.kn_g, 0.5);
-    if (has_bottom) consider(c.kn_b, 0.5);
-    if (has_walls) consider(c.kn_w, 1.0);
+    consider(c.kn_g, c.gamma_n, 0.5);
+    if (has_bottom) consider(c.kn_b, c.gamma_n, 0.5);
+    if (has_walls) consider(c.kn_w, c.gamma_wall(), 1.0);
     cfg.dt = dt;
     notes.push_back("dt = auto -> " + fmt(dt) + " (min " + fmt(cfg.min_steps_per_contact) + " steps per contact)");
   } else {
@@ -222,12 +232,65 @@ DemScene build_seed_box(const toml::table& t, std::uint64_t seed, int threads) {
   return s;
 }
 
-// Grain masses of the seed's materials (4 mm spheres), kg. Kept in step with rheovane::sim's table.
-double material_mass(const std::string& name) {
-  if (name == "steel") return 0.267e-3;
-  if (name == "glass") return 0.0854e-3;
-  if (name == "delrin") return 0.0462e-3;
+// The seed's materials (4 mm spheres): grain mass (the seed's, kg; kept in step with rheovane::sim's
+// table) and the restitution coefficient of a collision, which the seed does not give (docs/PHYSICS.md,
+// "The emulated rig"): steel's is the one its MD's kn = 2e5 gives at gamma_n = 50/t0; glass's follows
+// from the seed's (1 - e^2) f2 = const with its f2 = 5 f1 for glass against 3.5 f1 for steel; delrin's
+// is a polymer's (more viscoelastic loss than steel), 0.85.
+struct RigMaterial {
+  double mass_kg, e;
+};
+RigMaterial rig_material(const std::string& name) {
+  if (name == "steel") return {0.267e-3, 0.8831};
+  if (name == "glass") return {0.0854e-3, 0.92};
+  if (name == "delrin") return {0.0462e-3, 0.85};
   throw std::invalid_argument("unknown material '" + name + "': use one of steel, glass, delrin");
+}
+
+// The damping rate that gives restitution e to a contact of stiffness kn and effective mass meff
+// (the seed's e = exp[-pi / (2 sqrt(kn/(meff gamma^2) - 1/4))] solved for gamma).
+double gamma_for(double kn, double e, double meff) {
+  const double l = std::log(e);
+  return std::sqrt(kn / (meff * (std::numbers::pi * std::numbers::pi / (4.0 * l * l) + 0.25)));
+}
+
+// The rig's contacts with the stiffness in SI (N/m), the same for every material: the contacts carry
+// the same 218 g top plate whatever the grains, so the plate's static and impact overlaps (in d) are
+// steel's or less (the grains' own weight is lighter). In reduced units kn = kn_SI t0^2 / m grows as
+// the grain mass falls. e comes from the material (or e_g, e_b), gamma_n from kn and e, per contact.
+ContactChoice read_rig_contacts(const toml::table& t, const Units& u, const RigMaterial& mat, double load_kg,
+                                double grains_per_layer, std::vector<std::string>& notes) {
+  for (const char* k : {"contact.gamma_n", "contact.kn_g", "contact.kn_b", "contact.kn_w"}) {
+    if (scene_has(t, k)) {
+      throw std::invalid_argument(std::string(k) + " and contact.kn_n_per_m both set the contact: give the rig's stiffness in "
+                                  "SI (kn_n_per_m, with e_g and e_b) or the reduced-unit keys, not both");
+    }
+  }
+  const double kn_si = scene_value(t, "contact.kn_n_per_m", 1.309e4, 1.0, 1e12);
+  ContactChoice c{};
+  c.mu = scene_value(t, "contact.mu", 0.5, 0.0, 10.0);
+  c.mu_w = scene_value(t, "contact.mu_w", c.mu, 0.0, 10.0);
+  c.kt_over_kn = scene_value(t, "contact.kt_over_kn", 2.0 / 7.0, 0.0, 10.0);
+  const double e_g = scene_value(t, "contact.e_g", mat.e, 1e-6, 1.0 - 1e-9);
+  const double e_b = scene_value(t, "contact.e_b", e_g, 1e-6, 1.0 - 1e-9);
+  const double kn = kn_si * u.t0_s * u.t0_s / u.m_kg;
+  c.kn_g = c.kn_b = c.kn_w = kn;
+  c.gamma_n = gamma_for(kn, e_g, 0.5);  // grain-grain and grain-vane
+  c.gamma_w = gamma_for(kn, e_b, 1.0);  // grain-wall: the grain's own mass
+  // The mean load per grain of the floor's layer, the weight of the bed and the plate shared out.
+  const double overlap = load_kg * 9.81 / (grains_per_layer * kn_si) / u.d_m;
+  notes.push_back("contacts: kn = " + fmt(kn_si) + " N/m = " + fmt(kn) + " m/t0^2; grain-grain e = " + fmt(e_g) +
+                  " (gamma_n = " + fmt(c.gamma_n) + "/t0), grain-wall e = " + fmt(e_b) + " (gamma_n = " +
+                  fmt(c.gamma_w) + "/t0); mean static overlap at the floor " + fmt(overlap) + " d");
+  return c;
+}
+
+// The rig reads the reduced-unit keys of the seed's box only when one of them is given.
+bool rig_reduced_contacts(const toml::table& t) {
+  for (const char* k : {"contact.gamma_n", "contact.kn_g", "contact.kn_b", "contact.kn_w"}) {
+    if (t.at_path(k)) return !t.at_path("contact.kn_n_per_m");
+  }
+  return false;
 }
 
 // The rig's vane as glued grains: a box of length x height x thickness, centred on the axis.
@@ -313,8 +376,9 @@ DemScene build_rig(const toml::table& t, std::uint64_t seed, int threads) {
   s.geometry = "rig";
   Rng rng(seed);
   const std::string material = scene_string(t, "material.name", "steel");
+  const RigMaterial mat = rig_material(material);
   const double d_si = scene_value(t, "material.grain_diameter_m", 4e-3, 1e-5, 1.0);
-  const double m_si = scene_value(t, "material.grain_mass_kg", material_mass(material), 1e-9, 1.0);
+  const double m_si = scene_value(t, "material.grain_mass_kg", mat.mass_kg, 1e-9, 1.0);
   s.units = Units::from_grain(d_si, m_si);
   const Units& u = s.units;
   const double radius_cyl = u.length_from_si(scene_value(t, "rig.cylinder_diameter_m", 0.090, 0.01, 10.0) / 2.0);
@@ -326,7 +390,12 @@ DemScene build_rig(const toml::table& t, std::uint64_t seed, int threads) {
   const bool vane_on = scene_bool(t, "effects.vane", true);
   const bool top_on = scene_bool(t, "effects.top_plate", true);
 
-  const ContactChoice c = read_contacts(t, s.notes);
+  // Grains per layer at the floor: the cross-section over a random layer's area per grain (0.8 of the
+  // hexagonal layer's sqrt(3)/2 d^2 each).
+  const double per_layer = 0.8 * std::numbers::pi * radius_cyl * radius_cyl / (std::sqrt(3.0) / 2.0);
+  const double load_kg = static_cast<double>(n) * m_si + (top_on ? scene_value(t, "rig.top_plate_mass_kg", 0.218, 1e-6, 100.0) : 0.0);
+  const ContactChoice c = rig_reduced_contacts(t) ? read_contacts(t, s.notes)
+                                                  : read_rig_contacts(t, u, mat, load_kg, per_layer, s.notes);
   SystemConfig cfg = read_config(t, c, true, false, threads, s.notes);
   // Seed units: dt etc. are in t0; allow SI for dt via dem.dt_s.
   if (scene_has(t, "dem.dt_s")) cfg.dt = u.time_from_si(scene_value(t, "dem.dt_s", 0.0, 1e-12, 1.0));
@@ -345,8 +414,14 @@ DemScene build_rig(const toml::table& t, std::uint64_t seed, int threads) {
     // Resting above the grains and above the vane (a shallow bed must not trap the plate on the vane).
     top.ref = {0.0, 0.0, std::max(z_top, vane_on ? vz + 0.5 * vh : 0.0) + 1.5};
     top.mass = u.mass_from_si(scene_value(t, "rig.top_plate_mass_kg", 0.218, 1e-6, 100.0));
-    top.free_translation = {false, false, true};
+    // Held while the grains fall into place, then lowered onto them (settle_and_start_drive): dropped
+    // from above the lattice, the plate hits the bed at ~0.5 m/s, and on light grains that impact alone
+    // passes the overlap watchdog's 0.1 d.
+    top.free_translation = {false, false, false};
     s.top = sys.add_body(top);
+    s.top_lowered_on_settling = true;
+    s.top_clearance = scene_value(t, "rig.top_plate_drop_m", 2e-4, 0.0, 0.1) / d_si;
+    s.top_above = vane_on ? vz + 0.5 * vh : 0.0;
     sys.add_wall({WallShape::ceiling, 0.0, 0.0, 0.0, false, s.top, "top plate"});
   }
   s.drive_amplitude = u.length_from_si(scene_value(t, "drive.amplitude_m", 2.6e-5, 0.0, 0.1));
@@ -378,13 +453,39 @@ DemScene build_dem_scene(const toml::table& t, std::uint64_t seed, int threads) 
   return s;
 }
 
+namespace {
+
+// Runs with the drive off until simulated time t.
+void settle_until(System& sys, double t) {
+  if (sys.time() >= t) return;
+  sys.set_drive(0.0, 0.0);
+  sys.run(static_cast<std::uint64_t>(std::ceil((t - sys.time()) / sys.config().dt)));
+}
+
+// Puts the held top plate just above the highest grain (and the vane) and lets it go.
+void lower_top_plate(DemScene& s) {
+  System& sys = *s.system;
+  double z = s.top_above;
+  const auto pos = sys.positions();
+  const auto radius = sys.radii();
+  for (std::size_t i = 0; i < sys.grain_count(); ++i) z = std::max(z, pos[i].z + radius[i]);
+  Body& top = sys.body(s.top);
+  top.ref.z = z + s.top_clearance;
+  top.vel = {};
+  top.free_translation = {false, false, true};
+  s.top_lowered_on_settling = false;
+}
+
+}  // namespace
+
 void settle_and_start_drive(DemScene& s) {
   System& sys = *s.system;
-  if (s.settle_time > 0.0 && sys.time() < s.settle_time) {
-    sys.set_drive(0.0, 0.0);
-    const auto steps = static_cast<std::uint64_t>(std::ceil((s.settle_time - sys.time()) / sys.config().dt));
-    sys.run(steps);
+  if (s.top_lowered_on_settling) {
+    // The grains settle for the first half with the plate held, the plate on them for the second.
+    settle_until(sys, 0.5 * s.settle_time);
+    lower_top_plate(s);
   }
+  settle_until(sys, s.settle_time);
   sys.set_drive(s.drive_amplitude, s.drive_frequency);
 }
 

@@ -25,6 +25,10 @@ struct DemScene {
   double sample_every = 0.05;  // t0 between observable samples
   double drive_amplitude = 0.0, drive_frequency = 0.0;  // reduced, applied after settling
   double torque_per_volt = 0.0;  // reduced torque per motor volt (rig)
+  // Rig: the top plate is held until half the settling, then lowered to top_clearance above the
+  // highest grain (or top_above, the vane's top, if higher) and released.
+  bool top_lowered_on_settling = false;
+  double top_clearance = 0.0, top_above = 0.0;
   std::vector<std::string> observables;
   std::vector<std::string> notes;  // what was chosen (dt, kn, counts), for logs and HDF5 attributes
 };
@@ -33,7 +37,8 @@ struct DemScene {
 // std::invalid_argument (bad keys) with a message naming the key.
 DemScene build_dem_scene(const toml::table& scene, std::uint64_t seed, int threads = 0);
 
-// Settles (drive off) for settle_time, then applies the scene's drive. Idempotent per scene.
+// Settles (drive off) for settle_time (the rig's top plate lowered onto the grains half way), then
+// applies the scene's drive. Idempotent per scene.
 void settle_and_start_drive(DemScene& s);
 
 // The known observable names, for validation and for the tool's help.
