@@ -7,6 +7,7 @@ rheovane_add_test(dem_vibrated_plate_test LABEL physics SOURCES vibrated_plate_t
 rheovane_add_test(dem_hard_cases_test LABEL physics SOURCES hard_cases_test.cpp DEPS rheovane::dem)
 rheovane_add_test(dem_reproducibility_test LABEL physics SOURCES reproducibility_test.cpp DEPS rheovane::dem)
 rheovane_add_test(dem_rig_test LABEL physics SOURCES dem_rig_test.cpp DEPS rheovane::dem)
+rheovane_add_test(dem_rig_materials_test LABEL physics SOURCES dem_rig_materials_test.cpp DEPS rheovane::dem)
 rheovane_add_test(dem_atom_store_test LABEL unit SOURCES atom_store_test.cpp DEPS rheovane::dem)
 # The standalone tool end to end, on the seed box: NAME, RC (its exit code), EXPECT (a regex its
 # output must match), optional H5 (a file it writes, opened and checked), ARGS. run_expect.py checks
