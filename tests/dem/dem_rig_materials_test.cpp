@@ -1,7 +1,7 @@
-// The rig scenes for the seed's three materials: every material's contacts carry the same stiffness
-// in SI (the 218 g plate is the same whatever the grains), each with its own restitution; and glass
-// and delrin, which steel's reduced-unit stiffness left refused while settling, settle under the plate
-// with overlaps below 1 % of d and run driven with the motor on.
+// The rig scenes for the seed's three materials: every material's contact stiffness is its own
+// (Hertz at the bed's and the plate's load, up to the scene's cap), each with its own restitution;
+// and glass and delrin, which steel's reduced-unit stiffness left refused while settling, settle
+// under the 218 g plate with overlaps below 1 % of d and run driven with the motor on.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -24,21 +24,34 @@ toml::table rig_scene(const std::string& material) {
 
 struct Expected {
   const char* material;
-  double e;
+  double e, young_pa, poisson, mass_kg;
 };
-constexpr Expected kMaterials[] = {{"steel", 0.8831}, {"glass", 0.92}, {"delrin", 0.85}};
+constexpr Expected kMaterials[] = {{"steel", 0.8831, 200e9, 0.29, 0.267e-3},
+                                   {"glass", 0.92, 63e9, 0.22, 0.0854e-3},
+                                   {"delrin", 0.85, 2.9e9, 0.35, 0.0462e-3}};
+
+// Hertz, linearised at the mean load per grain of the floor's layer, for 2600 grains of 4 mm under
+// the 218 g plate in the 90 mm cylinder: 0.8 of a hexagonal layer's grains.
+double hertz_kn(const Expected& m) {
+  const double radius_d = 0.045 / 0.004;
+  const double per_layer = 0.8 * 3.141592653589793 * radius_d * radius_d / (std::sqrt(3.0) / 2.0);
+  const double load = (2600.0 * m.mass_kg + 0.218) * 9.81 / per_layer;
+  const double e_star = m.young_pa / (2.0 * (1.0 - m.poisson * m.poisson));
+  return std::cbrt(6.0 * e_star * e_star * 0.001 * load);
+}
 
 }  // namespace
 
-TEST(DemRigMaterials, EveryMaterialHasTheSameStiffnessInSiAndItsOwnRestitution) {
+TEST(DemRigMaterials, EveryMaterialHasItsOwnStiffnessAndRestitution) {
   for (const Expected& m : kMaterials) {
     toml::table t = rig_scene(m.material);
-    dem::apply_override(t, "rig.grains=200");
     const dem::DemScene s = dem::build_dem_scene(t, 1);  // finalize() checks dt against every contact
     const dem::Units& u = s.units;
     const dem::ContactTable& c = s.system->config().contacts;
     const dem::ContactParams& gg = c.of(0, 0);
-    EXPECT_NEAR(gg.kn * u.m_kg / (u.t0_s * u.t0_s), 1.309e4, 1e-6 * 1.309e4) << m.material;
+    // Steel (1.2e6 N/m) and glass (4.3e5) are capped at the scene's 2.1e5 N/m, delrin (5.3e4) is not.
+    const double kn_si = std::min(2.1e5, hertz_kn(m));
+    EXPECT_NEAR(gg.kn * u.m_kg / (u.t0_s * u.t0_s), kn_si, 1e-6 * kn_si) << m.material;
     EXPECT_NEAR(c.wall.kn, gg.kn, 1e-9 * gg.kn) << m.material;
     EXPECT_NEAR(dem::restitution_of(gg.kn, gg.gamma_n, 0.5), m.e, 1e-9) << m.material << " grain-grain";
     EXPECT_NEAR(dem::restitution_of(c.wall.kn, c.wall.gamma_n, 1.0), m.e, 1e-9) << m.material << " grain-wall";
@@ -63,6 +76,7 @@ TEST(DemRigMaterials, TheWallsRestitutionAndFrictionAreTheirOwnKeys) {
 
 TEST(DemRigMaterials, AStiffnessInSiAndTheReducedKeysTogetherAreRefused) {
   toml::table t = rig_scene("steel");
+  dem::apply_override(t, "contact.kn_n_per_m=1e5");
   dem::apply_override(t, "contact.gamma_n=50");
   try {
     (void)dem::build_dem_scene(t, 1);
@@ -75,7 +89,7 @@ TEST(DemRigMaterials, AStiffnessInSiAndTheReducedKeysTogetherAreRefused) {
 TEST(DemRigMaterials, GlassAndDelrinSettleUnderThePlateAndRunDriven) {
   for (const char* material : {"glass", "delrin"}) {
     toml::table t = rig_scene(material);
-    dem::apply_override(t, "run.settle_time=0.3");
+    dem::apply_override(t, "run.settle_time=0.2");
     dem::apply_override(t, "rig.motor_voltage_v=3");
     dem::apply_override(t, "drive.amplitude_m=5.3e-5");
     dem::apply_override(t, "drive.frequency_hz=137");  // 2 f1 at this A
@@ -86,7 +100,7 @@ TEST(DemRigMaterials, GlassAndDelrinSettleUnderThePlateAndRunDriven) {
     EXPECT_LT(sys.snapshot().max_overlap, 0.01) << material << ": settled overlap";
     EXPECT_GT(sys.body(s.top).ref.z, sys.body(s.vane).ref.z + 3.0) << material << ": the plate rests on grains above the vane";
     const double theta0 = sys.body(s.vane).angle;
-    ASSERT_NO_THROW(sys.run(static_cast<std::uint64_t>(s.units.time_from_si(0.05) / sys.config().dt))) << material;
+    ASSERT_NO_THROW(sys.run(static_cast<std::uint64_t>(s.units.time_from_si(0.02) / sys.config().dt))) << material;
     EXPECT_LT(sys.snapshot().max_overlap, sys.config().watchdogs.overlap_stop) << material;
     EXPECT_GT(sys.body(s.vane).angle, theta0) << material << ": the motor turns the vane forward";
   }

@@ -233,18 +233,26 @@ DemScene build_seed_box(const toml::table& t, std::uint64_t seed, int threads) {
 }
 
 // The seed's materials (4 mm spheres): grain mass (the seed's, kg; kept in step with rheovane::sim's
-// table) and the restitution coefficient of a collision, which the seed does not give (docs/PHYSICS.md,
+// table); the restitution coefficient of a collision, which the seed does not give (docs/PHYSICS.md,
 // "The emulated rig"): steel's is the one its MD's kn = 2e5 gives at gamma_n = 50/t0; glass's follows
 // from the seed's (1 - e^2) f2 = const with its f2 = 5 f1 for glass against 3.5 f1 for steel; delrin's
-// is a polymer's (more viscoelastic loss than steel), 0.85.
+// is a polymer's (more viscoelastic loss than steel), 0.85; and Young's modulus and Poisson's ratio
+// (handbook values), for the contact's stiffness.
 struct RigMaterial {
-  double mass_kg, e;
+  double mass_kg, e, young_pa, poisson;
 };
 RigMaterial rig_material(const std::string& name) {
-  if (name == "steel") return {0.267e-3, 0.8831};
-  if (name == "glass") return {0.0854e-3, 0.92};
-  if (name == "delrin") return {0.0462e-3, 0.85};
+  if (name == "steel") return {0.267e-3, 0.8831, 200e9, 0.29};
+  if (name == "glass") return {0.0854e-3, 0.92, 63e9, 0.22};
+  if (name == "delrin") return {0.0462e-3, 0.85, 2.9e9, 0.35};
   throw std::invalid_argument("unknown material '" + name + "': use one of steel, glass, delrin");
+}
+
+// Hertz's contact of two spheres of diameter d under load F, linearised: kn = dF/d(delta) =
+// (6 E*^2 R* F)^(1/3), E* = E / (2 (1 - nu^2)), R* = d/4.
+double hertz_stiffness(const RigMaterial& m, double d_m, double load_n) {
+  const double e_star = m.young_pa / (2.0 * (1.0 - m.poisson * m.poisson));
+  return std::cbrt(6.0 * e_star * e_star * (d_m / 4.0) * load_n);
 }
 
 // The damping rate that gives restitution e to a contact of stiffness kn and effective mass meff
@@ -254,10 +262,12 @@ double gamma_for(double kn, double e, double meff) {
   return std::sqrt(kn / (meff * (std::numbers::pi * std::numbers::pi / (4.0 * l * l) + 0.25)));
 }
 
-// The rig's contacts with the stiffness in SI (N/m), the same for every material: the contacts carry
-// the same 218 g top plate whatever the grains, so the plate's static and impact overlaps (in d) are
-// steel's or less (the grains' own weight is lighter). In reduced units kn = kn_SI t0^2 / m grows as
-// the grain mass falls. e comes from the material (or e_g, e_b), gamma_n from kn and e, per contact.
+// The rig's contacts with the stiffness in SI (N/m): the material's own (Hertz at the mean load per
+// grain of the floor's layer, the bed's and the 218 g plate's weight shared out) up to
+// kn_max_n_per_m, or kn_n_per_m when given. Softer than that, the bed's own vertical resonance under
+// the plate falls into the drive's band and fluidizes it below f1 (docs/PHYSICS.md, the rig); real
+// steel and glass are stiffer still, at a cost in dt. In reduced units kn = kn_SI t0^2 / m. e comes
+// from the material (or e_g, e_b), gamma_n from kn and e, per contact.
 ContactChoice read_rig_contacts(const toml::table& t, const Units& u, const RigMaterial& mat, double load_kg,
                                 double grains_per_layer, std::vector<std::string>& notes) {
   for (const char* k : {"contact.gamma_n", "contact.kn_g", "contact.kn_b", "contact.kn_w"}) {
@@ -266,7 +276,11 @@ ContactChoice read_rig_contacts(const toml::table& t, const Units& u, const RigM
                                   "SI (kn_n_per_m, with e_g and e_b) or the reduced-unit keys, not both");
     }
   }
-  const double kn_si = scene_value(t, "contact.kn_n_per_m", 1.309e4, 1.0, 1e12);
+  const double load_n = load_kg * 9.81 / grains_per_layer;
+  const double kn_max = scene_value(t, "contact.kn_max_n_per_m", 2.1e5, 1.0, 1e12);
+  const double kn_si = scene_has(t, "contact.kn_n_per_m")
+                           ? scene_value(t, "contact.kn_n_per_m", 0.0, 1.0, 1e12)
+                           : std::min(kn_max, hertz_stiffness(mat, u.d_m, load_n));
   ContactChoice c{};
   c.mu = scene_value(t, "contact.mu", 0.5, 0.0, 10.0);
   c.mu_w = scene_value(t, "contact.mu_w", c.mu, 0.0, 10.0);
@@ -278,8 +292,9 @@ ContactChoice read_rig_contacts(const toml::table& t, const Units& u, const RigM
   c.gamma_n = gamma_for(kn, e_g, 0.5);  // grain-grain and grain-vane
   c.gamma_w = gamma_for(kn, e_b, 1.0);  // grain-wall: the grain's own mass
   // The mean load per grain of the floor's layer, the weight of the bed and the plate shared out.
-  const double overlap = load_kg * 9.81 / (grains_per_layer * kn_si) / u.d_m;
-  notes.push_back("contacts: kn = " + fmt(kn_si) + " N/m = " + fmt(kn) + " m/t0^2; grain-grain e = " + fmt(e_g) +
+  const double overlap = load_n / kn_si / u.d_m;
+  notes.push_back("contacts: kn = " + fmt(kn_si) + " N/m (Hertz at the mean load " + fmt(load_n) + " N: " +
+                  fmt(hertz_stiffness(mat, u.d_m, load_n)) + ") = " + fmt(kn) + " m/t0^2; grain-grain e = " + fmt(e_g) +
                   " (gamma_n = " + fmt(c.gamma_n) + "/t0), grain-wall e = " + fmt(e_b) + " (gamma_n = " +
                   fmt(c.gamma_w) + "/t0); mean static overlap at the floor " + fmt(overlap) + " d");
   return c;
