@@ -65,3 +65,11 @@ if(RHEOVANE_SYSTEM_PYTHON)
     set_tests_properties(dem_lammps_logs_reproduce PROPERTIES LABELS "physics;slow" TIMEOUT 300)
   endif()
 endif()
+# The rig's fluidization frequency against the seed's f1 = sqrt(g/A)/2pi, through the campaign
+# command (4 points of the 2600-grain rig, ~5 min on this machine: label slow, run by hand).
+if(TARGET rheovane-sim AND RHEOVANE_SYSTEM_PYTHON)
+  add_test(NAME dem_rig_f1_within_10_percent
+    COMMAND ${RHEOVANE_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/rig_f1_test.py --sim $<TARGET_FILE:rheovane-sim>
+            --source-dir ${PROJECT_SOURCE_DIR})
+  set_tests_properties(dem_rig_f1_within_10_percent PROPERTIES LABELS "physics;slow" TIMEOUT 1800)
+endif()
