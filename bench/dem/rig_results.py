@@ -3,8 +3,9 @@
 
 For each set of points that differ only in f/f1 (same material, amplitude and other grid keys) it
 prints omega/omega_max against f/f1, omega_max against the seed's b A (b = 4.66 rad/s/mm, steel),
-and the measured f1: the frequency where omega first reaches omega_max / 2 on the rise, linearly
-interpolated between the bracketing points, against sqrt(g/A)/2pi. Also the wall seconds per point.
+and the measured f1 three ways, against sqrt(g/A)/2pi: the interval of the steepest rise (the
+largest slope d omega / d(f/f1) between adjacent points), and where omega first reaches omega_max / 4 and
+omega_max / 2, linearly interpolated between the bracketing points. Also the wall s per point.
 
     /usr/bin/python3 bench/dem/rig_results.py DIR [DIR ...]    # DIR: a campaign's --out folder
 """
@@ -45,6 +46,9 @@ def report(key, rows):
     w_max = max(w for _, w in pts)
     f1_theory = float(rows[0]["f1"])
     half = crossing(pts, 0.5 * w_max)
+    quarter = crossing(pts, 0.25 * w_max)
+    jumps = [((w1 - w0) / (x1 - x0), x0, x1) for (x0, w0), (x1, w1) in zip(pts, pts[1:])]
+    steepest = max(jumps) if jumps else None
     label = ", ".join(f"{k}={v}" for k, v in key if k != "amplitude") or "-"
     print(f"\n{label}, A = {amp * 1e3:.3g} mm: f1 theory {f1_theory:.1f} Hz")
     print("| f/f1 | omega (rad/s) | omega/omega_max | wall s |\n|---|---|---|---|")
@@ -53,10 +57,13 @@ def report(key, rows):
         print(f"| {float(r['f_over_f1']):.2f} | {w:.3f} ± {se:.3f} | {w / w_max:.2f} | {float(r['wall_s']):.1f} |")
     walls = [float(r["wall_s"]) for r in rows]
     print(f"omega_max = {w_max:.3f} rad/s against b A = {B_SEED * amp:.3f} ({w_max / (B_SEED * amp) - 1:+.0%})")
-    if half is not None:
-        print(f"f1 (omega = omega_max/2) = {half:.2f} f1 theory = {half * f1_theory:.1f} Hz ({half - 1:+.0%})")
-    else:
-        print("f1: omega never crosses omega_max/2 on a rise in this grid")
+    if steepest is not None:
+        print(f"steepest rise: {steepest[1]:.2f} -> {steepest[2]:.2f} f1 ({steepest[0]:.2f} rad/s per f1)")
+    for name, x in (("omega_max/4", quarter), ("omega_max/2", half)):
+        if x is not None:
+            print(f"f1 (omega = {name}) = {x:.2f} f1 theory = {x * f1_theory:.1f} Hz ({x - 1:+.0%})")
+        else:
+            print(f"f1: omega never crosses {name} on a rise in this grid")
     print(f"wall s per point: mean {sum(walls) / len(walls):.1f}, max {max(walls):.1f}")
 
 
