@@ -7,6 +7,7 @@ rheovane_add_test(dem_vibrated_plate_test LABEL physics SOURCES vibrated_plate_t
 rheovane_add_test(dem_hard_cases_test LABEL physics SOURCES hard_cases_test.cpp DEPS rheovane::dem)
 rheovane_add_test(dem_reproducibility_test LABEL physics SOURCES reproducibility_test.cpp DEPS rheovane::dem)
 rheovane_add_test(dem_rig_test LABEL physics SOURCES dem_rig_test.cpp DEPS rheovane::dem)
+rheovane_add_test(dem_rig_materials_test LABEL physics SOURCES dem_rig_materials_test.cpp DEPS rheovane::dem)
 rheovane_add_test(dem_atom_store_test LABEL unit SOURCES atom_store_test.cpp DEPS rheovane::dem)
 # The standalone tool end to end, on the seed box: NAME, RC (its exit code), EXPECT (a regex its
 # output must match), optional H5 (a file it writes, opened and checked), ARGS. run_expect.py checks
@@ -63,4 +64,12 @@ if(RHEOVANE_SYSTEM_PYTHON)
       COMMAND ${RHEOVANE_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/lammps/regenerate.py --rerun)
     set_tests_properties(dem_lammps_logs_reproduce PROPERTIES LABELS "physics;slow" TIMEOUT 300)
   endif()
+endif()
+# The rig's fluidization frequency against the seed's f1 = sqrt(g/A)/2pi, through the campaign
+# command (4 points of the 2600-grain rig, ~5 min on this machine: label slow, run by hand).
+if(TARGET rheovane-sim AND RHEOVANE_SYSTEM_PYTHON)
+  add_test(NAME dem_rig_f1_within_10_percent
+    COMMAND ${RHEOVANE_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/rig_f1_test.py --sim $<TARGET_FILE:rheovane-sim>
+            --source-dir ${PROJECT_SOURCE_DIR})
+  set_tests_properties(dem_rig_f1_within_10_percent PROPERTIES LABELS "physics;slow" TIMEOUT 1800)
 endif()
