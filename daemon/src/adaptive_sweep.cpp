@@ -39,9 +39,7 @@ struct Curve {
   std::size_t imax = 0;
 };
 
-Curve curve_of(const std::vector<PointSummary>& done) {
-  std::vector<analysis::SweepPoint> raw;
-  for (const auto& p : done) raw.push_back({p.frequency_hz, p.omega, p.omega_err});
+Curve curve_of(const std::vector<analysis::SweepPoint>& raw) {
   Curve c;
   c.points = merge_repeats(raw);
   for (const auto& m : c.points) {
@@ -222,8 +220,6 @@ std::vector<analysis::SweepPoint> AdaptivePoints::raw_points() const {
   return raw;
 }
 
-bool AdaptivePoints::moving() const { return plan_transitions(raw_points(), plan_).moving; }
-
 // A coarse pass in which nothing moved may have stepped over a peak narrower than its spacing:
 // the midpoints between its frequencies are measured once before the plan says "not found".
 bool AdaptivePoints::add_midpoints() {
@@ -262,8 +258,13 @@ std::optional<PlannedPoint> AdaptivePoints::stop(AdaptiveStop why, std::string d
 }
 
 std::vector<AdaptivePoints::Verdict> AdaptivePoints::verdicts() const {
-  const Curve c = curve_of(curve_);
-  const analysis::Transitions tr = plan_transitions(raw_points(), plan_);
+  const std::vector<analysis::SweepPoint> raw = raw_points();
+  return verdicts_on(raw, plan_transitions(raw, plan_));
+}
+
+std::vector<AdaptivePoints::Verdict> AdaptivePoints::verdicts_on(const std::vector<analysis::SweepPoint>& raw,
+                                                                 const analysis::Transitions& tr) const {
+  const Curve c = curve_of(raw);
   std::vector<Verdict> out;
   for (const auto& spec : plan_.adaptive->targets) {
     Verdict v;
@@ -342,8 +343,10 @@ std::optional<PlannedPoint> AdaptivePoints::next() {
                                                    coarse_next_ - first, second_pass_)
                                      : fmt::format("coarse pass, {} of {}", coarse_next_, coarse_.size())};
   }
-  if (second_pass_ == 0 && !moving() && add_midpoints()) return next();
-  const std::vector<Verdict> vs = verdicts();
+  const std::vector<analysis::SweepPoint> raw = raw_points();
+  const analysis::Transitions tr = plan_transitions(raw, plan_);
+  if (second_pass_ == 0 && !tr.moving && add_midpoints()) return next();
+  const std::vector<Verdict> vs = verdicts_on(raw, tr);
   const Verdict* pick = nullptr;
   bool any_unfound = false, any_noisy = false;
   for (const auto& v : vs) {

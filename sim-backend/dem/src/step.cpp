@@ -135,6 +135,14 @@ struct KickDrift {
 // formed without a branch: a maximum is exact in any order (so the 4-lane kernel below finds the same
 // one), and a non-finite value reaches them through d2 * 0 (NaN for NaN and infinity), summed and
 // tested after the loop.
+// v after the half kick by s * f, preceded by the previous step's deferred one when it is due.
+template <bool SecondKickFirst>
+[[gnu::always_inline]] inline Vec3 half_kicks(Vec3 v, double s, const Vec3& f) {
+  if constexpr (SecondKickFirst) v += s * f;
+  v += s * f;
+  return v;
+}
+
 template <bool SecondKickFirst, bool Rotation>
 [[gnu::always_inline]] inline void kick_drift_grains(KickDrift& k, std::size_t b, std::size_t e) {
   const double dt = k.dt;
@@ -150,22 +158,13 @@ template <bool SecondKickFirst, bool Rotation>
   const double* __restrict const ms = k.ms;
   double md2 = 0.0, mv2 = 0.0, bad_d = 0.0, bad_v = 0.0;
   for (std::size_t i = b; i < e; ++i) {
-    const double s = 0.5 * dt * im[i];
-    Vec3 vi = vs[i];
-    const Vec3 fi = fs[i];
-    if constexpr (SecondKickFirst) vi += s * fi;
-    vi += s * fi;
+    const Vec3 vi = half_kicks<SecondKickFirst>(vs[i], 0.5 * dt * im[i], fs[i]);
     vs[i] = vi;
     const Vec3 xi = xs[i] + dt * vi;
     xs[i] = xi;
     fs[i] = ms[i] * g;
     if constexpr (Rotation) {
-      const double sr = 0.5 * dt * ii[i];
-      Vec3 wi = ws[i];
-      const Vec3 ti = ts[i];
-      if constexpr (SecondKickFirst) wi += sr * ti;
-      wi += sr * ti;
-      ws[i] = wi;
+      ws[i] = half_kicks<SecondKickFirst>(ws[i], 0.5 * dt * ii[i], ts[i]);
       ts[i] = {};
     }
     const double d2 = norm2(xi - x0[i]);
@@ -217,6 +216,12 @@ struct Lanes4 {
                 z = _mm256_shuffle_pd(m1, m2, 0xA);
   return _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(x, x), _mm256_mul_pd(y, y)), _mm256_mul_pd(z, z));
 }
+// The 4-lane half_kicks.
+template <bool SecondKickFirst>
+[[gnu::target("avx2"), gnu::always_inline]] inline Lanes4 half_kicks4(Lanes4 v, const Lanes4& s, const Lanes4& f) {
+  if constexpr (SecondKickFirst) v = axpy4(v, s, f);
+  return axpy4(v, s, f);
+}
 [[gnu::target("avx2"), gnu::always_inline]] inline double hmax4(__m256d a) {
   alignas(32) double l[4];
   _mm256_store_pd(l, a);
@@ -237,10 +242,7 @@ template <bool SecondKickFirst, bool Rotation>
   std::size_t i = b;
   for (; i + 4 <= e; i += 4) {
     const Lanes4 s = spread4(_mm256_mul_pd(hdt, _mm256_loadu_pd(k.im + i)));
-    const Lanes4 f = load4(k.fs + i);
-    Lanes4 v = load4(k.vs + i);
-    if constexpr (SecondKickFirst) v = axpy4(v, s, f);
-    v = axpy4(v, s, f);
+    const Lanes4 v = half_kicks4<SecondKickFirst>(load4(k.vs + i), s, load4(k.fs + i));
     store4(k.vs + i, v);
     const Lanes4 x = axpy4(load4(k.xs + i), {dt, dt, dt}, v);
     store4(k.xs + i, x);
@@ -248,11 +250,7 @@ template <bool SecondKickFirst, bool Rotation>
     store4(k.fs + i, {_mm256_mul_pd(m.r0, g.r0), _mm256_mul_pd(m.r1, g.r1), _mm256_mul_pd(m.r2, g.r2)});
     if constexpr (Rotation) {
       const Lanes4 sr = spread4(_mm256_mul_pd(hdt, _mm256_loadu_pd(k.ii + i)));
-      const Lanes4 t = load4(k.ts + i);
-      Lanes4 w = load4(k.ws + i);
-      if constexpr (SecondKickFirst) w = axpy4(w, sr, t);
-      w = axpy4(w, sr, t);
-      store4(k.ws + i, w);
+      store4(k.ws + i, half_kicks4<SecondKickFirst>(load4(k.ws + i), sr, load4(k.ts + i)));
       store4(k.ts + i, {zero, zero, zero});
     }
     const Lanes4 x0 = load4(k.x0 + i);

@@ -77,7 +77,10 @@ class AdaptivePoints final : public PointSource {
  private:
   [[nodiscard]] int repeats_at(double f_hz) const;
   [[nodiscard]] std::vector<analysis::SweepPoint> raw_points() const;
-  [[nodiscard]] bool moving() const;
+  // The verdicts on the points so far, given their transitions (computed once per decision: the
+  // bootstrap is the cost).
+  [[nodiscard]] std::vector<Verdict> verdicts_on(const std::vector<analysis::SweepPoint>& raw,
+                                                 const analysis::Transitions& tr) const;
   bool add_midpoints();
   // The width of the target's bracket at its last narrowing step (a secant step that did not
   // halve it makes the next one a bisection).
