@@ -9,6 +9,7 @@ rheovane_add_test(dem_reproducibility_test LABEL physics SOURCES reproducibility
 rheovane_add_test(dem_rig_test LABEL physics SOURCES dem_rig_test.cpp DEPS rheovane::dem)
 rheovane_add_test(dem_rig_materials_test LABEL physics SOURCES dem_rig_materials_test.cpp DEPS rheovane::dem)
 rheovane_add_test(dem_atom_store_test LABEL unit SOURCES atom_store_test.cpp DEPS rheovane::dem)
+rheovane_add_test(dem_kick_drift_test LABEL unit SOURCES kick_drift_test.cpp DEPS rheovane::dem)
 # The standalone tool end to end, on the seed box: NAME, RC (its exit code), EXPECT (a regex its
 # output must match), optional H5 (a file it writes, opened and checked), ARGS. run_expect.py checks
 # all of them: ctest's PASS_REGULAR_EXPRESSION alone would ignore the exit code.
