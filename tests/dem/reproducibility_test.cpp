@@ -14,7 +14,7 @@ using namespace rheovane::dem;
 namespace {
 
 // Positions by tag after `steps` of a 300-grain driven box.
-std::vector<Vec3> run_box(int threads, int sort_every, std::uint64_t steps, bool wide_simd = true) {
+std::vector<Vec3> run_box(int threads, int sort_every, std::uint64_t steps, const char* simd = "avx512") {
   toml::table t = toml::parse(R"(
     [dem]
     geometry = "seed_box"
@@ -27,7 +27,7 @@ std::vector<Vec3> run_box(int threads, int sort_every, std::uint64_t steps, bool
     settle_time = 0.25
   )");
   apply_override(t, "dem.sort_every=" + std::to_string(sort_every));
-  apply_override(t, std::string("dem.wide_simd=") + (wide_simd ? "true" : "false"));
+  apply_override(t, std::string("dem.simd=\"") + simd + "\"");
   DemScene s = build_dem_scene(t, 11, threads);
   settle_and_start_drive(s);
   s.system->run(steps);
@@ -51,11 +51,14 @@ TEST(Reproducibility, OneThreadIsBitwiseRepeatable) {
   EXPECT_EQ(max_difference(a, b), 0.0);
 }
 
-TEST(Reproducibility, WideAndBaselineContactLanesGiveTheSameBits) {
-  // The contact law runs 4 lanes wide (AVX2) where the CPU has it, else 2 (x86-64 baseline); a run
-  // must not depend on which machine it ran on. (Where AVX2 is missing both runs take the baseline.)
-  EXPECT_EQ(max_difference(run_box(1, 20, 1500, true), run_box(1, 20, 1500, false)), 0.0);
-  EXPECT_EQ(max_difference(run_box(2, 20, 800, true), run_box(2, 20, 800, false)), 0.0);
+TEST(Reproducibility, EveryContactLaneWidthGivesTheSameBits) {
+  // The contact law runs 8 lanes wide (AVX-512) or 4 (AVX2) where the CPU has them, else 2 (x86-64
+  // baseline); a run must not depend on which machine it ran on. (A level the CPU lacks falls back to
+  // the widest it has, so there the comparison is of equal paths.)
+  const auto baseline = run_box(1, 20, 1500, "baseline");
+  EXPECT_EQ(max_difference(run_box(1, 20, 1500, "avx2"), baseline), 0.0);
+  EXPECT_EQ(max_difference(run_box(1, 20, 1500, "avx512"), baseline), 0.0);
+  EXPECT_EQ(max_difference(run_box(2, 20, 800, "avx512"), run_box(2, 20, 800, "baseline")), 0.0);
 }
 
 TEST(Reproducibility, TwoThreadsAreRepeatableAndAgreeWithOne) {

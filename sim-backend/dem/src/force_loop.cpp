@@ -69,8 +69,8 @@ template <bool Friction, bool Rotation, bool Ledger>
   }
 }
 
-// Compiled twice: for the x86-64 baseline (2 lanes) and for AVX2 (4 lanes), chosen once per run. No
-// FMA in either, so both give the same bits (tests/dem/reproducibility_test.cpp checks this).
+// Compiled three times: for the x86-64 baseline (2 lanes), AVX2 (4) and AVX-512 (8), chosen once per
+// run. No FMA in any, so all give the same bits (tests/dem/reproducibility_test.cpp checks this).
 template <bool Friction, bool Rotation, bool Ledger>
 void evaluate_batch(detail::ContactBatch& b, std::size_t n, double dt) {
   evaluate_lanes<Friction, Rotation, Ledger>(b, n, dt);
@@ -79,6 +79,12 @@ void evaluate_batch(detail::ContactBatch& b, std::size_t n, double dt) {
 #if defined(__x86_64__) && defined(__GNUC__)
 template <bool Friction, bool Rotation, bool Ledger>
 [[gnu::target("avx2")]] void evaluate_batch_avx2(detail::ContactBatch& b, std::size_t n, double dt) {
+  evaluate_lanes<Friction, Rotation, Ledger>(b, n, dt);
+}
+// Eight lanes. AVX-512F implies FMA, which GCC would contract into (changing bits): contraction is off.
+template <bool Friction, bool Rotation, bool Ledger>
+[[gnu::target("avx512f,prefer-vector-width=512"), gnu::optimize("fp-contract=off")]] void evaluate_batch_avx512(
+    detail::ContactBatch& b, std::size_t n, double dt) {
   evaluate_lanes<Friction, Rotation, Ledger>(b, n, dt);
 }
 #endif
@@ -261,8 +267,11 @@ void System::flush_batch(ForceSums& fs) {
   const std::size_t n = fs.n;
   if (n == 0) return;
 #if defined(__x86_64__) && defined(__GNUC__)
-  if (fe_.simd_wide) evaluate_batch_avx2<Friction, Rotation, Ledger>(b, n, cfg_.dt);
-  else evaluate_batch<Friction, Rotation, Ledger>(b, n, cfg_.dt);
+  switch (fe_.simd) {
+    case SimdLevel::avx512: evaluate_batch_avx512<Friction, Rotation, Ledger>(b, n, cfg_.dt); break;
+    case SimdLevel::avx2: evaluate_batch_avx2<Friction, Rotation, Ledger>(b, n, cfg_.dt); break;
+    case SimdLevel::baseline: evaluate_batch<Friction, Rotation, Ledger>(b, n, cfg_.dt); break;
+  }
 #else
   evaluate_batch<Friction, Rotation, Ledger>(b, n, cfg_.dt);
 #endif

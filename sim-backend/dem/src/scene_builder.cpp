@@ -14,6 +14,14 @@
 namespace rheovane::dem {
 namespace {
 
+// dem.simd: the widest contact-law lanes a run may use (the CPU may offer less; all give the same bits).
+SimdLevel simd_level_of(const std::string& name) {
+  if (name == "avx512") return SimdLevel::avx512;
+  if (name == "avx2") return SimdLevel::avx2;
+  if (name == "baseline") return SimdLevel::baseline;
+  throw std::invalid_argument("dem.simd must be \"avx512\", \"avx2\" or \"baseline\", got \"" + name + "\"");
+}
+
 // Portable uniform [0,1) from a fixed engine, so a seed gives the same packing on every libstdc++.
 struct Rng {
   std::mt19937_64 gen;
@@ -85,7 +93,11 @@ SystemConfig read_config(const toml::table& t, const ContactChoice& c, bool has_
   cfg.sort_every = static_cast<int>(scene_value(t, "dem.sort_every", 20, 0, 1e6));
   const auto scene_threads = static_cast<int>(scene_value(t, "dem.threads", 1, 1, 256));  // checked even when overridden
   cfg.threads = threads > 0 ? threads : scene_threads;
-  cfg.wide_simd = scene_bool(t, "dem.wide_simd", true);
+  if (scene_has(t, "dem.wide_simd")) {
+    throw std::invalid_argument("dem.wide_simd was replaced by dem.simd: \"baseline\" for wide_simd = false, \"avx512\" "
+                                "(the default, the widest the CPU has) for true");
+  }
+  cfg.simd = simd_level_of(scene_string(t, "dem.simd", "avx512"));
   cfg.effects.friction = scene_bool(t, "effects.friction", true);
   cfg.effects.rotations = scene_bool(t, "effects.rotations", true);
   cfg.effects.ledger = scene_bool(t, "effects.ledger", true);

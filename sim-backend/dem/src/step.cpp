@@ -124,8 +124,8 @@ void System::initial_integrate(StepThread& st) {
   own_grains(st);
   detail::KickDrift k{cfg_.dt, cfg_.gravity, a_.pos.data(), a_.vel.data(), a_.force.data(), a_.omega.data(),
               a_.torque.data(), a_.pos_at_build.data(), a_.inv_mass.data(), a_.inv_inertia.data(), a_.mass.data()};
-  if (st.kick_pending) detail::kick_drift<true, Rotation>(fe_.simd_wide, k, st.grains_begin, st.grains_end);
-  else detail::kick_drift<false, Rotation>(fe_.simd_wide, k, st.grains_begin, st.grains_end);
+  if (st.kick_pending) detail::kick_drift<true, Rotation>(fe_.simd != SimdLevel::baseline, k, st.grains_begin, st.grains_end);
+  else detail::kick_drift<false, Rotation>(fe_.simd != SimdLevel::baseline, k, st.grains_begin, st.grains_end);
   st.kick_pending = false;
   ThreadAcc& acc = acc_[st.thread];
   acc.max_disp2 = k.md2;

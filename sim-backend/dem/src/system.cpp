@@ -12,12 +12,12 @@
 namespace rheovane::dem {
 namespace {
 
-bool cpu_has_avx2() {
+SimdLevel cpu_simd() {
 #if defined(__x86_64__) && defined(__GNUC__)
-  return __builtin_cpu_supports("avx2");
-#else
-  return false;
+  if (__builtin_cpu_supports("avx512f")) return SimdLevel::avx512;
+  if (__builtin_cpu_supports("avx2")) return SimdLevel::avx2;
 #endif
+  return SimdLevel::baseline;
 }
 
 std::string fmt(double v) {
@@ -214,7 +214,7 @@ void System::allocate_thread_scratch() {
   fe_.batch.assign(static_cast<std::size_t>(T), detail::ContactBatch{});
   parts_.assign(static_cast<std::size_t>(T), NeighborList::RowPart{});
   fe_.sel.assign(static_cast<std::size_t>(T), std::vector<std::uint32_t>(64));
-  fe_.simd_wide = cfg_.wide_simd && cpu_has_avx2();
+  fe_.simd = std::min(cfg_.simd, cpu_simd());
   fe_.law_param_count = detail::ContactLaw::kParams;
   fe_.law_params.clear();
   for (const ContactParams& p : cfg_.contacts.pair) {

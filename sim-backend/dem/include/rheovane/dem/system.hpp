@@ -35,6 +35,9 @@ struct Watchdogs {
   // Non-finite positions and velocities are caught every step (they ride on the displacement test).
 };
 
+// Contact-law lanes: baseline x86-64 (2 doubles), AVX2 (4), AVX-512 (8).
+enum class SimdLevel { baseline, avx2, avx512 };
+
 struct SystemConfig {
   double dt = 5e-4;
   // Refuse when t_c/dt is below this. 8 admits the seed's own dt = 5e-4 at kn = 2e5 (t_c/dt = 9.9).
@@ -43,9 +46,9 @@ struct SystemConfig {
   double skin = 0.25;                   // neighbour skin (length units)
   int sort_every = 20;                  // spatial sort every this many rebuilds (0: never)
   int threads = 1;
-  // Evaluate contacts 4 lanes wide where the CPU has AVX2 (same bits as the 2-lane baseline path;
-  // false forces the baseline, for tests and benchmarks).
-  bool wide_simd = true;
+  // The widest SIMD the contact law may use (the CPU may offer less). Every level gives the same bits
+  // (lane by lane the same operations, no FMA); a narrower one is for tests and benchmarks.
+  SimdLevel simd = SimdLevel::avx512;
   BoxSpec box{};
   ContactTable contacts{};
   Effects effects{};
@@ -283,7 +286,7 @@ class System {
     std::vector<double> law_params;
     std::size_t law_param_count = 0;
     std::vector<std::vector<std::uint32_t>> sel;  // per-thread kept inner slots
-    bool simd_wide = false;  // evaluate contacts 4 lanes wide (AVX2), chosen at finalize
+    SimdLevel simd = SimdLevel::baseline;  // what the CPU and cfg_.simd allow, chosen at finalize
     std::vector<InnerList> inner;
     alignas(64) bool inner_stale = true;  // the serial bookkeeping writes these (see t_)
     double inner_skin = 0.0;
