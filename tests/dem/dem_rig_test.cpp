@@ -122,3 +122,20 @@ TEST(DemRig, AStoppedModelKeepsTimeAndFlagsItsSamplesInvalid) {
   const std::string reason = d.substr(d.find("STOPPED: ") + 9);
   EXPECT_NE(o.message.find(reason), std::string::npos) << o << "\nreason: " << reason;
 }
+
+TEST(DemRig, TheLedgerClosesAcrossLettingTheTopPlateGo) {
+  // The rig's top plate is held while the grains settle, then put on them and let go: its potential
+  // energy enters the system then. That is work done on the system (by the hand that places it), and
+  // the ledger books it as injected; before, the residual of every rig run was the plate's energy.
+  toml::table t = small_rig();
+  dem::apply_override(t, "run.settle_time=0.1");
+  dem::DemScene s = dem::build_dem_scene(t, 2);
+  dem::settle_and_start_drive(s);
+  s.system->run(static_cast<std::uint64_t>(0.05 / s.system->config().dt));
+  const dem::EnergyLedger l = s.system->ledger();
+  const double turned_over = std::fabs(l.injected) + l.dissipated_boundary + l.dissipated_bulk;
+  ASSERT_GT(l.dissipated_bulk, 0.0);
+  EXPECT_LT(std::fabs(l.residual()), 0.02 * turned_over)
+      << "injected " << l.injected << ", dissipated " << l.dissipated_boundary + l.dissipated_bulk
+      << ", energy change " << l.energy - l.energy_start;
+}

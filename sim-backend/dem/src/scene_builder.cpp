@@ -496,10 +496,9 @@ void lower_top_plate(DemScene& s) {
   const auto pos = sys.positions();
   const auto radius = sys.radii();
   for (std::size_t i = 0; i < sys.grain_count(); ++i) z = std::max(z, pos[i].z + radius[i]);
-  Body& top = sys.body(s.top);
-  top.ref.z = z + s.top_clearance;
-  top.vel = {};
-  top.free_translation = {false, false, true};
+  Vec3 ref = sys.body(s.top).ref;
+  ref.z = z + s.top_clearance;
+  sys.place_body(s.top, ref, {}, {false, false, true});
   s.top_lowered_on_settling = false;
 }
 

@@ -78,6 +78,20 @@ double System::wall_z(std::size_t w) const {
   return wl.z0 + (wl.driven ? drive_.z(t_) : 0.0);
 }
 
+void System::place_body(int b, Vec3 ref, Vec3 vel, std::array<bool, 3> free_translation) {
+  if (b < 0 || static_cast<std::size_t>(b) >= bodies_.size()) {
+    throw DemRefusal("place_body: no body " + std::to_string(b) + " (" + std::to_string(bodies_.size()) + " bodies)");
+  }
+  const bool book = finalized_ && cfg_.effects.ledger;
+  const double before = book ? current_energy() : 0.0;
+  Body& body = bodies_[static_cast<std::size_t>(b)];
+  body.ref = ref;
+  body.vel = vel;
+  body.free_translation = free_translation;
+  place_body_members(t_);
+  if (book) ledger_.injected += current_energy() - before;
+}
+
 void System::place_body_members(double t) {
   for (Body& b : bodies_) {
     if (b.driven) {

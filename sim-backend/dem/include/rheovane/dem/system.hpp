@@ -63,7 +63,7 @@ struct TimestepCheck {
 };
 
 struct EnergyLedger {
-  double injected = 0.0;           // work of the driven plate/container and of external forces/torques
+  double injected = 0.0;  // work of the driven plate/container, external forces/torques, placing bodies
   double dissipated_boundary = 0;  // at the bottom plate and container walls
   double dissipated_bulk = 0;      // grain-grain and grain-body contacts
   double energy = 0.0;             // current kinetic + potential + elastic energy
@@ -113,6 +113,12 @@ class System {
   // Picks the force-loop instantiation for these effects (between runs; finalize() does it once).
   // Turning friction on later starts every contact with zero history.
   void select_effects(Effects effects);
+
+  // Moves body b between runs, a set-up step such as letting the rig's top plate go onto the bed: its
+  // reference point, velocity and free axes. The energy this brings in (the body's own once it moves
+  // freely; a held body is a wall, outside the system's energy) is booked as injected work, so the
+  // ledger keeps balancing across the move.
+  void place_body(int b, Vec3 ref, Vec3 vel, std::array<bool, 3> free_translation);
 
   // Advances `steps` steps. Throws DemRefusal when a watchdog stops the run (state is left as it was at
   // the failing step, so the message can name the grain).
