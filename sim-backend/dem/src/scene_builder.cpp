@@ -3,6 +3,7 @@
 #include "rheovane/dem/scene_builder.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 #include <random>
@@ -280,9 +281,12 @@ double gamma_for(double kn, double e, double meff) {
 // the plate falls into the drive's band and fluidizes it below f1 (docs/PHYSICS.md, the rig); real
 // steel and glass are stiffer still, at a cost in dt. In reduced units kn = kn_SI t0^2 / m. e comes
 // from the material (or e_g, e_b), gamma_n from kn and e, per contact.
+// The seed box's contact keys in reduced units; the rig takes them instead of its SI keys when given.
+constexpr std::array<const char*, 4> kReducedContactKeys{"contact.gamma_n", "contact.kn_g", "contact.kn_b", "contact.kn_w"};
+
 ContactChoice read_rig_contacts(const toml::table& t, const Units& u, const RigMaterial& mat, double load_kg,
                                 double grains_per_layer, std::vector<std::string>& notes) {
-  for (const char* k : {"contact.gamma_n", "contact.kn_g", "contact.kn_b", "contact.kn_w"}) {
+  for (const char* k : kReducedContactKeys) {
     if (scene_has(t, k)) {
       throw std::invalid_argument(std::string(k) + " and contact.kn_n_per_m both set the contact: give the rig's stiffness in "
                                   "SI (kn_n_per_m, with e_g and e_b) or the reduced-unit keys, not both");
@@ -314,7 +318,7 @@ ContactChoice read_rig_contacts(const toml::table& t, const Units& u, const RigM
 
 // The rig reads the reduced-unit keys of the seed's box only when one of them is given.
 bool rig_reduced_contacts(const toml::table& t) {
-  for (const char* k : {"contact.gamma_n", "contact.kn_g", "contact.kn_b", "contact.kn_w"}) {
+  for (const char* k : kReducedContactKeys) {
     if (t.at_path(k)) return !t.at_path("contact.kn_n_per_m");
   }
   return false;
