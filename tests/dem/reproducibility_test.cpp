@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "rheovane/dem/scene_builder.hpp"
@@ -72,4 +74,25 @@ TEST(Reproducibility, HistorySurvivesSpatialSorting) {
   // runs would differ at the first sort by the size of a tangential spring force.
   const auto sorted = run_box(1, 1, 300), unsorted = run_box(1, 0, 300);
   EXPECT_LT(max_difference(sorted, unsorted), 1e-8);
+}
+
+TEST(Reproducibility, ALaneWidthKeyIsCheckedAndTheOldSpellingNamesItsReplacement) {
+  auto build_with = [](const std::string& override_text) {
+    toml::table t = toml::parse("[dem]\ngeometry = \"seed_box\"\n[box]\ngrains = 20\n");
+    apply_override(t, override_text);
+    return build_dem_scene(t, 1, 1);
+  };
+  try {
+    (void)build_with("dem.simd=\"avx3\"");
+    FAIL() << "an unknown lane width must be refused";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("\"avx512\", \"avx2\" or \"baseline\""), std::string::npos) << e.what();
+  }
+  try {
+    (void)build_with("dem.wide_simd=false");
+    FAIL() << "the old key must not be ignored";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("dem.simd"), std::string::npos) << e.what();
+  }
+  EXPECT_GT(build_with("dem.simd=\"baseline\"").system->grain_count(), 0u);
 }
