@@ -12,23 +12,55 @@ omega_max / 2, linearly interpolated between the bracketing points. Also the wal
 import csv
 import math
 import os
+import statistics
 import sys
 from collections import defaultdict
 
 B_SEED = 4.66e3  # rad/s per m (4.66 rad/s/mm)
+VANE_R = 0.0175  # m, half the vane's length
+T0_S = math.sqrt(10 * 4e-3 / 9.81)  # the rig's time unit (campaign.h5's series are in t0)
 META = {"index", "id", "seed", "frequency", "f1", "f_over_f1", "drive.f_over_f1", "observable", "value",
         "stderr", "stderr_converged", "transient", "transient_found", "t_driven", "t_averaged",
         "time_unit", "wall_s", "injected_rate", "dissipated_bottom_rate", "dissipated_bulk_rate",
-        "bottom_share", "coordination", "erot_over_etra", "stop", "detail"}
+        "bottom_share", "coordination", "erot_over_etra", "stop", "detail", "scene.seed"}
 
 
-def sets_of(path):
-    rows = list(csv.DictReader(open(os.path.join(path, "points.csv"))))
+def sets_of(paths):
     groups = defaultdict(list)
-    for r in rows:
-        key = tuple((k, r[k]) for k in r if k not in META)
-        groups[key].append(r)
+    for path in paths:
+        for r in csv.DictReader(open(os.path.join(path, "points.csv"))):
+            key = tuple((k, r[k]) for k in r if k not in META and r[k] != "")
+            groups[key].append(r)
     return groups
+
+
+def seed_means(rows):
+    """(f/f1, mean omega, its standard error, wall s, seeds) per f/f1, averaged over the seeds."""
+    by_x = defaultdict(list)
+    for r in rows:
+        by_x[round(float(r["f_over_f1"]), 6)].append(r)
+    out = []
+    for x, rs in sorted(by_x.items()):
+        ws = [float(r["value"]) for r in rs]
+        se = statistics.stdev(ws) / math.sqrt(len(ws)) if len(ws) > 1 else float(rs[0]["stderr"])
+        out.append((x, statistics.fmean(ws), se, statistics.fmean(float(r["wall_s"]) for r in rs), len(ws)))
+    return out
+
+
+def windows(path, step):
+    """omega over each `step` s of every point's driven series, from the campaign's campaign.h5."""
+    import h5py  # only here: the tables need no HDF5
+    with h5py.File(os.path.join(path, "campaign.h5"), "r") as f:
+        for name in sorted(k for k in f if k.startswith("point_")):
+            g = f[name]
+            t = g["data/time"][:] * T0_S
+            theta = g["data/vane_theta"][:]
+            rates = []
+            for k in range(int(round((t[-1] - t[0]) / step))):
+                lo, hi = t[0] + k * step - 1e-6, t[0] + (k + 1) * step + 1e-6
+                sel = [i for i, ti in enumerate(t) if lo <= ti <= hi]
+                rates.append((theta[sel[-1]] - theta[sel[0]]) / (t[sel[-1]] - t[sel[0]]))
+            print(f"{g.attrs['label'].decode()}: omega per {step:g} s: " + ", ".join(f"{w:.3f}" for w in rates))
 
 
 def crossing(points, level):
@@ -42,8 +74,9 @@ def crossing(points, level):
 def report(key, rows):
     rows = sorted(rows, key=lambda r: float(r["f_over_f1"]))
     amp = float(rows[0]["amplitude"])
-    pts = [(float(r["f_over_f1"]), float(r["value"])) for r in rows]
-    w_max = max(w for _, w in pts)
+    means = seed_means(rows)
+    pts = [(x, w) for x, w, _, _, _ in means]
+    w_max, x_max = max((w, x) for x, w in pts)
     f1_theory = float(rows[0]["f1"])
     half = crossing(pts, 0.5 * w_max)
     quarter = crossing(pts, 0.25 * w_max)
@@ -51,12 +84,13 @@ def report(key, rows):
     steepest = max(jumps) if jumps else None
     label = ", ".join(f"{k}={v}" for k, v in key if k != "amplitude") or "-"
     print(f"\n{label}, A = {amp * 1e3:.3g} mm: f1 theory {f1_theory:.1f} Hz")
-    print("| f/f1 | omega (rad/s) | omega/omega_max | wall s |\n|---|---|---|---|")
-    for r in rows:
-        w, se = float(r["value"]), float(r["stderr"])
-        print(f"| {float(r['f_over_f1']):.2f} | {w:.3f} ± {se:.3f} | {w / w_max:.2f} | {float(r['wall_s']):.1f} |")
+    print("| f/f1 | omega (rad/s) | omega/omega_max | wall s | seeds |\n|---|---|---|---|---|")
+    for x, w, se, wall, n in means:
+        print(f"| {x:.2f} | {w:.3f} ± {se:.3f} | {w / w_max:.2f} | {wall:.1f} | {n} |")
     walls = [float(r["wall_s"]) for r in rows]
     print(f"omega_max = {w_max:.3f} rad/s against b A = {B_SEED * amp:.3f} ({w_max / (B_SEED * amp) - 1:+.0%})")
+    tip = w_max * VANE_R / (amp * x_max * f1_theory)
+    print(f"the vane's tip advances {tip:.2f} A per drive cycle at omega_max ({x_max:.2f} f1)")
     if steepest is not None:
         print(f"steepest rise: {steepest[1]:.2f} -> {steepest[2]:.2f} f1 ({steepest[0]:.2f} rad/s per f1)")
     for name, x in (("omega_max/4", quarter), ("omega_max/2", half)):
@@ -68,13 +102,23 @@ def report(key, rows):
 
 
 def main():
-    if len(sys.argv) < 2:
+    args = sys.argv[1:]
+    merge = "--merge" in args
+    args = [a for a in args if a != "--merge"]
+    step = None
+    if "--windows" in args:
+        i = args.index("--windows")
+        step = float(args[i + 1])
+        del args[i:i + 2]
+    if not args:
         print(__doc__)
         return 2
-    for path in sys.argv[1:]:
-        print(f"## {path}")
-        for key, rows in sorted(sets_of(path).items()):
+    for paths in ([args] if merge else [[a] for a in args]):
+        print(f"## {' + '.join(paths)}")
+        for key, rows in sorted(sets_of(paths).items()):
             report(key, rows)
+        for path in paths if step else []:
+            windows(path, step)
     return 0
 
 
