@@ -60,7 +60,12 @@ def windows(path, step):
                 lo, hi = t[0] + k * step - 1e-6, t[0] + (k + 1) * step + 1e-6
                 sel = [i for i, ti in enumerate(t) if lo <= ti <= hi]
                 rates.append((theta[sel[-1]] - theta[sel[0]]) / (t[sel[-1]] - t[sel[0]]))
-            print(f"{g.attrs['label'].decode()}: omega per {step:g} s: " + ", ".join(f"{w:.3f}" for w in rates))
+            # the instantaneous speed after the first 0.25 s: how hard the vane stick-slips
+            spin = sorted(abs(w) / T0_S for w, ti in zip(g["data/vane_omega"][:], t) if ti > t[0] + 0.25)
+            p99 = spin[int(0.99 * (len(spin) - 1))]
+            above = sum(w > 1.0 for w in spin) / len(spin)
+            print(f"{g.attrs['label'].decode()}: omega per {step:g} s: " + ", ".join(f"{w:.3f}" for w in rates) +
+                  f"; |omega| 99th percentile {p99:.2f} rad/s, {above:.0%} of samples above 1 rad/s")
 
 
 def crossing(points, level):
