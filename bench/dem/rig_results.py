@@ -47,8 +47,10 @@ def seed_means(rows):
     return out
 
 
-def windows(path, step):
-    """omega over each `step` s of every point's driven series, from the campaign's campaign.h5."""
+def windows(path, step, after):
+    """omega over each `step` s of every point's driven series, from the campaign's campaign.h5,
+    and over the whole series from `after` s on (None: not printed), with the standard error of
+    the mean of its `step` s windows."""
     import h5py  # only here: the tables need no HDF5
     with h5py.File(os.path.join(path, "campaign.h5"), "r") as f:
         for name in sorted(k for k in f if k.startswith("point_")):
@@ -64,8 +66,14 @@ def windows(path, step):
             spin = sorted(abs(w) / T0_S for w, ti in zip(g["data/vane_omega"][:], t) if ti > t[0] + 0.25)
             p99 = spin[int(0.99 * (len(spin) - 1))]
             above = sum(w > 1.0 for w in spin) / len(spin)
+            tail = ""
+            if after is not None:
+                i0 = next(i for i, ti in enumerate(t) if ti >= t[0] + after - 1e-6)
+                late = rates[int(round(after / step)):]  # the windows from `after` on: their spread
+                se = statistics.stdev(late) / math.sqrt(len(late)) if len(late) > 1 else float("nan")
+                tail = f"; omega from {after:g} s on {(theta[-1] - theta[i0]) / (t[-1] - t[i0]):.3f} ± {se:.3f}"
             print(f"{g.attrs['label'].decode()}: omega per {step:g} s: " + ", ".join(f"{w:.3f}" for w in rates) +
-                  f"; |omega| 99th percentile {p99:.2f} rad/s, {above:.0%} of samples above 1 rad/s")
+                  f"; |omega| 99th percentile {p99:.2f} rad/s, {above:.0%} of samples above 1 rad/s" + tail)
 
 
 def crossing(points, level):
@@ -110,11 +118,13 @@ def main():
     args = sys.argv[1:]
     merge = "--merge" in args
     args = [a for a in args if a != "--merge"]
-    step = None
-    if "--windows" in args:
-        i = args.index("--windows")
-        step = float(args[i + 1])
-        del args[i:i + 2]
+    step = after = None
+    for flag in ("--windows", "--after"):
+        if flag in args:
+            i = args.index(flag)
+            value = float(args[i + 1])
+            del args[i:i + 2]
+            step, after = (value, after) if flag == "--windows" else (step or 1.0, value)
     if not args:
         print(__doc__)
         return 2
@@ -123,7 +133,7 @@ def main():
         for key, rows in sorted(sets_of(paths).items()):
             report(key, rows)
         for path in paths if step else []:
-            windows(path, step)
+            windows(path, step, after)
     return 0
 
 
