@@ -9,6 +9,7 @@ omega_max / 2, linearly interpolated between the bracketing points. Also the wal
 
     /usr/bin/python3 bench/dem/rig_results.py DIR [DIR ...]    # DIR: a campaign's --out folder
 """
+import argparse
 import csv
 import math
 import os
@@ -115,25 +116,22 @@ def report(key, rows):
 
 
 def main():
-    args = sys.argv[1:]
-    merge = "--merge" in args
-    args = [a for a in args if a != "--merge"]
-    step = after = None
-    for flag in ("--windows", "--after"):
-        if flag in args:
-            i = args.index(flag)
-            value = float(args[i + 1])
-            del args[i:i + 2]
-            step, after = (value, after) if flag == "--windows" else (step or 1.0, value)
-    if not args:
-        print(__doc__)
-        return 2
-    for paths in ([args] if merge else [[a] for a in args]):
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("dirs", nargs="+", metavar="DIR", help="a campaign's --out folder (holding points.csv)")
+    p.add_argument("--merge", action="store_true", help="read the folders as one campaign (seeds averaged)")
+    p.add_argument("--windows", type=float, metavar="S", help="omega per window of S s, from campaign.h5")
+    p.add_argument("--after", type=float, metavar="T", help="omega from T s driven on (with --windows; 1 s windows if not given)")
+    a = p.parse_args()
+    missing = [d for d in a.dirs if not os.path.isfile(os.path.join(d, "points.csv"))]
+    if missing:
+        p.error(f"no points.csv in {', '.join(missing)}: give the folder a campaign wrote (its --out)")
+    step = a.windows if a.windows is not None else (1.0 if a.after is not None else None)
+    for paths in ([a.dirs] if a.merge else [[d] for d in a.dirs]):
         print(f"## {' + '.join(paths)}")
         for key, rows in sorted(sets_of(paths).items()):
             report(key, rows)
         for path in paths if step else []:
-            windows(path, step, after)
+            windows(path, step, a.after)
     return 0
 
 
