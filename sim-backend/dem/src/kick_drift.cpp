@@ -13,13 +13,6 @@
 namespace rheovane::dem::detail {
 namespace {
 
-
-
-// Half kick (after the deferred second one), drift, the force sum restarted from gravity, and the
-// largest displacement since the build and speed over [b, e), one grain at a time. The maxima are
-// formed without a branch: a maximum is exact in any order (so the 4-lane kernel below finds the same
-// one), and a non-finite value reaches them through d2 * 0 (NaN for NaN and infinity), summed and
-// tested after the loop.
 // v after the half kick by s * f, preceded by the previous step's deferred one when it is due.
 template <bool SecondKickFirst>
 [[gnu::always_inline]] inline Vec3 half_kicks(Vec3 v, double s, const Vec3& f) {
@@ -28,6 +21,11 @@ template <bool SecondKickFirst>
   return v;
 }
 
+// Half kick (after the deferred second one), drift, the force sum restarted from gravity, and the
+// largest displacement since the build and speed over [b, e), one grain at a time. The maxima are
+// formed without a branch: a maximum is exact in any order (so the 4-lane kernel below finds the same
+// one), and a non-finite value reaches them through d2 * 0 (NaN for NaN and infinity), summed and
+// tested after the loop.
 template <bool SecondKickFirst, bool Rotation>
 [[gnu::always_inline]] inline void kick_drift_grains(KickDrift& k, std::size_t b, std::size_t e) {
   const double dt = k.dt;
