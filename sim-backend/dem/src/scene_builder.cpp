@@ -275,15 +275,15 @@ double gamma_for(double kn, double e, double meff) {
   return std::sqrt(kn / (meff * (std::numbers::pi * std::numbers::pi / (4.0 * l * l) + 0.25)));
 }
 
+// The seed box's contact keys in reduced units; the rig takes them instead of its SI keys when given.
+constexpr std::array<const char*, 4> kReducedContactKeys{"contact.gamma_n", "contact.kn_g", "contact.kn_b", "contact.kn_w"};
+
 // The rig's contacts with the stiffness in SI (N/m): the material's own (Hertz at the mean load per
 // grain of the floor's layer, the bed's and the 218 g plate's weight shared out) up to
 // kn_max_n_per_m, or kn_n_per_m when given. Softer than that, the bed's own vertical resonance under
 // the plate falls into the drive's band and fluidizes it below f1 (docs/PHYSICS.md, the rig); real
 // steel and glass are stiffer still, at a cost in dt. In reduced units kn = kn_SI t0^2 / m. e comes
 // from the material (or e_g, e_b), gamma_n from kn and e, per contact.
-// The seed box's contact keys in reduced units; the rig takes them instead of its SI keys when given.
-constexpr std::array<const char*, 4> kReducedContactKeys{"contact.gamma_n", "contact.kn_g", "contact.kn_b", "contact.kn_w"};
-
 ContactChoice read_rig_contacts(const toml::table& t, const Units& u, const RigMaterial& mat, double load_kg,
                                 double grains_per_layer, std::vector<std::string>& notes) {
   for (const char* k : kReducedContactKeys) {
