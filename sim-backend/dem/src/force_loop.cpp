@@ -1,13 +1,14 @@
 // The force loop of one step, instantiated once per combination of effects: the inner contact list,
 // a flat scan for touching pairs, the contact law over gathered structure-of-arrays columns in SIMD
 // lanes, and the scatter in the original pair order (every sum formed as in a one-pair-at-a-time
-// loop); walls; and the work-balanced split of the rows between threads. Each thread adds straight
-// into the sums of its own rows' atoms and into a ghost buffer for the others.
+// loop); and the work-balanced split of the rows between threads. Each thread adds straight into the
+// sums of its own rows' atoms and into a ghost buffer for the others. The walls are in wall_loop.cpp.
 #include <algorithm>
 #include <cmath>
 #include <limits>
 
 #include "contact_kernel.hpp"
+#include "contact_lanes.hpp"
 #include "rheovane/dem/contact_batch.hpp"
 #include "rheovane/dem/system.hpp"
 
@@ -168,9 +169,23 @@ struct PairGather {
   }
 };
 
-constexpr std::size_t kChunk = 64;  // entries per evaluation: the columns stay in L1
+constexpr std::size_t kChunk = detail::kContactChunk;
 
 }  // namespace
+
+template <bool Friction, bool Rotation, bool Ledger>
+void detail::evaluate_contacts(SimdLevel level, ContactBatch& b, std::size_t n, double dt) {
+#if defined(__x86_64__) && defined(__GNUC__)
+  switch (level) {
+    case SimdLevel::avx512: evaluate_batch_avx512<Friction, Rotation, Ledger>(b, n, dt); break;
+    case SimdLevel::avx2: evaluate_batch_avx2<Friction, Rotation, Ledger>(b, n, dt); break;
+    case SimdLevel::baseline: evaluate_batch<Friction, Rotation, Ledger>(b, n, dt); break;
+  }
+#else
+  (void)level;
+  evaluate_batch<Friction, Rotation, Ledger>(b, n, dt);
+#endif
+}
 
 // A thread adds straight into the shared sums for the atoms of its own rows and into its ghost buffer
 // for partners in other threads' rows (collected, and zeroed, by their owners).
@@ -266,15 +281,7 @@ void System::flush_batch(ForceSums& fs) {
   detail::ContactBatch& b = *fs.batch;
   const std::size_t n = fs.n;
   if (n == 0) return;
-#if defined(__x86_64__) && defined(__GNUC__)
-  switch (fe_.simd) {
-    case SimdLevel::avx512: evaluate_batch_avx512<Friction, Rotation, Ledger>(b, n, cfg_.dt); break;
-    case SimdLevel::avx2: evaluate_batch_avx2<Friction, Rotation, Ledger>(b, n, cfg_.dt); break;
-    case SimdLevel::baseline: evaluate_batch<Friction, Rotation, Ledger>(b, n, cfg_.dt); break;
-  }
-#else
-  evaluate_batch<Friction, Rotation, Ledger>(b, n, cfg_.dt);
-#endif
+  detail::evaluate_contacts<Friction, Rotation, Ledger>(fe_.simd, b, n, cfg_.dt);
   const double *bfx = b.col(C::fx), *bfy = b.col(C::fy), *bfz = b.col(C::fz);
   const double *btx = b.col(C::tx), *bty = b.col(C::ty), *btz = b.col(C::tz);
   const double *bsx = b.col(C::shx), *bsy = b.col(C::shy), *bsz = b.col(C::shz);
@@ -399,99 +406,6 @@ void System::balance_rows(int nthreads) {
   }
 }
 
-// The atoms (but the bottom plate's) within radius + skin of wall w now, or holding history with it,
-// in atom order. Until the next neighbour build no atom moves half the skin, and until the wall has
-// moved half the skin along its normal (refresh_moved_walls) no other atom can reach it, so its
-// history stays zero and skipping it changes no bit.
-void System::build_wall_list(std::size_t w) {
-  WallList& list = fe_.wall_lists[w];
-  list.atoms.clear();
-  const Wall& wall = walls_[w];
-  const double zw = wall_z(w);
-  const std::size_t n = a_.size();
-  const Vec3* const hist = a_.wall_shear.data() + w * n;
-  for (std::size_t i = 0; i < n; ++i) {
-    if (a_.cls[i] == static_cast<std::uint8_t>(AtomClass::bottom)) continue;
-    Vec3 d;
-    double h = 0.0;
-    const bool near = detail::wall_contact_vector(wall, zw, a_.pos[i], a_.radius[i] + cfg_.skin, d, h);
-    if (near || norm2(hist[i]) != 0.0) list.atoms.push_back(static_cast<std::uint32_t>(i));
-  }
-  list.z_at_build = zw;
-}
-
-void System::build_wall_lists() {
-  fe_.wall_lists.resize(walls_.size());
-  for (std::size_t w = 0; w < walls_.size(); ++w) build_wall_list(w);
-}
-
-// A cylinder's distance to a grain does not depend on its height; the other walls' change at most by
-// their own displacement.
-void System::refresh_moved_walls() {
-  for (std::size_t w = 0; w < walls_.size(); ++w) {
-    if (walls_[w].shape == WallShape::cylinder) continue;
-    if (!(std::fabs(wall_z(w) - fe_.wall_lists[w].z_at_build) < 0.5 * cfg_.skin)) build_wall_list(w);
-  }
-}
-
-template <bool Friction, bool Rotation, bool Ledger>
-void System::wall_forces(int thread, std::size_t begin, std::size_t end) {
-  ThreadAcc& acc = acc_[thread];
-  for (Vec3& r : acc.wall_reaction) r = {};
-  acc.drive_power = 0.0;
-  if (walls_.empty()) return;
-  const ContactParams& p = cfg_.contacts.wall;
-  const ContactLaw law = ContactLaw::of(p);
-  const double dt = cfg_.dt;
-  // Walls act on free grains and on body members (a glued block on an incline), not on the driven plate.
-  const std::size_t n = a_.pos.size();
-  double max_ov = acc.max_overlap, diss = 0.0;
-  for (std::size_t wi = 0; wi < walls_.size(); ++wi) {
-    const Wall& wall = walls_[wi];
-    const double zw = wall_z(wi);
-    Vec3 vw{};
-    if (wall.driven) vw.z = drive_.v(t_);
-    if (wall.body >= 0) vw = {0.0, 0.0, bodies_[wall.body].vel.z};
-    Vec3 reaction{};
-    Vec3* const hist = a_.wall_shear.data() + wi * n;
-    // Only the wall's candidates can touch it (see build_wall_list); they are in atom order, so the
-    // sums are formed as in a walk over every atom.
-    const std::vector<std::uint32_t>& cand = fe_.wall_lists[wi].atoms;
-    const auto first = std::lower_bound(cand.begin(), cand.end(), begin);
-    const auto last = std::lower_bound(first, cand.end(), end);
-    for (auto it = first; it != last; ++it) {
-      const std::size_t i = *it;
-      Vec3 d;
-      double h = 0.0;
-      const double radi = a_.radius[i];
-      if (!detail::wall_contact_vector(wall, zw, a_.pos[i], radi, d, h)) {
-        if constexpr (Friction) {
-          if constexpr (Ledger) diss += law.history_energy(hist[i]);
-          hist[i] = Vec3{};
-        }
-        continue;
-      }
-      const double rsq = norm2(d);
-      const Vec3 vr = a_.vel[i] - vw;
-      Vec3 ws{};
-      if constexpr (Rotation) ws = radi * a_.omega[i];
-      // A wall is a particle of radius 0 and infinite mass (LAMMPS fix wall/gran: meff = m).
-      const detail::ContactOut c =
-          law.template operator()<Friction, Rotation, Ledger>(d, rsq, radi, vr, ws, a_.meff_mass[i], dt, hist[i]);
-      max_ov = std::max(max_ov, radi - h);
-      a_.force[i] += c.force;
-      if constexpr (Rotation) a_.torque[i] -= radi * c.tor;
-      reaction -= c.force;
-      if (wall.driven) acc.drive_power += dot(c.force, vw);
-      if constexpr (Ledger) diss += c.dissipated;
-    }
-    acc.wall_reaction[wi] = reaction;
-  }
-  acc.max_overlap = max_ov;
-  acc.diss_boundary += diss;
-}
-
-
 template void System::compute_forces<false, false, false>(int, int);
 template void System::compute_forces<false, false, true>(int, int);
 template void System::compute_forces<false, true, false>(int, int);
@@ -500,13 +414,13 @@ template void System::compute_forces<true, false, false>(int, int);
 template void System::compute_forces<true, false, true>(int, int);
 template void System::compute_forces<true, true, false>(int, int);
 template void System::compute_forces<true, true, true>(int, int);
-template void System::wall_forces<false, false, false>(int, std::size_t, std::size_t);
-template void System::wall_forces<false, false, true>(int, std::size_t, std::size_t);
-template void System::wall_forces<false, true, false>(int, std::size_t, std::size_t);
-template void System::wall_forces<false, true, true>(int, std::size_t, std::size_t);
-template void System::wall_forces<true, false, false>(int, std::size_t, std::size_t);
-template void System::wall_forces<true, false, true>(int, std::size_t, std::size_t);
-template void System::wall_forces<true, true, false>(int, std::size_t, std::size_t);
-template void System::wall_forces<true, true, true>(int, std::size_t, std::size_t);
+template void detail::evaluate_contacts<false, false, false>(SimdLevel, detail::ContactBatch&, std::size_t, double);
+template void detail::evaluate_contacts<false, false, true>(SimdLevel, detail::ContactBatch&, std::size_t, double);
+template void detail::evaluate_contacts<false, true, false>(SimdLevel, detail::ContactBatch&, std::size_t, double);
+template void detail::evaluate_contacts<false, true, true>(SimdLevel, detail::ContactBatch&, std::size_t, double);
+template void detail::evaluate_contacts<true, false, false>(SimdLevel, detail::ContactBatch&, std::size_t, double);
+template void detail::evaluate_contacts<true, false, true>(SimdLevel, detail::ContactBatch&, std::size_t, double);
+template void detail::evaluate_contacts<true, true, false>(SimdLevel, detail::ContactBatch&, std::size_t, double);
+template void detail::evaluate_contacts<true, true, true>(SimdLevel, detail::ContactBatch&, std::size_t, double);
 
 }  // namespace rheovane::dem

@@ -206,7 +206,7 @@ class System {
   void flush_batch(ForceSums& fs);
   template <bool Friction, bool Rotation, bool Ledger>
   void wall_forces(int thread, std::size_t begin, std::size_t end);
-  // Per wall, the atoms that can touch it before the next neighbour build (force_loop.cpp).
+  // Per wall, the atoms that can touch it before the next neighbour build (wall_loop.cpp).
   struct WallList {
     std::vector<std::uint32_t> atoms;
     double z_at_build = 0.0;  // the wall's height when the list was built
