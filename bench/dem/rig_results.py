@@ -8,6 +8,11 @@ largest slope d omega / d(f/f1) between adjacent points), and where omega first 
 omega_max / 2, linearly interpolated between the bracketing points. Also the wall s per point.
 
     /usr/bin/python3 bench/dem/rig_results.py DIR [DIR ...]    # DIR: a campaign's --out folder
+
+With --after T the tables use each point's omega from T s driven on (from campaign.h5) instead of
+the campaign's own (after its detected transient): the long-dwell tables of docs/PHYSICS.md,
+`--merge --windows 4 --after 4` over the 30 s campaigns' folders. Points are grouped by their
+physical amplitude, so folders that set it in [set] and folders that grid it merge.
 """
 import argparse
 import csv
@@ -23,16 +28,40 @@ T0_S = math.sqrt(10 * 4e-3 / 9.81)  # the rig's time unit (campaign.h5's series 
 META = {"index", "id", "seed", "frequency", "f1", "f_over_f1", "drive.f_over_f1", "observable", "value",
         "stderr", "stderr_converged", "transient", "transient_found", "t_driven", "t_averaged",
         "time_unit", "wall_s", "injected_rate", "dissipated_bottom_rate", "dissipated_bulk_rate",
-        "bottom_share", "coordination", "erot_over_etra", "stop", "detail", "scene.seed"}
+        "bottom_share", "coordination", "erot_over_etra", "stop", "detail", "scene.seed",
+        "drive.amplitude_m"}  # the grid's spelling of the amplitude column
 
 
-def sets_of(paths):
+def sets_of(paths, after=None):
+    """Points grouped by everything but f/f1 and the seed; with `after`, each point's value is its
+    omega from `after` s on."""
     groups = defaultdict(list)
     for path in paths:
+        late = late_omegas(path, after) if after is not None else {}
         for r in csv.DictReader(open(os.path.join(path, "points.csv"))):
             key = tuple((k, r[k]) for k in r if k not in META and r[k] != "")
+            if after is not None:
+                r = dict(r, value=repr(late[r["id"]]), stderr="nan")
             groups[key].append(r)
     return groups
+
+
+def driven_series(g):
+    """(time in s, vane angle) of one point's group in campaign.h5."""
+    return g["data/time"][:] * T0_S, g["data/vane_theta"][:]
+
+
+def omega_after(t, theta, after):
+    i0 = next(i for i, ti in enumerate(t) if ti >= t[0] + after - 1e-6)
+    return (theta[-1] - theta[i0]) / (t[-1] - t[i0])
+
+
+def late_omegas(path, after):
+    """Point id -> its omega from `after` s driven on."""
+    import h5py  # only here: the tables need no HDF5
+    with h5py.File(os.path.join(path, "campaign.h5"), "r") as f:
+        return {f[k].attrs["id"].decode(): omega_after(*driven_series(f[k]), after)
+                for k in f if k.startswith("point_")}
 
 
 def seed_means(rows):
@@ -56,8 +85,7 @@ def windows(path, step, after):
     with h5py.File(os.path.join(path, "campaign.h5"), "r") as f:
         for name in sorted(k for k in f if k.startswith("point_")):
             g = f[name]
-            t = g["data/time"][:] * T0_S
-            theta = g["data/vane_theta"][:]
+            t, theta = driven_series(g)
             rates = []
             for k in range(int(round((t[-1] - t[0]) / step))):
                 lo, hi = t[0] + k * step - 1e-6, t[0] + (k + 1) * step + 1e-6
@@ -69,10 +97,9 @@ def windows(path, step, after):
             above = sum(w > 1.0 for w in spin) / len(spin)
             tail = ""
             if after is not None:
-                i0 = next(i for i, ti in enumerate(t) if ti >= t[0] + after - 1e-6)
                 late = rates[int(round(after / step)):]  # the windows from `after` on: their spread
                 se = statistics.stdev(late) / math.sqrt(len(late)) if len(late) > 1 else float("nan")
-                tail = f"; omega from {after:g} s on {(theta[-1] - theta[i0]) / (t[-1] - t[i0]):.3f} ± {se:.3f}"
+                tail = f"; omega from {after:g} s on {omega_after(t, theta, after):.3f} ± {se:.3f}"
             print(f"{g.attrs['label'].decode()}: omega per {step:g} s: " + ", ".join(f"{w:.3f}" for w in rates) +
                   f"; |omega| 99th percentile {p99:.2f} rad/s, {above:.0%} of samples above 1 rad/s" + tail)
 
@@ -85,7 +112,7 @@ def crossing(points, level):
     return None
 
 
-def report(key, rows):
+def report(key, rows, after=None):
     rows = sorted(rows, key=lambda r: float(r["f_over_f1"]))
     amp = float(rows[0]["amplitude"])
     means = seed_means(rows)
@@ -98,7 +125,8 @@ def report(key, rows):
     steepest = max(jumps) if jumps else None
     label = ", ".join(f"{k}={v}" for k, v in key if k != "amplitude") or "-"
     print(f"\n{label}, A = {amp * 1e3:.3g} mm: f1 theory {f1_theory:.1f} Hz")
-    print("| f/f1 | omega (rad/s) | omega/omega_max | wall s | seeds |\n|---|---|---|---|---|")
+    what = f"omega from {after:g} s on" if after is not None else "omega"
+    print(f"| f/f1 | {what} (rad/s) | omega/omega_max | wall s | seeds |\n|---|---|---|---|---|")
     for x, w, se, wall, n in means:
         print(f"| {x:.2f} | {w:.3f} ± {se:.3f} | {w / w_max:.2f} | {wall:.1f} | {n} |")
     walls = [float(r["wall_s"]) for r in rows]
@@ -128,8 +156,8 @@ def main():
     step = a.windows if a.windows is not None else (1.0 if a.after is not None else None)
     for paths in ([a.dirs] if a.merge else [[d] for d in a.dirs]):
         print(f"## {' + '.join(paths)}")
-        for key, rows in sorted(sets_of(paths).items()):
-            report(key, rows)
+        for key, rows in sorted(sets_of(paths, a.after).items()):
+            report(key, rows, a.after)
         for path in paths if step else []:
             windows(path, step, a.after)
     return 0
