@@ -74,6 +74,45 @@ TEST(DemRigMaterials, TheWallsRestitutionAndFrictionAreTheirOwnKeys) {
   EXPECT_DOUBLE_EQ(c.of(0, 0).mu, 0.5);
 }
 
+// contact.mu_roll turns the rolling resistance on at every contact (contact.mu_roll_w, the walls'
+// own, follows it unless given); without it the scene runs the seed's model, the effect off.
+TEST(DemRigMaterials, TheRollingResistanceIsAnEffectItsKeysTurnOn) {
+  toml::table t = rig_scene("steel");
+  dem::apply_override(t, "rig.grains=200");
+  {
+    const dem::DemScene s = dem::build_dem_scene(t, 1);
+    EXPECT_FALSE(s.system->config().effects.rolling);
+    EXPECT_DOUBLE_EQ(s.system->config().contacts.of(0, 0).mu_roll, 0.0);
+  }
+  dem::apply_override(t, "contact.mu_roll=0.05");
+  {
+    const dem::DemScene s = dem::build_dem_scene(t, 1);
+    const dem::ContactTable& c = s.system->config().contacts;
+    EXPECT_TRUE(s.system->config().effects.rolling);
+    for (int i = 0; i < dem::kAtomClasses; ++i) {
+      for (int j = 0; j < dem::kAtomClasses; ++j) EXPECT_DOUBLE_EQ(c.of(i, j).mu_roll, 0.05);
+    }
+    EXPECT_DOUBLE_EQ(c.wall.mu_roll, 0.05);
+  }
+  dem::apply_override(t, "contact.mu_roll_w=0.01");
+  EXPECT_DOUBLE_EQ(dem::build_dem_scene(t, 1).system->config().contacts.wall.mu_roll, 0.01);
+}
+
+TEST(DemRigMaterials, ARollingResistanceWithoutSpinsIsRefusedWithTheKeysToChange) {
+  toml::table t = rig_scene("steel");
+  dem::apply_override(t, "rig.grains=200");
+  dem::apply_override(t, "contact.mu_roll=0.05");
+  dem::apply_override(t, "effects.rotations=false");
+  try {
+    (void)dem::build_dem_scene(t, 1);
+    FAIL() << "a rolling resistance needs the grains' spins";
+  } catch (const std::invalid_argument& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("contact.mu_roll = 0.05"), std::string::npos) << what;
+    EXPECT_NE(what.find("effects.rotations = true"), std::string::npos) << what;
+  }
+}
+
 TEST(DemRigMaterials, AStiffnessInSiAndTheReducedKeysTogetherAreRefused) {
   toml::table t = rig_scene("steel");
   dem::apply_override(t, "contact.kn_n_per_m=1e5");

@@ -15,8 +15,21 @@ namespace rheovane::dem::detail {
 struct ContactOut {
   Vec3 force{};      // on i
   Vec3 tor{};        // torque on i is -radius_i * tor, on j -radius_j * tor
-  double dissipated = 0.0;  // energy lost this step (dashpot power * dt + Coulomb slip)
+  Vec3 roll{};       // rolling-resistance torque: on i, and its opposite on j
+  double dissipated = 0.0;  // energy lost this step (dashpot power * dt + Coulomb slip + rolling)
 };
+
+// A contact's rolling-resistance inputs: the relative spin w_i - w_j, the lever mu_r R* (R* the
+// effective radius) and the viscous core's coefficient (see HookeHistory's operator()).
+struct RollIn {
+  Vec3 spin{};
+  double arm = 0.0, visc = 0.0;
+};
+
+// The viscous core of the rolling resistance is this fraction of the coefficient I*/dt that would stop
+// a contact's relative spin in one step: a sphere touches at most 12 others, so even 12 such contacts
+// together cannot reverse a grain's spin within a step (explicit damping stays monotone).
+inline constexpr double kRollCoreFraction = 1.0 / 12.0;
 
 // The contact law as an evaluator type (in the manner of HOOMD's pair evaluators): it owns its
 // parameters and packs them into kParams numbers per pair class, which the batched force loop gathers
@@ -38,19 +51,40 @@ struct HookeHistory {
   // Spring energy held in a tangential history (lost when the contact breaks).
   double history_energy(const Vec3& h) const { return 0.5 * kt * (h.x * h.x + h.y * h.y + h.z * h.z); }
 
-  // d = x_i - x_j (minimum image), vr = v_i - v_j, ws = r_i w_i + r_j w_j; sh the history (updated).
-  template <bool Friction, bool Rotation, bool Ledger>
+  // d = x_i - x_j (minimum image), vr = v_i - v_j, ws = r_i w_i + r_j w_j; sh the history (updated);
+  // ro the rolling resistance's inputs (read only with Rolling).
+  template <bool Friction, bool Rotation, bool Ledger, bool Rolling>
   [[gnu::always_inline]] ContactOut operator()(const Vec3& d, double rsq, double radsum, const Vec3& vr,
-                                               const Vec3& ws, double meff, double dt, Vec3& sh) const;
+                                               const Vec3& ws, double meff, double dt, Vec3& sh,
+                                               const RollIn& ro) const;
 };
 
 // The law the engine runs (one evaluator per build; the batch has a column per packed parameter).
 using ContactLaw = HookeHistory;
 
-template <bool Friction, bool Rotation, bool Ledger>
+// Rolling resistance, Ai et al. (Powder Technol. 206, 269 (2011)) model A as LIGGGHTS's
+// rolling_friction cdt: a torque mu_r R* |F_n| against the relative rolling spin (the relative spin
+// without its twist about the normal), on i and, opposite, on j. Where that torque would reverse the
+// spin within a step (the model's known chatter at rest) a viscous core takes over, visc * spin, with
+// visc a fraction of I*/dt (kRollCoreFraction). No history: nothing is stored, so nothing is lost
+// when the contact breaks; the work it does is dissipated (ledger).
+template <bool Ledger>
+[[gnu::always_inline]] inline Vec3 rolling_torque(const Vec3& d, double rsqinv, double fn_abs, const RollIn& ro,
+                                                  double dt, double& dissipated) {
+  const double twist = (ro.spin.x * d.x + ro.spin.y * d.y + ro.spin.z * d.z) * rsqinv;
+  const Vec3 roll{ro.spin.x - twist * d.x, ro.spin.y - twist * d.y, ro.spin.z - twist * d.z};
+  const double roll2 = roll.x * roll.x + roll.y * roll.y + roll.z * roll.z;
+  const double m_max = ro.arm * fn_abs;
+  // A select, as the Coulomb cap: a resting contact (roll2 = 0) takes the core and gives +0 torque.
+  const double scale = ro.visc * ro.visc * roll2 > m_max * m_max ? m_max / std::sqrt(roll2) : ro.visc;
+  if constexpr (Ledger) dissipated += scale * roll2 * dt;
+  return {-scale * roll.x, -scale * roll.y, -scale * roll.z};
+}
+
+template <bool Friction, bool Rotation, bool Ledger, bool Rolling>
 [[gnu::always_inline]] inline ContactOut HookeHistory::operator()(const Vec3& d, double rsq, double radsum,
                                                                   const Vec3& vr, const Vec3& ws, double meff,
-                                                                  double dt, Vec3& sh) const {
+                                                                  double dt, Vec3& sh, const RollIn& ro) const {
   const HookeHistory& p = *this;
   ContactOut out;
   const double r = std::sqrt(rsq);
@@ -81,7 +115,8 @@ template <bool Friction, bool Rotation, bool Ledger>
     sh.z -= rsht * d.z;
     Vec3 fs{-p.kt * sh.x, -p.kt * sh.y, -p.kt * sh.z};
     const double fs2 = fs.x * fs.x + fs.y * fs.y + fs.z * fs.z;
-    const double fn = p.mu * std::fabs(ccel * r);
+    const double fn_abs = std::fabs(ccel * r);
+    const double fn = p.mu * fn_abs;
     // A select, not a branch, so the batched loop vectorises; scaling by exactly 1.0 keeps every bit
     // of a sticking contact (an unused lane's division by a zero fs2 is discarded).
     const double scale = fs2 > fn * fn ? fn / std::sqrt(fs2) : 1.0;
@@ -103,6 +138,7 @@ template <bool Friction, bool Rotation, bool Ledger>
     if constexpr (Rotation) {
       out.tor = {rinv * (d.y * fs.z - d.z * fs.y), rinv * (d.z * fs.x - d.x * fs.z), rinv * (d.x * fs.y - d.y * fs.x)};
     }
+    if constexpr (Rotation && Rolling) out.roll = rolling_torque<Ledger>(d, rsqinv, fn_abs, ro, dt, out.dissipated);
   }
   return out;
 }

@@ -11,7 +11,7 @@ namespace rheovane::dem::detail {
 
 // Entries [0, n) of b: forces, torque factors, dissipation and overlaps from its inputs; the shear
 // history columns updated in place.
-template <bool Friction, bool Rotation, bool Ledger>
+template <bool Friction, bool Rotation, bool Ledger, bool Rolling>
 void evaluate_contacts(SimdLevel level, ContactBatch& b, std::size_t n, double dt);
 
 // Entries per evaluation: the columns stay in L1.

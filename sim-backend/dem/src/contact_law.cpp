@@ -39,10 +39,10 @@ ContactTable make_contact_table(double kn_g, double kn_b, double kn_w, double kt
     for (int j = 0; j < kAtomClasses; ++j) {
       const bool bottom = (i == static_cast<int>(AtomClass::bottom)) || (j == static_cast<int>(AtomClass::bottom));
       const double kn = bottom ? kn_b : kn_g;
-      t.pair[i * kAtomClasses + j] = {kn, kt_over_kn * kn, gamma_n, mu, bottom};
+      t.pair[i * kAtomClasses + j] = {kn, kt_over_kn * kn, gamma_n, mu, 0.0, bottom};
     }
   }
-  t.wall = {kn_w, kt_over_kn * kn_w, gamma_n, mu, true};
+  t.wall = {kn_w, kt_over_kn * kn_w, gamma_n, mu, 0.0, true};
   return t;
 }
 

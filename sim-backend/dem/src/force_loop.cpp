@@ -18,7 +18,7 @@ namespace {
 using detail::ContactLaw;
 
 // The contact law over entries [0, n) of a batch; one lane per pair (see contact_batch.hpp).
-template <bool Friction, bool Rotation, bool Ledger>
+template <bool Friction, bool Rotation, bool Ledger, bool Rolling>
 [[gnu::always_inline]] inline void evaluate_lanes(detail::ContactBatch& b, std::size_t n, double dt) {
   using C = detail::ContactBatch;
   const double* __restrict const dx = b.col(C::dx);
@@ -42,6 +42,14 @@ template <bool Friction, bool Rotation, bool Ledger>
   double* __restrict const tx = b.col(C::tx);
   double* __restrict const ty = b.col(C::ty);
   double* __restrict const tz = b.col(C::tz);
+  const double* __restrict const ox = b.col(C::ox);
+  const double* __restrict const oy = b.col(C::oy);
+  const double* __restrict const oz = b.col(C::oz);
+  const double* __restrict const arm = b.col(C::roll_arm);
+  const double* __restrict const visc = b.col(C::roll_visc);
+  double* __restrict const mx = b.col(C::mx);
+  double* __restrict const my = b.col(C::my);
+  double* __restrict const mz = b.col(C::mz);
   double* __restrict const diss = b.col(C::dissipated);
   double* __restrict const ov = b.col(C::overlap);
   const double* param[ContactLaw::kParams];
@@ -50,8 +58,10 @@ template <bool Friction, bool Rotation, bool Ledger>
   for (std::size_t k = 0; k < n; ++k) {
     Vec3 sh{shx[k], shy[k], shz[k]};
     const ContactLaw law = ContactLaw::lane(param, k);
-    const detail::ContactOut c = law.template operator()<Friction, Rotation, Ledger>(
-        {dx[k], dy[k], dz[k]}, rsq[k], radsum[k], {vx[k], vy[k], vz[k]}, {wx[k], wy[k], wz[k]}, meff[k], dt, sh);
+    detail::RollIn ro{};
+    if constexpr (Rolling) ro = {{ox[k], oy[k], oz[k]}, arm[k], visc[k]};
+    const detail::ContactOut c = law.template operator()<Friction, Rotation, Ledger, Rolling>(
+        {dx[k], dy[k], dz[k]}, rsq[k], radsum[k], {vx[k], vy[k], vz[k]}, {wx[k], wy[k], wz[k]}, meff[k], dt, sh, ro);
     fx[k] = c.force.x;
     fy[k] = c.force.y;
     fz[k] = c.force.z;
@@ -59,6 +69,11 @@ template <bool Friction, bool Rotation, bool Ledger>
       tx[k] = c.tor.x;
       ty[k] = c.tor.y;
       tz[k] = c.tor.z;
+    }
+    if constexpr (Rolling) {
+      mx[k] = c.roll.x;
+      my[k] = c.roll.y;
+      mz[k] = c.roll.z;
     }
     if constexpr (Ledger) diss[k] = c.dissipated;
     if constexpr (Friction) {
@@ -72,21 +87,21 @@ template <bool Friction, bool Rotation, bool Ledger>
 
 // Compiled three times: for the x86-64 baseline (2 lanes), AVX2 (4) and AVX-512 (8), chosen once per
 // run. No FMA in any, so all give the same bits (tests/dem/reproducibility_test.cpp checks this).
-template <bool Friction, bool Rotation, bool Ledger>
+template <bool Friction, bool Rotation, bool Ledger, bool Rolling>
 void evaluate_batch(detail::ContactBatch& b, std::size_t n, double dt) {
-  evaluate_lanes<Friction, Rotation, Ledger>(b, n, dt);
+  evaluate_lanes<Friction, Rotation, Ledger, Rolling>(b, n, dt);
 }
 
 #if defined(__x86_64__) && defined(__GNUC__)
-template <bool Friction, bool Rotation, bool Ledger>
+template <bool Friction, bool Rotation, bool Ledger, bool Rolling>
 [[gnu::target("avx2")]] void evaluate_batch_avx2(detail::ContactBatch& b, std::size_t n, double dt) {
-  evaluate_lanes<Friction, Rotation, Ledger>(b, n, dt);
+  evaluate_lanes<Friction, Rotation, Ledger, Rolling>(b, n, dt);
 }
 // Eight lanes. AVX-512F implies FMA, which GCC would contract into (changing bits): contraction is off.
-template <bool Friction, bool Rotation, bool Ledger>
+template <bool Friction, bool Rotation, bool Ledger, bool Rolling>
 [[gnu::target("avx512f,prefer-vector-width=512"), gnu::optimize("fp-contract=off")]] void evaluate_batch_avx512(
     detail::ContactBatch& b, std::size_t n, double dt) {
-  evaluate_lanes<Friction, Rotation, Ledger>(b, n, dt);
+  evaluate_lanes<Friction, Rotation, Ledger, Rolling>(b, n, dt);
 }
 #endif
 
@@ -94,12 +109,13 @@ template <bool Friction, bool Rotation, bool Ledger>
 // geometry, kinematics, history and the contact law's packed parameters go into entry e.
 struct PairGather {
   const Vec3 *x, *v, *w;
-  const double *rad, *mm;
+  const double *rad, *mm, *inv_inertia;
   const std::uint8_t* cls;
   Vec3* shear;
   std::uint8_t* held;
   const ContactParams* table;  // per ordered pair of atom classes
   const double* law;           // ContactLaw::kParams packed values per pair of classes
+  double core_per_inertia;     // the rolling resistance's viscous core per unit I* (kRollCoreFraction / dt)
   Vec3 xi{}, vi{}, wi{};
   double radi = 0.0, mi = 0.0;
   int ci = 0;
@@ -115,7 +131,7 @@ struct PairGather {
   }
 
   // `is` is an inner slot: partner j, slot s, periodic shift (sx, sy), radius sum rs.
-  template <bool Friction, bool Rotation, bool Ledger, class Slot>
+  template <bool Friction, bool Rotation, bool Ledger, bool Rolling, class Slot>
   [[gnu::always_inline]] void pair(const Slot& is, detail::ContactBatch& b, std::size_t e) {
     using C = detail::ContactBatch;
     const std::uint32_t j = is.j, s = is.s;
@@ -159,6 +175,14 @@ struct PairGather {
       col(C::wy)[e] = wi.y + radj * w[j].y;
       col(C::wz)[e] = wi.z + radj * w[j].z;
     }
+    if constexpr (Rolling) {
+      const double radj = rs - radi;
+      col(C::ox)[e] = w[is.i].x - w[j].x;
+      col(C::oy)[e] = w[is.i].y - w[j].y;
+      col(C::oz)[e] = w[is.i].z - w[j].z;
+      col(C::roll_arm)[e] = p.mu_roll * (radi * radj / rs);
+      col(C::roll_visc)[e] = core_per_inertia / (inv_inertia[is.i] + inv_inertia[j]);
+    }
     const double* const packed = law + pair_class * ContactLaw::kParams;
     for (std::size_t k = 0; k < ContactLaw::kParams; ++k) col(C::params + k)[e] = packed[k];
     if constexpr (Friction) {
@@ -173,17 +197,17 @@ constexpr std::size_t kChunk = detail::kContactChunk;
 
 }  // namespace
 
-template <bool Friction, bool Rotation, bool Ledger>
+template <bool Friction, bool Rotation, bool Ledger, bool Rolling>
 void detail::evaluate_contacts(SimdLevel level, ContactBatch& b, std::size_t n, double dt) {
 #if defined(__x86_64__) && defined(__GNUC__)
   switch (level) {
-    case SimdLevel::avx512: evaluate_batch_avx512<Friction, Rotation, Ledger>(b, n, dt); break;
-    case SimdLevel::avx2: evaluate_batch_avx2<Friction, Rotation, Ledger>(b, n, dt); break;
-    case SimdLevel::baseline: evaluate_batch<Friction, Rotation, Ledger>(b, n, dt); break;
+    case SimdLevel::avx512: evaluate_batch_avx512<Friction, Rotation, Ledger, Rolling>(b, n, dt); break;
+    case SimdLevel::avx2: evaluate_batch_avx2<Friction, Rotation, Ledger, Rolling>(b, n, dt); break;
+    case SimdLevel::baseline: evaluate_batch<Friction, Rotation, Ledger, Rolling>(b, n, dt); break;
   }
 #else
   (void)level;
-  evaluate_batch<Friction, Rotation, Ledger>(b, n, dt);
+  evaluate_batch<Friction, Rotation, Ledger, Rolling>(b, n, dt);
 #endif
 }
 
@@ -201,7 +225,7 @@ struct System::ForceSums {
   double max_ov = 0.0, diss_b = 0.0, diss_g = 0.0;
 };
 
-template <bool Friction, bool Rotation, bool Ledger>
+template <bool Friction, bool Rotation, bool Ledger, bool Rolling>
 void System::compute_forces(int thread, int nthreads) {
   ForceSums fs{a_.force.data(), a_.torque.data(), nullptr, nullptr};
   fs.gf = nthreads > 1 ? fe_.thread_force[thread].data() : fs.f;
@@ -213,7 +237,7 @@ void System::compute_forces(int thread, int nthreads) {
   if (fe_.inner_stale) build_inner(thread, fs.begin, fs.begin + fs.own);
   const std::size_t kept = scan_inner(thread, Friction);
   fs.batch->ensure(kChunk + fe_.inner[thread].longest_row, fe_.law_param_count);
-  gather_rows<Friction, Rotation, Ledger>(fs, kept);
+  gather_rows<Friction, Rotation, Ledger, Rolling>(fs, kept);
   ThreadAcc& acc = acc_[thread];
   acc.max_overlap = fs.max_ov;
   acc.diss_boundary += fs.diss_b;
@@ -249,13 +273,15 @@ std::size_t System::scan_inner(int thread, bool friction) {
 
 // Gathers the kept slots row by row into the batch columns (geometry, kinematics, history, the law's
 // packed parameters); evaluates and scatters a chunk at a time, always at a row boundary.
-template <bool Friction, bool Rotation, bool Ledger>
+template <bool Friction, bool Rotation, bool Ledger, bool Rolling>
 void System::gather_rows(ForceSums& fs, std::size_t kept) {
   detail::ContactBatch& b = *fs.batch;
   const InnerSlot* const isl = fe_.inner[fs.thread].slot.data();
   const std::uint32_t* const sel = fe_.sel[fs.thread].data();
-  PairGather g{a_.pos.data(), a_.vel.data(), a_.omega.data(), a_.radius.data(), a_.meff_mass.data(),
-               a_.cls.data(), nl_.shear.data(), nl_.held.data(), cfg_.contacts.pair.data(), fe_.law_params.data()};
+  PairGather g{a_.pos.data(),       a_.vel.data(),          a_.omega.data(),
+               a_.radius.data(),    a_.meff_mass.data(),    a_.inv_inertia.data(),
+               a_.cls.data(),       nl_.shear.data(),       nl_.held.data(),
+               cfg_.contacts.pair.data(), fe_.law_params.data(), detail::kRollCoreFraction / cfg_.dt};
   std::uint32_t row = std::numeric_limits<std::uint32_t>::max();
   for (std::size_t q = 0; q < kept; ++q, ++fs.n) {
     const InnerSlot& is = isl[sel[q]];
@@ -263,27 +289,28 @@ void System::gather_rows(ForceSums& fs, std::size_t kept) {
     // every other pair: each entry records its row atom, whose data is reloaded every pair (the same
     // values). Only the rare flush, at a row boundary, is a branch.
     const bool new_row = is.i != row;
-    if (new_row & (fs.n >= kChunk)) flush_batch<Friction, Rotation, Ledger>(fs);
+    if (new_row & (fs.n >= kChunk)) flush_batch<Friction, Rotation, Ledger, Rolling>(fs);
     row = is.i;
     b.row_of[fs.n] = row;
     g.template row<Rotation>(row);
-    g.pair<Friction, Rotation, Ledger>(is, b, fs.n);
+    g.pair<Friction, Rotation, Ledger, Rolling>(is, b, fs.n);
   }
-  flush_batch<Friction, Rotation, Ledger>(fs);
+  flush_batch<Friction, Rotation, Ledger, Rolling>(fs);
 }
 
 // Evaluates the gathered entries, then scatters in entry (row) order, exactly as the one-pair-at-a-time
 // loop summed: a row's own force is summed over its pairs first and added once; partners receive
 // theirs pair by pair.
-template <bool Friction, bool Rotation, bool Ledger>
+template <bool Friction, bool Rotation, bool Ledger, bool Rolling>
 void System::flush_batch(ForceSums& fs) {
   using C = detail::ContactBatch;
   detail::ContactBatch& b = *fs.batch;
   const std::size_t n = fs.n;
   if (n == 0) return;
-  detail::evaluate_contacts<Friction, Rotation, Ledger>(fe_.simd, b, n, cfg_.dt);
+  detail::evaluate_contacts<Friction, Rotation, Ledger, Rolling>(fe_.simd, b, n, cfg_.dt);
   const double *bfx = b.col(C::fx), *bfy = b.col(C::fy), *bfz = b.col(C::fz);
   const double *btx = b.col(C::tx), *bty = b.col(C::ty), *btz = b.col(C::tz);
+  const double *bmx = b.col(C::mx), *bmy = b.col(C::my), *bmz = b.col(C::mz);
   const double *bsx = b.col(C::shx), *bsy = b.col(C::shy), *bsz = b.col(C::shz);
   const double *bdiss = b.col(C::dissipated), *bov = b.col(C::overlap), *brs = b.col(C::radsum);
   const double* const rad = a_.radius.data();
@@ -318,6 +345,10 @@ void System::flush_batch(ForceSums& fs) {
         ti.x -= radi * btx[e]; ti.y -= radi * bty[e]; ti.z -= radi * btz[e];
         Vec3& tj = (mine ? tq : gt)[j];
         tj.x -= radj * btx[e]; tj.y -= radj * bty[e]; tj.z -= radj * btz[e];
+        if constexpr (Rolling) {
+          ti.x += bmx[e]; ti.y += bmy[e]; ti.z += bmz[e];
+          tj.x -= bmx[e]; tj.y -= bmy[e]; tj.z -= bmz[e];
+        }
       }
     }
     // The row atom's own sums are added once, after its last pair, as a loop over rows would: a
@@ -406,21 +437,26 @@ void System::balance_rows(int nthreads) {
   }
 }
 
-template void System::compute_forces<false, false, false>(int, int);
-template void System::compute_forces<false, false, true>(int, int);
-template void System::compute_forces<false, true, false>(int, int);
-template void System::compute_forces<false, true, true>(int, int);
-template void System::compute_forces<true, false, false>(int, int);
-template void System::compute_forces<true, false, true>(int, int);
-template void System::compute_forces<true, true, false>(int, int);
-template void System::compute_forces<true, true, true>(int, int);
-template void detail::evaluate_contacts<false, false, false>(SimdLevel, detail::ContactBatch&, std::size_t, double);
-template void detail::evaluate_contacts<false, false, true>(SimdLevel, detail::ContactBatch&, std::size_t, double);
-template void detail::evaluate_contacts<false, true, false>(SimdLevel, detail::ContactBatch&, std::size_t, double);
-template void detail::evaluate_contacts<false, true, true>(SimdLevel, detail::ContactBatch&, std::size_t, double);
-template void detail::evaluate_contacts<true, false, false>(SimdLevel, detail::ContactBatch&, std::size_t, double);
-template void detail::evaluate_contacts<true, false, true>(SimdLevel, detail::ContactBatch&, std::size_t, double);
-template void detail::evaluate_contacts<true, true, false>(SimdLevel, detail::ContactBatch&, std::size_t, double);
-template void detail::evaluate_contacts<true, true, true>(SimdLevel, detail::ContactBatch&, std::size_t, double);
+template void System::compute_forces<false, false, false, false>(int, int);
+template void System::compute_forces<false, false, true, false>(int, int);
+template void System::compute_forces<false, true, false, false>(int, int);
+template void System::compute_forces<false, true, true, false>(int, int);
+template void System::compute_forces<true, false, false, false>(int, int);
+template void System::compute_forces<true, false, true, false>(int, int);
+template void System::compute_forces<true, true, false, false>(int, int);
+template void System::compute_forces<true, true, true, false>(int, int);
+// A rolling resistance acts on spins through friction's contacts: only with both.
+template void System::compute_forces<true, true, false, true>(int, int);
+template void System::compute_forces<true, true, true, true>(int, int);
+template void detail::evaluate_contacts<false, false, false, false>(SimdLevel, detail::ContactBatch&, std::size_t, double);
+template void detail::evaluate_contacts<false, false, true, false>(SimdLevel, detail::ContactBatch&, std::size_t, double);
+template void detail::evaluate_contacts<false, true, false, false>(SimdLevel, detail::ContactBatch&, std::size_t, double);
+template void detail::evaluate_contacts<false, true, true, false>(SimdLevel, detail::ContactBatch&, std::size_t, double);
+template void detail::evaluate_contacts<true, false, false, false>(SimdLevel, detail::ContactBatch&, std::size_t, double);
+template void detail::evaluate_contacts<true, false, true, false>(SimdLevel, detail::ContactBatch&, std::size_t, double);
+template void detail::evaluate_contacts<true, true, false, false>(SimdLevel, detail::ContactBatch&, std::size_t, double);
+template void detail::evaluate_contacts<true, true, true, false>(SimdLevel, detail::ContactBatch&, std::size_t, double);
+template void detail::evaluate_contacts<true, true, false, true>(SimdLevel, detail::ContactBatch&, std::size_t, double);
+template void detail::evaluate_contacts<true, true, true, true>(SimdLevel, detail::ContactBatch&, std::size_t, double);
 
 }  // namespace rheovane::dem

@@ -42,13 +42,24 @@ struct ContactChoice {
   double kn_g, kn_b, kn_w, gamma_n, mu, kt_over_kn;
   double gamma_w = -1.0;  // grain-wall damping when it differs from gamma_n (rig, stiffness in SI); < 0: gamma_n
   double mu_w = -1.0;     // grain-wall friction when it differs from mu (rig); < 0: mu
+  double mu_roll = 0.0;   // rolling resistance, grains with grains, the bottom and bodies (0: off)
+  double mu_roll_w = 0.0; // rolling resistance at the walls
   double gamma_wall() const { return gamma_w < 0.0 ? gamma_n : gamma_w; }
 };
+
+// contact.mu_roll (and contact.mu_roll_w for the walls, mu_roll unless given): the rolling
+// resistance's coefficient, a torque up to mu_roll R* |F_n|. 0, the default, leaves the effect off.
+void read_rolling(const toml::table& t, ContactChoice& c) {
+  c.mu_roll = scene_value(t, "contact.mu_roll", 0.0, 0.0, 10.0);
+  c.mu_roll_w = scene_value(t, "contact.mu_roll_w", c.mu_roll, 0.0, 10.0);
+}
 
 ContactTable contact_table_of(const ContactChoice& c) {
   ContactTable table = make_contact_table(c.kn_g, c.kn_b, c.kn_w, c.kt_over_kn, c.gamma_n, c.mu);
   table.wall.gamma_n = c.gamma_wall();
   if (c.mu_w >= 0.0) table.wall.mu = c.mu_w;
+  for (ContactParams& p : table.pair) p.mu_roll = c.mu_roll;
+  table.wall.mu_roll = c.mu_roll_w;
   return table;
 }
 
@@ -82,6 +93,7 @@ ContactChoice read_contacts(const toml::table& t, std::vector<std::string>& note
   c.kn_g = pick("contact.e_g", "contact.kn_g", 0.8831, "grain-grain");
   c.kn_b = pick("contact.e_b", "contact.kn_b", restitution_of(c.kn_g, c.gamma_n, 0.5), "grain-bottom");
   c.kn_w = scene_has(t, "contact.kn_w") ? scene_value(t, "contact.kn_w", 0.0, 1e-12, 1e15) : c.kn_b;
+  read_rolling(t, c);
   return c;
 }
 
@@ -102,6 +114,12 @@ SystemConfig read_config(const toml::table& t, const ContactChoice& c, bool has_
   cfg.effects.friction = scene_bool(t, "effects.friction", true);
   cfg.effects.rotations = scene_bool(t, "effects.rotations", true);
   cfg.effects.ledger = scene_bool(t, "effects.ledger", true);
+  cfg.effects.rolling = c.mu_roll > 0.0 || c.mu_roll_w > 0.0;
+  if (cfg.effects.rolling && !(cfg.effects.rotations && cfg.effects.friction)) {
+    throw std::invalid_argument("contact.mu_roll = " + fmt(c.mu_roll) + " (mu_roll_w = " + fmt(c.mu_roll_w) +
+                                ") resists the grains' rolling, which needs effects.rotations = true and "
+                                "effects.friction = true: turn those on or set contact.mu_roll = 0");
+  }
   const bool gravity = scene_bool(t, "effects.gravity", true);
   cfg.gravity = {0.0, 0.0, gravity ? -scene_value(t, "dem.g", 10.0, 0.0, 1e6) : 0.0};
   cfg.watchdogs.overlap_warn = scene_value(t, "dem.overlap_warn", 0.02, 0.0, 1.0);
@@ -301,6 +319,7 @@ ContactChoice read_rig_contacts(const toml::table& t, const Units& u, const RigM
   c.mu = scene_value(t, "contact.mu", 0.5, 0.0, 10.0);
   c.mu_w = scene_value(t, "contact.mu_w", c.mu, 0.0, 10.0);
   c.kt_over_kn = scene_value(t, "contact.kt_over_kn", 2.0 / 7.0, 0.0, 10.0);
+  read_rolling(t, c);
   const double e_g = scene_value(t, "contact.e_g", mat.e, 1e-6, 1.0 - 1e-9);
   const double e_b = scene_value(t, "contact.e_b", e_g, 1e-6, 1.0 - 1e-9);
   const double kn = kn_si * u.t0_s * u.t0_s / u.m_kg;

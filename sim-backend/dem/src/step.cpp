@@ -38,7 +38,7 @@ struct System::RunShared {
 // them (spinning ones: see spin_barrier.hpp) are here, where they can be seen. Each thread owns the
 // same range of free grains (drift, kicks) in every phase and the atoms of its rows (forces, ghost
 // sums, walls), so phases on the same range need no barrier between them.
-template <bool Friction, bool Rotation, bool Ledger>
+template <bool Friction, bool Rotation, bool Ledger, bool Rolling>
 void System::run_impl(std::uint64_t steps) {
   RunShared shared;
   shared.first_forces = steps == 0;
@@ -66,7 +66,7 @@ void System::run_impl(std::uint64_t steps) {
         if (shared.stop) break;
         if (shared.rebuild && !build_neighbors(st, shared)) break;
       }
-      forces<Friction, Rotation, Ledger>(st);  // two phases: pairs, then ghost sums and walls
+      forces<Friction, Rotation, Ledger, Rolling>(st);  // two phases: pairs, then ghost sums and walls
       sync(st);
       // Every thread reads the overlap watchdog's verdict from the same maxima, so the others go on to
       // their second half kick without waiting for the serial bookkeeping (no barrier after it).
@@ -213,14 +213,14 @@ bool System::build_neighbors(const StepThread& st, RunShared& shared) {
 
 // 4. Forces: contact forces of this thread's rows; then (after a barrier) its rows collect the other
 //    threads' ghost contributions, zeroing them for the next step, and the wall forces.
-template <bool Friction, bool Rotation, bool Ledger>
+template <bool Friction, bool Rotation, bool Ledger, bool Rolling>
 void System::forces(const StepThread& st) {
-  compute_forces<Friction, Rotation, Ledger>(st.thread, st.threads);
+  compute_forces<Friction, Rotation, Ledger, Rolling>(st.thread, st.threads);
   sync(st);
   const std::size_t rb = fe_.row_split[static_cast<std::size_t>(st.thread)];
   const std::size_t re = fe_.row_split[static_cast<std::size_t>(st.thread) + 1];
   if (st.threads > 1) collect_ghosts<Rotation>(rb, re, st.thread);
-  wall_forces<Friction, Rotation, Ledger>(st.thread, rb, re);
+  wall_forces<Friction, Rotation, Ledger, Rolling>(st.thread, rb, re);
 }
 
 template <bool Rotation>
@@ -339,13 +339,16 @@ void System::refuse_overlap() {
 }
 
 
-template void System::run_impl<false, false, false>(std::uint64_t);
-template void System::run_impl<false, false, true>(std::uint64_t);
-template void System::run_impl<false, true, false>(std::uint64_t);
-template void System::run_impl<false, true, true>(std::uint64_t);
-template void System::run_impl<true, false, false>(std::uint64_t);
-template void System::run_impl<true, false, true>(std::uint64_t);
-template void System::run_impl<true, true, false>(std::uint64_t);
-template void System::run_impl<true, true, true>(std::uint64_t);
+template void System::run_impl<false, false, false, false>(std::uint64_t);
+template void System::run_impl<false, false, true, false>(std::uint64_t);
+template void System::run_impl<false, true, false, false>(std::uint64_t);
+template void System::run_impl<false, true, true, false>(std::uint64_t);
+template void System::run_impl<true, false, false, false>(std::uint64_t);
+template void System::run_impl<true, false, true, false>(std::uint64_t);
+template void System::run_impl<true, true, false, false>(std::uint64_t);
+template void System::run_impl<true, true, true, false>(std::uint64_t);
+// A rolling resistance acts on spins through friction's contacts: only with both.
+template void System::run_impl<true, true, false, true>(std::uint64_t);
+template void System::run_impl<true, true, true, true>(std::uint64_t);
 
 }  // namespace rheovane::dem

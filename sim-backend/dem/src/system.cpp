@@ -244,12 +244,17 @@ void System::allocate_thread_scratch() {
 
 void System::select_effects(Effects e) {
   // One instantiation per combination of effects, chosen once for the whole run.
+  if (e.rolling && !(e.friction && e.rotations)) {
+    throw DemRefusal("a rolling resistance acts on the grains' spins at their frictional contacts: it needs "
+                     "effects.rotations and effects.friction on (or set contact.mu_roll = 0)");
+  }
   const int key = (e.friction ? 4 : 0) | (e.rotations ? 2 : 0) | (e.ledger ? 1 : 0);
   static constexpr RunFn table[8] = {
-      &System::run_impl<false, false, false>, &System::run_impl<false, false, true>,
-      &System::run_impl<false, true, false>,  &System::run_impl<false, true, true>,
-      &System::run_impl<true, false, false>,  &System::run_impl<true, false, true>,
-      &System::run_impl<true, true, false>,   &System::run_impl<true, true, true>};
+      &System::run_impl<false, false, false, false>, &System::run_impl<false, false, true, false>,
+      &System::run_impl<false, true, false, false>,  &System::run_impl<false, true, true, false>,
+      &System::run_impl<true, false, false, false>,  &System::run_impl<true, false, true, false>,
+      &System::run_impl<true, true, false, false>,   &System::run_impl<true, true, true, false>};
+  static constexpr RunFn rolling[2] = {&System::run_impl<true, true, false, true>, &System::run_impl<true, true, true, true>};
   if (e.friction && !cfg_.effects.friction) {
     std::fill(nl_.shear.begin(), nl_.shear.end(), Vec3{});
     std::fill(nl_.held.begin(), nl_.held.end(), 0);
@@ -257,7 +262,7 @@ void System::select_effects(Effects e) {
   }
   if (!e.rotations) std::fill(a_.omega.begin(), a_.omega.begin() + static_cast<std::ptrdiff_t>(a_.n_free), Vec3{});
   cfg_.effects = e;
-  run_fn_ = table[key];
+  run_fn_ = e.rolling ? rolling[e.ledger ? 1 : 0] : table[key];
   fe_.inner_stale = true;  // which slots hold history decides what the inner list must keep
 }
 

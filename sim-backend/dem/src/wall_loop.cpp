@@ -22,13 +22,14 @@ using detail::ContactLaw;
 struct WallPass {
   using C = detail::ContactBatch;
   const Vec3 *x, *v, *w;
-  const double *rad, *mm;
+  const double *rad, *mm, *inv_inertia;
   Vec3 *force, *torque, *hist;
   detail::ContactBatch* b;
   ContactLaw law;
   ContactLaw::Packed packed;
   SimdLevel simd;
   double dt;
+  double mu_roll;       // the walls' rolling resistance (a wall does not spin: R* and I* are the grain's)
   Vec3 vw;              // the wall's velocity
   bool driven = false;  // moves with the drive: its power on the grains is booked
   std::size_t n = 0;    // entries gathered
@@ -36,7 +37,7 @@ struct WallPass {
   double drive_power = 0.0, diss = 0.0, max_ov = 0.0;
 
   // Grain i touches the wall: d its contact vector, h its distance.
-  template <bool Friction, bool Rotation>
+  template <bool Friction, bool Rotation, bool Rolling>
   void touching(std::uint32_t i, const Vec3& d, double h) {
     const double radi = rad[i];
     max_ov = std::max(max_ov, radi - h);
@@ -45,6 +46,14 @@ struct WallPass {
     if constexpr (Rotation) ws = radi * w[i];
     // A wall is a particle of radius 0 and infinite mass (LAMMPS fix wall/gran: meff = m).
     put(i, 0, d, norm2(d), radi, vr, ws, mm[i], Friction ? hist[i] : Vec3{});
+    if constexpr (Rolling) {
+      const std::size_t e = n - 1;
+      b->col(C::ox)[e] = w[i].x;
+      b->col(C::oy)[e] = w[i].y;
+      b->col(C::oz)[e] = w[i].z;
+      b->col(C::roll_arm)[e] = mu_roll * radi;
+      b->col(C::roll_visc)[e] = detail::kRollCoreFraction / (dt * inv_inertia[i]);
+    }
   }
 
   // Grain i no longer touches the wall but still held history: LAMMPS zeroes it; its spring energy
@@ -79,13 +88,14 @@ struct WallPass {
     for (std::size_t k = 0; k < ContactLaw::kParams; ++k) b->col(C::params + k)[e] = packed[k];
   }
 
-  template <bool Friction, bool Rotation, bool Ledger>
+  template <bool Friction, bool Rotation, bool Ledger, bool Rolling>
   void flush() {
     if (n == 0) return;
-    detail::evaluate_contacts<Friction, Rotation, Ledger>(simd, *b, n, dt);
+    detail::evaluate_contacts<Friction, Rotation, Ledger, Rolling>(simd, *b, n, dt);
     const double *bfx = b->col(C::fx), *bfy = b->col(C::fy), *bfz = b->col(C::fz);
     const double *btx = b->col(C::tx), *bty = b->col(C::ty), *btz = b->col(C::tz);
     const double *bsx = b->col(C::shx), *bsy = b->col(C::shy), *bsz = b->col(C::shz);
+    const double *bmx = b->col(C::mx), *bmy = b->col(C::my), *bmz = b->col(C::mz);
     const double* bdiss = b->col(C::dissipated);
     for (std::size_t e = 0; e < n; ++e) {
       if ((b->flags[e] & C::kBroken) != 0) {
@@ -97,6 +107,7 @@ struct WallPass {
       if constexpr (Friction) hist[i] = {bsx[e], bsy[e], bsz[e]};
       force[i] += f;
       if constexpr (Rotation) torque[i] -= rad[i] * Vec3{btx[e], bty[e], btz[e]};
+      if constexpr (Rolling) torque[i] += Vec3{bmx[e], bmy[e], bmz[e]};
       reaction -= f;
       if (driven) drive_power += dot(f, vw);
       if constexpr (Ledger) diss += bdiss[e];
@@ -142,7 +153,7 @@ void System::refresh_moved_walls() {
   }
 }
 
-template <bool Friction, bool Rotation, bool Ledger>
+template <bool Friction, bool Rotation, bool Ledger, bool Rolling>
 void System::wall_forces(int thread, std::size_t begin, std::size_t end) {
   ThreadAcc& acc = acc_[thread];
   for (Vec3& r : acc.wall_reaction) r = {};
@@ -152,9 +163,11 @@ void System::wall_forces(int thread, std::size_t begin, std::size_t end) {
   const std::size_t n = a_.pos.size();
   detail::ContactBatch& batch = fe_.batch[thread];
   batch.ensure(detail::kContactChunk, fe_.law_param_count);
-  WallPass pass{a_.pos.data(), a_.vel.data(), a_.omega.data(), a_.radius.data(), a_.meff_mass.data(),
-                a_.force.data(), a_.torque.data(), nullptr, &batch, ContactLaw::of(cfg_.contacts.wall),
-                ContactLaw::pack(cfg_.contacts.wall), fe_.simd, cfg_.dt, {}};
+  WallPass pass{a_.pos.data(),   a_.vel.data(),    a_.omega.data(),
+                a_.radius.data(), a_.meff_mass.data(), a_.inv_inertia.data(),
+                a_.force.data(), a_.torque.data(),  nullptr,
+                &batch,          ContactLaw::of(cfg_.contacts.wall), ContactLaw::pack(cfg_.contacts.wall),
+                fe_.simd,        cfg_.dt,          cfg_.contacts.wall.mu_roll, {}};
   pass.max_ov = acc.max_overlap;
   for (std::size_t wi = 0; wi < walls_.size(); ++wi) {
     const Wall& wall = walls_[wi];
@@ -175,14 +188,14 @@ void System::wall_forces(int thread, std::size_t begin, std::size_t end) {
       Vec3 d;
       double h = 0.0;
       if (detail::wall_contact_vector(wall, zw, a_.pos[i], a_.radius[i], d, h)) {
-        pass.touching<Friction, Rotation>(i, d, h);
+        pass.touching<Friction, Rotation, Rolling>(i, d, h);
       } else if constexpr (Friction) {
         // A history of zero would add +0 to the ledger's sum: only a held one needs an entry.
         if (norm2(pass.hist[i]) != 0.0) pass.broken<Ledger>(i); else pass.hist[i] = Vec3{};
       }
-      if (pass.n == detail::kContactChunk) pass.flush<Friction, Rotation, Ledger>();
+      if (pass.n == detail::kContactChunk) pass.flush<Friction, Rotation, Ledger, Rolling>();
     }
-    pass.flush<Friction, Rotation, Ledger>();
+    pass.flush<Friction, Rotation, Ledger, Rolling>();
     acc.wall_reaction[wi] = pass.reaction;
   }
   acc.drive_power = pass.drive_power;  // one running sum over the walls, as before
@@ -190,13 +203,16 @@ void System::wall_forces(int thread, std::size_t begin, std::size_t end) {
   acc.diss_boundary += pass.diss;
 }
 
-template void System::wall_forces<false, false, false>(int, std::size_t, std::size_t);
-template void System::wall_forces<false, false, true>(int, std::size_t, std::size_t);
-template void System::wall_forces<false, true, false>(int, std::size_t, std::size_t);
-template void System::wall_forces<false, true, true>(int, std::size_t, std::size_t);
-template void System::wall_forces<true, false, false>(int, std::size_t, std::size_t);
-template void System::wall_forces<true, false, true>(int, std::size_t, std::size_t);
-template void System::wall_forces<true, true, false>(int, std::size_t, std::size_t);
-template void System::wall_forces<true, true, true>(int, std::size_t, std::size_t);
+template void System::wall_forces<false, false, false, false>(int, std::size_t, std::size_t);
+template void System::wall_forces<false, false, true, false>(int, std::size_t, std::size_t);
+template void System::wall_forces<false, true, false, false>(int, std::size_t, std::size_t);
+template void System::wall_forces<false, true, true, false>(int, std::size_t, std::size_t);
+template void System::wall_forces<true, false, false, false>(int, std::size_t, std::size_t);
+template void System::wall_forces<true, false, true, false>(int, std::size_t, std::size_t);
+template void System::wall_forces<true, true, false, false>(int, std::size_t, std::size_t);
+template void System::wall_forces<true, true, true, false>(int, std::size_t, std::size_t);
+// A rolling resistance acts on spins through friction's contacts: only with both.
+template void System::wall_forces<true, true, false, true>(int, std::size_t, std::size_t);
+template void System::wall_forces<true, true, true, true>(int, std::size_t, std::size_t);
 
 }  // namespace rheovane::dem

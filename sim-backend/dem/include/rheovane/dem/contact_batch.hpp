@@ -14,11 +14,12 @@ namespace rheovane::dem::detail {
 
 // One per thread, each on its own cache lines: the force loop appends to its row lists at every row.
 struct alignas(64) ContactBatch {
-  // Inputs: geometry, kinematics, the shear history (updated in place), then the law's parameters.
-  // Outputs: force on i, torque factor, dissipated energy, overlap.
+  // Inputs: geometry, kinematics, the shear history (updated in place), the rolling resistance's
+  // (relative spin, lever, viscous core; filled only when it is on), then the law's parameters.
+  // Outputs: force on i, torque factor, rolling torque on i, dissipated energy, overlap.
   enum Column : std::size_t {
-    dx, dy, dz, rsq, radsum, vx, vy, vz, wx, wy, wz, meff, shx, shy, shz,
-    fx, fy, fz, tx, ty, tz, dissipated, overlap, params
+    dx, dy, dz, rsq, radsum, vx, vy, vz, wx, wy, wz, meff, shx, shy, shz, ox, oy, oz, roll_arm, roll_visc,
+    fx, fy, fz, tx, ty, tz, mx, my, mz, dissipated, overlap, params
   };
   static constexpr std::uint8_t kBroken = 1, kBoundary = 2;
 

@@ -29,6 +29,7 @@ struct ContactParams {
   double kt = 0.0;
   double gamma_n = 0.0;
   double mu = 0.0;
+  double mu_roll = 0.0;  // rolling resistance: a torque up to mu_roll R* |F_n| (R* the effective radius)
   bool boundary = false;  // dissipation here counts as "at the bottom" in the ledger
 };
 

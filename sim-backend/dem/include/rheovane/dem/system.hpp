@@ -2,8 +2,8 @@
 // A DEM system: free grains, rigid bodies of glued grains, analytic walls, a vertical drive, and the
 // fixed step sequence that advances them (velocity Verlet as in LAMMPS: half kick, drift, forces at
 // the half-step velocity, half kick). The physics inside the force loop is chosen once per run from
-// the effects (friction with history, rotations, energy ledger) as one template instantiation, so an
-// effect that is off costs nothing per contact. Watchdogs refuse unsafe runs with a DemRefusal.
+// the effects (friction with history, rotations, energy ledger, rolling resistance) as one template
+// instantiation, so an effect that is off costs nothing per contact. Watchdogs refuse unsafe runs with a DemRefusal.
 #include <cstdint>
 #include <limits>
 #include <memory>
@@ -26,6 +26,8 @@ struct Effects {
   bool friction = true;   // tangential spring with history and the Coulomb cap
   bool rotations = true;  // grain spins and contact torques
   bool ledger = true;     // per-contact dissipation bookkeeping (energy ledger)
+  // A torque against the grains' relative rolling (ContactParams::mu_roll); needs rotations and friction.
+  bool rolling = false;
 };
 
 struct Watchdogs {
@@ -151,7 +153,7 @@ class System {
   double wall_z(std::size_t w) const;
 
   // Step pieces; public only for the template instantiations in step.cpp and force_loop.cpp.
-  template <bool Friction, bool Rotation, bool Ledger>
+  template <bool Friction, bool Rotation, bool Ledger, bool Rolling>
   void run_impl(std::uint64_t steps);
 
  private:
@@ -185,7 +187,7 @@ class System {
   void decide_rebuild(RunShared& shared);
   std::string fast_atom_message() const;
   bool build_neighbors(const StepThread& st, RunShared& shared);
-  template <bool Friction, bool Rotation, bool Ledger>
+  template <bool Friction, bool Rotation, bool Ledger, bool Rolling>
   void forces(const StepThread& st);
   template <bool Rotation>
   void collect_ghosts(std::size_t begin, std::size_t end, int thread);
@@ -197,14 +199,14 @@ class System {
 
   // The force loop (force_loop.cpp): inner list, flat scan, gather into lanes, evaluate, scatter.
   struct ForceSums;  // one thread's targets and running sums in the force loop
-  template <bool Friction, bool Rotation, bool Ledger>
+  template <bool Friction, bool Rotation, bool Ledger, bool Rolling>
   void compute_forces(int thread, int nthreads);
   std::size_t scan_inner(int thread, bool friction);
-  template <bool Friction, bool Rotation, bool Ledger>
+  template <bool Friction, bool Rotation, bool Ledger, bool Rolling>
   void gather_rows(ForceSums& fs, std::size_t kept);
-  template <bool Friction, bool Rotation, bool Ledger>
+  template <bool Friction, bool Rotation, bool Ledger, bool Rolling>
   void flush_batch(ForceSums& fs);
-  template <bool Friction, bool Rotation, bool Ledger>
+  template <bool Friction, bool Rotation, bool Ledger, bool Rolling>
   void wall_forces(int thread, std::size_t begin, std::size_t end);
   // Per wall, the atoms that can touch it before the next neighbour build (wall_loop.cpp).
   struct WallList {
