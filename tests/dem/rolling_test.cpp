@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <memory>
+#include <ostream>
 
 #include "rheovane/dem/system.hpp"
 #include "test_util.hpp"
@@ -19,6 +20,7 @@ constexpr double kG = 10.0, kMuRoll = 0.2, kV0 = 1.4, kDt = 1e-4;
 constexpr double kGround = 400.0;  // the fixed grain's radius: its top is nearly flat
 
 enum class Ground { floor_wall, fixed_grain };
+void PrintTo(Ground g, std::ostream* os) { *os << (g == Ground::floor_wall ? "a floor" : "a fixed grain"); }
 
 // The least-squares slope and mean of v_x over `steps` steps, read every step: the undamped tangential
 // spring (gamma_t = 0, as in the seed) makes v oscillate by about 1 % at its own frequency, so single

@@ -49,7 +49,9 @@ def prepare(worktree, env):
 
 def failed_tests(output):
     # "Not Run" (a missing program) is not a catch: it is reported as such by try_fault.
-    names = re.findall(r"^\s*\d+ - (\S+) \((Failed|Timeout|SEGFAULT|Subprocess aborted|Exception)", output, re.M)
+    # A value-parameterised test's name is followed by its parameter ("  # GetParam() = ...").
+    names = re.findall(r"^\s*\d+ - (\S+)(?:\s+# GetParam\(\) = .*?)? \((Failed|Timeout|SEGFAULT|Subprocess aborted|Exception)",
+                       output, re.M)
     return sorted({n for n, _ in names})
 
 
