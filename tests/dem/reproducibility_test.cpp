@@ -16,7 +16,8 @@ using namespace rheovane::dem;
 namespace {
 
 // Positions by tag after `steps` of a 300-grain driven box.
-std::vector<Vec3> run_box(int threads, int sort_every, std::uint64_t steps, const char* simd = "avx512") {
+std::vector<Vec3> run_box(int threads, int sort_every, std::uint64_t steps, const char* simd = "avx512",
+                          const std::vector<std::string>& overrides = {}) {
   toml::table t = toml::parse(R"(
     [dem]
     geometry = "seed_box"
@@ -30,6 +31,7 @@ std::vector<Vec3> run_box(int threads, int sort_every, std::uint64_t steps, cons
   )");
   apply_override(t, "dem.sort_every=" + std::to_string(sort_every));
   apply_override(t, std::string("dem.simd=\"") + simd + "\"");
+  for (const std::string& o : overrides) apply_override(t, o);
   DemScene s = build_dem_scene(t, 11, threads);
   settle_and_start_drive(s);
   s.system->run(steps);
@@ -61,6 +63,19 @@ TEST(Reproducibility, EveryContactLaneWidthGivesTheSameBits) {
   EXPECT_EQ(max_difference(run_box(1, 20, 1500, "avx2"), baseline), 0.0);
   EXPECT_EQ(max_difference(run_box(1, 20, 1500, "avx512"), baseline), 0.0);
   EXPECT_EQ(max_difference(run_box(2, 20, 800, "avx512"), run_box(2, 20, 800, "baseline")), 0.0);
+}
+
+TEST(Reproducibility, TheForceLoopsSkippedCandidatesNeverTouch) {
+  // The inner list lets the scan skip slots that cannot touch yet; a slot skipped while it touches
+  // would change the trajectory. An inner skin as wide as the neighbour skin (every slot scanned every
+  // step) must give the same bits as the shipped one, and as one four times thinner (rebuilt far more
+  // often). The driven box makes and breaks contacts throughout; two threads split the rows across
+  // two lists.
+  const std::vector<std::string> whole{"dem.inner_skin_fraction=1.0"}, thin{"dem.inner_skin_fraction=0.04"};
+  const auto shipped = run_box(1, 20, 1500);
+  EXPECT_EQ(max_difference(run_box(1, 20, 1500, "avx512", whole), shipped), 0.0);
+  EXPECT_EQ(max_difference(run_box(1, 20, 1500, "avx512", thin), shipped), 0.0);
+  EXPECT_EQ(max_difference(run_box(2, 20, 600, "avx512", whole), run_box(2, 20, 600)), 0.0);
 }
 
 TEST(Reproducibility, TwoThreadsAreRepeatableAndAgreeWithOne) {

@@ -104,6 +104,7 @@ SystemConfig read_config(const toml::table& t, const ContactChoice& c, bool has_
   cfg.min_steps_per_contact = scene_value(t, "dem.min_steps_per_contact", 8.0, 1.0, 1e4);
   cfg.skin = scene_value(t, "dem.skin", 0.25, 1e-3, 2.0);
   cfg.sort_every = static_cast<int>(scene_value(t, "dem.sort_every", 20, 0, 1e6));
+  cfg.inner_skin_fraction = scene_value(t, "dem.inner_skin_fraction", cfg.inner_skin_fraction, 0.01, 1.0);
   const auto scene_threads = static_cast<int>(scene_value(t, "dem.threads", 1, 1, 256));  // checked even when overridden
   cfg.threads = threads > 0 ? threads : scene_threads;
   if (scene_has(t, "dem.wide_simd")) {

@@ -47,6 +47,10 @@ struct SystemConfig {
   Vec3 gravity{0.0, 0.0, -10.0};
   double skin = 0.25;                   // neighbour skin (length units)
   int sort_every = 20;                  // spatial sort every this many rebuilds (0: never)
+  // The inner list's skin (System::InnerList) as a fraction of `skin`. It decides what the force loop
+  // may skip, never the result: 1 scans every neighbour-list slot every step, with the same bits (the
+  // tests check it). 0.1-0.2 measured alike, 0.3+ worse (docs/performance/dem.md).
+  double inner_skin_fraction = 0.15;
   int threads = 1;
   // The widest SIMD the contact law may use (the CPU may offer less). Every level gives the same bits
   // (lane by lane the same operations, no FMA); a narrower one is for tests and benchmarks.
@@ -270,6 +274,7 @@ class System {
   // without changing a bit of the result (the slot order inside a row is kept).
   struct InnerSlot {
     std::uint32_t s, j, i;
+    std::uint32_t held;  // NeighborList::held[s], copied into the padding so the scan loads one line
     double sx, sy;
     double rs;  // radius sum
   };
@@ -278,10 +283,6 @@ class System {
     std::vector<InnerSlot> slot;
     std::size_t longest_row = 0;
   };
-  // Inner skin as a fraction of the neighbour skin: 0.1-0.2 measured alike under callgrind and in
-  // wall time, 0.3+ worse (0.25 no better in the driven state). balance_rows uses the same reach to
-  // count a row's candidates.
-  static constexpr double kInnerSkinFraction = 0.15;
   void build_inner(int thread, std::size_t begin, std::size_t end);
   void balance_rows(int nthreads);
 
