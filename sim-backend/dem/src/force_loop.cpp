@@ -132,7 +132,7 @@ struct PairGather {
 
   // `is` is an inner slot: partner j, slot s, periodic shift (sx, sy), radius sum rs.
   template <bool Friction, bool Rotation, bool Ledger, bool Rolling, class Slot>
-  [[gnu::always_inline]] void pair(Slot& is, detail::ContactBatch& b, std::size_t e) {
+  [[gnu::always_inline]] void pair(const Slot& is, detail::ContactBatch& b, std::size_t e) {
     using C = detail::ContactBatch;
     const std::uint32_t j = is.j, s = is.s;
     const double sx = is.sx, sy = is.sy, rs = is.rs;
@@ -152,10 +152,8 @@ struct PairGather {
       if constexpr (Ledger) b.broken_energy[e] = ContactLaw::of(p).history_energy(shear[s]);
       shear[s] = Vec3{};
       held[s] = 0;
-      is.held = 0;
     } else if constexpr (Friction) {
       held[s] = 1;
-      is.held = 1;
     }
     b.flags[e] = fl;
     b.j[e] = j;
@@ -256,6 +254,7 @@ std::size_t System::scan_inner(int thread, bool friction) {
   std::uint32_t* const sel = b_sel.data();
   const Vec3* const x = a_.pos.data();
   const InnerSlot* const isl = in.slot.data();
+  const std::uint8_t* const held = nl_.held.data();
   auto scan = [=]<bool Friction>() {
     std::size_t kept = 0;
     for (std::size_t k = 0; k < slots; ++k) {
@@ -263,7 +262,7 @@ std::size_t System::scan_inner(int thread, bool friction) {
       const Vec3 xi = x[is.i], xj = x[is.j];
       const double ddx = xi.x - xj.x + is.sx, ddy = xi.y - xj.y + is.sy, ddz = xi.z - xj.z;
       bool keep = ddx * ddx + ddy * ddy + ddz * ddz < is.rs * is.rs;
-      if constexpr (Friction) keep = keep | (is.held != 0);
+      if constexpr (Friction) keep = keep | (held[is.s] != 0);
       sel[kept] = static_cast<std::uint32_t>(k);
       kept += keep ? 1u : 0u;
     }
@@ -277,7 +276,7 @@ std::size_t System::scan_inner(int thread, bool friction) {
 template <bool Friction, bool Rotation, bool Ledger, bool Rolling>
 void System::gather_rows(ForceSums& fs, std::size_t kept) {
   detail::ContactBatch& b = *fs.batch;
-  InnerSlot* const isl = fe_.inner[fs.thread].slot.data();
+  const InnerSlot* const isl = fe_.inner[fs.thread].slot.data();
   const std::uint32_t* const sel = fe_.sel[fs.thread].data();
   PairGather g{a_.pos.data(),       a_.vel.data(),          a_.omega.data(),
                a_.radius.data(),    a_.meff_mass.data(),    a_.inv_inertia.data(),
@@ -285,7 +284,7 @@ void System::gather_rows(ForceSums& fs, std::size_t kept) {
                cfg_.contacts.pair.data(), fe_.law_params.data(), detail::kRollCoreFraction / cfg_.dt};
   std::uint32_t row = std::numeric_limits<std::uint32_t>::max();
   for (std::size_t q = 0; q < kept; ++q, ++fs.n) {
-    InnerSlot& is = isl[sel[q]];
+    const InnerSlot& is = isl[sel[q]];
     // Most rows hold one or two kept pairs, so a branch on the row changing would mispredict about
     // every other pair: each entry records its row atom, whose data is reloaded every pair (the same
     // values). Only the rare flush, at a row boundary, is a branch.
@@ -397,7 +396,7 @@ void System::build_inner(int thread, std::size_t begin, std::size_t end) {
       const double dx = xi.x - x[j].x + sx, dy = xi.y - x[j].y + sy, dz = xi.z - x[j].z;
       const double reach = radi + rad[j] + sk;
       const bool keep = (dx * dx + dy * dy + dz * dz < reach * reach) | (held[s] != 0);
-      out[n] = {s, j, static_cast<std::uint32_t>(i), held[s], sx, sy, radi + rad[j]};
+      out[n] = {s, j, static_cast<std::uint32_t>(i), sx, sy, radi + rad[j]};
       n += keep ? 1u : 0u;
     }
     in.row[i - begin + 1] = n;

@@ -79,8 +79,9 @@ void System::run_impl(std::uint64_t steps) {
 }
 
 // The inner list (see SystemConfig::inner_skin_fraction) is rebuilt after every neighbour build and
-// when grains may have moved half of its skin. It stays valid from one run() to the next: free grains only move
-// inside a run, and body members' displacement is measured every step (select_effects marks it stale).
+// when grains may have moved half of its skin. It stays valid from one run() to the next: free grains
+// only move inside a run, and body members' displacement is measured every step (select_effects marks
+// it stale).
 void System::prepare_run() {
   const auto T = static_cast<std::size_t>(cfg_.threads);
   fe_.inner_skin = cfg_.inner_skin_fraction * cfg_.skin;

@@ -274,7 +274,6 @@ class System {
   // without changing a bit of the result (the slot order inside a row is kept).
   struct InnerSlot {
     std::uint32_t s, j, i;
-    std::uint32_t held;  // NeighborList::held[s], copied into the padding so the scan loads one line
     double sx, sy;
     double rs;  // radius sum
   };
