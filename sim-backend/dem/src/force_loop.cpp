@@ -4,7 +4,9 @@
 // loop); and the work-balanced split of the rows between threads. Each thread adds straight into the
 // sums of its own rows' atoms and into a ghost buffer for the others. The walls are in wall_loop.cpp.
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 
 #include "contact_kernel.hpp"
@@ -195,6 +197,14 @@ struct PairGather {
 
 constexpr std::size_t kChunk = detail::kContactChunk;
 
+// a where the mask is all ones, b where it is zero: bit for bit, and without a branch.
+[[gnu::always_inline]] inline double pick(std::uint64_t mask, double a, double b) {
+  return std::bit_cast<double>((std::bit_cast<std::uint64_t>(a) & mask) | (std::bit_cast<std::uint64_t>(b) & ~mask));
+}
+[[gnu::always_inline]] inline Vec3 pick(std::uint64_t mask, Vec3 a, Vec3 b) {
+  return {pick(mask, a.x, b.x), pick(mask, a.y, b.y), pick(mask, a.z, b.z)};
+}
+
 }  // namespace
 
 template <bool Friction, bool Rotation, bool Ledger, bool Rolling>
@@ -324,12 +334,12 @@ void System::flush_batch(ForceSums& fs) {
     const std::uint32_t i = row_of[e];
     const bool broken = (flags[e] & C::kBroken) != 0;
     if constexpr (Ledger) {
-      // Selects, not a branch on the pair's kind: the sums start at +0 and never hold -0, so adding
-      // +0 changes no bit.
-      const double de = broken ? b.broken_energy[e] : bdiss[e];
-      const bool boundary = (flags[e] & C::kBoundary) != 0;
-      fs.diss_b += boundary ? de : 0.0;
-      fs.diss_g += boundary ? 0.0 : de;
+      // Selects on the bits, not a branch on the pair's kind: the sums start at +0 and never hold -0,
+      // so adding +0 changes no bit.
+      const double de = pick(-static_cast<std::uint64_t>(broken), b.broken_energy[e], bdiss[e]);
+      const std::uint64_t boundary = -static_cast<std::uint64_t>((flags[e] & C::kBoundary) != 0);
+      fs.diss_b += pick(boundary, de, 0.0);
+      fs.diss_g += pick(boundary, 0.0, de);
     }
     if (!broken) {
       const std::uint32_t j = b.j[e];
@@ -352,15 +362,16 @@ void System::flush_batch(ForceSums& fs) {
       }
     }
     // The row atom's own sums are added once, after its last pair, as a loop over rows would: a
-    // select and an unconditional store, since most rows end after one or two pairs.
-    const bool last = row_of[e + 1] != i;
-    const Vec3 cur = f[i], sum = cur + fi;
-    f[i] = last ? sum : cur;
-    fi = last ? Vec3{} : fi;
+    // select on the bits and an unconditional store, since most rows end after one or two pairs (GCC
+    // turns a ?: on doubles into a branch here, which mispredicts about every other pair).
+    const std::uint64_t last = -static_cast<std::uint64_t>(row_of[e + 1] != i);
+    const Vec3 cur = f[i];
+    f[i] = pick(last, cur + fi, cur);
+    fi = pick(last, Vec3{}, fi);
     if constexpr (Rotation) {
-      const Vec3 tcur = tq[i], tsum = tcur + ti;
-      tq[i] = last ? tsum : tcur;
-      ti = last ? Vec3{} : ti;
+      const Vec3 tcur = tq[i];
+      tq[i] = pick(last, tcur + ti, tcur);
+      ti = pick(last, Vec3{}, ti);
     }
   }
   fs.n = 0;
