@@ -5,6 +5,8 @@
 # the first binary's. WORK=matched (default: ledger off, observables every 0.5 t0, LAMMPS's work) or
 # WORK=shipped (the scene file as it is).
 # Usage: [WORK=..] bench/dem/ab_box.sh N SIM_A SIM_B [...]
+# Pin it to one vCPU (`taskset -c 0 bench/dem/ab_box.sh ...`): the two vCPUs differ by about 25 %, and
+# unpinned runs split by which one they land on (see compare_lammps.sh).
 set -euo pipefail
 N=${1:?rounds}; shift
 ROOT=$(cd "$(dirname "$0")/../.." && pwd)

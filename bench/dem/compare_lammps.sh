@@ -10,6 +10,9 @@
 #   WORK=matched (default): the DEM does the work LAMMPS does: ledger off, observables every 0.5 t0
 #     (LAMMPS prints thermo every 1000 steps). WORK=shipped: the scene as shipped (ledger on, seven
 #     observables every 0.05 t0).
+# The two vCPUs of the 2-core VMs here are not alike (the same run takes 0.68 s on one and 0.86 s on
+# the other, in session 10): pin the whole comparison to one of them, `taskset -c 0 bench/dem/...`
+# (children inherit the affinity), so that every engine runs on the same one and the medians settle.
 #   THREADS2=1 adds a 2-thread DEM run (OMP_WAIT_POLICY=passive).
 #   BASE=path/to/rheovane-sim adds that binary's 1-thread run to every repeat (an interleaved A/B of two
 #     builds of the DEM against the same LAMMPS runs).
@@ -70,14 +73,17 @@ rows = [("LAMMPS 29Sep2021 gran/hooke/history", 1, "lmp", "clmp"), ("rheovane DE
 print(f"state {state}, work {work}, {steps} steps, {len(read('lmp'))} runs each, load average {load}")
 print("| engine | threads | wall s (median) | wall s (best) | atom-steps/s (median wall) | user CPU s (median) |")
 print("|---|---|---|---|---|---|")
-med = {}
+med, best = {}, {}
 for name, th, w, c in rows:
     ws, cs = read(w), read(c)
     if not ws: continue
-    med[w] = st.median(ws)
+    med[w], best[w] = st.median(ws), min(ws)
     print(f"| {name} | {th} | {med[w]:.3f} | {min(ws):.3f} | {atoms * steps / med[w]:.3g} | {st.median(cs):.2f} |")
 ratio = f"ratio DEM/LAMMPS on 1 core (median wall): {med['lmp'] / med['sim']:.2f}x"
 if "sim2" in med: ratio += f"; DEM 2 threads vs 1: {med['sim'] / med['sim2']:.2f}x"
 if "simb" in med: ratio += f"; BASE/LAMMPS {med['lmp'] / med['simb']:.2f}x; DEM vs BASE {med['simb'] / med['sim']:.2f}x"
 print(ratio)
+bb = f"best to best: DEM/LAMMPS {best['lmp'] / best['sim']:.2f}x"
+if "simb" in best: bb += f"; BASE/LAMMPS {best['lmp'] / best['simb']:.2f}x"
+print(bb)
 PY

@@ -8,6 +8,7 @@ rheovane_add_test(dem_hard_cases_test LABEL physics SOURCES hard_cases_test.cpp 
 rheovane_add_test(dem_reproducibility_test LABEL physics SOURCES reproducibility_test.cpp DEPS rheovane::dem)
 rheovane_add_test(dem_wall_batch_test LABEL physics SOURCES wall_batch_test.cpp DEPS rheovane::dem)
 rheovane_add_test(dem_rolling_test LABEL physics SOURCES rolling_test.cpp DEPS rheovane::dem)
+rheovane_add_test(dem_long_row_test LABEL physics SOURCES long_row_test.cpp DEPS rheovane::dem)
 rheovane_add_test(dem_rig_test LABEL physics SOURCES dem_rig_test.cpp DEPS rheovane::dem)
 rheovane_add_test(dem_rig_materials_test LABEL physics SOURCES dem_rig_materials_test.cpp DEPS rheovane::dem)
 rheovane_add_test(dem_atom_store_test LABEL unit SOURCES atom_store_test.cpp DEPS rheovane::dem)

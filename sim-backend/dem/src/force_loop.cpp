@@ -138,9 +138,8 @@ struct PairGather {
     using C = detail::ContactBatch;
     const std::uint32_t j = is.j, s = is.s;
     const double sx = is.sx, sy = is.sy, rs = is.rs;
-    double* const cap = b.data.data();
-    const std::size_t stride = b.capacity;
-    auto col = [cap, stride](std::size_t c) { return cap + c * stride; };
+    double* const base = b.data.data();
+    auto col = [base](std::size_t c) { return base + c * detail::ContactBatch::kCapacity; };
     // The scan's arithmetic again, for the kept slots only: the same bits, without storing the
     // geometry of every candidate.
     const double gdx = xi.x - x[j].x + sx, gdy = xi.y - x[j].y + sy, gdz = xi.z - x[j].z;
@@ -196,6 +195,7 @@ struct PairGather {
 };
 
 constexpr std::size_t kChunk = detail::kContactChunk;
+static_assert(kChunk < detail::ContactBatch::kCapacity, "a chunk must leave room for the row that ends it");
 
 // a where the mask is all ones, b where it is zero: bit for bit, and without a branch.
 [[gnu::always_inline]] inline double pick(std::uint64_t mask, double a, double b) {
@@ -246,7 +246,7 @@ void System::compute_forces(int thread, int nthreads) {
   fs.batch = &fe_.batch[thread];
   if (fe_.inner_stale) build_inner(thread, fs.begin, fs.begin + fs.own);
   const std::size_t kept = scan_inner(thread, Friction);
-  fs.batch->ensure(kChunk + fe_.inner[thread].longest_row, fe_.law_param_count);
+  fs.batch->ensure(fe_.law_param_count);
   gather_rows<Friction, Rotation, Ledger, Rolling>(fs, kept);
   ThreadAcc& acc = acc_[thread];
   acc.max_overlap = fs.max_ov;
@@ -282,7 +282,8 @@ std::size_t System::scan_inner(int thread, bool friction) {
 }
 
 // Gathers the kept slots row by row into the batch columns (geometry, kinematics, history, the law's
-// packed parameters); evaluates and scatters a chunk at a time, always at a row boundary.
+// packed parameters); evaluates and scatters a chunk at a time, at a row boundary: only a row longer
+// than a whole batch (ContactBatch::kCapacity) is split, and its own sum added in parts.
 template <bool Friction, bool Rotation, bool Ledger, bool Rolling>
 void System::gather_rows(ForceSums& fs, std::size_t kept) {
   detail::ContactBatch& b = *fs.batch;
@@ -299,7 +300,9 @@ void System::gather_rows(ForceSums& fs, std::size_t kept) {
     // every other pair: each entry records its row atom, whose data is reloaded every pair (the same
     // values). Only the rare flush, at a row boundary, is a branch.
     const bool new_row = is.i != row;
-    if (new_row & (fs.n >= kChunk)) flush_batch<Friction, Rotation, Ledger, Rolling>(fs);
+    if ((new_row & (fs.n >= kChunk)) | (fs.n == detail::ContactBatch::kCapacity)) {
+      flush_batch<Friction, Rotation, Ledger, Rolling>(fs);
+    }
     row = is.i;
     b.row_of[fs.n] = row;
     g.template row<Rotation>(row);
@@ -414,6 +417,12 @@ void System::build_inner(int thread, std::size_t begin, std::size_t end) {
     in.longest_row = std::max<std::size_t>(in.longest_row, n - in.row[i - begin]);
     a_.pos_at_inner[i] = xi;
   }
+}
+
+std::size_t System::longest_inner_row() const {
+  std::size_t longest = 0;
+  for (const InnerList& in : fe_.inner) longest = std::max(longest, in.longest_row);
+  return longest;
 }
 
 // Per row, the cost of the force loop is about one unit per inner candidate (the scan) plus three per

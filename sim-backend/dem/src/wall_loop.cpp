@@ -162,7 +162,7 @@ void System::wall_forces(int thread, std::size_t begin, std::size_t end) {
   // Walls act on free grains and on body members (a glued block on an incline), not on the driven plate.
   const std::size_t n = a_.pos.size();
   detail::ContactBatch& batch = fe_.batch[thread];
-  batch.ensure(detail::kContactChunk, fe_.law_param_count);
+  batch.ensure(fe_.law_param_count);
   WallPass pass{a_.pos.data(),   a_.vel.data(),    a_.omega.data(),
                 a_.radius.data(), a_.meff_mass.data(), a_.inv_inertia.data(),
                 a_.force.data(), a_.torque.data(),  nullptr,

@@ -5,7 +5,6 @@
 // so every sum is formed exactly as before and results stay bitwise identical. The contact law's own
 // parameters take `law_params` columns from `params` on, filled without the loop naming them. Used by
 // System only.
-#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -23,28 +22,34 @@ struct alignas(64) ContactBatch {
   };
   static constexpr std::uint8_t kBroken = 1, kBoundary = 2;
 
+  // Entries per column, fixed so that every column is one base register plus a constant offset in the
+  // gather (a stride read at run time cost a register and an add per column per pair). A chunk is
+  // flushed at the first row boundary past kContactChunk entries, so 264 holds any row of up to 200
+  // kept pairs; a longer row (a grain touching hundreds: only with extreme size ratios) is split at
+  // kCapacity, and its own sum is then added in two parts. 264 doubles are 33 cache lines, so the
+  // columns' starts fall in different L1 sets.
+  static constexpr std::size_t kCapacity = 264;
+
   std::size_t law_params = 0;
-  std::size_t capacity = 0;
-  std::vector<double> data;            // column-major, stride = capacity
+  std::vector<double> data;            // column-major, stride kCapacity
   std::vector<std::uint32_t> j, slot;  // per entry
   std::vector<std::uint8_t> flags;     // kBroken: the pair separated this step (history zeroed)
   std::vector<double> broken_energy;   // spring energy a broken contact lost (ledger)
   std::vector<std::uint32_t> row_of;  // per entry: its row atom (one more: the scatter's end marker)
 
   std::size_t column_count() const { return params + law_params; }
-  double* col(std::size_t c) { return data.data() + c * capacity; }
+  double* col(std::size_t c) { return data.data() + c * kCapacity; }
 
   // Only ever called with the batch empty (after a flush), so nothing needs copying.
-  void ensure(std::size_t n, std::size_t parameter_columns) {
-    if (n <= capacity && parameter_columns == law_params) return;
+  void ensure(std::size_t parameter_columns) {
+    if (!data.empty() && parameter_columns == law_params) return;
     law_params = parameter_columns;
-    capacity = std::max(capacity, n + n / 2 + 16);
-    data.assign(capacity * column_count(), 0.0);
-    j.resize(capacity);
-    slot.resize(capacity);
-    flags.resize(capacity);
-    broken_energy.resize(capacity);
-    row_of.resize(capacity + 1);
+    data.assign(kCapacity * column_count(), 0.0);
+    j.resize(kCapacity);
+    slot.resize(kCapacity);
+    flags.resize(kCapacity);
+    broken_energy.resize(kCapacity);
+    row_of.resize(kCapacity + 1);
   }
   std::size_t bytes() const {
     return data.capacity() * sizeof(double) + (j.capacity() + slot.capacity()) * 4 + flags.capacity() +

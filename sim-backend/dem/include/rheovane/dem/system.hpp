@@ -152,6 +152,9 @@ class System {
   std::span<const std::uint32_t> tags() const { return a_.tag; }
   const std::vector<std::string>& warnings() const { return warnings_; }
   std::uint64_t rebuilds() const { return rebuilds_; }
+  // Diagnostics: the most inner-list slots of one row at the last force computation (a row longer than
+  // a contact batch holds is evaluated in parts; tests/dem/long_row_test.cpp).
+  std::size_t longest_inner_row() const;
   std::size_t memory_bytes() const;
   // Wall height right now (driven and body-attached walls move).
   double wall_z(std::size_t w) const;
@@ -280,7 +283,7 @@ class System {
   struct alignas(64) InnerList {  // per thread; aligned so that threads never share its cache lines
     std::vector<std::uint32_t> row;  // [i - begin], size rows + 1
     std::vector<InnerSlot> slot;
-    std::size_t longest_row = 0;
+    std::size_t longest_row = 0;  // slots in its longest row (diagnostics: longest_inner_row)
   };
   void build_inner(int thread, std::size_t begin, std::size_t end);
   void balance_rows(int nthreads);
