@@ -11,6 +11,7 @@ rheovane_add_test(dem_rolling_test LABEL physics SOURCES rolling_test.cpp DEPS r
 rheovane_add_test(dem_long_row_test LABEL physics SOURCES long_row_test.cpp DEPS rheovane::dem)
 rheovane_add_test(dem_rig_test LABEL physics SOURCES dem_rig_test.cpp DEPS rheovane::dem)
 rheovane_add_test(dem_rig_materials_test LABEL physics SOURCES dem_rig_materials_test.cpp DEPS rheovane::dem)
+rheovane_add_test(dem_neighbor_list_test LABEL unit SOURCES neighbor_list_test.cpp DEPS rheovane::dem)
 rheovane_add_test(dem_atom_store_test LABEL unit SOURCES atom_store_test.cpp DEPS rheovane::dem)
 rheovane_add_test(dem_kick_drift_test LABEL unit SOURCES kick_drift_test.cpp DEPS rheovane::dem)
 # The standalone tool end to end, on the seed box: NAME, RC (its exit code), EXPECT (a regex its

@@ -14,7 +14,7 @@ namespace {
 
 SimdLevel cpu_simd() {
 #if defined(__x86_64__) && defined(__GNUC__)
-  if (__builtin_cpu_supports("avx512f")) return SimdLevel::avx512;
+  if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl")) return SimdLevel::avx512;
   if (__builtin_cpu_supports("avx2")) return SimdLevel::avx2;
 #endif
   return SimdLevel::baseline;
@@ -229,6 +229,7 @@ void System::allocate_thread_scratch() {
   parts_.assign(static_cast<std::size_t>(T), NeighborList::RowPart{});
   fe_.sel.assign(static_cast<std::size_t>(T), std::vector<std::uint32_t>(64));
   fe_.simd = std::min(cfg_.simd, cpu_simd());
+  nl_.avx512 = fe_.simd == SimdLevel::avx512;
   fe_.law_param_count = detail::ContactLaw::kParams;
   fe_.law_params.clear();
   for (const ContactParams& p : cfg_.contacts.pair) {

@@ -34,6 +34,9 @@ class NeighborList {
   double shift_y(std::size_t s) const { return image_y[s] * period_y; }
   std::vector<Vec3> shear;      // tangential displacement, oriented i -> j (friction only)
   std::vector<std::uint8_t> held;  // 1 while the slot carries history (a byte to scan, not 24)
+  // Check a row's candidates eight at a time (AVX-512 F and VL; the caller checks the CPU has them):
+  // the same list, slot for slot (tests/dem/neighbor_list_test.cpp).
+  bool avx512 = false;
 
   // The list holds pairs closer than r_i + r_j + skin. Pairs of atoms with the same body id >= 0
   // (glued grains) are left out. With keep_history, shear values of pairs still present are carried
@@ -63,6 +66,8 @@ class NeighborList {
 
  private:
   void bin(std::span<const Vec3> pos, const BoxSpec& box, double cutoff);
+  void copy_in_cell_order(std::span<const Vec3> pos, std::span<const double> radius, std::span<const std::int32_t> body);
+  void build_rows_avx512(std::size_t first, std::size_t last, RowPart& part) const;
   void stash_history(std::size_t n, std::span<const std::uint32_t> renumber);
   Vec3 lookup_history(std::uint32_t i, std::uint32_t j) const;
 
@@ -76,6 +81,10 @@ class NeighborList {
   std::vector<std::uint32_t> scratch_;
   static constexpr int kRuns = 10;     // runs of consecutive cells in a forward stencil, at most
   std::vector<std::int32_t> stencil_;  // per cell: kRuns [first, end) cell ranges (empty: 0, 0)
+  // The atoms' positions, radii and bodies in cell_atoms_ order (avx512 only): a run of cells is one
+  // contiguous range of each, loaded eight at a time.
+  std::vector<double> cell_x_, cell_y_, cell_z_, cell_r_;
+  std::vector<std::int32_t> cell_body_;
   // What prepare() saw, for build_rows and assemble.
   std::span<const Vec3> pos_;
   std::span<const double> radius_;
