@@ -302,102 +302,130 @@ void NeighborList::build_rows(std::size_t first, std::size_t last, RowPart& part
 }
 
 #if defined(__x86_64__) && defined(__GNUC__)
+namespace {
+
+#define RHEOVANE_AVX512 gnu::target("avx512f,avx512vl"), gnu::optimize("fp-contract=off")
+
+// One row's candidate check, eight candidates at a time (see build_rows_avx512). A struct, not a
+// lambda: a lambda does not take its enclosing function's target, and its intrinsics would not build.
+struct RowCheck8 {
+  static constexpr std::uint32_t kLanes = 8;
+  const double *cx, *cy, *cz, *cr;      // candidates in cell order
+  const std::int32_t* cbody;
+  const std::uint32_t* catom;
+  __m512d xi, yi, zi, ri;               // the row atom (ri: its radius + skin)
+  __m512d lx, ly, inv_lx, inv_ly;
+  std::int32_t bi;                       // the row atom's body (-1: none)
+  std::uint32_t* pj;                     // the row's slots, from m on
+  std::int16_t *pix, *piy;
+  std::size_t m = 0;
+  __mmask8 far = 0;
+
+  [[RHEOVANE_AVX512]] static __m512d negate(__m512d v) {
+    return _mm512_castsi512_pd(_mm512_xor_si512(_mm512_castpd_si512(v), _mm512_castpd_si512(_mm512_set1_pd(-0.0))));
+  }
+  [[RHEOVANE_AVX512]] static __m512d magnitude(__m512d v) {
+    return _mm512_castsi512_pd(_mm512_and_si512(_mm512_castpd_si512(v), _mm512_set1_epi64(0x7fffffffffffffffLL)));
+  }
+  // The scalar std::max(-32000, std::min(32000, k)), truncated: min_pd(a, b) is a < b ? a : b.
+  [[RHEOVANE_AVX512]] static __m256i image(__m512d k) {
+    return _mm512_cvttpd_epi32(_mm512_max_pd(_mm512_min_pd(k, _mm512_set1_pd(32000.0)), _mm512_set1_pd(-32000.0)));
+  }
+
+  // Candidates [k, k_end) of the cell-ordered arrays; the kept ones appended at m in candidate order.
+  [[RHEOVANE_AVX512]] void run(std::uint32_t k, std::uint32_t k_end) {
+    constexpr double kRound = 6755399441055744.0;  // see build_rows
+    const __m512d round = _mm512_set1_pd(kRound);
+    for (; k < k_end; k += kLanes) {
+      const std::uint32_t left = k_end - k;
+      const auto lanes = static_cast<__mmask8>(left >= kLanes ? 0xFFu : (1u << left) - 1u);
+      __m512d dx = _mm512_sub_pd(xi, _mm512_maskz_loadu_pd(lanes, cx + k));
+      __m512d dy = _mm512_sub_pd(yi, _mm512_maskz_loadu_pd(lanes, cy + k));
+      const __m512d dz = _mm512_sub_pd(zi, _mm512_maskz_loadu_pd(lanes, cz + k));
+      const __m512d kx = negate(_mm512_sub_pd(_mm512_add_pd(_mm512_mul_pd(dx, inv_lx), round), round));
+      const __m512d ky = negate(_mm512_sub_pd(_mm512_add_pd(_mm512_mul_pd(dy, inv_ly), round), round));
+      dx = _mm512_add_pd(dx, _mm512_mul_pd(kx, lx));
+      dy = _mm512_add_pd(dy, _mm512_mul_pd(ky, ly));
+      const __m512d reach = _mm512_add_pd(ri, _mm512_maskz_loadu_pd(lanes, cr + k));
+      const __m512d d2 = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)), _mm512_mul_pd(dz, dz));
+      __mmask8 keep = _mm512_mask_cmp_pd_mask(lanes, d2, _mm512_mul_pd(reach, reach), _CMP_LT_OQ);
+      // Glued grains of one body never interact.
+      if (bi >= 0) {
+        keep &= _mm256_mask_cmpneq_epi32_mask(lanes, _mm256_set1_epi32(bi), _mm256_maskz_loadu_epi32(lanes, cbody + k));
+      }
+      const __m512d far_count = _mm512_set1_pd(30000.0);
+      far |= keep & (_mm512_cmp_pd_mask(magnitude(kx), far_count, _CMP_GT_OQ) |
+                     _mm512_cmp_pd_mask(magnitude(ky), far_count, _CMP_GT_OQ));
+      const __m256i atoms = _mm256_maskz_loadu_epi32(lanes, catom + k);
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(pj + m), _mm256_maskz_compress_epi32(keep, atoms));
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(pix + m), _mm256_cvtepi32_epi16(_mm256_maskz_compress_epi32(keep, image(kx))));
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(piy + m), _mm256_cvtepi32_epi16(_mm256_maskz_compress_epi32(keep, image(ky))));
+      m += static_cast<std::size_t>(__builtin_popcount(keep));
+    }
+  }
+};
+
+}  // namespace
+
 // build_rows, eight candidates at a time: a run of cells is a contiguous range of the cell-ordered
 // copies, so the candidates load as vectors; the kept ones are compressed into the row in candidate
 // order. The same multiplications and additions as the scalar consider(), lane by lane, and no FMA
 // (fp-contract=off: AVX-512 implies FMA, which GCC would contract into), so every image, distance
 // and verdict is the scalar loop's, bit for bit.
-[[gnu::target("avx512f,avx512vl"), gnu::optimize("fp-contract=off")]] void NeighborList::build_rows_avx512(
-    std::size_t first, std::size_t last, RowPart& part) const {
-  constexpr std::size_t kLanes = 8;
-  constexpr double kRound = 6755399441055744.0;  // see build_rows
-  const double lx = period_x, ly = period_y;
-  const double inv_lx = lx > 0.0 ? 1.0 / lx : 0.0, inv_ly = ly > 0.0 ? 1.0 / ly : 0.0;
+[[RHEOVANE_AVX512]] void NeighborList::build_rows_avx512(std::size_t first, std::size_t last, RowPart& part) const {
+  const double px = period_x, py = period_y;
+  RowCheck8 rc{cell_x_.data(), cell_y_.data(), cell_z_.data(), cell_r_.data(), cell_body_.data(), cell_atoms_.data(),
+               {}, {}, {}, {}, _mm512_set1_pd(px), _mm512_set1_pd(py),
+               _mm512_set1_pd(px > 0.0 ? 1.0 / px : 0.0), _mm512_set1_pd(py > 0.0 ? 1.0 / py : 0.0),
+               -1, nullptr, nullptr, nullptr};
   part.first = first;
   part.last = last;
   part.error.clear();
   part.row_len.resize(last - first);
   // A vector store may write up to kLanes slots past a row's last kept one.
-  const std::size_t row_max = 14 * max_occ_ + kLanes;
+  const std::size_t row_max = 14 * max_occ_ + RowCheck8::kLanes;
   std::size_t cap = std::max<std::size_t>(part.partner.size(), 8 * (last - first) + row_max);
   part.partner.resize(cap);
   part.image_x.resize(cap);
   part.image_y.resize(cap);
-  const __m512d round = _mm512_set1_pd(kRound), sign = _mm512_set1_pd(-0.0);
-  const __m512d vlx = _mm512_set1_pd(lx), vly = _mm512_set1_pd(ly);
-  const __m512d vinx = _mm512_set1_pd(inv_lx), viny = _mm512_set1_pd(inv_ly);
-  const __m512d lim = _mm512_set1_pd(32000.0), nlim = _mm512_set1_pd(-32000.0), far_count = _mm512_set1_pd(30000.0);
-  const __m512d abs_mask = _mm512_castsi512_pd(_mm512_set1_epi64(0x7fffffffffffffffLL));
-  auto vabs = [abs_mask](__m512d v) { return _mm512_castsi512_pd(_mm512_and_si512(_mm512_castpd_si512(v), _mm512_castpd_si512(abs_mask))); };
-  auto negate = [sign](__m512d v) { return _mm512_castsi512_pd(_mm512_xor_si512(_mm512_castpd_si512(v), _mm512_castpd_si512(sign))); };
-  std::size_t m = 0;
   for (std::size_t ii = first; ii < last; ++ii) {
     const auto i = static_cast<std::uint32_t>(ii);
-    if (m + row_max > cap) {
+    if (rc.m + row_max > cap) {
       cap = 2 * cap + row_max;
       part.partner.resize(cap);
       part.image_x.resize(cap);
       part.image_y.resize(cap);
     }
-    std::uint32_t* const pj = part.partner.data();
-    std::int16_t* const pix = part.image_x.data();
-    std::int16_t* const piy = part.image_y.data();
-    const std::size_t row_begin = m;
-    const Vec3 xi = pos_[i];
-    const __m512d vxi = _mm512_set1_pd(xi.x), vyi = _mm512_set1_pd(xi.y), vzi = _mm512_set1_pd(xi.z);
-    const __m512d vri = _mm512_set1_pd(radius_[i] + skin_);
-    const std::int32_t bi = body_[i];
-    const __m256i vbi = _mm256_set1_epi32(bi);
-    __mmask8 far = 0;
-    auto check = [&](std::uint32_t k, std::uint32_t k_end) {
-      for (; k < k_end; k += kLanes) {
-        const std::uint32_t left = k_end - k;
-        const auto lanes = static_cast<__mmask8>(left >= kLanes ? 0xFFu : (1u << left) - 1u);
-        const __m512d cx = _mm512_maskz_loadu_pd(lanes, cell_x_.data() + k);
-        const __m512d cy = _mm512_maskz_loadu_pd(lanes, cell_y_.data() + k);
-        const __m512d cz = _mm512_maskz_loadu_pd(lanes, cell_z_.data() + k);
-        const __m512d cr = _mm512_maskz_loadu_pd(lanes, cell_r_.data() + k);
-        __m512d dx = _mm512_sub_pd(vxi, cx), dy = _mm512_sub_pd(vyi, cy);
-        const __m512d dz = _mm512_sub_pd(vzi, cz);
-        const __m512d ux = _mm512_add_pd(_mm512_mul_pd(dx, vinx), round);
-        const __m512d uy = _mm512_add_pd(_mm512_mul_pd(dy, viny), round);
-        const __m512d kx = negate(_mm512_sub_pd(ux, round)), ky = negate(_mm512_sub_pd(uy, round));
-        dx = _mm512_add_pd(dx, _mm512_mul_pd(kx, vlx));
-        dy = _mm512_add_pd(dy, _mm512_mul_pd(ky, vly));
-        const __m512d reach = _mm512_add_pd(vri, cr);
-        const __m512d d2 = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)), _mm512_mul_pd(dz, dz));
-        __mmask8 keep = _mm512_mask_cmp_pd_mask(lanes, d2, _mm512_mul_pd(reach, reach), _CMP_LT_OQ);
-        // Glued grains of one body never interact.
-        if (bi >= 0) keep &= _mm256_mask_cmpneq_epi32_mask(lanes, vbi, _mm256_maskz_loadu_epi32(lanes, cell_body_.data() + k));
-        far |= keep & (_mm512_cmp_pd_mask(vabs(kx), far_count, _CMP_GT_OQ) | _mm512_cmp_pd_mask(vabs(ky), far_count, _CMP_GT_OQ));
-        const __m256i cj = _mm256_maskz_loadu_epi32(lanes, cell_atoms_.data() + k);
-        _mm256_storeu_si256(reinterpret_cast<__m256i*>(pj + m), _mm256_maskz_compress_epi32(keep, cj));
-        // std::max(-32000, std::min(32000, k)) as the scalar loop: min_pd(a, b) is a < b ? a : b.
-        const __m256i ix = _mm512_cvttpd_epi32(_mm512_max_pd(_mm512_min_pd(kx, lim), nlim));
-        const __m256i iy = _mm512_cvttpd_epi32(_mm512_max_pd(_mm512_min_pd(ky, lim), nlim));
-        _mm_storeu_si128(reinterpret_cast<__m128i*>(pix + m), _mm256_cvtepi32_epi16(_mm256_maskz_compress_epi32(keep, ix)));
-        _mm_storeu_si128(reinterpret_cast<__m128i*>(piy + m), _mm256_cvtepi32_epi16(_mm256_maskz_compress_epi32(keep, iy)));
-        m += static_cast<std::size_t>(__builtin_popcount(keep));
-      }
-    };
+    rc.pj = part.partner.data();
+    rc.pix = part.image_x.data();
+    rc.piy = part.image_y.data();
+    const std::size_t row_begin = rc.m;
+    rc.xi = _mm512_set1_pd(pos_[i].x);
+    rc.yi = _mm512_set1_pd(pos_[i].y);
+    rc.zi = _mm512_set1_pd(pos_[i].z);
+    rc.ri = _mm512_set1_pd(radius_[i] + skin_);
+    rc.bi = body_[i];
+    rc.far = 0;
     const std::uint32_t c = cell_of_[i];
     // Same cell: the atoms after i in the cell's list; then the forward runs of cells.
-    check(pos_in_cell_[i] + 1, cell_start_[c + 1]);
+    rc.run(pos_in_cell_[i] + 1, cell_start_[c + 1]);
     const std::int32_t* const st = stencil_.data() + static_cast<std::size_t>(c) * kRuns * 2;
     for (int r = 0; r < kRuns; ++r) {
-      check(cell_start_[static_cast<std::uint32_t>(st[2 * r])], cell_start_[static_cast<std::uint32_t>(st[2 * r + 1])]);
+      rc.run(cell_start_[static_cast<std::uint32_t>(st[2 * r])], cell_start_[static_cast<std::uint32_t>(st[2 * r + 1])]);
     }
-    if (far != 0) {
+    if (rc.far != 0) {
       part.error = "atom " + std::to_string(i) + " drifted more than 30000 periods from a neighbour" +
                    ": restart the run from wrapped positions";
       return;
     }
-    part.row_len[ii - first] = static_cast<std::uint32_t>(m - row_begin);
+    part.row_len[ii - first] = static_cast<std::uint32_t>(rc.m - row_begin);
   }
-  part.partner.resize(m);
-  part.image_x.resize(m);
-  part.image_y.resize(m);
+  part.partner.resize(rc.m);
+  part.image_x.resize(rc.m);
+  part.image_y.resize(rc.m);
 }
+
+#undef RHEOVANE_AVX512
 #endif
 
 void NeighborList::assemble(std::span<RowPart> parts) {
