@@ -138,6 +138,8 @@ struct PairGather {
     using C = detail::ContactBatch;
     const std::uint32_t j = is.j, s = is.s;
     const double sx = is.sx, sy = is.sy, rs = is.rs;
+    // The columns' base read once (b.col would reload it after each byte store below, which may
+    // alias the batch's vectors).
     double* const base = b.data.data();
     auto col = [base](std::size_t c) { return base + c * detail::ContactBatch::kCapacity; };
     // The scan's arithmetic again, for the kept slots only: the same bits, without storing the
@@ -395,7 +397,6 @@ void System::build_inner(int thread, std::size_t begin, std::size_t end) {
   const double lx = nl_.period_x, ly = nl_.period_y;
   const double sk = fe_.inner_skin;
   in.row.resize(end - begin + 1);
-  in.longest_row = 0;
   const std::size_t slots = begin < end ? rows[end] - rows[begin] : 0;
   if (in.slot.size() < slots) in.slot.resize(slots);
   InnerSlot* const out = in.slot.data();
@@ -414,14 +415,15 @@ void System::build_inner(int thread, std::size_t begin, std::size_t end) {
       n += keep ? 1u : 0u;
     }
     in.row[i - begin + 1] = n;
-    in.longest_row = std::max<std::size_t>(in.longest_row, n - in.row[i - begin]);
     a_.pos_at_inner[i] = xi;
   }
 }
 
 std::size_t System::longest_inner_row() const {
   std::size_t longest = 0;
-  for (const InnerList& in : fe_.inner) longest = std::max(longest, in.longest_row);
+  for (const InnerList& in : fe_.inner) {
+    for (std::size_t r = 0; r + 1 < in.row.size(); ++r) longest = std::max<std::size_t>(longest, in.row[r + 1] - in.row[r]);
+  }
   return longest;
 }
 

@@ -18,6 +18,45 @@ namespace {
 // order: (1,0,0); (-1..1, 1, 0); (-1..1, -1, 1); (-1..1, 0, 1); (-1..1, 1, 1) as (dx, dy, dz). Built
 // as runs of consecutive cells below: at most 2 per (dy, dz) row when x wraps.
 
+// Nearest image by rounding with the 1.5 * 2^52 trick (no libm call). It rounds halves to even, not
+// away from zero, but a pair exactly half a period apart is far beyond the cutoff (the period holds at
+// least 3 cells), so every kept pair gets the same image as before.
+constexpr double kRound = 6755399441055744.0;
+
+// A part's rows are written branch-free into slots sized for the worst row, then trimmed: the part is
+// opened with room for rows [first, last), given more room before a row that might not fit, and
+// closed at m slots. These are shared by the scalar and the eight-lane build.
+std::size_t open_part(NeighborList::RowPart& part, std::size_t first, std::size_t last, std::size_t row_max) {
+  part.first = first;
+  part.last = last;
+  part.error.clear();
+  part.row_len.resize(last - first);
+  const std::size_t cap = std::max<std::size_t>(part.partner.size(), 8 * (last - first) + row_max);
+  part.partner.resize(cap);
+  part.image_x.resize(cap);
+  part.image_y.resize(cap);
+  return cap;
+}
+
+void make_room(NeighborList::RowPart& part, std::size_t& cap, std::size_t m, std::size_t row_max) {
+  if (m + row_max <= cap) return;
+  cap = 2 * cap + row_max;
+  part.partner.resize(cap);
+  part.image_x.resize(cap);
+  part.image_y.resize(cap);
+}
+
+void close_part(NeighborList::RowPart& part, std::size_t m) {
+  part.partner.resize(m);
+  part.image_x.resize(m);
+  part.image_y.resize(m);
+}
+
+std::string drift_error(std::uint32_t i) {
+  return "atom " + std::to_string(i) + " drifted more than 30000 periods from a neighbour" +
+         ": restart the run from wrapped positions";
+}
+
 }  // namespace
 
 std::size_t NeighborList::bytes() const {
@@ -234,30 +273,13 @@ void NeighborList::build_rows(std::size_t first, std::size_t last, RowPart& part
   // A non-periodic axis has inv = 0, so its image count comes out 0 without a branch.
   const double lx = period_x, ly = period_y;
   const double inv_lx = lx > 0.0 ? 1.0 / lx : 0.0, inv_ly = ly > 0.0 ? 1.0 / ly : 0.0;
-  part.first = first;
-  part.last = last;
-  part.error.clear();
-  part.row_len.resize(last - first);
-  // Rows are written branch-free into slots sized for the worst row (14 cells), then trimmed.
-  const std::size_t row_max = 14 * max_occ_;
-  std::size_t cap = std::max<std::size_t>(part.partner.size(), 8 * (last - first) + row_max);
-  part.partner.resize(cap);
-  part.image_x.resize(cap);
-  part.image_y.resize(cap);
-  // Nearest image by rounding with the 1.5 * 2^52 trick (no libm call). It rounds halves to even,
-  // not away from zero, but a pair exactly half a period apart is far beyond the cutoff (the period
-  // holds at least 3 cells), so every kept pair gets the same image as before.
-  constexpr double kRound = 6755399441055744.0;
+  const std::size_t row_max = 14 * max_occ_;  // the worst row: 14 cells
+  std::size_t cap = open_part(part, first, last, row_max);
   std::size_t m = 0;
   bool far = false;
   for (std::size_t ii = first; ii < last; ++ii) {
     const auto i = static_cast<std::uint32_t>(ii);
-    if (m + row_max > cap) {
-      cap = 2 * cap + row_max;
-      part.partner.resize(cap);
-      part.image_x.resize(cap);
-      part.image_y.resize(cap);
-    }
+    make_room(part, cap, m, row_max);
     std::uint32_t* const pj = part.partner.data();
     std::int16_t* const pix = part.image_x.data();
     std::int16_t* const piy = part.image_y.data();
@@ -290,15 +312,12 @@ void NeighborList::build_rows(std::size_t first, std::size_t last, RowPart& part
       for (std::uint32_t k = cell_start_[static_cast<std::uint32_t>(st[2 * r])]; k < k_end; ++k) consider(cell_atoms_[k]);
     }
     if (far) {
-      part.error = "atom " + std::to_string(i) + " drifted more than 30000 periods from a neighbour" +
-                   ": restart the run from wrapped positions";
+      part.error = drift_error(i);
       return;
     }
     part.row_len[ii - first] = static_cast<std::uint32_t>(m - row_begin);
   }
-  part.partner.resize(m);
-  part.image_x.resize(m);
-  part.image_y.resize(m);
+  close_part(part, m);
 }
 
 #if defined(__x86_64__) && defined(__GNUC__)
@@ -334,7 +353,6 @@ struct RowCheck8 {
 
   // Candidates [k, k_end) of the cell-ordered arrays; the kept ones appended at m in candidate order.
   [[RHEOVANE_AVX512]] void run(std::uint32_t k, std::uint32_t k_end) {
-    constexpr double kRound = 6755399441055744.0;  // see build_rows
     const __m512d round = _mm512_set1_pd(kRound);
     for (; k < k_end; k += kLanes) {
       const std::uint32_t left = k_end - k;
@@ -354,8 +372,9 @@ struct RowCheck8 {
         keep &= _mm256_mask_cmpneq_epi32_mask(lanes, _mm256_set1_epi32(bi), _mm256_maskz_loadu_epi32(lanes, cbody + k));
       }
       const __m512d far_count = _mm512_set1_pd(30000.0);
-      far |= keep & (_mm512_cmp_pd_mask(magnitude(kx), far_count, _CMP_GT_OQ) |
-                     _mm512_cmp_pd_mask(magnitude(ky), far_count, _CMP_GT_OQ));
+      const __mmask8 far_x = _mm512_cmp_pd_mask(magnitude(kx), far_count, _CMP_GT_OQ);
+      const __mmask8 far_y = _mm512_cmp_pd_mask(magnitude(ky), far_count, _CMP_GT_OQ);
+      far = static_cast<__mmask8>(far | (keep & (far_x | far_y)));
       const __m256i atoms = _mm256_maskz_loadu_epi32(lanes, catom + k);
       _mm256_storeu_si256(reinterpret_cast<__m256i*>(pj + m), _mm256_maskz_compress_epi32(keep, atoms));
       _mm_storeu_si128(reinterpret_cast<__m128i*>(pix + m), _mm256_cvtepi32_epi16(_mm256_maskz_compress_epi32(keep, image(kx))));
@@ -378,24 +397,12 @@ struct RowCheck8 {
                {}, {}, {}, {}, _mm512_set1_pd(px), _mm512_set1_pd(py),
                _mm512_set1_pd(px > 0.0 ? 1.0 / px : 0.0), _mm512_set1_pd(py > 0.0 ? 1.0 / py : 0.0),
                -1, nullptr, nullptr, nullptr};
-  part.first = first;
-  part.last = last;
-  part.error.clear();
-  part.row_len.resize(last - first);
   // A vector store may write up to kLanes slots past a row's last kept one.
   const std::size_t row_max = 14 * max_occ_ + RowCheck8::kLanes;
-  std::size_t cap = std::max<std::size_t>(part.partner.size(), 8 * (last - first) + row_max);
-  part.partner.resize(cap);
-  part.image_x.resize(cap);
-  part.image_y.resize(cap);
+  std::size_t cap = open_part(part, first, last, row_max);
   for (std::size_t ii = first; ii < last; ++ii) {
     const auto i = static_cast<std::uint32_t>(ii);
-    if (rc.m + row_max > cap) {
-      cap = 2 * cap + row_max;
-      part.partner.resize(cap);
-      part.image_x.resize(cap);
-      part.image_y.resize(cap);
-    }
+    make_room(part, cap, rc.m, row_max);
     rc.pj = part.partner.data();
     rc.pix = part.image_x.data();
     rc.piy = part.image_y.data();
@@ -414,15 +421,12 @@ struct RowCheck8 {
       rc.run(cell_start_[static_cast<std::uint32_t>(st[2 * r])], cell_start_[static_cast<std::uint32_t>(st[2 * r + 1])]);
     }
     if (rc.far != 0) {
-      part.error = "atom " + std::to_string(i) + " drifted more than 30000 periods from a neighbour" +
-                   ": restart the run from wrapped positions";
+      part.error = drift_error(i);
       return;
     }
     part.row_len[ii - first] = static_cast<std::uint32_t>(rc.m - row_begin);
   }
-  part.partner.resize(rc.m);
-  part.image_x.resize(rc.m);
-  part.image_y.resize(rc.m);
+  close_part(part, rc.m);
 }
 
 #undef RHEOVANE_AVX512

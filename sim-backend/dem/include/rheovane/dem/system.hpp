@@ -283,7 +283,6 @@ class System {
   struct alignas(64) InnerList {  // per thread; aligned so that threads never share its cache lines
     std::vector<std::uint32_t> row;  // [i - begin], size rows + 1
     std::vector<InnerSlot> slot;
-    std::size_t longest_row = 0;  // slots in its longest row (diagnostics: longest_inner_row)
   };
   void build_inner(int thread, std::size_t begin, std::size_t end);
   void balance_rows(int nthreads);
