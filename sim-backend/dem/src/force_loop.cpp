@@ -114,7 +114,8 @@ struct PairGather {
   const double *rad, *mm, *inv_inertia;
   const std::uint8_t* cls;
   Vec3* shear;
-  std::uint8_t* held;
+  std::uint8_t* held;        // per neighbour-list slot
+  std::uint8_t* inner_held;  // per inner slot
   const ContactParams* table;  // per ordered pair of atom classes
   const double* law;           // ContactLaw::kParams packed values per pair of classes
   double core_per_inertia;     // the rolling resistance's viscous core per unit I* (kRollCoreFraction / dt)
@@ -132,9 +133,9 @@ struct PairGather {
     if constexpr (Rotation) wi = {radi * w[i].x, radi * w[i].y, radi * w[i].z};
   }
 
-  // `is` is an inner slot: partner j, slot s, periodic shift (sx, sy), radius sum rs.
+  // `is` is inner slot k: partner j, slot s, periodic shift (sx, sy), radius sum rs.
   template <bool Friction, bool Rotation, bool Ledger, bool Rolling, class Slot>
-  [[gnu::always_inline]] void pair(const Slot& is, detail::ContactBatch& b, std::size_t e) {
+  [[gnu::always_inline]] void pair(const Slot& is, std::size_t k, detail::ContactBatch& b, std::size_t e) {
     using C = detail::ContactBatch;
     const std::uint32_t j = is.j, s = is.s;
     const double sx = is.sx, sy = is.sy, rs = is.rs;
@@ -155,8 +156,10 @@ struct PairGather {
       if constexpr (Ledger) b.broken_energy[e] = ContactLaw::of(p).history_energy(shear[s]);
       shear[s] = Vec3{};
       held[s] = 0;
+      inner_held[k] = 0;
     } else if constexpr (Friction) {
       held[s] = 1;
+      inner_held[k] = 1;
     }
     b.flags[e] = fl;
     b.j[e] = j;
@@ -187,7 +190,7 @@ struct PairGather {
       col(C::roll_visc)[e] = core_per_inertia / (inv_inertia[is.i] + inv_inertia[j]);
     }
     const double* const packed = law + pair_class * ContactLaw::kParams;
-    for (std::size_t k = 0; k < ContactLaw::kParams; ++k) col(C::params + k)[e] = packed[k];
+    for (std::size_t q = 0; q < ContactLaw::kParams; ++q) col(C::params + q)[e] = packed[q];
     if constexpr (Friction) {
       col(C::shx)[e] = shear[s].x;
       col(C::shy)[e] = shear[s].y;
@@ -256,48 +259,22 @@ void System::compute_forces(int thread, int nthreads) {
   acc.diss_bulk += fs.diss_g;
 }
 
-// A flat, branch-free scan over the thread's inner slots picks those that touch (or still hold
-// history) into fe_.sel: no per-row loop whose trip count the branch predictor would have to guess.
-std::size_t System::scan_inner(int thread, bool friction) {
-  const InnerList& in = fe_.inner[thread];
-  const std::size_t slots = in.row.back();
-  std::vector<std::uint32_t>& b_sel = fe_.sel[thread];
-  if (b_sel.size() < slots) b_sel.resize(slots);
-  std::uint32_t* const sel = b_sel.data();
-  const Vec3* const x = a_.pos.data();
-  const InnerSlot* const isl = in.slot.data();
-  const std::uint8_t* const held = nl_.held.data();
-  auto scan = [=]<bool Friction>() {
-    std::size_t kept = 0;
-    for (std::size_t k = 0; k < slots; ++k) {
-      const InnerSlot& is = isl[k];
-      const Vec3 xi = x[is.i], xj = x[is.j];
-      const double ddx = xi.x - xj.x + is.sx, ddy = xi.y - xj.y + is.sy, ddz = xi.z - xj.z;
-      bool keep = ddx * ddx + ddy * ddy + ddz * ddz < is.rs * is.rs;
-      if constexpr (Friction) keep = keep | (held[is.s] != 0);
-      sel[kept] = static_cast<std::uint32_t>(k);
-      kept += keep ? 1u : 0u;
-    }
-    return kept;
-  };
-  return friction ? scan.template operator()<true>() : scan.template operator()<false>();
-}
-
 // Gathers the kept slots row by row into the batch columns (geometry, kinematics, history, the law's
 // packed parameters); evaluates and scatters a chunk at a time, at a row boundary: only a row longer
 // than a whole batch (ContactBatch::kCapacity) is split, and its own sum added in parts.
 template <bool Friction, bool Rotation, bool Ledger, bool Rolling>
 void System::gather_rows(ForceSums& fs, std::size_t kept) {
   detail::ContactBatch& b = *fs.batch;
-  const InnerSlot* const isl = fe_.inner[fs.thread].slot.data();
+  InnerList& in = fe_.inner[fs.thread];
   const std::uint32_t* const sel = fe_.sel[fs.thread].data();
-  PairGather g{a_.pos.data(),       a_.vel.data(),          a_.omega.data(),
-               a_.radius.data(),    a_.meff_mass.data(),    a_.inv_inertia.data(),
-               a_.cls.data(),       nl_.shear.data(),       nl_.held.data(),
-               cfg_.contacts.pair.data(), fe_.law_params.data(), detail::kRollCoreFraction / cfg_.dt};
+  PairGather g{a_.pos.data(),       a_.vel.data(),          a_.omega.data(),     a_.radius.data(),
+               a_.meff_mass.data(), a_.inv_inertia.data(),  a_.cls.data(),       nl_.shear.data(),
+               nl_.held.data(),     in.held.data(),         cfg_.contacts.pair.data(),
+               fe_.law_params.data(), detail::kRollCoreFraction / cfg_.dt};
   std::uint32_t row = std::numeric_limits<std::uint32_t>::max();
   for (std::size_t q = 0; q < kept; ++q, ++fs.n) {
-    const InnerSlot& is = isl[sel[q]];
+    const std::uint32_t k = sel[q];
+    const InnerSlot is = in.at(k);
     // Most rows hold one or two kept pairs, so a branch on the row changing would mispredict about
     // every other pair: each entry records its row atom, whose data is reloaded every pair (the same
     // values). Only the rare flush, at a row boundary, is a branch.
@@ -308,7 +285,7 @@ void System::gather_rows(ForceSums& fs, std::size_t kept) {
     row = is.i;
     b.row_of[fs.n] = row;
     g.template row<Rotation>(row);
-    g.pair<Friction, Rotation, Ledger, Rolling>(is, b, fs.n);
+    g.pair<Friction, Rotation, Ledger, Rolling>(is, k, b, fs.n);
   }
   flush_batch<Friction, Rotation, Ledger, Rolling>(fs);
 }
@@ -380,51 +357,6 @@ void System::flush_batch(ForceSums& fs) {
     }
   }
   fs.n = 0;
-}
-
-// Rows [begin, end): keeps the slots within radsum + inner skin now, or holding history (a contact
-// that broke since the last step still has to be zeroed). Each atom's position is recorded so the step
-// can tell when one has moved half the inner skin.
-void System::build_inner(int thread, std::size_t begin, std::size_t end) {
-  InnerList& in = fe_.inner[thread];
-  const Vec3* const x = a_.pos.data();
-  const double* const rad = a_.radius.data();
-  const std::uint32_t* const rows = nl_.row_start.data();
-  const std::uint32_t* const jl = nl_.partner.data();
-  const std::int16_t* const ixl = nl_.image_x.data();
-  const std::int16_t* const iyl = nl_.image_y.data();
-  const std::uint8_t* const held = nl_.held.data();
-  const double lx = nl_.period_x, ly = nl_.period_y;
-  const double sk = fe_.inner_skin;
-  in.row.resize(end - begin + 1);
-  const std::size_t slots = begin < end ? rows[end] - rows[begin] : 0;
-  if (in.slot.size() < slots) in.slot.resize(slots);
-  InnerSlot* const out = in.slot.data();
-  std::uint32_t n = 0;
-  in.row[0] = 0;
-  for (std::size_t i = begin; i < end; ++i) {
-    const Vec3 xi = x[i];
-    const double radi = rad[i];
-    for (std::uint32_t s = rows[i]; s < rows[i + 1]; ++s) {
-      const std::uint32_t j = jl[s];
-      const double sx = ixl[s] * lx, sy = iyl[s] * ly;
-      const double dx = xi.x - x[j].x + sx, dy = xi.y - x[j].y + sy, dz = xi.z - x[j].z;
-      const double reach = radi + rad[j] + sk;
-      const bool keep = (dx * dx + dy * dy + dz * dz < reach * reach) | (held[s] != 0);
-      out[n] = {s, j, static_cast<std::uint32_t>(i), sx, sy, radi + rad[j]};
-      n += keep ? 1u : 0u;
-    }
-    in.row[i - begin + 1] = n;
-    a_.pos_at_inner[i] = xi;
-  }
-}
-
-std::size_t System::longest_inner_row() const {
-  std::size_t longest = 0;
-  for (const InnerList& in : fe_.inner) {
-    for (std::size_t r = 0; r + 1 < in.row.size(); ++r) longest = std::max<std::size_t>(longest, in.row[r + 1] - in.row[r]);
-  }
-  return longest;
 }
 
 // Per row, the cost of the force loop is about one unit per inner candidate (the scan) plus three per

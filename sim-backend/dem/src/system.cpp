@@ -393,7 +393,7 @@ std::size_t System::memory_bytes() const {
   for (const auto& v : fe_.thread_torque) b += v.capacity() * sizeof(Vec3);
   // The force loop's per-thread lists and scratch.
   b += fe_.row_weight.capacity() * sizeof(double);
-  for (const InnerList& in : fe_.inner) b += in.slot.capacity() * sizeof(InnerSlot) + in.row.capacity() * 4;
+  for (const InnerList& in : fe_.inner) b += in.bytes();
   for (const auto& v : fe_.sel) b += v.capacity() * 4;
   for (const detail::ContactBatch& cb : fe_.batch) b += cb.bytes();
   for (const NeighborList::RowPart& p : parts_) b += NeighborList::bytes(p);

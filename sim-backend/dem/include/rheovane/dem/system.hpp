@@ -280,9 +280,16 @@ class System {
     double sx, sy;
     double rs;  // radius sum
   };
+  // The slots as structure-of-arrays columns, so the scan reads them in lanes (inner_list.cpp).
   struct alignas(64) InnerList {  // per thread; aligned so that threads never share its cache lines
     std::vector<std::uint32_t> row;  // [i - begin], size rows + 1
-    std::vector<InnerSlot> slot;
+    std::vector<std::uint32_t> s, j, i;
+    std::vector<double> sx, sy, rs;
+    // nl_.held of each slot, in slot order: the gather writes both, the scan reads this one in lanes.
+    std::vector<std::uint8_t> held;
+    InnerSlot at(std::size_t k) const { return {s[k], j[k], i[k], sx[k], sy[k], rs[k]}; }
+    void reserve_slots(std::size_t n);
+    std::size_t bytes() const;
   };
   void build_inner(int thread, std::size_t begin, std::size_t end);
   void balance_rows(int nthreads);

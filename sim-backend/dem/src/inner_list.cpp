@@ -1,0 +1,188 @@
+// The inner contact list (System::InnerList): per thread, the neighbour-list slots that can touch
+// before an atom has moved half the inner skin, as structure-of-arrays columns; and the flat scan that
+// picks, each step, the slots that touch (or still hold history) for the force loop's gather, in lanes
+// where the CPU has AVX-512 (the same arithmetic as the scalar scan, so the same slots).
+#include <bit>
+#include <cstdint>
+#include <cstring>
+
+#include "rheovane/dem/system.hpp"
+
+#if defined(__x86_64__) && defined(__GNUC__)
+#include <immintrin.h>
+#endif
+
+namespace rheovane::dem {
+
+void System::InnerList::reserve_slots(std::size_t n) {
+  if (s.size() >= n) return;
+  for (auto* v : {&s, &j, &i}) v->resize(n);
+  for (auto* v : {&sx, &sy, &rs}) v->resize(n);
+  held.resize(n);
+}
+
+std::size_t System::InnerList::bytes() const {
+  return (row.capacity() + s.capacity() + j.capacity() + i.capacity()) * 4 +
+         (sx.capacity() + sy.capacity() + rs.capacity()) * sizeof(double) + held.capacity();
+}
+
+// Rows [begin, end): keeps the slots within radsum + inner skin now, or holding history (a contact
+// that broke since the last step still has to be zeroed). Each atom's position is recorded so the step
+// can tell when one has moved half the inner skin.
+void System::build_inner(int thread, std::size_t begin, std::size_t end) {
+  InnerList& in = fe_.inner[thread];
+  const Vec3* const x = a_.pos.data();
+  const double* const rad = a_.radius.data();
+  const std::uint32_t* const rows = nl_.row_start.data();
+  const std::uint32_t* const jl = nl_.partner.data();
+  const std::int16_t* const ixl = nl_.image_x.data();
+  const std::int16_t* const iyl = nl_.image_y.data();
+  const std::uint8_t* const held = nl_.held.data();
+  const double lx = nl_.period_x, ly = nl_.period_y;
+  const double sk = fe_.inner_skin;
+  in.row.resize(end - begin + 1);
+  in.reserve_slots(begin < end ? rows[end] - rows[begin] : 0);
+  std::uint32_t *const os = in.s.data(), *const oj = in.j.data(), *const oi = in.i.data();
+  double *const osx = in.sx.data(), *const osy = in.sy.data(), *const ors = in.rs.data();
+  std::uint8_t* const oh = in.held.data();
+  std::uint32_t n = 0;
+  in.row[0] = 0;
+  for (std::size_t i = begin; i < end; ++i) {
+    const Vec3 xi = x[i];
+    const double radi = rad[i];
+    for (std::uint32_t s = rows[i]; s < rows[i + 1]; ++s) {
+      const std::uint32_t j = jl[s];
+      const double sx = ixl[s] * lx, sy = iyl[s] * ly;
+      const double dx = xi.x - x[j].x + sx, dy = xi.y - x[j].y + sy, dz = xi.z - x[j].z;
+      const double reach = radi + rad[j] + sk;
+      const bool keep = (dx * dx + dy * dy + dz * dz < reach * reach) | (held[s] != 0);
+      // Written whether kept or not, and overwritten by the next candidate if not: no branch.
+      os[n] = s;
+      oj[n] = j;
+      oi[n] = static_cast<std::uint32_t>(i);
+      osx[n] = sx;
+      osy[n] = sy;
+      ors[n] = radi + rad[j];
+      oh[n] = held[s];
+      n += keep ? 1u : 0u;
+    }
+    in.row[i - begin + 1] = n;
+    a_.pos_at_inner[i] = xi;
+  }
+}
+
+std::size_t System::longest_inner_row() const {
+  std::size_t longest = 0;
+  for (const InnerList& in : fe_.inner) {
+    for (std::size_t r = 0; r + 1 < in.row.size(); ++r) longest = std::max<std::size_t>(longest, in.row[r + 1] - in.row[r]);
+  }
+  return longest;
+}
+
+namespace {
+
+// The scan's columns and its output; `x` is the positions as x, y, z triples.
+struct ScanInput {
+  const double* x;
+  const std::uint32_t *si, *sj;
+  const double *sx, *sy, *rs;
+  const std::uint8_t* held;
+  std::uint32_t* sel;
+};
+
+// Slots [k, slots), one at a time; appends the kept ones to sel from `kept` on.
+template <bool Friction>
+std::size_t scan_scalar(const ScanInput& in, std::size_t k, std::size_t slots, std::size_t kept) {
+  const double* const x = in.x;
+  for (; k < slots; ++k) {
+    const std::size_t a = 3 * std::size_t{in.si[k]}, b = 3 * std::size_t{in.sj[k]};
+    const double ddx = x[a] - x[b] + in.sx[k], ddy = x[a + 1] - x[b + 1] + in.sy[k], ddz = x[a + 2] - x[b + 2];
+    bool keep = ddx * ddx + ddy * ddy + ddz * ddz < in.rs[k] * in.rs[k];
+    if constexpr (Friction) keep = keep | (in.held[k] != 0);
+    in.sel[kept] = static_cast<std::uint32_t>(k);
+    kept += keep ? 1u : 0u;
+  }
+  return kept;
+}
+
+#if defined(__x86_64__) && defined(__GNUC__)
+#define RHEOVANE_AVX512 gnu::target("avx512f,avx512vl"), gnu::optimize("fp-contract=off")
+
+// The scan four slots at a time: positions load as one vector per atom and are transposed into x, y
+// and z lanes (cheaper on Zen 4 than the gather instructions); the kept slots' numbers are compressed
+// into sel in slot order. The scalar scan's operations lane by lane, no FMA: the same slots.
+struct Scan4 {
+  ScanInput in;  // a copy: the stores into sel would otherwise reload every pointer after each
+
+  [[RHEOVANE_AVX512]] static void positions(const double* x, const std::uint32_t* a, __m256d& X, __m256d& Y, __m256d& Z) {
+    // Three lanes of each: the fourth would read past the last atom.
+    const __m256d r0 = _mm256_maskz_loadu_pd(7, x + 3 * std::size_t{a[0]});
+    const __m256d r1 = _mm256_maskz_loadu_pd(7, x + 3 * std::size_t{a[1]});
+    const __m256d r2 = _mm256_maskz_loadu_pd(7, x + 3 * std::size_t{a[2]});
+    const __m256d r3 = _mm256_maskz_loadu_pd(7, x + 3 * std::size_t{a[3]});
+    const __m256d t0 = _mm256_unpacklo_pd(r0, r1);  // x0 x1 z0 z1
+    const __m256d t1 = _mm256_unpackhi_pd(r0, r1);  // y0 y1 -  -
+    const __m256d t2 = _mm256_unpacklo_pd(r2, r3);  // x2 x3 z2 z3
+    const __m256d t3 = _mm256_unpackhi_pd(r2, r3);  // y2 y3 -  -
+    X = _mm256_permute2f128_pd(t0, t2, 0x20);
+    Y = _mm256_permute2f128_pd(t1, t3, 0x20);
+    Z = _mm256_permute2f128_pd(t0, t2, 0x31);
+  }
+
+  template <bool Friction>
+  [[RHEOVANE_AVX512]] std::size_t run(std::size_t slots) const {
+    std::size_t kept = 0, k = 0;
+    const double* const x = in.x;
+    const std::uint32_t *const si = in.si, *const sj = in.sj;
+    const double *const sx = in.sx, *const sy = in.sy, *const rs = in.rs;
+    const std::uint8_t* const held = in.held;
+    std::uint32_t* const sel = in.sel;
+    __m128i idx = _mm_setr_epi32(0, 1, 2, 3);
+    for (; k + 4 <= slots; k += 4) {
+      __m256d xi, yi, zi, xj, yj, zj;
+      positions(x, si + k, xi, yi, zi);
+      positions(x, sj + k, xj, yj, zj);
+      const __m256d dx = _mm256_add_pd(_mm256_sub_pd(xi, xj), _mm256_loadu_pd(sx + k));
+      const __m256d dy = _mm256_add_pd(_mm256_sub_pd(yi, yj), _mm256_loadu_pd(sy + k));
+      const __m256d dz = _mm256_sub_pd(zi, zj);
+      const __m256d d2 = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)), _mm256_mul_pd(dz, dz));
+      const __m256d r = _mm256_loadu_pd(rs + k);
+      __mmask8 keep = _mm256_cmp_pd_mask(d2, _mm256_mul_pd(r, r), _CMP_LT_OQ);
+      if constexpr (Friction) {
+        std::int32_t h4 = 0;
+        std::memcpy(&h4, held + k, 4);
+        keep |= _mm_cmpneq_epi32_mask(_mm_cvtepu8_epi32(_mm_cvtsi32_si128(h4)), _mm_setzero_si128());
+      }
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(sel + kept), _mm_maskz_compress_epi32(keep, idx));
+      kept += static_cast<std::size_t>(std::popcount(static_cast<unsigned>(keep)));
+      idx = _mm_add_epi32(idx, _mm_set1_epi32(4));
+    }
+    return scan_scalar<Friction>(in, k, slots, kept);
+  }
+};
+
+#undef RHEOVANE_AVX512
+#endif
+
+}  // namespace
+
+// A flat, branch-free scan over the thread's inner slots picks those that touch (or still hold
+// history) into fe_.sel: no per-row loop whose trip count the branch predictor would have to guess.
+std::size_t System::scan_inner(int thread, bool friction) {
+  static_assert(sizeof(Vec3) == 3 * sizeof(double), "the scan reads positions as x, y, z triples");
+  const InnerList& in = fe_.inner[thread];
+  const std::size_t slots = in.row.back();
+  std::vector<std::uint32_t>& sel = fe_.sel[thread];
+  if (sel.size() < slots + 4) sel.resize(slots + 4);  // a compressed store writes four entries
+  const ScanInput si{&a_.pos.data()->x, in.i.data(), in.j.data(), in.sx.data(), in.sy.data(),
+                     in.rs.data(),      in.held.data(), sel.data()};
+#if defined(__x86_64__) && defined(__GNUC__)
+  if (fe_.simd == SimdLevel::avx512) {
+    const Scan4 scan{si};
+    return friction ? scan.run<true>(slots) : scan.run<false>(slots);
+  }
+#endif
+  return friction ? scan_scalar<true>(si, 0, slots, 0) : scan_scalar<false>(si, 0, slots, 0);
+}
+
+}  // namespace rheovane::dem
