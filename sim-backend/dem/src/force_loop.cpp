@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <limits>
 
+#include "contact_gather.hpp"
 #include "contact_kernel.hpp"
 #include "contact_lanes.hpp"
 #include "rheovane/dem/contact_batch.hpp"
@@ -107,98 +108,6 @@ template <bool Friction, bool Rotation, bool Ledger, bool Rolling>
 }
 #endif
 
-// One row's gather into the batch: the row atom's data is loaded once, then each kept slot's pair
-// geometry, kinematics, history and the contact law's packed parameters go into entry e.
-struct PairGather {
-  const Vec3 *x, *v, *w;
-  const double *rad, *mm, *inv_inertia;
-  const std::uint8_t* cls;
-  Vec3* shear;
-  std::uint8_t* held;        // per neighbour-list slot
-  std::uint8_t* inner_held;  // per inner slot
-  const ContactParams* table;  // per ordered pair of atom classes
-  const double* law;           // ContactLaw::kParams packed values per pair of classes
-  double core_per_inertia;     // the rolling resistance's viscous core per unit I* (kRollCoreFraction / dt)
-  Vec3 xi{}, vi{}, wi{};
-  double radi = 0.0, mi = 0.0;
-  int ci = 0;
-
-  template <bool Rotation>
-  void row(std::uint32_t i) {
-    xi = x[i];
-    vi = v[i];
-    radi = rad[i];
-    mi = mm[i];
-    ci = cls[i];
-    if constexpr (Rotation) wi = {radi * w[i].x, radi * w[i].y, radi * w[i].z};
-  }
-
-  // `is` is inner slot k: partner j, slot s, periodic shift (sx, sy), radius sum rs.
-  template <bool Friction, bool Rotation, bool Ledger, bool Rolling, class Slot>
-  [[gnu::always_inline]] void pair(const Slot& is, std::size_t k, detail::ContactBatch& b, std::size_t e) {
-    using C = detail::ContactBatch;
-    const std::uint32_t j = is.j, s = is.s;
-    const double sx = is.sx, sy = is.sy, rs = is.rs;
-    // The columns' base read once (b.col would reload it after each byte store below, which may
-    // alias the batch's vectors).
-    double* const base = b.data.data();
-    auto col = [base](std::size_t c) { return base + c * detail::ContactBatch::kCapacity; };
-    // The scan's arithmetic again, for the kept slots only: the same bits, without storing the
-    // geometry of every candidate.
-    const double gdx = xi.x - x[j].x + sx, gdy = xi.y - x[j].y + sy, gdz = xi.z - x[j].z;
-    const double rsq = gdx * gdx + gdy * gdy + gdz * gdz;
-    const auto pair_class = static_cast<std::size_t>(ci * kAtomClasses + cls[j]);
-    const ContactParams& p = table[pair_class];
-    std::uint8_t fl = p.boundary ? C::kBoundary : 0;
-    if (rsq >= rs * rs) {
-      // Contact broken: LAMMPS zeroes the history; its stored spring energy is lost.
-      fl |= C::kBroken;
-      if constexpr (Ledger) b.broken_energy[e] = ContactLaw::of(p).history_energy(shear[s]);
-      shear[s] = Vec3{};
-      held[s] = 0;
-      inner_held[k] = 0;
-    } else if constexpr (Friction) {
-      held[s] = 1;
-      inner_held[k] = 1;
-    }
-    b.flags[e] = fl;
-    b.j[e] = j;
-    b.slot[e] = s;
-    col(C::dx)[e] = gdx;
-    col(C::dy)[e] = gdy;
-    col(C::dz)[e] = gdz;
-    col(C::rsq)[e] = rsq;
-    col(C::radsum)[e] = rs;
-    const double mj = mm[j];
-    // Equal masses (nearly every grain-grain contact) need no division.
-    col(C::meff)[e] = mi == mj ? 0.5 * mi : mi * mj / (mi + mj);
-    col(C::vx)[e] = vi.x - v[j].x;
-    col(C::vy)[e] = vi.y - v[j].y;
-    col(C::vz)[e] = vi.z - v[j].z;
-    if constexpr (Rotation) {
-      const double radj = rs - radi;
-      col(C::wx)[e] = wi.x + radj * w[j].x;
-      col(C::wy)[e] = wi.y + radj * w[j].y;
-      col(C::wz)[e] = wi.z + radj * w[j].z;
-    }
-    if constexpr (Rolling) {
-      const double radj = rs - radi;
-      col(C::ox)[e] = w[is.i].x - w[j].x;
-      col(C::oy)[e] = w[is.i].y - w[j].y;
-      col(C::oz)[e] = w[is.i].z - w[j].z;
-      col(C::roll_arm)[e] = p.mu_roll * (radi * radj / rs);
-      col(C::roll_visc)[e] = core_per_inertia / (inv_inertia[is.i] + inv_inertia[j]);
-    }
-    const double* const packed = law + pair_class * ContactLaw::kParams;
-    for (std::size_t q = 0; q < ContactLaw::kParams; ++q) col(C::params + q)[e] = packed[q];
-    if constexpr (Friction) {
-      col(C::shx)[e] = shear[s].x;
-      col(C::shy)[e] = shear[s].y;
-      col(C::shz)[e] = shear[s].z;
-    }
-  }
-};
-
 constexpr std::size_t kChunk = detail::kContactChunk;
 static_assert(kChunk < detail::ContactBatch::kCapacity, "a chunk must leave room for the row that ends it");
 
@@ -260,34 +169,42 @@ void System::compute_forces(int thread, int nthreads) {
 }
 
 // Gathers the kept slots row by row into the batch columns (geometry, kinematics, history, the law's
-// packed parameters); evaluates and scatters a chunk at a time, at a row boundary: only a row longer
-// than a whole batch (ContactBatch::kCapacity) is split, and its own sum added in parts.
+// packed parameters), and evaluates and scatters a chunk at a time: from the first row boundary at or
+// past kChunk entries on. Only a row longer than a whole batch (ContactBatch::kCapacity) is split,
+// and its own sum added in parts.
 template <bool Friction, bool Rotation, bool Ledger, bool Rolling>
 void System::gather_rows(ForceSums& fs, std::size_t kept) {
-  detail::ContactBatch& b = *fs.batch;
   InnerList& in = fe_.inner[fs.thread];
   const std::uint32_t* const sel = fe_.sel[fs.thread].data();
-  PairGather g{a_.pos.data(),       a_.vel.data(),          a_.omega.data(),     a_.radius.data(),
-               a_.meff_mass.data(), a_.inv_inertia.data(),  a_.cls.data(),       nl_.shear.data(),
-               nl_.held.data(),     in.held.data(),         cfg_.contacts.pair.data(),
-               fe_.law_params.data(), detail::kRollCoreFraction / cfg_.dt};
-  std::uint32_t row = std::numeric_limits<std::uint32_t>::max();
-  for (std::size_t q = 0; q < kept; ++q, ++fs.n) {
-    const std::uint32_t k = sel[q];
-    const InnerSlot is = in.at(k);
-    // Most rows hold one or two kept pairs, so a branch on the row changing would mispredict about
-    // every other pair: each entry records its row atom, whose data is reloaded every pair (the same
-    // values). Only the rare flush, at a row boundary, is a branch.
-    const bool new_row = is.i != row;
-    if ((new_row & (fs.n >= kChunk)) | (fs.n == detail::ContactBatch::kCapacity)) {
-      flush_batch<Friction, Rotation, Ledger, Rolling>(fs);
+  const detail::PairGather g{a_.pos.data(),       a_.vel.data(),        a_.omega.data(),     a_.radius.data(),
+                             a_.meff_mass.data(), a_.inv_inertia.data(), a_.cls.data(),       in.s.data(),
+                             in.j.data(),         in.i.data(),          in.sx.data(),        in.sy.data(),
+                             in.rs.data(),        nl_.shear.data(),     nl_.held.data(),     in.held.data(),
+                             cfg_.contacts.pair.data(), fe_.law_params.data(), detail::kRollCoreFraction / cfg_.dt};
+  const std::uint32_t* const row_atom = in.i.data();
+#if defined(__x86_64__) && defined(__GNUC__)
+  const bool lanes = fe_.simd == SimdLevel::avx512 && !Rolling;
+#else
+  constexpr bool lanes = false;
+#endif
+  for (std::size_t q = 0; q < kept;) {
+    std::size_t end = q + kChunk;
+    if (end >= kept) {
+      end = kept;
+    } else {
+      const std::uint32_t row = row_atom[sel[end - 1]];
+      while (end < kept && end - q < detail::ContactBatch::kCapacity && row_atom[sel[end]] == row) ++end;
     }
-    row = is.i;
-    b.row_of[fs.n] = row;
-    g.template row<Rotation>(row);
-    g.pair<Friction, Rotation, Ledger, Rolling>(is, k, b, fs.n);
+    const std::size_t m = end - q;
+    std::size_t e = 0;
+#if defined(__x86_64__) && defined(__GNUC__)
+    if (lanes) e = detail::gather_lanes<Friction, Rotation, Ledger>(g, sel + q, m, *fs.batch);
+#endif
+    for (; e < m; ++e) g.pair<Friction, Rotation, Ledger, Rolling>(sel[q + e], *fs.batch, e);
+    fs.n = m;
+    flush_batch<Friction, Rotation, Ledger, Rolling>(fs);
+    q = end;
   }
-  flush_batch<Friction, Rotation, Ledger, Rolling>(fs);
 }
 
 // Evaluates the gathered entries, then scatters in entry (row) order, exactly as the one-pair-at-a-time
