@@ -2,6 +2,7 @@
 // before an atom has moved half the inner skin, as structure-of-arrays columns; and the flat scan that
 // picks, each step, the slots that touch (or still hold history) for the force loop's gather, in lanes
 // where the CPU has AVX-512 (the same arithmetic as the scalar scan, so the same slots).
+#include <algorithm>
 #include <bit>
 #include <cstdint>
 #include <cstring>
@@ -26,49 +27,146 @@ std::size_t System::InnerList::bytes() const {
          (sx.capacity() + sy.capacity() + rs.capacity()) * sizeof(double) + held.capacity();
 }
 
+namespace {
+
+// The inner list's build reads the neighbour list's rows and writes the inner columns.
+struct InnerBuild {
+  const Vec3* x;
+  const double* rad;
+  const std::uint32_t* rows_;  // the neighbour list's row starts
+  const std::uint32_t* jl;
+  const std::int16_t *ixl, *iyl;
+  const std::uint8_t* held;
+  double lx, ly, sk;
+  std::uint32_t *os, *oj, *oi;
+  double *osx, *osy, *ors;
+  std::uint8_t* oh;
+
+  // Rows [begin, end); row_end[r] is the kept count after row begin + r.
+  void rows(std::size_t begin, std::size_t end, std::uint32_t* row_end) const {
+    std::uint32_t n = 0;
+    for (std::size_t i = begin; i < end; ++i) {
+      const Vec3 xi = x[i];
+      const double radi = rad[i];
+      for (std::uint32_t s = rows_[i]; s < rows_[i + 1]; ++s) {
+        const std::uint32_t j = jl[s];
+        const double sx = ixl[s] * lx, sy = iyl[s] * ly;
+        const double dx = xi.x - x[j].x + sx, dy = xi.y - x[j].y + sy, dz = xi.z - x[j].z;
+        const double reach = radi + rad[j] + sk;
+        const bool keep = (dx * dx + dy * dy + dz * dz < reach * reach) | (held[s] != 0);
+        // Written whether kept or not, and overwritten by the next candidate if not: no branch.
+        os[n] = s;
+        oj[n] = j;
+        oi[n] = static_cast<std::uint32_t>(i);
+        osx[n] = sx;
+        osy[n] = sy;
+        ors[n] = radi + rad[j];
+        oh[n] = held[s];
+        n += keep ? 1u : 0u;
+      }
+      row_end[i - begin] = n;
+    }
+  }
+};
+
+#if defined(__x86_64__) && defined(__GNUC__)
+#define RHEOVANE_AVX512 gnu::target("avx512f,avx512vl,avx512bw"), gnu::optimize("fp-contract=off")
+
+// InnerBuild::rows four candidates at a time (the last group of a row masked): the same operations
+// lane by lane and no FMA, so the same inner list; the kept candidates compressed in slot order.
+struct InnerBuild4 {
+  InnerBuild b;  // a copy: the compressed stores would otherwise reload every pointer after each
+
+  // Rows [begin, end); row_end[r] is the kept count after row begin + r.
+  [[RHEOVANE_AVX512]] void rows(std::size_t begin, std::size_t end, std::uint32_t* row_end) const {
+    const Vec3* const x = b.x;
+    const double* const xd = &x->x;
+    const double* const rad = b.rad;
+    const std::uint32_t* const jl = b.jl;
+    const std::int16_t *const ixl = b.ixl, *const iyl = b.iyl;
+    const std::uint8_t* const held = b.held;
+    std::uint32_t *const os = b.os, *const oj = b.oj, *const oi = b.oi;
+    double *const osx = b.osx, *const osy = b.osy, *const ors = b.ors;
+    std::uint8_t* const oh = b.oh;
+    const std::uint32_t* const row_start = b.rows_;
+    const __m256d lx = _mm256_set1_pd(b.lx), ly = _mm256_set1_pd(b.ly), sk = _mm256_set1_pd(b.sk);
+    std::uint32_t n = 0;
+    for (std::size_t i = begin; i < end; ++i) {
+      const __m256d xi = _mm256_set1_pd(x[i].x), yi = _mm256_set1_pd(x[i].y), zi = _mm256_set1_pd(x[i].z);
+      const __m256d radi = _mm256_set1_pd(rad[i]);
+      const __m128i row_atom = _mm_set1_epi32(static_cast<int>(i));
+      const std::uint32_t last = row_start[i + 1];
+      for (std::uint32_t s = row_start[i]; s < last; s += 4) {
+        const std::uint32_t left = last - s;
+        const auto lanes = static_cast<__mmask8>(left >= 4 ? 0xFu : (1u << left) - 1u);
+        const __m128i j = _mm_maskz_loadu_epi32(lanes, jl + s);  // a lane left out reads atom 0
+        alignas(16) std::uint32_t ja[4];
+        _mm_store_si128(reinterpret_cast<__m128i*>(ja), j);
+        const __m256d r0 = _mm256_maskz_loadu_pd(7, xd + 3 * std::size_t{ja[0]});
+        const __m256d r1 = _mm256_maskz_loadu_pd(7, xd + 3 * std::size_t{ja[1]});
+        const __m256d r2 = _mm256_maskz_loadu_pd(7, xd + 3 * std::size_t{ja[2]});
+        const __m256d r3 = _mm256_maskz_loadu_pd(7, xd + 3 * std::size_t{ja[3]});
+        const __m256d t0 = _mm256_unpacklo_pd(r0, r1), t1 = _mm256_unpackhi_pd(r0, r1);
+        const __m256d t2 = _mm256_unpacklo_pd(r2, r3), t3 = _mm256_unpackhi_pd(r2, r3);
+        const __m256d xj = _mm256_permute2f128_pd(t0, t2, 0x20), yj = _mm256_permute2f128_pd(t1, t3, 0x20);
+        const __m256d zj = _mm256_permute2f128_pd(t0, t2, 0x31);
+        const __m256d sx = _mm256_mul_pd(_mm256_cvtepi32_pd(_mm_cvtepi16_epi32(_mm_maskz_loadu_epi16(lanes, ixl + s))), lx);
+        const __m256d sy = _mm256_mul_pd(_mm256_cvtepi32_pd(_mm_cvtepi16_epi32(_mm_maskz_loadu_epi16(lanes, iyl + s))), ly);
+        const __m256d dx = _mm256_add_pd(_mm256_sub_pd(xi, xj), sx);
+        const __m256d dy = _mm256_add_pd(_mm256_sub_pd(yi, yj), sy);
+        const __m256d dz = _mm256_sub_pd(zi, zj);
+        const __m256d rs = _mm256_add_pd(radi, _mm256_setr_pd(rad[ja[0]], rad[ja[1]], rad[ja[2]], rad[ja[3]]));
+        const __m256d reach = _mm256_add_pd(rs, sk);
+        const __m256d d2 = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)), _mm256_mul_pd(dz, dz));
+        const __m128i h = _mm_cvtepu8_epi32(_mm_maskz_loadu_epi8(lanes, held + s));
+        const auto keep = static_cast<__mmask8>(
+            lanes & (_mm256_cmp_pd_mask(d2, _mm256_mul_pd(reach, reach), _CMP_LT_OQ) | _mm_test_epi32_mask(h, h)));
+        const __m128i slot = _mm_add_epi32(_mm_set1_epi32(static_cast<int>(s)), _mm_setr_epi32(0, 1, 2, 3));
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(os + n), _mm_maskz_compress_epi32(keep, slot));
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(oj + n), _mm_maskz_compress_epi32(keep, j));
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(oi + n), row_atom);
+        _mm256_storeu_pd(osx + n, _mm256_maskz_compress_pd(keep, sx));
+        _mm256_storeu_pd(osy + n, _mm256_maskz_compress_pd(keep, sy));
+        _mm256_storeu_pd(ors + n, _mm256_maskz_compress_pd(keep, rs));
+        const int held4 = _mm_cvtsi128_si32(_mm_cvtepi32_epi8(_mm_maskz_compress_epi32(keep, h)));
+        std::memcpy(oh + n, &held4, 4);
+        n += static_cast<std::uint32_t>(std::popcount(static_cast<unsigned>(keep)));
+      }
+      row_end[i - begin] = n;
+    }
+  }
+};
+
+#undef RHEOVANE_AVX512
+#endif
+
+}  // namespace
+
 // Rows [begin, end): keeps the slots within radsum + inner skin now, or holding history (a contact
 // that broke since the last step still has to be zeroed). Each atom's position is recorded so the step
 // can tell when one has moved half the inner skin.
 void System::build_inner(int thread, std::size_t begin, std::size_t end) {
   InnerList& in = fe_.inner[thread];
-  const Vec3* const x = a_.pos.data();
-  const double* const rad = a_.radius.data();
   const std::uint32_t* const rows = nl_.row_start.data();
-  const std::uint32_t* const jl = nl_.partner.data();
-  const std::int16_t* const ixl = nl_.image_x.data();
-  const std::int16_t* const iyl = nl_.image_y.data();
-  const std::uint8_t* const held = nl_.held.data();
-  const double lx = nl_.period_x, ly = nl_.period_y;
-  const double sk = fe_.inner_skin;
   in.row.resize(end - begin + 1);
-  in.reserve_slots(begin < end ? rows[end] - rows[begin] : 0);
-  std::uint32_t *const os = in.s.data(), *const oj = in.j.data(), *const oi = in.i.data();
-  double *const osx = in.sx.data(), *const osy = in.sy.data(), *const ors = in.rs.data();
-  std::uint8_t* const oh = in.held.data();
-  std::uint32_t n = 0;
+  // Four more: a compressed store writes four entries.
+  in.reserve_slots((begin < end ? rows[end] - rows[begin] : 0) + 4);
+  const InnerBuild b{a_.pos.data(),       a_.radius.data(),   rows,           nl_.partner.data(),
+                     nl_.image_x.data(),  nl_.image_y.data(), nl_.held.data(), nl_.period_x,
+                     nl_.period_y,        fe_.inner_skin,     in.s.data(),    in.j.data(),
+                     in.i.data(),         in.sx.data(),       in.sy.data(),   in.rs.data(),
+                     in.held.data()};
   in.row[0] = 0;
-  for (std::size_t i = begin; i < end; ++i) {
-    const Vec3 xi = x[i];
-    const double radi = rad[i];
-    for (std::uint32_t s = rows[i]; s < rows[i + 1]; ++s) {
-      const std::uint32_t j = jl[s];
-      const double sx = ixl[s] * lx, sy = iyl[s] * ly;
-      const double dx = xi.x - x[j].x + sx, dy = xi.y - x[j].y + sy, dz = xi.z - x[j].z;
-      const double reach = radi + rad[j] + sk;
-      const bool keep = (dx * dx + dy * dy + dz * dz < reach * reach) | (held[s] != 0);
-      // Written whether kept or not, and overwritten by the next candidate if not: no branch.
-      os[n] = s;
-      oj[n] = j;
-      oi[n] = static_cast<std::uint32_t>(i);
-      osx[n] = sx;
-      osy[n] = sy;
-      ors[n] = radi + rad[j];
-      oh[n] = held[s];
-      n += keep ? 1u : 0u;
-    }
-    in.row[i - begin + 1] = n;
-    a_.pos_at_inner[i] = xi;
+#if defined(__x86_64__) && defined(__GNUC__)
+  if (fe_.simd == SimdLevel::avx512) {
+    InnerBuild4{b}.rows(begin, end, in.row.data() + 1);
+  } else
+#endif
+  {
+    b.rows(begin, end, in.row.data() + 1);
   }
+  std::copy(a_.pos.begin() + static_cast<std::ptrdiff_t>(begin), a_.pos.begin() + static_cast<std::ptrdiff_t>(end),
+            a_.pos_at_inner.begin() + static_cast<std::ptrdiff_t>(begin));
 }
 
 std::size_t System::longest_inner_row() const {

@@ -14,7 +14,10 @@ namespace {
 
 SimdLevel cpu_simd() {
 #if defined(__x86_64__) && defined(__GNUC__)
-  if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl")) return SimdLevel::avx512;
+  // Byte and word masks (BW) for the inner list's build; every AVX-512 CPU but Xeon Phi has them.
+  if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512bw")) {
+    return SimdLevel::avx512;
+  }
   if (__builtin_cpu_supports("avx2")) return SimdLevel::avx2;
 #endif
   return SimdLevel::baseline;
