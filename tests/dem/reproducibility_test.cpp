@@ -15,9 +15,9 @@ using namespace rheovane::dem;
 
 namespace {
 
-// Positions by tag after `steps` of a 300-grain driven box.
-std::vector<Vec3> run_box(int threads, int sort_every, std::uint64_t steps, const char* simd = "avx512",
-                          const std::vector<std::string>& overrides = {}) {
+// A 300-grain driven box after `steps`.
+DemScene run_scene(int threads, int sort_every, std::uint64_t steps, const char* simd,
+                   const std::vector<std::string>& overrides) {
   toml::table t = toml::parse(R"(
     [dem]
     geometry = "seed_box"
@@ -35,6 +35,13 @@ std::vector<Vec3> run_box(int threads, int sort_every, std::uint64_t steps, cons
   DemScene s = build_dem_scene(t, 11, threads);
   settle_and_start_drive(s);
   s.system->run(steps);
+  return s;
+}
+
+// Positions by tag after `steps` of a 300-grain driven box.
+std::vector<Vec3> run_box(int threads, int sort_every, std::uint64_t steps, const char* simd = "avx512",
+                          const std::vector<std::string>& overrides = {}) {
+  const DemScene s = run_scene(threads, sort_every, steps, simd, overrides);
   const auto pos = s.system->positions();
   const auto tags = s.system->tags();
   std::vector<Vec3> by_tag(pos.size());
@@ -63,6 +70,19 @@ TEST(Reproducibility, EveryContactLaneWidthGivesTheSameBits) {
   EXPECT_EQ(max_difference(run_box(1, 20, 1500, "avx2"), baseline), 0.0);
   EXPECT_EQ(max_difference(run_box(1, 20, 1500, "avx512"), baseline), 0.0);
   EXPECT_EQ(max_difference(run_box(2, 20, 800, "avx512"), run_box(2, 20, 800, "baseline")), 0.0);
+}
+
+TEST(Reproducibility, EveryContactLaneWidthBooksTheSameLedger) {
+  // The ledger's sums are formed in the pairs' order on every lane width (the eight-lane split of each
+  // contact's dissipation into the boundary and bulk sums selects, never reorders): the same bits.
+  const EnergyLedger baseline = run_scene(1, 20, 1500, "baseline", {}).system->ledger();
+  const EnergyLedger wide = run_scene(1, 20, 1500, "avx512", {}).system->ledger();
+  ASSERT_GT(baseline.dissipated_boundary, 0.0);
+  ASSERT_GT(baseline.dissipated_bulk, 0.0);
+  EXPECT_EQ(wide.dissipated_boundary, baseline.dissipated_boundary);
+  EXPECT_EQ(wide.dissipated_bulk, baseline.dissipated_bulk);
+  EXPECT_EQ(wide.injected, baseline.injected);
+  EXPECT_EQ(wide.energy, baseline.energy);
 }
 
 TEST(Reproducibility, TheForceLoopsSkippedCandidatesNeverTouch) {

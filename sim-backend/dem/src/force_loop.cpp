@@ -119,6 +119,42 @@ static_assert(kChunk < detail::ContactBatch::kCapacity, "a chunk must leave room
   return {pick(mask, a.x, b.x), pick(mask, a.y, b.y), pick(mask, a.z, b.z)};
 }
 
+// The ledger's share of each entry [0, n): a broken contact's lost spring energy, else what the law
+// dissipated, into the boundary column or the bulk one (+0 into the other) by the entry's flags, so the
+// ordered scatter only adds. Selects on the bits: exactly de or +0.
+void split_dissipation(detail::ContactBatch& b, std::size_t n) {
+  using C = detail::ContactBatch;
+  for (std::size_t e = 0; e < n; ++e) {
+    const std::uint64_t broken = -static_cast<std::uint64_t>((b.flags[e] & C::kBroken) != 0);
+    const double de = pick(broken, b.broken_energy[e], b.col(C::dissipated)[e]);
+    const std::uint64_t boundary = -static_cast<std::uint64_t>((b.flags[e] & C::kBoundary) != 0);
+    b.col(C::diss_boundary)[e] = pick(boundary, de, 0.0);
+    b.col(C::diss_bulk)[e] = pick(boundary, 0.0, de);
+  }
+}
+
+#if defined(__x86_64__) && defined(__GNUC__)
+// Eight entries at a time (the last group masked): the same selects.
+[[gnu::target("avx512f,avx512vl,avx512bw")]] void split_dissipation_avx512(detail::ContactBatch& b, std::size_t n) {
+  using C = detail::ContactBatch;
+  const double* const diss = b.col(C::dissipated);
+  const double* const lost = b.broken_energy.data();
+  double* const to_boundary = b.col(C::diss_boundary);
+  double* const to_bulk = b.col(C::diss_bulk);
+  const std::uint8_t* const flags = b.flags.data();
+  for (std::size_t e = 0; e < n; e += 8) {
+    const std::size_t left = n - e;
+    const auto lanes = static_cast<__mmask8>(left >= 8 ? 0xFFu : (1u << left) - 1u);
+    const __m512i f = _mm512_cvtepu8_epi64(_mm_maskz_loadu_epi8(lanes, flags + e));
+    const __mmask8 broken = _mm512_test_epi64_mask(f, _mm512_set1_epi64(C::kBroken));
+    const __mmask8 boundary = _mm512_test_epi64_mask(f, _mm512_set1_epi64(C::kBoundary));
+    const __m512d de = _mm512_mask_blend_pd(broken, _mm512_maskz_loadu_pd(lanes, diss + e), _mm512_maskz_loadu_pd(lanes, lost + e));
+    _mm512_mask_storeu_pd(to_boundary + e, lanes, _mm512_maskz_mov_pd(boundary, de));
+    _mm512_mask_storeu_pd(to_bulk + e, lanes, _mm512_maskz_mov_pd(static_cast<__mmask8>(~boundary), de));
+  }
+}
+#endif
+
 }  // namespace
 
 template <bool Friction, bool Rotation, bool Ledger, bool Rolling>
@@ -217,36 +253,49 @@ void System::flush_batch(ForceSums& fs) {
   const std::size_t n = fs.n;
   if (n == 0) return;
   detail::evaluate_contacts<Friction, Rotation, Ledger, Rolling>(fe_.simd, b, n, cfg_.dt);
+  if constexpr (Ledger) {
+#if defined(__x86_64__) && defined(__GNUC__)
+    if (fe_.simd == SimdLevel::avx512) {
+      split_dissipation_avx512(b, n);
+    } else
+#endif
+    {
+      split_dissipation(b, n);
+    }
+  }
   const double *bfx = b.col(C::fx), *bfy = b.col(C::fy), *bfz = b.col(C::fz);
   const double *btx = b.col(C::tx), *bty = b.col(C::ty), *btz = b.col(C::tz);
   const double *bmx = b.col(C::mx), *bmy = b.col(C::my), *bmz = b.col(C::mz);
   const double *bsx = b.col(C::shx), *bsy = b.col(C::shy), *bsz = b.col(C::shz);
-  const double *bdiss = b.col(C::dissipated), *bov = b.col(C::overlap), *brs = b.col(C::radsum);
+  const double *bdb = b.col(C::diss_boundary), *bdg = b.col(C::diss_bulk);
+  const double *bov = b.col(C::overlap), *brs = b.col(C::radsum);
   const double* const rad = a_.radius.data();
   Vec3* const shear = nl_.shear.data();
   Vec3 *const f = fs.f, *const tq = fs.tq, *const gf = fs.gf, *const gt = fs.gt;
   const std::uint8_t* const flags = b.flags.data();
   const std::uint32_t* const row_of = b.row_of.data();
   b.row_of[n] = std::numeric_limits<std::uint32_t>::max();  // the last entry ends its row
+  // The running sums and the row range in locals: as members of fs (whose address the force loop
+  // passes around) they would be reloaded and stored after every force store, a chain through memory.
+  double max_ov = fs.max_ov, diss_b = fs.diss_b, diss_g = fs.diss_g;
+  const std::size_t begin = fs.begin, own = fs.own;
   Vec3 fi{}, ti{};
   for (std::size_t e = 0; e < n; ++e) {
     const std::uint32_t i = row_of[e];
     const bool broken = (flags[e] & C::kBroken) != 0;
     if constexpr (Ledger) {
-      // Selects on the bits, not a branch on the pair's kind: the sums start at +0 and never hold -0,
+      // Both sums every entry, not a branch on the pair's kind: they start at +0 and never hold -0,
       // so adding +0 changes no bit.
-      const double de = pick(-static_cast<std::uint64_t>(broken), b.broken_energy[e], bdiss[e]);
-      const std::uint64_t boundary = -static_cast<std::uint64_t>((flags[e] & C::kBoundary) != 0);
-      fs.diss_b += pick(boundary, de, 0.0);
-      fs.diss_g += pick(boundary, 0.0, de);
+      diss_b += bdb[e];
+      diss_g += bdg[e];
     }
     if (!broken) {
       const std::uint32_t j = b.j[e];
       const double radi = rad[i];
       if constexpr (Friction) shear[b.slot[e]] = {bsx[e], bsy[e], bsz[e]};
-      fs.max_ov = std::max(fs.max_ov, bov[e]);
+      max_ov = std::max(max_ov, bov[e]);
       const Vec3 fc{bfx[e], bfy[e], bfz[e]};
-      const bool mine = j - fs.begin < fs.own;
+      const bool mine = j - begin < own;
       fi += fc;
       (mine ? f : gf)[j] -= fc;
       if constexpr (Rotation) {
@@ -273,6 +322,9 @@ void System::flush_batch(ForceSums& fs) {
       ti = pick(last, Vec3{}, ti);
     }
   }
+  fs.max_ov = max_ov;
+  fs.diss_b = diss_b;
+  fs.diss_g = diss_g;
   fs.n = 0;
 }
 

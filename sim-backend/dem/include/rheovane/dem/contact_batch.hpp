@@ -15,10 +15,11 @@ namespace rheovane::dem::detail {
 struct alignas(64) ContactBatch {
   // Inputs: geometry, kinematics, the shear history (updated in place), the rolling resistance's
   // (relative spin, lever, viscous core; filled only when it is on), then the law's parameters.
-  // Outputs: force on i, torque factor, rolling torque on i, dissipated energy, overlap.
+  // Outputs: force on i, torque factor, rolling torque on i, dissipated energy, overlap; then the
+  // energy each entry adds to the ledger's boundary and bulk sums (the pair loop's, from the flags).
   enum Column : std::size_t {
     dx, dy, dz, rsq, radsum, vx, vy, vz, wx, wy, wz, meff, shx, shy, shz, ox, oy, oz, roll_arm, roll_visc,
-    fx, fy, fz, tx, ty, tz, mx, my, mz, dissipated, overlap, params
+    fx, fy, fz, tx, ty, tz, mx, my, mz, dissipated, overlap, diss_boundary, diss_bulk, params
   };
   static constexpr std::uint8_t kBroken = 1, kBoundary = 2;
 
