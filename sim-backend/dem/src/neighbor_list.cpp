@@ -167,15 +167,32 @@ void NeighborList::stash_history(std::size_t n, std::span<const std::uint32_t> r
   }
 }
 
-Vec3 NeighborList::lookup_history(std::uint32_t i, std::uint32_t j) const {
-  const std::uint32_t a = std::min(i, j), b = std::max(i, j);
-  for (std::uint32_t k = hist_start_[a]; k < hist_start_[a + 1]; ++k) {
-    if (hist_partner_[k] == b) {
+// Each stashed contact into its slot of the new list: the pair (a < b) is listed once, in row a with
+// partner b (its shear as stored) or in row b with partner a (the opposite). Driven by the contacts,
+// which a dilute bed has far fewer of than slots; a pair no longer listed loses its history, as LAMMPS.
+void NeighborList::restore_history() {
+  const std::size_t n = row_start.size() - 1;
+  auto find = [this](std::uint32_t row, std::uint32_t j) {
+    for (std::uint32_t s = row_start[row]; s < row_start[row + 1]; ++s) {
+      if (partner[s] == j) return s;
+    }
+    return std::numeric_limits<std::uint32_t>::max();
+  };
+  for (std::uint32_t a = 0; a < n; ++a) {
+    for (std::uint32_t k = hist_start_[a]; k < hist_start_[a + 1]; ++k) {
+      const std::uint32_t b = hist_partner_[k];
       const Vec3& h = hist_shear_[k];
-      return i < j ? h : Vec3{-h.x, -h.y, -h.z};
+      std::uint32_t s = find(a, b);
+      Vec3 oriented = h;
+      if (s == std::numeric_limits<std::uint32_t>::max()) {
+        s = find(b, a);
+        if (s == std::numeric_limits<std::uint32_t>::max()) continue;
+        oriented = Vec3{-h.x, -h.y, -h.z};
+      }
+      shear[s] = oriented;
+      held[s] = 1;  // only non-zero histories are stashed
     }
   }
-  return {};
 }
 
 void NeighborList::prepare(std::span<const Vec3> pos, std::span<const double> radius,
@@ -460,14 +477,7 @@ void NeighborList::assemble(std::span<RowPart> parts) {
   }
   shear.assign(partner.size(), Vec3{});
   held.assign(partner.size(), 0);
-  if (keep_history_ && !hist_partner_.empty()) {
-    for (std::uint32_t i = 0; i < n; ++i) {
-      for (std::uint32_t s = row_start[i]; s < row_start[i + 1]; ++s) {
-        shear[s] = lookup_history(i, partner[s]);
-        held[s] = (shear[s].x != 0.0 || shear[s].y != 0.0 || shear[s].z != 0.0) ? 1 : 0;
-      }
-    }
-  }
+  if (keep_history_ && !hist_partner_.empty()) restore_history();
 }
 
 }  // namespace rheovane::dem

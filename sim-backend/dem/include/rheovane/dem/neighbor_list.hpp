@@ -69,7 +69,7 @@ class NeighborList {
   void copy_in_cell_order(std::span<const Vec3> pos, std::span<const double> radius, std::span<const std::int32_t> body);
   void build_rows_avx512(std::size_t first, std::size_t last, RowPart& part) const;
   void stash_history(std::size_t n, std::span<const std::uint32_t> renumber);
-  Vec3 lookup_history(std::uint32_t i, std::uint32_t j) const;
+  void restore_history();
 
   // Cell grid.
   std::size_t nx_ = 1, ny_ = 1, nz_ = 1, cell_count_ = 0;
