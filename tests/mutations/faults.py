@@ -84,7 +84,7 @@ FAULTS = [
      "keep |= _mm_cmpneq_epi32_mask(", "keep |= 0 & _mm_cmpneq_epi32_mask(",
      ["dem_reproducibility_test"], r"^Reproducibility\.EveryContactLaneWidthGivesTheSameBits"),
     ("lane_gather_takes_the_row_atoms_spin_for_the_partners", "sim-backend/dem/src/contact_gather.hpp",
-     "      load(g.w, j, wxj, wyj, wzj);", "      load(g.w, i, wxj, wyj, wzj);",
+     "      load(g.w, q.j, wxj, wyj, wzj);", "      load(g.w, q.i, wxj, wyj, wzj);",
      ["dem_reproducibility_test"], r"^Reproducibility\.EveryContactLaneWidthGivesTheSameBits"),
     ("lane_inner_build_shifts_x_images_by_the_y_period", "sim-backend/dem/src/inner_list.cpp",
      "(lanes, ixl + s))), lx);", "(lanes, ixl + s))), ly);",

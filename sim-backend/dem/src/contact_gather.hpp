@@ -145,95 +145,134 @@ struct Lanes4 {
     c[3] = _mm256_permute2f128_pd(t1, t3, 0x31);
   }
 
-  // Inner slots sel[0..3] into entries [e, e + 4): PairGather::pair's operations in lanes.
+  // Four inner slots and their atoms and neighbour-list slots.
+  struct Group {
+    Index k, i, j, s;
+  };
+
+  // Inner slots sel[0..3] into entries [e, e + 4): PairGather::pair's operations in lanes, as steps.
   template <bool Friction, bool Rotation, bool Ledger>
   [[RHEOVANE_AVX512]] static void pairs(const PairGather& g, const std::uint32_t* sel, ContactBatch& b,
                                         std::size_t e) {
-    using C = ContactBatch;
-    Index k, i, j, s;
+    Group q;
     for (int l = 0; l < 4; ++l) {
-      k[l] = sel[l];
-      i[l] = g.slot_i[k[l]];
-      j[l] = g.slot_j[k[l]];
-      s[l] = g.slot_s[k[l]];
+      q.k[l] = sel[l];
+      q.i[l] = g.slot_i[q.k[l]];
+      q.j[l] = g.slot_j[q.k[l]];
+      q.s[l] = g.slot_s[q.k[l]];
     }
     double* const base = b.data.data() + e;
+    __m256d rs;
+    const unsigned broken = geometry(g, q, base, rs);
+    kinematics<Rotation>(g, q, rs, base);
+    std::size_t pair_class[4];
+    classes(g, q, broken, b, e, pair_class);
+    history<Friction, Ledger>(g, q, broken, pair_class, b, e);
+  }
+
+  // The pair vector, its square, the radius sum; returns the lanes whose contact broke.
+  [[RHEOVANE_AVX512, gnu::always_inline]] static inline unsigned geometry(const PairGather& g, const Group& q,
+                                                                          double* base, __m256d& rs) {
+    using C = ContactBatch;
     __m256d xi, yi, zi, xj, yj, zj;
-    load(g.x, i, xi, yi, zi);
-    load(g.x, j, xj, yj, zj);
-    const __m256d dx = _mm256_add_pd(_mm256_sub_pd(xi, xj), load(g.slot_sx, k));
-    const __m256d dy = _mm256_add_pd(_mm256_sub_pd(yi, yj), load(g.slot_sy, k));
+    load(g.x, q.i, xi, yi, zi);
+    load(g.x, q.j, xj, yj, zj);
+    const __m256d dx = _mm256_add_pd(_mm256_sub_pd(xi, xj), load(g.slot_sx, q.k));
+    const __m256d dy = _mm256_add_pd(_mm256_sub_pd(yi, yj), load(g.slot_sy, q.k));
     const __m256d dz = _mm256_sub_pd(zi, zj);
     const __m256d rsq = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)), _mm256_mul_pd(dz, dz));
-    const __m256d rs = load(g.slot_rs, k);
-    const auto broken = static_cast<unsigned>(_mm256_cmp_pd_mask(rsq, _mm256_mul_pd(rs, rs), _CMP_GE_OQ));
+    rs = load(g.slot_rs, q.k);
     _mm256_storeu_pd(base + C::dx * C::kCapacity, dx);
     _mm256_storeu_pd(base + C::dy * C::kCapacity, dy);
     _mm256_storeu_pd(base + C::dz * C::kCapacity, dz);
     _mm256_storeu_pd(base + C::rsq * C::kCapacity, rsq);
     _mm256_storeu_pd(base + C::radsum * C::kCapacity, rs);
-    const __m256d mi = load(g.mm, i), mj = load(g.mm, j);
+    return static_cast<unsigned>(_mm256_cmp_pd_mask(rsq, _mm256_mul_pd(rs, rs), _CMP_GE_OQ));
+  }
+
+  // The effective mass, the relative velocity and (with Rotation) the radius-weighted spins.
+  template <bool Rotation>
+  [[RHEOVANE_AVX512, gnu::always_inline]] static inline void kinematics(const PairGather& g, const Group& q,
+                                                                        __m256d rs, double* base) {
+    using C = ContactBatch;
+    const __m256d mi = load(g.mm, q.i), mj = load(g.mm, q.j);
+    // Both of the scalar code's branches, blended: the division's result is dropped where mi == mj.
     const __m256d meff = _mm256_mask_blend_pd(_mm256_cmp_pd_mask(mi, mj, _CMP_EQ_OQ),
                                               _mm256_div_pd(_mm256_mul_pd(mi, mj), _mm256_add_pd(mi, mj)),
                                               _mm256_mul_pd(_mm256_set1_pd(0.5), mi));
     _mm256_storeu_pd(base + C::meff * C::kCapacity, meff);
     __m256d vxi, vyi, vzi, vxj, vyj, vzj;
-    load(g.v, i, vxi, vyi, vzi);
-    load(g.v, j, vxj, vyj, vzj);
+    load(g.v, q.i, vxi, vyi, vzi);
+    load(g.v, q.j, vxj, vyj, vzj);
     _mm256_storeu_pd(base + C::vx * C::kCapacity, _mm256_sub_pd(vxi, vxj));
     _mm256_storeu_pd(base + C::vy * C::kCapacity, _mm256_sub_pd(vyi, vyj));
     _mm256_storeu_pd(base + C::vz * C::kCapacity, _mm256_sub_pd(vzi, vzj));
     if constexpr (Rotation) {
-      const __m256d radi = load(g.rad, i), radj = _mm256_sub_pd(rs, radi);
+      const __m256d radi = load(g.rad, q.i), radj = _mm256_sub_pd(rs, radi);
       __m256d wxi, wyi, wzi, wxj, wyj, wzj;
-      load(g.w, i, wxi, wyi, wzi);
-      load(g.w, j, wxj, wyj, wzj);
+      load(g.w, q.i, wxi, wyi, wzi);
+      load(g.w, q.j, wxj, wyj, wzj);
       _mm256_storeu_pd(base + C::wx * C::kCapacity, _mm256_add_pd(_mm256_mul_pd(radi, wxi), _mm256_mul_pd(radj, wxj)));
       _mm256_storeu_pd(base + C::wy * C::kCapacity, _mm256_add_pd(_mm256_mul_pd(radi, wyi), _mm256_mul_pd(radj, wyj)));
       _mm256_storeu_pd(base + C::wz * C::kCapacity, _mm256_add_pd(_mm256_mul_pd(radi, wzi), _mm256_mul_pd(radj, wzj)));
     }
-    std::size_t pair_class[4];
+  }
+
+  // Each pair's class: its flags and the law's packed parameters; the atoms and slots per entry.
+  [[RHEOVANE_AVX512, gnu::always_inline]] static inline void classes(const PairGather& g, const Group& q,
+                                                                     unsigned broken, ContactBatch& b, std::size_t e,
+                                                                     std::size_t (&pair_class)[4]) {
+    using C = ContactBatch;
     std::uint32_t flags = 0;
     for (int l = 0; l < 4; ++l) {
-      pair_class[l] = static_cast<std::size_t>(g.cls[i[l]] * kAtomClasses + g.cls[j[l]]);
+      pair_class[l] = static_cast<std::size_t>(g.cls[q.i[l]] * kAtomClasses + g.cls[q.j[l]]);
       const std::uint32_t fl = (g.table[pair_class[l]].boundary ? C::kBoundary : 0u) | ((broken >> l) & 1u) * C::kBroken;
       flags |= fl << (8 * l);
     }
     std::memcpy(b.flags.data() + e, &flags, 4);
-    std::memcpy(b.j.data() + e, j, sizeof j);
-    std::memcpy(b.slot.data() + e, s, sizeof s);
-    std::memcpy(b.row_of.data() + e, i, sizeof i);
+    std::memcpy(b.j.data() + e, q.j, sizeof q.j);
+    std::memcpy(b.slot.data() + e, q.s, sizeof q.s);
+    std::memcpy(b.row_of.data() + e, q.i, sizeof q.i);
+    double* const base = b.data.data() + e;
     if constexpr (ContactLaw::kParams == 4) {
       __m256d param[4];
       transpose4(g.law, pair_class, param);
-      for (std::size_t q = 0; q < 4; ++q) _mm256_storeu_pd(base + (C::params + q) * C::kCapacity, param[q]);
+      for (std::size_t p = 0; p < 4; ++p) _mm256_storeu_pd(base + (C::params + p) * C::kCapacity, param[p]);
     } else {
       for (int l = 0; l < 4; ++l) {
         const double* const packed = g.law + pair_class[l] * ContactLaw::kParams;
-        for (std::size_t q = 0; q < ContactLaw::kParams; ++q) base[(C::params + q) * C::kCapacity + l] = packed[q];
+        for (std::size_t p = 0; p < ContactLaw::kParams; ++p) base[(C::params + p) * C::kCapacity + l] = packed[p];
       }
     }
+  }
+
+  // The shear history into the batch (zero for a broken contact, as after PairGather's reset), the
+  // held flags, and the broken contacts' reset (rare): history zeroed, its spring energy booked.
+  template <bool Friction, bool Ledger>
+  [[RHEOVANE_AVX512, gnu::always_inline]] static inline void history(const PairGather& g, const Group& q,
+                                                                     unsigned broken, const std::size_t (&pair_class)[4],
+                                                                     ContactBatch& b, std::size_t e) {
+    using C = ContactBatch;
     if constexpr (Friction) {
-      // The history as it was (a broken contact's columns hold zero, as after PairGather's reset).
+      double* const base = b.data.data() + e;
       __m256d hx, hy, hz;
-      load(g.shear, s, hx, hy, hz);
+      load(g.shear, q.s, hx, hy, hz);
       const auto kept = static_cast<__mmask8>(~broken & 0xFu);
       _mm256_storeu_pd(base + C::shx * C::kCapacity, _mm256_maskz_mov_pd(kept, hx));
       _mm256_storeu_pd(base + C::shy * C::kCapacity, _mm256_maskz_mov_pd(kept, hy));
       _mm256_storeu_pd(base + C::shz * C::kCapacity, _mm256_maskz_mov_pd(kept, hz));
       for (int l = 0; l < 4; ++l) {
         const auto h = static_cast<std::uint8_t>(((broken >> l) & 1u) ^ 1u);
-        g.held[s[l]] = h;
-        g.inner_held[k[l]] = h;
+        g.held[q.s[l]] = h;
+        g.inner_held[q.k[l]] = h;
       }
     }
-    // Contacts that broke this step (rare): the history is zeroed, and its spring energy booked.
     for (unsigned m = broken; m != 0; m &= m - 1) {
       const int l = std::countr_zero(m);
-      if constexpr (Ledger) b.broken_energy[e + l] = ContactLaw::of(g.table[pair_class[l]]).history_energy(g.shear[s[l]]);
-      g.shear[s[l]] = Vec3{};
-      g.held[s[l]] = 0;
-      g.inner_held[k[l]] = 0;
+      if constexpr (Ledger) b.broken_energy[e + l] = ContactLaw::of(g.table[pair_class[l]]).history_energy(g.shear[q.s[l]]);
+      g.shear[q.s[l]] = Vec3{};
+      g.held[q.s[l]] = 0;
+      g.inner_held[q.k[l]] = 0;
     }
   }
 };

@@ -155,6 +155,14 @@ void split_dissipation(detail::ContactBatch& b, std::size_t n) {
 }
 #endif
 
+void split_dissipation(SimdLevel level, detail::ContactBatch& b, std::size_t n) {
+#if defined(__x86_64__) && defined(__GNUC__)
+  if (level == SimdLevel::avx512) return split_dissipation_avx512(b, n);
+#endif
+  (void)level;
+  split_dissipation(b, n);
+}
+
 }  // namespace
 
 template <bool Friction, bool Rotation, bool Ledger, bool Rolling>
@@ -253,16 +261,7 @@ void System::flush_batch(ForceSums& fs) {
   const std::size_t n = fs.n;
   if (n == 0) return;
   detail::evaluate_contacts<Friction, Rotation, Ledger, Rolling>(fe_.simd, b, n, cfg_.dt);
-  if constexpr (Ledger) {
-#if defined(__x86_64__) && defined(__GNUC__)
-    if (fe_.simd == SimdLevel::avx512) {
-      split_dissipation_avx512(b, n);
-    } else
-#endif
-    {
-      split_dissipation(b, n);
-    }
-  }
+  if constexpr (Ledger) split_dissipation(fe_.simd, b, n);
   const double *bfx = b.col(C::fx), *bfy = b.col(C::fy), *bfz = b.col(C::fz);
   const double *btx = b.col(C::tx), *bty = b.col(C::ty), *btz = b.col(C::tz);
   const double *bmx = b.col(C::mx), *bmy = b.col(C::my), *bmz = b.col(C::mz);
