@@ -64,6 +64,10 @@ struct Fixture {
     return false;
   }
   bool shaker_on() {
+    // Under the instruments' lock, as every reader in the daemon: the supervisor polls the same
+    // driver sessions from its own thread (without the lock, the two interleaved in the SCPI line
+    // buffer: a heap overflow under ASan, an aborted test now and then).
+    std::lock_guard lock(engine->instrument_mutex());
     hal::ShakerReadback sh;
     rig->shaker().readback(sh);
     return sh.output_on;

@@ -33,7 +33,7 @@ namespace {
 struct InnerBuild {
   const Vec3* x;
   const double* rad;
-  const std::uint32_t* rows_;  // the neighbour list's row starts
+  const std::uint32_t* row_start;  // the neighbour list's rows
   const std::uint32_t* jl;
   const std::int16_t *ixl, *iyl;
   const std::uint8_t* held;
@@ -48,7 +48,7 @@ struct InnerBuild {
     for (std::size_t i = begin; i < end; ++i) {
       const Vec3 xi = x[i];
       const double radi = rad[i];
-      for (std::uint32_t s = rows_[i]; s < rows_[i + 1]; ++s) {
+      for (std::uint32_t s = row_start[i]; s < row_start[i + 1]; ++s) {
         const std::uint32_t j = jl[s];
         const double sx = ixl[s] * lx, sy = iyl[s] * ly;
         const double dx = xi.x - x[j].x + sx, dy = xi.y - x[j].y + sy, dz = xi.z - x[j].z;
@@ -88,7 +88,7 @@ struct InnerBuild4 {
     std::uint32_t *const os = b.os, *const oj = b.oj, *const oi = b.oi;
     double *const osx = b.osx, *const osy = b.osy, *const ors = b.ors;
     std::uint8_t* const oh = b.oh;
-    const std::uint32_t* const row_start = b.rows_;
+    const std::uint32_t* const row_start = b.row_start;
     const __m256d lx = _mm256_set1_pd(b.lx), ly = _mm256_set1_pd(b.ly), sk = _mm256_set1_pd(b.sk);
     std::uint32_t n = 0;
     for (std::size_t i = begin; i < end; ++i) {

@@ -288,7 +288,7 @@ class System {
     // nl_.held of each slot, in slot order: the gather writes both, the scan reads this one in lanes.
     std::vector<std::uint8_t> held;
     InnerSlot at(std::size_t k) const { return {s[k], j[k], i[k], sx[k], sy[k], rs[k]}; }
-    void reserve_slots(std::size_t n);
+    void reserve_slots(std::size_t n);  // at least n entries in every slot column (grown, never shrunk)
     std::size_t bytes() const;
   };
   void build_inner(int thread, std::size_t begin, std::size_t end);
