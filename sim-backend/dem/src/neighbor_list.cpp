@@ -475,6 +475,10 @@ void NeighborList::assemble(std::span<RowPart> parts) {
       std::copy(part.image_y.begin(), part.image_y.end(), image_y.begin() + static_cast<std::ptrdiff_t>(at));
     }
   }
+  // With room to spare: assign() alone allocates exactly, so a list that grows by a few slots per
+  // build (a bed settling) would take fresh pages, and their faults, at every build.
+  if (shear.capacity() < partner.size()) shear.reserve(partner.size() + partner.size() / 4);
+  if (held.capacity() < partner.size()) held.reserve(partner.size() + partner.size() / 4);
   shear.assign(partner.size(), Vec3{});
   held.assign(partner.size(), 0);
   if (keep_history_ && !hist_partner_.empty()) restore_history();
