@@ -13,10 +13,7 @@
 #include "rheovane/dem/contact_law.hpp"
 #include "rheovane/dem/vec3.hpp"
 #include "contact_kernel.hpp"
-
-#if defined(__x86_64__) && defined(__GNUC__)
-#include <immintrin.h>
-#endif
+#include "vec3_lanes.hpp"
 
 namespace rheovane::dem::detail {
 
@@ -110,41 +107,16 @@ struct PairGather {
 #if defined(__x86_64__) && defined(__GNUC__)
 #define RHEOVANE_AVX512 gnu::target("avx512f,avx512vl"), gnu::optimize("fp-contract=off")
 
-// Four lanes of the gather. Per-atom vectors load whole (three of their four doubles: the fourth would
-// read past the last atom) and are transposed into x, y, z lanes: on Zen 4 that is several times
-// cheaper than the gather instructions.
+// Four lanes of the gather: per-atom vectors through vec3_lanes.hpp's transposes.
 struct Lanes4 {
   using Index = std::uint32_t[4];
 
   [[RHEOVANE_AVX512]] static void load(const Vec3* p, const Index& a, __m256d& X, __m256d& Y, __m256d& Z) {
-    const double* const d = &p->x;
-    const __m256d r0 = _mm256_maskz_loadu_pd(7, d + 3 * std::size_t{a[0]});
-    const __m256d r1 = _mm256_maskz_loadu_pd(7, d + 3 * std::size_t{a[1]});
-    const __m256d r2 = _mm256_maskz_loadu_pd(7, d + 3 * std::size_t{a[2]});
-    const __m256d r3 = _mm256_maskz_loadu_pd(7, d + 3 * std::size_t{a[3]});
-    const __m256d t0 = _mm256_unpacklo_pd(r0, r1);  // x0 x1 z0 z1
-    const __m256d t1 = _mm256_unpackhi_pd(r0, r1);  // y0 y1 -  -
-    const __m256d t2 = _mm256_unpacklo_pd(r2, r3);  // x2 x3 z2 z3
-    const __m256d t3 = _mm256_unpackhi_pd(r2, r3);  // y2 y3 -  -
-    X = _mm256_permute2f128_pd(t0, t2, 0x20);
-    Y = _mm256_permute2f128_pd(t1, t3, 0x20);
-    Z = _mm256_permute2f128_pd(t0, t2, 0x31);
+    load_xyz4(p, a, X, Y, Z);
   }
   [[RHEOVANE_AVX512]] static __m256d load(const double* p, const Index& a) {
     return _mm256_setr_pd(p[a[0]], p[a[1]], p[a[2]], p[a[3]]);
   }
-  // Four rows of four doubles (rows[l] at p + 4 off[l]) as four columns.
-  [[RHEOVANE_AVX512]] static void transpose4(const double* p, const std::size_t (&off)[4], __m256d (&c)[4]) {
-    const __m256d r0 = _mm256_loadu_pd(p + 4 * off[0]), r1 = _mm256_loadu_pd(p + 4 * off[1]);
-    const __m256d r2 = _mm256_loadu_pd(p + 4 * off[2]), r3 = _mm256_loadu_pd(p + 4 * off[3]);
-    const __m256d t0 = _mm256_unpacklo_pd(r0, r1), t1 = _mm256_unpackhi_pd(r0, r1);
-    const __m256d t2 = _mm256_unpacklo_pd(r2, r3), t3 = _mm256_unpackhi_pd(r2, r3);
-    c[0] = _mm256_permute2f128_pd(t0, t2, 0x20);
-    c[1] = _mm256_permute2f128_pd(t1, t3, 0x20);
-    c[2] = _mm256_permute2f128_pd(t0, t2, 0x31);
-    c[3] = _mm256_permute2f128_pd(t1, t3, 0x31);
-  }
-
   // Four inner slots and their atoms and neighbour-list slots.
   struct Group {
     Index k, i, j, s;

@@ -8,6 +8,7 @@
 #include <cstring>
 
 #include "rheovane/dem/system.hpp"
+#include "vec3_lanes.hpp"
 
 #if defined(__x86_64__) && defined(__GNUC__)
 #include <immintrin.h>
@@ -80,7 +81,6 @@ struct InnerBuild4 {
   // Rows [begin, end); row_end[r] is the kept count after row begin + r.
   [[RHEOVANE_AVX512]] void rows(std::size_t begin, std::size_t end, std::uint32_t* row_end) const {
     const Vec3* const x = b.x;
-    const double* const xd = &x->x;
     const double* const rad = b.rad;
     const std::uint32_t* const jl = b.jl;
     const std::int16_t *const ixl = b.ixl, *const iyl = b.iyl;
@@ -102,14 +102,8 @@ struct InnerBuild4 {
         const __m128i j = _mm_maskz_loadu_epi32(lanes, jl + s);  // a lane left out reads atom 0
         alignas(16) std::uint32_t ja[4];
         _mm_store_si128(reinterpret_cast<__m128i*>(ja), j);
-        const __m256d r0 = _mm256_maskz_loadu_pd(7, xd + 3 * std::size_t{ja[0]});
-        const __m256d r1 = _mm256_maskz_loadu_pd(7, xd + 3 * std::size_t{ja[1]});
-        const __m256d r2 = _mm256_maskz_loadu_pd(7, xd + 3 * std::size_t{ja[2]});
-        const __m256d r3 = _mm256_maskz_loadu_pd(7, xd + 3 * std::size_t{ja[3]});
-        const __m256d t0 = _mm256_unpacklo_pd(r0, r1), t1 = _mm256_unpackhi_pd(r0, r1);
-        const __m256d t2 = _mm256_unpacklo_pd(r2, r3), t3 = _mm256_unpackhi_pd(r2, r3);
-        const __m256d xj = _mm256_permute2f128_pd(t0, t2, 0x20), yj = _mm256_permute2f128_pd(t1, t3, 0x20);
-        const __m256d zj = _mm256_permute2f128_pd(t0, t2, 0x31);
+        __m256d xj, yj, zj;
+        detail::load_xyz4(x, ja, xj, yj, zj);
         const __m256d sx = _mm256_mul_pd(_mm256_cvtepi32_pd(_mm_cvtepi16_epi32(_mm_maskz_loadu_epi16(lanes, ixl + s))), lx);
         const __m256d sy = _mm256_mul_pd(_mm256_cvtepi32_pd(_mm_cvtepi16_epi32(_mm_maskz_loadu_epi16(lanes, iyl + s))), ly);
         const __m256d dx = _mm256_add_pd(_mm256_sub_pd(xi, xj), sx);
@@ -179,9 +173,9 @@ std::size_t System::longest_inner_row() const {
 
 namespace {
 
-// The scan's columns and its output; `x` is the positions as x, y, z triples.
+// The scan's columns and its output.
 struct ScanInput {
-  const double* x;
+  const Vec3* x;
   const std::uint32_t *si, *sj;
   const double *sx, *sy, *rs;
   const std::uint8_t* held;
@@ -191,10 +185,10 @@ struct ScanInput {
 // Slots [k, slots), one at a time; appends the kept ones to sel from `kept` on.
 template <bool Friction>
 std::size_t scan_scalar(const ScanInput& in, std::size_t k, std::size_t slots, std::size_t kept) {
-  const double* const x = in.x;
+  const Vec3* const x = in.x;
   for (; k < slots; ++k) {
-    const std::size_t a = 3 * std::size_t{in.si[k]}, b = 3 * std::size_t{in.sj[k]};
-    const double ddx = x[a] - x[b] + in.sx[k], ddy = x[a + 1] - x[b + 1] + in.sy[k], ddz = x[a + 2] - x[b + 2];
+    const Vec3 xi = x[in.si[k]], xj = x[in.sj[k]];
+    const double ddx = xi.x - xj.x + in.sx[k], ddy = xi.y - xj.y + in.sy[k], ddz = xi.z - xj.z;
     bool keep = ddx * ddx + ddy * ddy + ddz * ddz < in.rs[k] * in.rs[k];
     if constexpr (Friction) keep = keep | (in.held[k] != 0);
     in.sel[kept] = static_cast<std::uint32_t>(k);
@@ -212,25 +206,10 @@ std::size_t scan_scalar(const ScanInput& in, std::size_t k, std::size_t slots, s
 struct Scan4 {
   ScanInput in;  // a copy: the stores into sel would otherwise reload every pointer after each
 
-  [[RHEOVANE_AVX512]] static void positions(const double* x, const std::uint32_t* a, __m256d& X, __m256d& Y, __m256d& Z) {
-    // Three lanes of each: the fourth would read past the last atom.
-    const __m256d r0 = _mm256_maskz_loadu_pd(7, x + 3 * std::size_t{a[0]});
-    const __m256d r1 = _mm256_maskz_loadu_pd(7, x + 3 * std::size_t{a[1]});
-    const __m256d r2 = _mm256_maskz_loadu_pd(7, x + 3 * std::size_t{a[2]});
-    const __m256d r3 = _mm256_maskz_loadu_pd(7, x + 3 * std::size_t{a[3]});
-    const __m256d t0 = _mm256_unpacklo_pd(r0, r1);  // x0 x1 z0 z1
-    const __m256d t1 = _mm256_unpackhi_pd(r0, r1);  // y0 y1 -  -
-    const __m256d t2 = _mm256_unpacklo_pd(r2, r3);  // x2 x3 z2 z3
-    const __m256d t3 = _mm256_unpackhi_pd(r2, r3);  // y2 y3 -  -
-    X = _mm256_permute2f128_pd(t0, t2, 0x20);
-    Y = _mm256_permute2f128_pd(t1, t3, 0x20);
-    Z = _mm256_permute2f128_pd(t0, t2, 0x31);
-  }
-
   template <bool Friction>
   [[RHEOVANE_AVX512]] std::size_t run(std::size_t slots) const {
     std::size_t kept = 0, k = 0;
-    const double* const x = in.x;
+    const Vec3* const x = in.x;
     const std::uint32_t *const si = in.si, *const sj = in.sj;
     const double *const sx = in.sx, *const sy = in.sy, *const rs = in.rs;
     const std::uint8_t* const held = in.held;
@@ -238,8 +217,8 @@ struct Scan4 {
     __m128i idx = _mm_setr_epi32(0, 1, 2, 3);
     for (; k + 4 <= slots; k += 4) {
       __m256d xi, yi, zi, xj, yj, zj;
-      positions(x, si + k, xi, yi, zi);
-      positions(x, sj + k, xj, yj, zj);
+      detail::load_xyz4(x, si + k, xi, yi, zi);
+      detail::load_xyz4(x, sj + k, xj, yj, zj);
       const __m256d dx = _mm256_add_pd(_mm256_sub_pd(xi, xj), _mm256_loadu_pd(sx + k));
       const __m256d dy = _mm256_add_pd(_mm256_sub_pd(yi, yj), _mm256_loadu_pd(sy + k));
       const __m256d dz = _mm256_sub_pd(zi, zj);
@@ -267,13 +246,12 @@ struct Scan4 {
 // A flat, branch-free scan over the thread's inner slots picks those that touch (or still hold
 // history) into fe_.sel: no per-row loop whose trip count the branch predictor would have to guess.
 std::size_t System::scan_inner(int thread, bool friction) {
-  static_assert(sizeof(Vec3) == 3 * sizeof(double), "the scan reads positions as x, y, z triples");
   const InnerList& in = fe_.inner[thread];
   const std::size_t slots = in.row.back();
   std::vector<std::uint32_t>& sel = fe_.sel[thread];
   if (sel.size() < slots + 4) sel.resize(slots + 4);  // a compressed store writes four entries
-  const ScanInput si{&a_.pos.data()->x, in.i.data(), in.j.data(), in.sx.data(), in.sy.data(),
-                     in.rs.data(),      in.held.data(), sel.data()};
+  const ScanInput si{a_.pos.data(), in.i.data(),  in.j.data(),    in.sx.data(),
+                     in.sy.data(),  in.rs.data(), in.held.data(), sel.data()};
 #if defined(__x86_64__) && defined(__GNUC__)
   if (fe_.simd == SimdLevel::avx512) {
     const Scan4 scan{si};
