@@ -275,19 +275,13 @@ class System {
   // history) when it was built, with the periodic shift premultiplied. Rebuilt when an atom has moved
   // more than half the inner skin since; slots outside it cannot touch, so the force loop skips them
   // without changing a bit of the result (the slot order inside a row is kept).
-  struct InnerSlot {
-    std::uint32_t s, j, i;
-    double sx, sy;
-    double rs;  // radius sum
-  };
-  // The slots as structure-of-arrays columns, so the scan reads them in lanes (inner_list.cpp).
+  // The slots are structure-of-arrays columns, so the scan reads them in lanes (inner_list.cpp).
   struct alignas(64) InnerList {  // per thread; aligned so that threads never share its cache lines
     std::vector<std::uint32_t> row;  // [i - begin], size rows + 1
-    std::vector<std::uint32_t> s, j, i;
-    std::vector<double> sx, sy, rs;
+    std::vector<std::uint32_t> s, j, i;  // neighbour-list slot, partner, row atom
+    std::vector<double> sx, sy, rs;      // periodic shift, radius sum
     // nl_.held of each slot, in slot order: the gather writes both, the scan reads this one in lanes.
     std::vector<std::uint8_t> held;
-    InnerSlot at(std::size_t k) const { return {s[k], j[k], i[k], sx[k], sy[k], rs[k]}; }
     void reserve_slots(std::size_t n);  // at least n entries in every slot column (grown, never shrunk)
     std::size_t bytes() const;
   };
